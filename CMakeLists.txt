@@ -1,0 +1,81 @@
+cmake_minimum_required(VERSION 3.25)
+project(mlsr VERSION 0.1.0 LANGUAGES C CXX)
+
+# Release by default: the DP and the verifier are hot loops.
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(MLSR_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(MLSR_BUILD_BENCH "Build the Google Benchmark programs in bench/" OFF)
+
+add_compile_options(-Wall -Wextra -Wpedantic)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Boost 1.74 REQUIRED COMPONENTS iostreams system filesystem)
+find_package(HDF5 REQUIRED COMPONENTS C CXX)
+find_package(tomlplusplus REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(OpenMP REQUIRED COMPONENTS CXX)
+find_package(LAPACK REQUIRED)
+find_package(BLAS REQUIRED)
+
+# CSDP (Debian libsdp-dev): no CMake config.
+find_path(CSDP_INCLUDE_DIR csdp/declarations.h REQUIRED)
+find_library(CSDP_LIBRARY sdp REQUIRED)
+add_library(mlsr_csdp INTERFACE)
+target_include_directories(mlsr_csdp SYSTEM INTERFACE ${CSDP_INCLUDE_DIR} ${CSDP_INCLUDE_DIR}/csdp)
+target_compile_definitions(mlsr_csdp INTERFACE NOSHORTS)
+target_link_libraries(mlsr_csdp INTERFACE ${CSDP_LIBRARY} LAPACK::LAPACK BLAS::BLAS m)
+
+# gnuplot-iostream: header only, no CMake config.
+find_path(GNUPLOT_IOSTREAM_INCLUDE_DIR gnuplot-iostream.h REQUIRED)
+add_library(mlsr_gnuplot_iostream INTERFACE)
+target_include_directories(mlsr_gnuplot_iostream SYSTEM INTERFACE ${GNUPLOT_IOSTREAM_INCLUDE_DIR})
+target_link_libraries(mlsr_gnuplot_iostream INTERFACE Boost::iostreams Boost::system Boost::filesystem)
+
+add_library(mlsr_hdf5 INTERFACE)
+target_include_directories(mlsr_hdf5 SYSTEM INTERFACE ${HDF5_INCLUDE_DIRS})
+target_link_libraries(mlsr_hdf5 INTERFACE ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES})
+target_compile_definitions(mlsr_hdf5 INTERFACE ${HDF5_DEFINITIONS})
+
+configure_file(common/version.hpp.in ${CMAKE_BINARY_DIR}/generated/mlsr/version.hpp @ONLY)
+
+# One library per layer of the design; sources are globbed so that a new
+# one-concept file needs no edit here.
+file(GLOB MLSR_COMMON_SOURCES CONFIGURE_DEPENDS common/*.cpp)
+file(GLOB MLSR_SYNTH_SOURCES CONFIGURE_DEPENDS synth/*.cpp)
+file(GLOB MLSR_VERIFY_SOURCES CONFIGURE_DEPENDS verify/*.cpp)
+file(GLOB MLSR_PLOTS_SOURCES CONFIGURE_DEPENDS plots/*.cpp)
+file(GLOB MLSR_CLI_SOURCES CONFIGURE_DEPENDS cli/*.cpp)
+
+add_library(mlsr_common STATIC ${MLSR_COMMON_SOURCES})
+target_include_directories(mlsr_common PUBLIC ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
+target_link_libraries(mlsr_common PUBLIC Eigen3::Eigen tomlplusplus::tomlplusplus
+  nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX mlsr_hdf5)
+
+add_library(mlsr_synth STATIC ${MLSR_SYNTH_SOURCES})
+target_link_libraries(mlsr_synth PUBLIC mlsr_common PRIVATE mlsr_csdp)
+
+add_library(mlsr_verify STATIC ${MLSR_VERIFY_SOURCES})
+target_link_libraries(mlsr_verify PUBLIC mlsr_synth)
+
+add_library(mlsr_plots STATIC ${MLSR_PLOTS_SOURCES})
+target_link_libraries(mlsr_plots PUBLIC mlsr_verify PRIVATE mlsr_gnuplot_iostream)
+
+add_executable(mlsr ${MLSR_CLI_SOURCES})
+target_link_libraries(mlsr PRIVATE mlsr_plots CLI11::CLI11)
+
+if(MLSR_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(MLSR_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

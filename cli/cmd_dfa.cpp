@@ -1,0 +1,17 @@
+// `mlsr dfa`: not built yet; says so and exits 1.
+#include <iostream>
+
+#include "cli/commands.hpp"
+
+namespace mlsr::cli {
+
+void add_dfa_command(CLI::App& app, int& exit_code) {
+  auto* sub = app.add_subcommand("dfa", "(not built yet)");
+  sub->allow_extras();
+  sub->callback([&exit_code] {
+    std::cerr << "mlsr: 'dfa' is not built yet\n";
+    exit_code = 1;
+  });
+}
+
+}  // namespace mlsr::cli

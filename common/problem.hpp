@@ -1,0 +1,109 @@
+// A problem as read from its TOML file (SPEC §10), validated, in the user's
+// coordinates and units. Nothing here is normalised or discretised yet: see
+// model.hpp (noise normalisation, grid frame) and grid.hpp / abstraction.hpp.
+//
+// Layer and DFA indices are 0-based in this struct (the file is 1-based).
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Dense>
+
+#include "common/box.hpp"
+
+namespace mlsr {
+
+// x⁺ = A x + B u + offset + Bw w, y = C x, w ~ N(noise_mean, noise_cov).
+struct ModelSpec {
+  Eigen::MatrixXd A, B, C, Bw;
+  Eigen::VectorXd offset;      // a, default 0
+  Eigen::VectorXd noise_mean;  // μ, default 0
+  Eigen::MatrixXd noise_cov;   // Σ, default I, symmetric positive definite
+};
+
+struct Region {
+  std::string name;  // an atomic proposition of the formula
+  Box box;           // closed box in output space ℝ^q
+};
+
+enum class LayerDfaStates { all, self_loop };
+
+struct LayerSpec {
+  double epsilon = 0.0;      // ε_i > 0, strictly decreasing over layers
+  std::optional<Box> cover;  // cells whose centre lies in the box (state space); none = all
+  LayerDfaStates dfa_states = LayerDfaStates::all;
+};
+
+enum class SwitchingMode { optimal, fixed };
+
+// A fixed switching rule: in layer `from`, at cells whose centre lies in
+// `region` (none = everywhere), switch to layer `to`. First matching rule wins.
+struct SwitchingRule {
+  int from = 0;
+  int to = 0;
+  std::optional<Box> region;
+};
+
+struct VerifySettings {
+  std::int64_t samples = 2000;
+  std::int64_t horizon = 1000;
+  std::uint64_t seed = 1;
+  double confidence = 0.99;
+  // Empty = every cell centre ("cells"); otherwise these points (state space).
+  std::vector<Eigen::VectorXd> initial_states;
+};
+
+enum class AbstractionMethod { exact, separable, snapped, automatic };
+
+struct Problem {
+  std::string name;         // `name` or the file stem
+  std::string source_path;  // as given ("<string>" when parsed from text)
+  std::string source_text;  // the TOML text, verbatim
+
+  ModelSpec model;
+
+  Box state_space;         // X
+  std::vector<int> cells;  // per dimension, ≥ 1
+
+  Box input_space;                // U
+  std::vector<int> input_points;  // per input dimension, ≥ 1 (1 → the midpoint)
+
+  double truncation_tolerance = 1e-9;
+  AbstractionMethod abstraction_method = AbstractionMethod::exact;
+
+  std::string formula;
+  std::vector<Region> regions;  // sorted by name: region k is atom bit k
+
+  std::vector<LayerSpec> layers;  // ≥ 1
+
+  std::optional<Eigen::MatrixXd> D;               // fixed weighting matrix
+  std::optional<Eigen::MatrixXd> delta_override;  // L×L in [0, 1]
+  int lambda_grid = 100;
+
+  SwitchingMode switching_mode = SwitchingMode::optimal;
+  std::vector<SwitchingRule> switching_rules;
+
+  double synthesis_tolerance = 1e-6;
+  std::int64_t max_iterations = 10000;
+  std::optional<Eigen::VectorXd> initial_state;
+  std::optional<double> threshold;
+
+  VerifySettings verify;
+
+  int state_dim() const { return static_cast<int>(model.A.rows()); }
+  int input_dim() const { return static_cast<int>(model.B.cols()); }
+  int output_dim() const { return static_cast<int>(model.C.rows()); }
+  int noise_dim() const { return static_cast<int>(model.Bw.cols()); }
+  int num_layers() const { return static_cast<int>(layers.size()); }
+  std::vector<std::string> atom_names() const;
+};
+
+// Reads and validates a problem file. Throws Error (bad_input) naming the
+// file, line, key, the value and what is accepted.
+Problem load_problem(const std::string& path);
+Problem parse_problem(const std::string& text, const std::string& source_path = "<string>");
+
+}  // namespace mlsr

@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Installs every Debian package mlsr needs to build, test and draw figures.
+# A no-op (no apt-get at all) when they are all present. Needs root or sudo.
+set -euo pipefail
+
+packages=(
+  build-essential cmake pkg-config
+  libeigen3-dev
+  libboost-random-dev libboost-math-dev libboost-iostreams-dev
+  libboost-system-dev libboost-filesystem-dev
+  libhdf5-dev
+  libgtest-dev
+  libcli11-dev libtomlplusplus-dev nlohmann-json3-dev
+  libgnuplot-iostream-dev gnuplot-nox
+  libsdp-dev libblas-dev liblapack-dev
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install-deps: all ${#packages[@]} packages present"
+  exit 0
+fi
+
+echo "install-deps: installing ${missing[*]}"
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"

@@ -1,0 +1,28 @@
+// Helpers shared by the test suites: paths into the source tree, running the
+// mlsr executable and capturing its output, temporary directories.
+#pragma once
+
+#include <string>
+
+namespace mlsr::test {
+
+// Absolute path of a file in the source tree, e.g. source_path("experiments/carpark1d.toml").
+std::string source_path(const std::string& relative);
+
+struct CommandResult {
+  int exit_code = -1;
+  std::string out;  // stdout
+  std::string err;  // stderr
+};
+
+// Runs the built `mlsr` with the given argument string (shell-quoted by the caller).
+CommandResult run_mlsr(const std::string& arguments);
+
+// A fresh empty directory under the system temp dir, removed by the caller if wanted.
+std::string make_temp_dir(const std::string& tag);
+
+// Writes `text` to `path` (overwrites).
+void write_file(const std::string& path, const std::string& text);
+std::string read_file(const std::string& path);
+
+}  // namespace mlsr::test
