@@ -55,19 +55,31 @@ file(GLOB MLSR_VERIFY_SOURCES CONFIGURE_DEPENDS verify/*.cpp)
 file(GLOB MLSR_PLOTS_SOURCES CONFIGURE_DEPENDS plots/*.cpp)
 file(GLOB MLSR_CLI_SOURCES CONFIGURE_DEPENDS cli/*.cpp)
 
-add_library(mlsr_common STATIC ${MLSR_COMMON_SOURCES})
-target_include_directories(mlsr_common PUBLIC ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
-target_link_libraries(mlsr_common PUBLIC Eigen3::Eigen tomlplusplus::tomlplusplus
+# A layer with no sources yet is an INTERFACE library, so the tree builds at
+# every stage.
+function(mlsr_layer name sources)
+  if(sources)
+    add_library(${name} STATIC ${sources})
+    set(${name}_scope PUBLIC PARENT_SCOPE)
+  else()
+    add_library(${name} INTERFACE)
+    set(${name}_scope INTERFACE PARENT_SCOPE)
+  endif()
+endfunction()
+
+mlsr_layer(mlsr_common "${MLSR_COMMON_SOURCES}")
+target_include_directories(mlsr_common ${mlsr_common_scope} ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
+target_link_libraries(mlsr_common ${mlsr_common_scope} Eigen3::Eigen tomlplusplus::tomlplusplus
   nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX mlsr_hdf5)
 
-add_library(mlsr_synth STATIC ${MLSR_SYNTH_SOURCES})
-target_link_libraries(mlsr_synth PUBLIC mlsr_common PRIVATE mlsr_csdp)
+mlsr_layer(mlsr_synth "${MLSR_SYNTH_SOURCES}")
+target_link_libraries(mlsr_synth ${mlsr_synth_scope} mlsr_common mlsr_csdp)
 
-add_library(mlsr_verify STATIC ${MLSR_VERIFY_SOURCES})
-target_link_libraries(mlsr_verify PUBLIC mlsr_synth)
+mlsr_layer(mlsr_verify "${MLSR_VERIFY_SOURCES}")
+target_link_libraries(mlsr_verify ${mlsr_verify_scope} mlsr_synth)
 
-add_library(mlsr_plots STATIC ${MLSR_PLOTS_SOURCES})
-target_link_libraries(mlsr_plots PUBLIC mlsr_verify PRIVATE mlsr_gnuplot_iostream)
+mlsr_layer(mlsr_plots "${MLSR_PLOTS_SOURCES}")
+target_link_libraries(mlsr_plots ${mlsr_plots_scope} mlsr_verify mlsr_gnuplot_iostream)
 
 add_executable(mlsr ${MLSR_CLI_SOURCES})
 target_link_libraries(mlsr PRIVATE mlsr_plots CLI11::CLI11)
