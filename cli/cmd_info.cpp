@@ -1,16 +1,78 @@
-// `mlsr info`: not built yet; says so and exits 1.
+// `mlsr info PROBLEM [--json]`: the sizes of a problem before any heavy work —
+// dimensions, cells, inputs, transitions and the memory the abstraction needs.
 #include <iostream>
 
+#include <nlohmann/json.hpp>
+
 #include "cli/commands.hpp"
+#include "common/abstraction.hpp"
+#include "common/grid.hpp"
+#include "common/memory.hpp"
+#include "common/model.hpp"
+#include "common/problem.hpp"
 
 namespace mlsr::cli {
 
 void add_info_command(CLI::App& app, int& exit_code) {
-  auto* sub = app.add_subcommand("info", "(not built yet)");
-  sub->allow_extras();
-  sub->callback([&exit_code] {
-    std::cerr << "mlsr: 'info' is not built yet\n";
-    exit_code = 1;
+  struct Options {
+    std::string problem;
+    bool json = false;
+    bool build = false;
+  };
+  auto options = std::make_shared<Options>();
+  auto* sub = app.add_subcommand("info", "Sizes of a problem: cells, inputs, transitions, memory");
+  sub->add_option("PROBLEM", options->problem, "problem file (TOML)")->required();
+  sub->add_flag("--json", options->json, "print one JSON object on stdout");
+  sub->add_flag("--build", options->build, "also build the abstraction and report its exact size");
+  sub->callback([options, &exit_code] {
+    const Problem problem = load_problem(options->problem);
+    const LinearModel model = make_linear_model(problem.model);
+    const Grid grid = make_grid(problem, model);
+    const Eigen::MatrixXd inputs = make_input_points(problem.input_space, problem.input_points);
+    const AbstractionSize size =
+        estimate_abstraction_size(grid, model, inputs.rows(), problem.truncation_tolerance);
+    const std::int64_t limit = default_memory_limit_bytes();
+
+    nlohmann::json j;
+    j["name"] = problem.name;
+    j["state_dim"] = problem.state_dim();
+    j["input_dim"] = problem.input_dim();
+    j["output_dim"] = problem.output_dim();
+    j["noise_dim"] = problem.noise_dim();
+    j["rotated_grid"] = model.rotated;
+    j["num_cells"] = grid.num_cells;
+    j["num_inside_cells"] = size.inside_cells;
+    j["num_inputs"] = inputs.rows();
+    j["num_layers"] = problem.num_layers();
+    j["atoms"] = problem.atom_names();
+    j["formula"] = problem.formula;
+    j["nonzeros_bound"] = size.nonzeros_bound;
+    j["memory_bytes_bound"] = size.bytes_bound;
+    j["memory_limit_bytes"] = limit;
+    j["fits_in_memory"] = size.bytes_bound <= limit;
+    if (options->build) {
+      const Abstraction abs = build_abstraction(model, grid, inputs, problem.truncation_tolerance, limit);
+      j["nonzeros"] = abs.nonzeros();
+      j["max_truncated_mass"] = abs.max_truncated_mass();
+    }
+    if (options->json) {
+      std::cout << j.dump(2) << "\n";
+    } else {
+      std::cout << "problem      " << problem.name << " (" << options->problem << ")\n"
+                << "dimensions   n = " << problem.state_dim() << ", m = " << problem.input_dim()
+                << ", q = " << problem.output_dim() << ", p = " << problem.noise_dim()
+                << (model.rotated ? " (grid in the noise eigenframe)" : "") << "\n"
+                << "cells        " << grid.num_cells;
+      if (size.inside_cells != grid.num_cells) std::cout << " (" << size.inside_cells << " inside X)";
+      std::cout << "\ninputs       " << inputs.rows() << "\n"
+                << "layers       " << problem.num_layers() << "\n"
+                << "formula      " << problem.formula << "\n"
+                << "transitions  ≤ " << size.nonzeros_bound;
+      if (options->build) std::cout << " (built: " << j["nonzeros"].get<std::int64_t>() << ")";
+      std::cout << "\nmemory       ≤ " << format_bytes(size.bytes_bound) << " for the abstraction (limit "
+                << format_bytes(limit) << (size.bytes_bound <= limit ? ")" : ", does NOT fit)") << "\n";
+    }
+    exit_code = 0;
   });
 }
 

@@ -1,0 +1,222 @@
+#include "common/abstraction.hpp"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "common/error.hpp"
+#include "common/gaussian.hpp"
+#include "common/memory.hpp"
+
+namespace mlsr {
+
+std::int64_t Abstraction::nonzeros() const {
+  std::int64_t total = 0;
+  for (const auto& t : transitions) total += t.nonZeros();
+  return total;
+}
+
+AbstractionSize estimate_abstraction_size(const Grid& grid, const LinearModel& model,
+                                          std::int64_t num_inputs, double tolerance) {
+  AbstractionSize size;
+  size.cells = grid.num_cells;
+  size.inside_cells = std::count(grid.inside.begin(), grid.inside.end(), 1);
+  size.inputs = num_inputs;
+  // A cell that lies entirely beyond t·σ of the mean has mass < Q(t) = tolerance,
+  // so at most ⌈2tσ/g⌉ + 1 cells per dimension keep a factor ≥ tolerance.
+  const double t = normal_tail_quantile(tolerance);
+  double per_row = 1.0;
+  for (int d = 0; d < grid.dim(); ++d) {
+    const double w = std::ceil(2.0 * t * model.noise_std(d) / grid.widths(d)) + 1.0;
+    const auto factors = static_cast<std::int64_t>(std::min<double>(w, grid.cells[d]));
+    size.max_factors.push_back(factors);
+    per_row *= static_cast<double>(factors);
+  }
+  const double nonzeros = per_row * static_cast<double>(size.inside_cells) * static_cast<double>(num_inputs);
+  const double row_arrays = static_cast<double>(size.cells) * static_cast<double>(num_inputs);
+  const double bytes = nonzeros * (sizeof(double) + sizeof(std::int32_t)) +
+                       row_arrays * (sizeof(std::int32_t) + 3 * sizeof(double));
+  constexpr double cap = static_cast<double>(std::numeric_limits<std::int64_t>::max() / 2);
+  size.nonzeros_bound = static_cast<std::int64_t>(std::min(nonzeros, cap));
+  size.bytes_bound = static_cast<std::int64_t>(std::min(bytes, cap));
+  return size;
+}
+
+namespace {
+
+// 1-D cell masses of N(mean, σ²) over the cells of one grid dimension, kept on
+// the contiguous range around the mean where they are ≥ tolerance (the masses
+// are unimodal in the cell index).
+struct AxisFactors {
+  int first = 0;  // first kept cell index
+  std::vector<double> mass;
+  double in_box = 0.0;   // mass of the whole grid interval
+  double dropped = 0.0;  // in_box − Σ kept
+};
+
+void axis_factors(double mean, double sigma, double lower, double width, int cells, double tolerance,
+                  AxisFactors& out) {
+  auto cell_mass = [&](int k) {
+    const double a = (lower + width * k - mean) / sigma;
+    const double b = (lower + width * (k + 1) - mean) / sigma;
+    return normal_interval_mass(a, b);
+  };
+  int centre = static_cast<int>(std::floor((mean - lower) / width));
+  centre = std::clamp(centre, 0, cells - 1);
+  // The mode cell may be a neighbour of the cell holding the mean when the mean
+  // is clamped; walk uphill first so the range is the one around the maximum.
+  while (centre > 0 && cell_mass(centre - 1) > cell_mass(centre)) --centre;
+  while (centre + 1 < cells && cell_mass(centre + 1) > cell_mass(centre)) ++centre;
+  int lo = centre, hi = centre;
+  const auto keep = [&](double m) { return m >= tolerance && m > 0.0; };
+  while (lo > 0 && keep(cell_mass(lo - 1))) --lo;
+  while (hi + 1 < cells && keep(cell_mass(hi + 1))) ++hi;
+  out.first = lo;
+  out.mass.clear();
+  double kept = 0.0;
+  for (int k = lo; k <= hi; ++k) {
+    const double m = cell_mass(k);
+    out.mass.push_back(keep(m) ? m : 0.0);
+    kept += out.mass.back();
+  }
+  out.in_box = normal_interval_mass((lower - mean) / sigma, (lower + width * cells - mean) / sigma);
+  out.dropped = std::max(0.0, out.in_box - kept);
+}
+
+struct RowBuffers {
+  std::vector<AxisFactors> axes;
+  std::vector<int> counter;
+  std::vector<std::int32_t> columns;
+  std::vector<double> values;
+  std::vector<std::int64_t> row_counts;
+};
+
+}  // namespace
+
+Abstraction build_abstraction(const LinearModel& model, const Grid& grid, const Eigen::MatrixXd& inputs,
+                              double tolerance, std::int64_t memory_limit_bytes) {
+  const AbstractionSize size = estimate_abstraction_size(grid, model, inputs.rows(), tolerance);
+  if (size.bytes_bound > memory_limit_bytes) {
+    std::ostringstream s;
+    s << "the abstraction does not fit in memory: " << size.inside_cells << " cells × " << size.inputs
+      << " inputs × up to " << (size.nonzeros_bound / std::max<std::int64_t>(1, size.inside_cells * size.inputs))
+      << " successors per row (";
+    for (size_t d = 0; d < size.max_factors.size(); ++d) s << (d ? "·" : "") << size.max_factors[d];
+    s << " per dimension at tolerance " << tolerance << ") needs up to " << format_bytes(size.bytes_bound)
+      << ", above the memory limit of " << format_bytes(memory_limit_bytes)
+      << "; use fewer cells or inputs, a larger abstraction.tolerance, or raise --memory-limit";
+    throw Error(s.str());
+  }
+  if (size.nonzeros_bound / std::max<std::int64_t>(1, size.inputs) > std::numeric_limits<std::int32_t>::max())
+    throw Error("the abstraction has more than 2^31 transitions for one input; use fewer cells");
+
+  const int n = grid.dim();
+  const std::int64_t N = grid.num_cells;
+  const auto M = static_cast<int>(inputs.rows());
+  Abstraction abs;
+  abs.inputs = inputs;
+  abs.tolerance = tolerance;
+  abs.transitions.resize(static_cast<size_t>(M));
+  abs.outside_mass = Eigen::MatrixXd::Zero(N, M);
+  abs.truncated_mass = Eigen::MatrixXd::Zero(N, M);
+  abs.truncation_bound = Eigen::MatrixXd::Zero(N, M);
+
+  const int threads = omp_get_max_threads();
+  std::vector<RowBuffers> buffers(static_cast<size_t>(threads));
+  std::vector<std::int64_t> block_start(static_cast<size_t>(threads) + 1);
+  for (int t = 0; t <= threads; ++t) block_start[static_cast<size_t>(t)] = N * t / threads;
+
+  const Eigen::MatrixXd centers = grid.centers();
+  for (int u = 0; u < M; ++u) {
+    const Eigen::VectorXd drive = model.B * inputs.row(u).transpose() + model.offset;
+#pragma omp parallel num_threads(threads)
+    {
+      const int t = omp_get_thread_num();
+      RowBuffers& buf = buffers[static_cast<size_t>(t)];
+      buf.axes.resize(static_cast<size_t>(n));
+      buf.counter.assign(static_cast<size_t>(n), 0);
+      buf.columns.clear();
+      buf.values.clear();
+      buf.row_counts.clear();
+      Eigen::VectorXd mean(n);
+      for (std::int64_t cell = block_start[static_cast<size_t>(t)]; cell < block_start[static_cast<size_t>(t) + 1]; ++cell) {
+        if (!grid.inside[static_cast<size_t>(cell)]) {
+          buf.row_counts.push_back(0);
+          abs.outside_mass(cell, u) = 1.0;
+          continue;
+        }
+        mean.noalias() = model.A * centers.row(cell).transpose();
+        mean += drive;
+        double in_box = 1.0, bound = 0.0;
+        for (int d = 0; d < n; ++d) {
+          axis_factors(mean(d), model.noise_std(d), grid.lower(d), grid.widths(d), grid.cells[d], tolerance,
+                       buf.axes[static_cast<size_t>(d)]);
+          in_box *= buf.axes[static_cast<size_t>(d)].in_box;
+          bound += buf.axes[static_cast<size_t>(d)].dropped;
+        }
+        // Enumerate the product of the kept ranges in C order (columns sorted).
+        double kept = 0.0, small = 0.0, not_inside = 0.0;
+        std::int64_t count = 0;
+        std::fill(buf.counter.begin(), buf.counter.end(), 0);
+        while (true) {
+          double value = 1.0;
+          std::int64_t column = 0;
+          for (int d = 0; d < n; ++d) {
+            const AxisFactors& a = buf.axes[static_cast<size_t>(d)];
+            const int k = buf.counter[static_cast<size_t>(d)];
+            value *= a.mass[static_cast<size_t>(k)];
+            column += static_cast<std::int64_t>(a.first + k) * grid.strides[static_cast<size_t>(d)];
+          }
+          if (value > 0.0) {
+            if (!grid.inside[static_cast<size_t>(column)]) {
+              not_inside += value;
+            } else if (value < tolerance) {
+              small += value;
+            } else {
+              buf.columns.push_back(static_cast<std::int32_t>(column));
+              buf.values.push_back(value);
+              kept += value;
+              ++count;
+            }
+          }
+          int d = n - 1;
+          while (d >= 0 && ++buf.counter[static_cast<size_t>(d)] == static_cast<int>(buf.axes[static_cast<size_t>(d)].mass.size())) {
+            buf.counter[static_cast<size_t>(d)] = 0;
+            --d;
+          }
+          if (d < 0) break;
+        }
+        buf.row_counts.push_back(count);
+        abs.outside_mass(cell, u) = (1.0 - in_box) + not_inside;
+        abs.truncated_mass(cell, u) = std::max(0.0, in_box - kept - not_inside);
+        abs.truncation_bound(cell, u) = bound + small + 4e-16 * static_cast<double>(count + 4);
+      }
+    }
+    // Assemble the CSR matrix block by block, in row order (thread-count independent).
+    std::int64_t nonzeros = 0;
+    for (const auto& b : buffers) nonzeros += static_cast<std::int64_t>(b.values.size());
+    TransitionMatrix& P = abs.transitions[static_cast<size_t>(u)];
+    P.resize(N, N);
+    P.resizeNonZeros(nonzeros);
+    std::int32_t* outer = P.outerIndexPtr();
+    std::int32_t* inner = P.innerIndexPtr();
+    double* values = P.valuePtr();
+    std::int64_t row = 0, offset = 0;
+    outer[0] = 0;
+    for (const auto& b : buffers) {
+      std::copy(b.columns.begin(), b.columns.end(), inner + offset);
+      std::copy(b.values.begin(), b.values.end(), values + offset);
+      for (std::int64_t c : b.row_counts) {
+        offset += c;
+        outer[++row] = static_cast<std::int32_t>(offset);
+      }
+    }
+    ensure(row == N && offset == nonzeros, "abstraction assembly lost rows");
+  }
+  return abs;
+}
+
+}  // namespace mlsr
