@@ -1,16 +1,102 @@
-// `mlsr synth`: not built yet; says so and exits 1.
+// `mlsr synth PROBLEM -o POLICY.h5 [--threads N] [--memory-limit BYTES] [--json]`:
+// the whole synthesis; writes the policy table atomically (SPEC §7, §11).
+#include <omp.h>
+
+#include <cstdio>
 #include <iostream>
 
+#include <nlohmann/json.hpp>
+
 #include "cli/commands.hpp"
+#include "cli/json_util.hpp"
+#include "common/memory.hpp"
+#include "common/policy_table.hpp"
+#include "synth/synthesis.hpp"
 
 namespace mlsr::cli {
 
 void add_synth_command(CLI::App& app, int& exit_code) {
-  auto* sub = app.add_subcommand("synth", "(not built yet)");
-  sub->allow_extras();
-  sub->callback([&exit_code] {
-    std::cerr << "mlsr: 'synth' is not built yet\n";
-    exit_code = 1;
+  struct Options {
+    std::string problem, output;
+    int threads = 0;
+    double memory_limit_gib = 0;
+    bool json = false;
+  };
+  auto o = std::make_shared<Options>();
+  auto* sub = app.add_subcommand("synth", "Synthesise a controller and its guaranteed lower bound");
+  sub->add_option("PROBLEM", o->problem, "problem file (TOML)")->required();
+  sub->add_option("-o,--output", o->output, "policy file to write (HDF5)")->required();
+  sub->add_option("--threads", o->threads, "OpenMP threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  sub->add_option("--memory-limit", o->memory_limit_gib, "memory limit in GiB (default: 80 % of RAM)")->check(CLI::PositiveNumber);
+  sub->add_flag("--json", o->json, "print one JSON object on stdout");
+  sub->callback([o, &exit_code] {
+    if (o->threads > 0) omp_set_num_threads(o->threads);
+    const Problem problem = load_problem(o->problem);
+    SynthesisOptions options;
+    options.progress = true;
+    if (o->memory_limit_gib > 0) options.memory_limit_bytes = static_cast<std::int64_t>(o->memory_limit_gib * (1 << 30));
+    const Synthesis s = synthesize(problem, options);
+    for (const auto& w : s.warnings) std::cerr << "mlsr: warning: " << w << "\n";
+    const PolicyTable table = make_policy_table(s);
+    write_policy_file(o->output, table);
+
+    nlohmann::json j;
+    j["output"] = o->output;
+    j["iterations"] = s.dp.iterations;
+    j["converged"] = s.dp.converged;
+    j["residual"] = s.dp.residual;
+    j["evaluation_iterations"] = s.dp.evaluation_iterations;
+    j["evaluation_converged"] = s.dp.evaluation_converged;
+    j["seconds"] = s.seconds.total;
+    j["seconds_by_stage"] = {{"abstraction", s.seconds.abstraction}, {"dfa", s.seconds.dfa},
+                             {"similarity", s.seconds.similarity}, {"dp", s.seconds.dp}};
+    j["num_cells"] = s.grid.num_cells;
+    j["num_inputs"] = s.abstraction.num_inputs();
+    j["num_dfa_states"] = s.dfa.num_states;
+    j["num_layers"] = problem.num_layers();
+    j["nonzeros"] = s.abstraction.nonzeros();
+    j["delta"] = to_json(s.delta);
+    j["delta_overridden"] = s.delta_overridden;
+    j["dropped_mass_bound"] = s.abstraction.max_truncation_bound();
+    j["peak_memory_bytes"] = peak_resident_bytes();
+    j["threads"] = omp_get_max_threads();
+    j["warnings"] = s.warnings;
+    double best = 0.0;
+    for (double v : table.initial_lower_bound) best = std::max(best, v);
+    j["max_initial_lower_bound"] = best;
+    if (problem.initial_state) {
+      const InitialDecision d = initial_decision(table, *problem.initial_state);
+      j["initial_state"] = to_json(*problem.initial_state);
+      j["bound_at_initial_state"] = d.lower_bound;
+      if (problem.threshold) {
+        j["threshold"] = *problem.threshold;
+        j["threshold_met"] = d.lower_bound >= *problem.threshold;
+      }
+    }
+    if (o->json) {
+      std::cout << j.dump(2) << "\n";
+    } else {
+      std::printf("wrote %s\n", o->output.c_str());
+      std::printf("cells %lld, inputs %d, DFA states %d, layers %d, transitions %lld\n",
+                  static_cast<long long>(s.grid.num_cells), s.abstraction.num_inputs(), s.dfa.num_states,
+                  problem.num_layers(), static_cast<long long>(s.abstraction.nonzeros()));
+      std::printf("value iteration: %lld sweeps, %s (residual %.3g); policy evaluation: %lld sweeps, %s\n",
+                  static_cast<long long>(s.dp.iterations), s.dp.converged ? "converged" : "NOT converged",
+                  s.dp.residual, static_cast<long long>(s.dp.evaluation_iterations),
+                  s.dp.evaluation_converged ? "converged" : "NOT converged");
+      std::printf("time %.3f s (abstraction %.3f, DFA %.3f, similarity %.3f, DP %.3f), peak memory %s\n",
+                  s.seconds.total, s.seconds.abstraction, s.seconds.dfa, s.seconds.similarity, s.seconds.dp,
+                  format_bytes(peak_resident_bytes()).c_str());
+      std::printf("max lower bound over cell centres: %.6f\n", best);
+      if (j.contains("bound_at_initial_state")) {
+        std::printf("lower bound at x0 = %s: %.6f", j["initial_state"].dump().c_str(),
+                    j["bound_at_initial_state"].get<double>());
+        if (problem.threshold)
+          std::printf(" (threshold %.4g %s)", *problem.threshold, j["threshold_met"].get<bool>() ? "met" : "NOT met");
+        std::printf("\n");
+      }
+    }
+    exit_code = 0;
   });
 }
 

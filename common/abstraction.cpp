@@ -119,6 +119,7 @@ Abstraction build_abstraction(const LinearModel& model, const Grid& grid, const 
   Abstraction abs;
   abs.inputs = inputs;
   abs.tolerance = tolerance;
+  abs.state_dim = n;
   abs.transitions.resize(static_cast<size_t>(M));
   abs.outside_mass = Eigen::MatrixXd::Zero(N, M);
   abs.truncated_mass = Eigen::MatrixXd::Zero(N, M);

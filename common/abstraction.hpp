@@ -37,6 +37,7 @@ struct Abstraction {
   Eigen::MatrixXd truncated_mass;             // cells × inputs
   Eigen::MatrixXd truncation_bound;           // cells × inputs
   double tolerance = 0.0;
+  int state_dim = 0;  // n: factors per entry, for the rounding slack
 
   std::int64_t num_cells() const { return outside_mass.rows(); }
   int num_inputs() const { return static_cast<int>(transitions.size()); }

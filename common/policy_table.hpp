@@ -1,0 +1,104 @@
+// The synthesised controller and its guarantee, as stored in POLICY.h5
+// (SPEC §7, §11; layout in docs/policy-format.md). Everything the verifier,
+// the query command and the plots need, with no reference to the problem
+// file's parser: a plain struct of arrays.
+//
+// Indices are 0-based. Model matrices are in the grid frame z = Rᵀ x
+// (R = frame); points given by users are in the state frame x.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Dense>
+
+#include "common/dfa.hpp"
+#include "common/problem.hpp"
+
+namespace mlsr {
+
+struct PolicyTable {
+  std::string mlsr_version;
+  std::string problem_text;  // the TOML as given
+  std::string problem_name;
+
+  // Normalised model, grid frame: z⁺ = A z + B u + offset + Bw w, y = C z, w ~ N(0, I).
+  Eigen::MatrixXd A, B, C, Bw;
+  Eigen::VectorXd offset, noise_std;
+  Eigen::MatrixXd frame;  // R: x = R z
+  Eigen::VectorXd state_lower, state_upper;  // X in the state frame
+
+  // Grid (grid frame).
+  Eigen::VectorXd grid_lower, grid_upper, widths;
+  std::vector<std::int32_t> cells;
+  std::vector<std::uint8_t> inside;
+  Eigen::MatrixXd centers;  // cells × n
+  Eigen::MatrixXd inputs;   // Û: inputs × m
+
+  Dfa dfa;
+  std::vector<Region> regions;  // region k ↔ letter bit k
+
+  // Layers.
+  Eigen::VectorXd epsilon;
+  Eigen::MatrixXd D;  // grid frame
+  Eigen::MatrixXd delta, r, lambda;
+  std::vector<Eigen::MatrixXd> F;  // [i·L + j]: p × n
+  std::vector<std::uint8_t> cover;          // L × cells
+  std::vector<std::uint8_t> state_present;  // L × Q
+  bool optimised_switching = true;
+
+  // Policy, each L × Q × cells (C order), see RobustDpResult.
+  std::vector<double> value;
+  std::vector<std::int32_t> input, next_layer;
+
+  // Per cell centre x0 = x̂: the guaranteed lower bound, the layer it is
+  // attained in and q̄0 = τ(q0, L(C x0)). Layer -1 where the bound is 0 or q̄0 is accepting.
+  std::vector<double> initial_lower_bound;
+  std::vector<std::int32_t> initial_layer, initial_dfa_state;
+
+  // Convergence and accounting.
+  std::int64_t iterations = 0, evaluation_iterations = 0;
+  bool converged = false, evaluation_converged = false;
+  double residual = 0.0, evaluation_residual = 0.0;
+  double truncation_tolerance = 0.0, max_truncated_mass = 0.0, max_truncation_bound = 0.0;
+  double synthesis_seconds = 0.0;
+
+  // Verification settings from the problem file (defaults when absent).
+  VerifySettings verify;
+  std::optional<Eigen::VectorXd> initial_state;  // state frame
+  std::optional<double> threshold;
+
+  int num_layers() const { return static_cast<int>(epsilon.size()); }
+  int num_states() const { return dfa.num_states; }
+  std::int64_t num_cells() const { return centers.rows(); }
+  int state_dim() const { return static_cast<int>(A.rows()); }
+  std::int64_t index(int layer, int q, std::int64_t cell) const {
+    return (static_cast<std::int64_t>(layer) * num_states() + q) * num_cells() + cell;
+  }
+  bool present(int layer, std::int64_t cell, int q) const {
+    return cover[static_cast<size_t>(layer * num_cells() + cell)] &&
+           state_present[static_cast<size_t>(layer * num_states() + q)];
+  }
+  std::int64_t cell_of(const Eigen::VectorXd& z) const;  // grid frame; -1 outside
+  const Eigen::MatrixXd& gain(int from, int to) const { return F[static_cast<size_t>(from * num_layers() + to)]; }
+};
+
+// The start of a run from x0 (state frame), SPEC §6: x̂ = Π(x0), q̄0 = τ(q0, L(C x0)),
+// and the best layer i with ‖x0 − x̂‖_D ≤ ε_i that exists at (x̂, q̄0).
+struct InitialDecision {
+  std::int64_t cell = -1;  // -1: x0 outside X (bound 0)
+  int dfa_state = -1;      // q̄0
+  int layer = -1;          // -1: no layer applies (bound 0) or q̄0 accepting (bound 1)
+  double lower_bound = 0.0;
+  int input = -1;          // first abstract input index (-1 when none)
+};
+InitialDecision initial_decision(const PolicyTable& table, const Eigen::VectorXd& x0);
+
+// Writes atomically (temporary file + rename). Throws Error.
+void write_policy_file(const std::string& path, const PolicyTable& table);
+// Throws Error (bad input) naming what is missing for a file that is not an mlsr policy.
+PolicyTable read_policy_file(const std::string& path);
+
+}  // namespace mlsr

@@ -1,0 +1,39 @@
+// Where each layer exists and which switches are allowed (SPEC §6).
+//
+// Layer i exists at (x̂, q) iff x̂ is inside X, x̂'s centre (state frame) lies
+// in the layer's cover, q is active (neither accepting nor a sink) and, with
+// dfa_states = "self-loop", q has a self-loop. Switching is either optimised
+// over all target layers j, or fixed: for each (i, x̂) where layer i exists,
+// the first rule with from = i whose region contains x̂'s centre gives j.
+// Indices are 0-based.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "common/dfa.hpp"
+#include "common/grid.hpp"
+#include "common/model.hpp"
+#include "common/problem.hpp"
+
+namespace mlsr {
+
+struct LayerStructure {
+  int num_layers = 0;
+  std::vector<std::vector<std::uint8_t>> cell_present;   // [layer][cell]
+  std::vector<std::vector<std::uint8_t>> state_present;  // [layer][DFA state]
+  SwitchingMode switching = SwitchingMode::optimal;
+  std::vector<std::vector<std::int8_t>> fixed_next;  // [layer][cell]: target layer or -1 (fixed mode)
+
+  bool present(int layer, std::int64_t cell, int q) const {
+    return cell_present[static_cast<size_t>(layer)][static_cast<size_t>(cell)] &&
+           state_present[static_cast<size_t>(layer)][static_cast<size_t>(q)];
+  }
+};
+
+// Throws Error (bad input) for an empty cover, and in fixed mode for a
+// (layer, cell) where the layer exists but no rule applies.
+LayerStructure make_layer_structure(const Problem& problem, const LinearModel& model, const Grid& grid,
+                                    const Dfa& dfa);
+
+}  // namespace mlsr

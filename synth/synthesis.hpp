@@ -1,0 +1,63 @@
+// The whole synthesis pipeline (SPEC §1): problem → model and grid →
+// abstraction M̂ → DFA and ε-labels → similarity quantification (D, δ_ij) →
+// multi-layered robust DP → PolicyTable (written to HDF5 by the caller).
+//
+// δ_ij come from the LMIs unless the problem overrides them
+// ([similarity] delta); an override is reported as such (it is the user's
+// claim, not a computed guarantee).
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "common/abstraction.hpp"
+#include "common/dfa.hpp"
+#include "common/epsilon_labels.hpp"
+#include "common/grid.hpp"
+#include "common/model.hpp"
+#include "common/policy_table.hpp"
+#include "common/problem.hpp"
+#include "synth/layer_structure.hpp"
+#include "synth/robust_dp.hpp"
+#include "synth/similarity.hpp"
+
+namespace mlsr {
+
+struct SynthesisOptions {
+  std::int64_t memory_limit_bytes = 0;  // 0: default (80 % of RAM)
+  bool progress = false;                // progress lines on stderr
+};
+
+struct SynthesisTimings {
+  double abstraction = 0, dfa = 0, similarity = 0, dp = 0, total = 0;
+};
+
+struct Synthesis {
+  Problem problem;
+  LinearModel model;
+  Grid grid;
+  Abstraction abstraction;
+  Dfa dfa;
+  std::vector<EpsilonSuccessors> successors;  // per layer
+  LayerSimilarity similarity;
+  Eigen::MatrixXd delta;  // used by the DP (computed or overridden)
+  bool delta_overridden = false;
+  LayerStructure layers;
+  RobustDpResult dp;
+  SynthesisTimings seconds;
+  std::vector<std::string> warnings;
+};
+
+// The DFA for a problem: its formula over its region names. Throws Error.
+Dfa problem_dfa(const Problem& problem);
+
+// The similarity input (grid frame) of a problem and model.
+SimilarityInput similarity_input(const Problem& problem, const LinearModel& model, const Grid& grid);
+
+Synthesis synthesize(const Problem& problem, const SynthesisOptions& options = {});
+
+// Everything the policy file holds, including the per-cell initial bounds.
+PolicyTable make_policy_table(const Synthesis& synthesis);
+
+}  // namespace mlsr
