@@ -1,0 +1,53 @@
+// Labels and ε-labels (SPEC §4): which letters occur near an output point, and
+// Q⁺_ε(q, ŷ) = { τ(q, L(y)) : ‖y − ŷ‖₂ ≤ ε } for every cell and DFA state.
+//
+// Input: regions (closed boxes in output space ℝ^q, region k ↔ letter bit k, at
+// most 16), a centre ŷ and a radius ε ≥ 0. Output: the letters L(y) of the points y
+// of the closed ball, sorted and unique. Guarantees: never misses a letter (sound:
+// more letters only lower values); exact for boxes whatever their overlap, up to a
+// relative margin of 1e-12 on the radius that covers rounding (so a ball that fits
+// a box exactly, or ends within that margin of a box, also gets the letter just
+// beyond); radius 0 gives exactly { L(ŷ) }. Points outside every region have the
+// empty letter 0. When the arrangement of the nearby boxes is too fine to
+// enumerate (many boxes in high dimension) a coarser sound over-approximation is used.
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include <Eigen/Dense>
+
+#include "common/dfa.hpp"
+#include "common/problem.hpp"
+
+namespace mlsr {
+
+// Bit k set iff regions[k].box contains y (closed).
+std::uint32_t letter_at(const Eigen::VectorXd& y, const std::vector<Region>& regions);
+
+// The letters of the closed ball of `radius` around `center`, sorted, unique.
+std::vector<std::uint32_t> letters_in_ball(const Eigen::VectorXd& center, double radius,
+                                           const std::vector<Region>& regions);
+
+// Q⁺_ε(q, ŷ) for one ε, every cell and every DFA state.
+struct EpsilonSuccessors {
+  int num_states = 0;
+  std::vector<std::int64_t> offsets;  // size cells*num_states+1, index cell*num_states+q
+  std::vector<std::int32_t> states;   // sorted unique successor states
+
+  std::int64_t num_cells() const {
+    return num_states == 0 ? 0 : (static_cast<std::int64_t>(offsets.size()) - 1) / num_states;
+  }
+  std::span<const std::int32_t> at(std::int64_t cell, int q) const {
+    const std::int64_t i = cell * num_states + q;
+    return {states.data() + offsets[i], static_cast<std::size_t>(offsets[i + 1] - offsets[i])};
+  }
+};
+
+// outputs: cells × q, row = C x̂ of the cell. dfa.ap must equal the region names
+// in order. Throws Error for mismatched dimensions or names, or a negative radius.
+EpsilonSuccessors epsilon_successors(const Dfa& dfa, const Eigen::MatrixXd& outputs, double radius,
+                                     const std::vector<Region>& regions);
+
+}  // namespace mlsr
