@@ -1,0 +1,43 @@
+// The independent re-check of one pair's certificate (SPEC §5, paper appendix).
+//
+// Input: the grid-frame system (A, Bw, g), a weighting matrix D, ε_i, ε_j and a
+// candidate (F, λ, r). Output: pass/fail with the worst values found.
+// It never uses the SDP solver: with Eigen it checks that D is symmetric
+// positive definite, 0 < λ < α², the minimum eigenvalue of the input-bound
+// block and of the contraction block for every one of the 2ⁿ vertices β of B
+// (not only the representatives the SDP used) is ≥ −(rounding slack), and the
+// two implications of the appendix on sampled points x of the boundary
+// {x : xᵀDx = ε_i²} (a seeded sample plus ± the principal axes):
+//   ‖F x‖ ≤ r                           (input bound)
+//   ‖(A + Bw F) x − β‖_D ≤ α ε_i  ∀β      (contraction).
+// The LMIs are the certificate (they imply the implications on the whole
+// ellipsoid); the sampled implications guard against a wrong LMI assembly.
+// The rounding slack is 64·n·u·‖block‖ (u = unit roundoff): below it an
+// eigenvalue cannot be told from 0 in double precision.
+#pragma once
+
+#include <string>
+
+#include <Eigen/Dense>
+
+#include "synth/similarity.hpp"
+
+namespace mlsr {
+
+struct PairCheck {
+  bool passed = false;
+  double min_eigenvalue_input = 0.0;        // of [[D/ε², Fᵀ], [F, r² I]]
+  double min_eigenvalue_contraction = 0.0;  // worst over all vertices
+  double worst_input_ratio = 0.0;           // max ‖F x‖ / r over the samples
+  double worst_contraction_ratio = 0.0;     // max ‖(A+BwF)x − β‖_D / (α ε_i)
+  std::string reason;                       // empty when passed
+};
+
+// The 2ⁿ vertices of box[−g/2, g/2] as columns (duplicates removed where g_d = 0).
+Eigen::MatrixXd deviation_vertices(const Eigen::VectorXd& cell_widths);
+
+PairCheck check_pair(const SimilarityInput& system, const Eigen::MatrixXd& D,
+                     double epsilon_from, double epsilon_to, const Eigen::MatrixXd& F,
+                     double lambda, double r, int boundary_samples = 256);
+
+}  // namespace mlsr
