@@ -27,6 +27,7 @@ struct Workspace {
   std::vector<std::int32_t> choice_input, choice_layer;  // N × L × A
   std::vector<std::uint8_t> present;                     // N × L × A
   std::vector<std::uint8_t> cell_any;                    // N: some layer exists here
+  std::int64_t min_parallel_cells = 0;
 
   std::int64_t at(std::int64_t cell, int layer, int a) const {
     return (cell * L + layer) * A + a;
@@ -35,13 +36,15 @@ struct Workspace {
 
 // W(x̂', j, q) = min over q' ∈ Q⁺_εj(q, x̂') of v(x̂', q', j).
 void build_successor_minimum(Workspace& w, const Dfa& dfa, const std::vector<EpsilonSuccessors>& successors) {
-#pragma omp parallel for schedule(static)
+#pragma omp parallel for schedule(static) if (w.N >= w.min_parallel_cells)
   for (std::int64_t cell = 0; cell < w.N; ++cell) {
     for (int j = 0; j < w.L; ++j) {
       const EpsilonSuccessors& succ = successors[static_cast<size_t>(j)];
       for (int a = 0; a < w.A; ++a) {
-        double minimum = 1.0;
-        for (std::int32_t next : succ.at(cell, w.active_states[static_cast<size_t>(a)])) {
+        const auto successors_here = succ.at(cell, w.active_states[static_cast<size_t>(a)]);
+        // An empty Q⁺ would make the minimum vacuous (1); count it as failure.
+        double minimum = successors_here.empty() ? 0.0 : 1.0;
+        for (std::int32_t next : successors_here) {
           double v;
           if (dfa.accepting[static_cast<size_t>(next)]) {
             v = 1.0;
@@ -69,7 +72,7 @@ double sweep(Workspace& w, const Abstraction& abs, const Eigen::MatrixXd& delta,
              bool evaluate) {
   const int LA = w.L * w.A;
   double change = 0.0;
-#pragma omp parallel reduction(max : change)
+#pragma omp parallel reduction(max : change) if (w.N >= w.min_parallel_cells)
   {
     std::vector<double> acc(static_cast<size_t>(LA));
     std::vector<double> best(static_cast<size_t>(LA));
@@ -153,6 +156,7 @@ RobustDpResult robust_dynamic_program(const Abstraction& abs, const Dfa& dfa,
   w.Q = dfa.num_states;
   w.N = abs.num_cells();
   w.M = abs.num_inputs();
+  w.min_parallel_cells = settings.min_parallel_cells;
   ensure(static_cast<int>(successors.size()) == w.L, "one Q⁺ table per layer");
   ensure(delta.rows() == w.L && delta.cols() == w.L, "δ is L × L");
   w.active_index.assign(static_cast<size_t>(w.Q), -1);

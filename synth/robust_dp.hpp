@@ -36,6 +36,8 @@ struct RobustDpSettings {
   double tolerance = 1e-6;
   std::int64_t max_iterations = 10000;
   bool progress = false;  // report on stderr when a phase runs longer than ~2 s
+  // Below this many cells a sweep is cheaper than waking the thread team.
+  std::int64_t min_parallel_cells = 512;
 };
 
 struct RobustDpResult {
