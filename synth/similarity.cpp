@@ -266,6 +266,14 @@ std::vector<Candidate> grid_search(const NormalisedPair& pair, int lambda_grid, 
 
 // ----- free D (layer 1's self-pair) ----------------------------------------
 
+// D only steers the search (every δ is then certified with D fixed), so its
+// SDPs need less accuracy.
+SdpOptions free_d_options() {
+  SdpOptions options;
+  options.tolerance = 1e-7;
+  return options;
+}
+
 struct FreeDSolution {
   bool has_point = false;
   double objective = std::numeric_limits<double>::infinity();
@@ -358,11 +366,11 @@ FreeDSolution solve_free_d(const SimilarityInput& system, double epsilon, double
     problem.blocks.push_back(std::move(block));
   }
 
-  const SdpSolution solution = solve_sdp(problem);
+  const SdpSolution solution = solve_sdp(problem, free_d_options());
   FreeDSolution result;
-  if (solution.status == SdpStatus::infeasible || solution.status == SdpStatus::failed ||
-      solution.status == SdpStatus::unbounded)
-    return result;
+  // Only converged points: an inaccurate one can claim a spuriously small t
+  // and would win the λ search.
+  if (solution.status != SdpStatus::solved) return result;
   result.P_normalised = Eigen::MatrixXd(n, n);
   for (int k = 0; k < num_p; ++k) {
     result.P_normalised(p_entries[k].first, p_entries[k].second) = solution.y(k);
@@ -414,6 +422,22 @@ void validate_weighting_matrix(const SimilarityInput& system, const Eigen::Matri
     throw Error("similarity: D violates C'C <= D (condition 1 of the relation): the largest "
                 "eigenvalue of (C'C, D) is " + format_double(ratio) +
                 ", expected <= 1; scale D up by at least that factor");
+}
+
+// D = P⁻¹, symmetrised, scaled up if the solver's point misses C'C ⪯ D by
+// rounding. Empty when P is not positive definite.
+Eigen::MatrixXd weighting_matrix_from(const Eigen::MatrixXd& P, const Eigen::MatrixXd& C) {
+  const Eigen::LLT<Eigen::MatrixXd> cholesky(P);
+  if (cholesky.info() != Eigen::Success) return {};
+  Eigen::MatrixXd D = cholesky.solve(Eigen::MatrixXd::Identity(P.rows(), P.cols()));
+  D = 0.5 * (D + D.transpose()).eval();
+  if (Eigen::LLT<Eigen::MatrixXd>(D).info() != Eigen::Success) return {};
+  for (int attempt = 0; attempt < 8; ++attempt) {
+    const double ratio = output_condition_ratio(C, D);
+    if (ratio <= 1.0) return D;
+    D *= ratio * (1.0 + 1e-12);
+  }
+  return {};
 }
 
 }  // namespace
@@ -519,27 +543,30 @@ Eigen::MatrixXd compute_weighting_matrix(const SimilarityInput& system, double e
 
   const int grid = system.lambda_grid;
   const double step = 1.0 / (grid + 1);
-  FreeDSolution best;
+  std::vector<FreeDSolution> candidates;
   int best_index = -1;
+  double best_objective = std::numeric_limits<double>::infinity();
   for (int k = 1; k <= grid; ++k) {
     FreeDSolution s = solve_free_d(system, epsilon, step * k, beta, kappa);
-    if (s.has_point && s.objective < best.objective) {
-      best = std::move(s);
+    if (!s.has_point) continue;
+    if (s.objective < best_objective) {
+      best_objective = s.objective;
       best_index = k;
     }
+    candidates.push_back(std::move(s));
   }
   if (best_index < 0)
     throw Error("similarity: no weighting matrix D makes layer 1 (epsilon = " +
                 format_double(epsilon) +
                 ") invariant: the self-pair LMIs are infeasible for every lambda; use a larger "
                 "epsilon, finer cells or give D");
-  {  // golden section between the grid neighbours (a local refinement: λ P̂ is bilinear)
+  {  // golden section between the grid neighbours (a local refinement: λ P is bilinear)
     double low = step * (best_index - 1), high = step * (best_index + 1);
     const double golden = 0.5 * (std::sqrt(5.0) - 1.0);
     auto evaluate = [&](double lambda) {
       FreeDSolution s = solve_free_d(system, epsilon, lambda, beta, kappa);
       const double value = s.has_point ? s.objective : std::numeric_limits<double>::infinity();
-      if (s.has_point && s.objective < best.objective) best = std::move(s);
+      if (s.has_point) candidates.push_back(std::move(s));
       return value;
     };
     double x1 = high - golden * (high - low), x2 = low + golden * (high - low);
@@ -556,21 +583,28 @@ Eigen::MatrixXd compute_weighting_matrix(const SimilarityInput& system, double e
       }
     }
   }
-  // D = P⁻¹, symmetrised.
-  const Eigen::MatrixXd& P = best.P_normalised;
-  Eigen::MatrixXd D = P.llt().solve(Eigen::MatrixXd::Identity(P.rows(), P.cols()));
-  D = 0.5 * (D + D.transpose()).eval();
-  // Enforce C'C ⪯ D exactly: scale up if the solver's point misses it by rounding.
-  for (int attempt = 0; attempt < 8; ++attempt) {
-    const double ratio = output_condition_ratio(system.C, D);
-    if (ratio <= 1.0) break;
-    D *= ratio * (1.0 + 1e-12);
+  // The solver's t is a claim; certify the best few D's with the fixed-D pair
+  // (the path every reported δ takes) and keep the one with the smallest r.
+  std::stable_sort(candidates.begin(), candidates.end(),
+                   [](const FreeDSolution& a, const FreeDSolution& b) { return a.objective < b.objective; });
+  Eigen::MatrixXd best_D;
+  double best_r = std::numeric_limits<double>::infinity();
+  for (std::size_t c = 0; c < candidates.size() && c < static_cast<std::size_t>(grid_candidates_checked); ++c) {
+    Eigen::MatrixXd D = weighting_matrix_from(candidates[c].P_normalised, system.C);
+    if (D.size() == 0) continue;
+    const PairSimilarity self = quantify_pair(system, D, epsilon, epsilon, LambdaSearch::joint);
+    if (self.feasible && self.r < best_r) {
+      best_r = self.r;
+      best_D = std::move(D);
+    }
   }
-  if (Eigen::LLT<Eigen::MatrixXd>(D).info() != Eigen::Success || output_condition_ratio(system.C, D) > 1.0)
-    throw Error("similarity: the computed D is not positive definite or violates C'C <= D",
-                ErrorKind::internal);
-  return D;
+  if (best_D.size() == 0)
+    throw Error("similarity: no weighting matrix D found for layer 1 (epsilon = " +
+                format_double(epsilon) + "): no candidate D passed the re-check of the self-pair; "
+                "use a larger epsilon, finer cells or give D");
+  return best_D;
 }
+
 
 LayerSimilarity quantify_layers(const SimilarityInput& input) {
   validate_similarity_input(input);

@@ -36,7 +36,9 @@ struct SimilarityInput {
 
 struct LayerSimilarity {
   Eigen::MatrixXd D;
-  Eigen::MatrixXd delta, r, lambda;           // L×L, row = from-layer i, column = to-layer j
+  // L×L, row = from-layer i, column = to-layer j. Infeasible pairs: δ = 1,
+  // r = +∞, λ = 0, F = 0.
+  Eigen::MatrixXd delta, r, lambda;
   std::vector<std::vector<Eigen::MatrixXd>> F;  // F[i][j]: p×n
   std::vector<std::string> warnings;          // e.g. infeasible pairs
 };

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <random>
 
 #include "common/error.hpp"
@@ -197,6 +198,285 @@ TEST(Similarity, DeltaFromRIsTheTotalVariationDistance) {
     EXPECT_GE(static_cast<long double>(delta_from_r(r)), expected - 1e-19L) << r;
   }
   EXPECT_LE(delta_from_r(40.0), 1.0);
+}
+
+
+// ----- multi-dimensional, random stable systems -----------------------------
+
+struct RandomSystem {
+  SimilarityInput input;
+};
+
+// Seeded: A with spectral radius `radius`, Bw square and invertible, C with
+// q ≤ n rows, widths in [0.05, 0.2].
+SimilarityInput random_system(int n, std::uint64_t seed, double radius = 0.8) {
+  std::mt19937_64 generator(seed);
+  std::normal_distribution<double> normal;
+  std::uniform_real_distribution<double> uniform(0.05, 0.2);
+  auto random_matrix = [&](int rows, int cols) {
+    Eigen::MatrixXd m(rows, cols);
+    for (int i = 0; i < rows; ++i)
+      for (int j = 0; j < cols; ++j) m(i, j) = normal(generator);
+    return m;
+  };
+  SimilarityInput input;
+  Eigen::MatrixXd A = random_matrix(n, n);
+  const double spectral_radius = A.eigenvalues().cwiseAbs().maxCoeff();
+  input.A = A * (radius / spectral_radius);
+  input.Bw = 0.5 * random_matrix(n, n) + Eigen::MatrixXd::Identity(n, n);
+  const int q = 1 + static_cast<int>(seed % static_cast<std::uint64_t>(n));
+  input.C = random_matrix(q, n) / std::sqrt(static_cast<double>(n));
+  input.cell_widths.resize(n);
+  for (int d = 0; d < n; ++d) input.cell_widths(d) = uniform(generator);
+  return input;
+}
+
+// The paper's LMIs at (F, λ, r), written out here independently of
+// check_pair: the smallest eigenvalue over the input block and all vertices.
+double smallest_lmi_eigenvalue(const SimilarityInput& s, const Eigen::MatrixXd& D, double eps_i,
+                               double eps_j, const Eigen::MatrixXd& F, double lambda, double r) {
+  const int n = static_cast<int>(s.A.rows()), p = static_cast<int>(s.Bw.cols());
+  const double alpha = eps_j / eps_i;
+  Eigen::MatrixXd input(n + p, n + p);
+  input << D / (eps_i * eps_i), F.transpose(), F, r * r * Eigen::MatrixXd::Identity(p, p);
+  double smallest = Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(input).eigenvalues()(0) /
+                    input.norm();
+  for (int mask = 0; mask < (1 << n); ++mask) {
+    Eigen::VectorXd beta(n);
+    for (int d = 0; d < n; ++d) beta(d) = ((mask >> d) & 1 ? 0.5 : -0.5) * s.cell_widths(d);
+    Eigen::MatrixXd block = Eigen::MatrixXd::Zero(2 * n + 1, 2 * n + 1);
+    const Eigen::MatrixXd DM = D * (s.A + s.Bw * F);
+    block.block(0, 0, n, n) = lambda * D;
+    block(n, n) = (alpha * alpha - lambda) * eps_i * eps_i;
+    block.block(n + 1, 0, n, n) = DM;
+    block.block(0, n + 1, n, n) = DM.transpose();
+    block.block(n + 1, n, n, 1) = D * beta;
+    block.block(n, n + 1, 1, n) = (D * beta).transpose();
+    block.block(n + 1, n + 1, n, n) = D;
+    smallest = std::min(smallest, Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(block)
+                                          .eigenvalues()(0) / block.norm());
+  }
+  return smallest;
+}
+
+// Worst ratios of the two implications over many boundary points (own seed).
+std::pair<double, double> worst_implication_ratios(const SimilarityInput& s, const Eigen::MatrixXd& D,
+                                                   double eps_i, double eps_j,
+                                                   const Eigen::MatrixXd& F, double r) {
+  const int n = static_cast<int>(s.A.rows());
+  std::mt19937_64 generator(99);
+  std::normal_distribution<double> normal;
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(D);
+  const Eigen::MatrixXd inverse_sqrt = eigen.operatorInverseSqrt();
+  double input_ratio = 0.0, contraction_ratio = 0.0;
+  for (int sample = 0; sample < 2000; ++sample) {
+    Eigen::VectorXd u(n);
+    for (int d = 0; d < n; ++d) u(d) = normal(generator);
+    const Eigen::VectorXd x = eps_i * inverse_sqrt * u.normalized();  // xᵀDx = ε_i²
+    input_ratio = std::max(input_ratio, (F * x).norm() / r);
+    for (int mask = 0; mask < (1 << n); ++mask) {
+      Eigen::VectorXd beta(n);
+      for (int d = 0; d < n; ++d) beta(d) = ((mask >> d) & 1 ? 0.5 : -0.5) * s.cell_widths(d);
+      const Eigen::VectorXd next = (s.A + s.Bw * F) * x - beta;
+      contraction_ratio = std::max(contraction_ratio, std::sqrt(next.dot(D * next)) / (eps_j));
+    }
+  }
+  return {input_ratio, contraction_ratio};
+}
+
+// Quantifies a random system and re-checks every pair independently.
+// (tests/slow/test_similarity_random.cpp runs more seeds at the full λ grid.)
+void expect_certified(SimilarityInput input, bool compare_with_grid) {
+  const int n = static_cast<int>(input.A.rows());
+  const LayerSimilarity result = quantify_layers(input);
+  // One D, symmetric positive definite, with C'C ⪯ D.
+  ASSERT_EQ(result.D.rows(), n);
+  EXPECT_LT((result.D - result.D.transpose()).norm(), 1e-12 * result.D.norm());
+  const Eigen::MatrixXd gap = result.D - input.C.transpose() * input.C;
+  EXPECT_GE(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(gap).eigenvalues()(0),
+            -1e-12 * result.D.norm());
+  const int L = static_cast<int>(input.epsilon.size());
+  int feasible = 0;
+  for (int i = 0; i < L; ++i)
+    for (int j = 0; j < L; ++j) {
+      if (result.delta(i, j) >= 1.0) continue;
+      ++feasible;
+      const double eps_i = input.epsilon[i], eps_j = input.epsilon[j];
+      const Eigen::MatrixXd& F = result.F[i][j];
+      const double r = result.r(i, j), lambda = result.lambda(i, j);
+      EXPECT_GT(lambda, 0.0);
+      EXPECT_LT(lambda, eps_j * eps_j / (eps_i * eps_i));
+      EXPECT_GE(smallest_lmi_eigenvalue(input, result.D, eps_i, eps_j, F, lambda, r), -1e-13)
+          << i << "," << j;
+      const auto [input_ratio, contraction_ratio] =
+          worst_implication_ratios(input, result.D, eps_i, eps_j, F, r);
+      EXPECT_LE(input_ratio, 1.0 + 1e-9) << i << "," << j;
+      EXPECT_LE(contraction_ratio, 1.0 + 1e-9) << i << "," << j;
+      EXPECT_EQ(result.delta(i, j), delta_from_r(r));
+      // The joint λ is at least as good as the 100-point grid (+ refinement).
+      if (compare_with_grid) {
+        SimilarityInput full = input;
+        full.lambda_grid = 100;
+        const PairSimilarity grid = quantify_pair(full, result.D, eps_i, eps_j, LambdaSearch::grid);
+        ASSERT_TRUE(grid.feasible) << grid.failure;
+        EXPECT_LE(r, grid.r * (1.0 + 1e-4) + 1e-5) << i << "," << j;  // margins: δ within 4e-6
+      }
+    }
+  EXPECT_GE(feasible, 1);  // at least layer 1's self-pair, which chose D
+  EXPECT_LT(result.delta(0, 0), 1.0);
+  // Coarser target layers are easier: δ non-increasing along each row to the left.
+  for (int i = 0; i < L; ++i)
+    for (int j = 1; j < L; ++j) EXPECT_LE(result.delta(i, j - 1), result.delta(i, j) + 1e-6);
+}
+
+TEST(Similarity, RandomStableSystemsAreCertified) {
+  for (int n = 2; n <= 4; ++n) {
+    SCOPED_TRACE("n = " + std::to_string(n));
+    SimilarityInput input = random_system(n, 1000 * static_cast<std::uint64_t>(n) + 1);
+    input.epsilon = {1.0, 0.6, 0.35};
+    input.lambda_grid = 10;  // for D only: pairs optimise λ jointly; keeps this test fast
+    expect_certified(input, n == 2);
+  }
+}
+
+TEST(Similarity, DeltaDecreasesWhenEpsilonGrows) {
+  // A contractive in the Euclidean norm and D = I fixed (C'C ⪯ I): then
+  // F/k certifies kε whenever F certifies ε, so r (hence δ) cannot grow with ε.
+  for (int n = 2; n <= 3; ++n) {
+    SimilarityInput input = random_system(n, 77 + static_cast<std::uint64_t>(n), 0.5);
+    input.A *= 0.97 / input.A.operatorNorm();  // ‖A‖ = 0.97: r > 0 over the range
+    input.C /= std::max(1.0, input.C.operatorNorm());
+    input.D = Eigen::MatrixXd::Identity(n, n);
+    const std::vector<SweepPoint> sweep = sweep_self_pair(input, sweep_epsilons(0.3, 1.5, 12));
+    ASSERT_EQ(sweep.size(), 12u);
+    int positive = 0;
+    for (std::size_t k = 0; k < sweep.size(); ++k) {
+      ASSERT_TRUE(sweep[k].feasible) << sweep[k].epsilon;
+      EXPECT_EQ(sweep[k].D, *input.D);
+      if (sweep[k].delta > 1e-3) ++positive;
+      if (k > 0) {
+        EXPECT_LE(sweep[k].delta, sweep[k - 1].delta + 1e-6) << sweep[k].epsilon;
+      }
+    }
+    EXPECT_GE(positive, 2);  // the sweep covers the interesting range
+  }
+}
+
+TEST(Similarity, CarparkSweepMatchesTheClosedForm) {
+  SimilarityInput input = carpark();
+  const std::vector<SweepPoint> sweep = sweep_self_pair(input, sweep_epsilons(0.1, 1.0, 10));
+  for (const SweepPoint& point : sweep) {
+    ASSERT_TRUE(point.feasible);
+    const double truth = exact_r(0.9, 1.0, 1.0, point.epsilon, 1.0, 0.1);
+    EXPECT_GE(point.r, truth);
+    EXPECT_NEAR(point.r, truth, 1e-4) << point.epsilon;
+  }
+}
+
+TEST(Similarity, SweepWithComputedD) {
+  SimilarityInput input = random_system(2, 5);
+  const std::vector<SweepPoint> sweep = sweep_self_pair(input, sweep_epsilons(0.5, 1.5, 3));
+  for (const SweepPoint& point : sweep) {
+    ASSERT_TRUE(point.feasible);
+    EXPECT_LE(output_condition_ratio(input.C, point.D), 1.0);
+    EXPECT_TRUE(check_pair(input, point.D, point.epsilon, point.epsilon,
+                           quantify_pair(input, point.D, point.epsilon, point.epsilon).F,
+                           point.lambda, point.r)
+                    .passed);
+  }
+}
+
+// ----- inverse query ---------------------------------------------------------
+
+TEST(Similarity, InverseQueryFindsTheCarparkSecondLayer) {
+  // Closed form: δ_12(α) = erf(r/(2√2)) with r = (1 − α)·ε_1 for ε_1 = 0.5
+  // (|a| − α + g/(2ε) = 0.9 − α + 0.1); invert for the target by bisection.
+  const double target = 0.12;
+  double low = 0.0, high = 1.0;
+  for (int k = 0; k < 200; ++k) {
+    const double alpha = 0.5 * (low + high);
+    (delta_from_r((1.0 - alpha) * 0.5) > target ? low : high) = alpha;
+  }
+  const double expected = high * 0.5;
+  const InverseQueryResult result =
+      smallest_epsilon_for_delta(carpark(), scalar(1.0), 0.5, target, 1e-5);
+  EXPECT_NEAR(result.epsilon_to, expected, 1e-4);
+  EXPECT_GE(result.epsilon_to, expected - 1e-6);  // on the feasible side
+  EXPECT_TRUE(result.pair.feasible);
+  EXPECT_LE(result.pair.delta, target);
+  EXPECT_NEAR(result.epsilon_to, 0.1984, 2e-3);  // the paper's choice
+  EXPECT_THROW(smallest_epsilon_for_delta(carpark(), scalar(1.0), 0.5, 0.0), Error);
+  EXPECT_THROW(smallest_epsilon_for_delta(carpark(), scalar(1.0), 0.5, 1.5), Error);
+}
+
+// ----- bad input -------------------------------------------------------------
+
+std::string message_of(const std::function<void()>& action) {
+  try {
+    action();
+  } catch (const Error& error) {
+    EXPECT_EQ(error.kind(), ErrorKind::bad_input);
+    return error.what();
+  }
+  ADD_FAILURE() << "no mlsr::Error thrown";
+  return "";
+}
+
+TEST(Similarity, RejectsADViolatingTheOutputCondition) {
+  SimilarityInput input = carpark();
+  input.D = scalar(0.9);  // C'C = 1 > 0.9
+  const std::string message = message_of([&] { quantify_layers(input); });
+  EXPECT_NE(message.find("C'C <= D"), std::string::npos) << message;
+  EXPECT_NE(message.find("1.11"), std::string::npos) << message;  // the factor 1/0.9
+  input.D = scalar(1.0);
+  EXPECT_NO_THROW(quantify_layers(input));  // D = C'C exactly is allowed
+}
+
+TEST(Similarity, RejectsEpsilonNotDecreasing) {
+  const std::string message = message_of([&] { quantify_layers(carpark({0.2, 0.5})); });
+  EXPECT_NE(message.find("strictly decreasing"), std::string::npos) << message;
+  EXPECT_NE(message.find("layer 2"), std::string::npos) << message;
+  EXPECT_NE(message_of([&] { quantify_layers(carpark({0.5, 0.5})); }).find("strictly decreasing"),
+            std::string::npos);
+  EXPECT_NE(message_of([&] { quantify_layers(carpark({-0.5})); }).find("> 0"), std::string::npos);
+  EXPECT_NE(message_of([&] { quantify_layers(carpark({})); }).find("no layers"), std::string::npos);
+}
+
+TEST(Similarity, RejectsMalformedMatrices) {
+  SimilarityInput input = carpark();
+  input.cell_widths = Eigen::VectorXd::Constant(2, 0.1);
+  EXPECT_NE(message_of([&] { quantify_layers(input); }).find("cell widths"), std::string::npos);
+  input = carpark();
+  input.D = (Eigen::Matrix2d() << 1, 0, 0, 1).finished();
+  EXPECT_NE(message_of([&] { quantify_layers(input); }).find("D is 2x2"), std::string::npos);
+  input = carpark();
+  input.D = scalar(-1.0);
+  EXPECT_NE(message_of([&] { quantify_layers(input); }).find("positive definite"), std::string::npos);
+  input = carpark();
+  input.lambda_grid = 0;
+  EXPECT_NE(message_of([&] { quantify_layers(input); }).find("lambda_grid"), std::string::npos);
+}
+
+TEST(Similarity, UnstableSystemWithTinyEpsilonIsInfeasible) {
+  // |a| = 2, ε = 0.01 and cells of 0.1: the deviation alone (0.05) exceeds ε.
+  SimilarityInput input = carpark({0.01});
+  input.A = scalar(2.0);
+  const LayerSimilarity given_d = quantify_layers(input);  // D = 1 given
+  EXPECT_EQ(given_d.delta(0, 0), 1.0);
+  ASSERT_EQ(given_d.warnings.size(), 1u);
+  EXPECT_NE(given_d.warnings[0].find("infeasible"), std::string::npos) << given_d.warnings[0];
+  EXPECT_NE(given_d.warnings[0].find("pair (1, 1)"), std::string::npos) << given_d.warnings[0];
+  input.D.reset();  // D computed: no D exists at all
+  EXPECT_NE(message_of([&] { quantify_layers(input); }).find("no weighting matrix"), std::string::npos);
+
+  // 2-D unstable: one feasible coarse layer, an infeasible fine one.
+  SimilarityInput planar = random_system(2, 3, 1.6);
+  planar.cell_widths = Eigen::VectorXd::Constant(2, 0.4);
+  planar.epsilon = {5.0, 0.02};
+  const LayerSimilarity result = quantify_layers(planar);
+  EXPECT_EQ(result.delta(1, 1), 1.0);
+  EXPECT_EQ(result.delta(0, 1), 1.0);
+  EXPECT_FALSE(result.warnings.empty());
 }
 
 }  // namespace
