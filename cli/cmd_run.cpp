@@ -1,16 +1,200 @@
-// `mlsr run`: not built yet; says so and exits 1.
+// `mlsr run PROBLEM [PROBLEM2 …] -o DIR [--samples N] [--every K] [--horizon H] [--seed S]
+//   [--threads N] [--no-verify] [--no-sweep] [--sweep-points N] [--no-svg] [--json]`:
+// for each problem: synthesis (DIR/<name>.policy.h5) and verification (DIR/<name>.verify.h5);
+// then the ε–δ sweep of the first problem's model (DIR/sweep.csv), every figure of
+// plots/plot_set.hpp over all the policies, and DIR/report.md (plots/run_report.hpp).
+// Several problems on one grid (e.g. the car park's variants) share the bounds chart.
+// Exit code 2 when a verification found a violated bound or exit rate.
+#include <omp.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <iostream>
+#include <memory>
+
+#include <nlohmann/json.hpp>
 
 #include "cli/commands.hpp"
+#include "cli/json_util.hpp"
+#include "common/error.hpp"
+#include "common/policy_table.hpp"
+#include "plots/plot_set.hpp"
+#include "plots/run_report.hpp"
+#include "plots/sweep_data.hpp"
+#include "plots/verification_data.hpp"
+#include "synth/similarity_query.hpp"
+#include "synth/synthesis.hpp"
+#include "verify/verifier.hpp"
+#include "verify/verify_file.hpp"
 
 namespace mlsr::cli {
 
+namespace {
+
+// The sweep range: from a quarter of the smallest layer ε to 1.5 × the largest.
+std::vector<plots::SweepRow> layer_sweep(const PolicyTable& t, bool fixed_d, int points) {
+  SimilarityInput in;
+  in.A = t.A;
+  in.Bw = t.Bw;
+  in.C = t.C;
+  in.cell_widths = t.widths;
+  if (fixed_d) in.D = t.D;
+  const double lo = t.epsilon.minCoeff() / 4, hi = t.epsilon.maxCoeff() * 1.5;
+  return plots::sweep_rows(sweep_self_pair(in, sweep_epsilons(lo, hi, points)));
+}
+
+}  // namespace
+
 void add_run_command(CLI::App& app, int& exit_code) {
-  auto* sub = app.add_subcommand("run", "(not built yet)");
-  sub->allow_extras();
-  sub->callback([&exit_code] {
-    std::cerr << "mlsr: 'run' is not built yet\n";
-    exit_code = 1;
+  struct Options {
+    std::vector<std::string> problems;
+    std::string output;
+    std::int64_t samples = 0, horizon = 0, seed = -1;
+    int every = 1, threads = 0, sweep_points = 15;
+    bool no_verify = false, no_sweep = false, no_svg = false, json = false;
+  };
+  auto o = std::make_shared<Options>();
+  auto* sub = app.add_subcommand("run", "Synthesis, verification, figures and a report, into one directory");
+  sub->add_option("PROBLEM", o->problems, "problem files (TOML); the first is the main one")->required();
+  sub->add_option("-o,--output", o->output, "output directory")->required();
+  sub->add_option("--samples", o->samples, "verification runs per initial state (default: the problem's)")
+      ->check(CLI::PositiveNumber);
+  sub->add_option("--horizon", o->horizon, "verification horizon (default: the problem's)")->check(CLI::PositiveNumber);
+  sub->add_option("--seed", o->seed, "verification seed (default: the problem's)")->check(CLI::NonNegativeNumber);
+  sub->add_option("--every", o->every, "verify every K-th cell centre (default 1)")->check(CLI::PositiveNumber);
+  sub->add_option("--threads", o->threads, "OpenMP threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  sub->add_option("--sweep-points", o->sweep_points, "points of the ε–δ sweep (default 15)")->check(CLI::Range(2, 200));
+  sub->add_flag("--no-verify", o->no_verify, "skip the verification");
+  sub->add_flag("--no-sweep", o->no_sweep, "skip the ε–δ sweep and its figure");
+  sub->add_flag("--no-svg", o->no_svg, "PNG figures only");
+  sub->add_flag("--json", o->json, "print one JSON object on stdout");
+  sub->callback([o, &exit_code] {
+    namespace fs = std::filesystem;
+    if (o->threads > 0) omp_set_num_threads(o->threads);
+    if (!plots::gnuplot_available())
+      throw Error("mlsr run: gnuplot not found (install gnuplot-nox, or set MLSR_GNUPLOT); nothing was run",
+                  ErrorKind::internal);
+    std::error_code ec;
+    fs::create_directories(o->output, ec);
+    if (!fs::is_directory(o->output)) throw Error("mlsr run: cannot create the output directory " + o->output);
+
+    const size_t P = o->problems.size();
+    std::vector<Problem> problems;
+    for (const auto& path : o->problems) problems.push_back(load_problem(path));
+    for (size_t a = 0; a < P; ++a)
+      for (size_t b = a + 1; b < P; ++b)
+        if (problems[a].name == problems[b].name)
+          throw Error("mlsr run: two problems are named '" + problems[a].name + "' (" + o->problems[a] + ", " +
+                      o->problems[b] + "); their files would collide");
+
+    std::vector<PolicyTable> tables(P);
+    std::vector<std::unique_ptr<plots::VerificationData>> measured(P);
+    std::vector<plots::RunRecord> records(P);
+    nlohmann::json j;
+    j["output"] = o->output;
+    j["problems"] = nlohmann::json::array();
+    bool all_pass = true;
+    for (size_t k = 0; k < P; ++k) {
+      const Problem& problem = problems[k];
+      std::fprintf(stderr, "mlsr run: [%zu/%zu] %s: synthesis\n", k + 1, P, problem.name.c_str());
+      SynthesisOptions so;
+      so.progress = true;
+      const Synthesis s = synthesize(problem, so);
+      for (const auto& w : s.warnings) std::cerr << "mlsr: warning: " << w << "\n";
+      tables[k] = make_policy_table(s);
+      const PolicyTable& t = tables[k];
+      plots::RunRecord& r = records[k];
+      r.problem_path = o->problems[k];
+      r.table = &t;
+      r.delta_overridden = s.delta_overridden;
+      r.warnings = s.warnings;
+      r.synthesis_seconds = s.seconds.total;
+      r.policy_file = problem.name + ".policy.h5";
+      write_policy_file((fs::path(o->output) / r.policy_file).string(), t);
+      nlohmann::json pj;
+      pj["name"] = problem.name;
+      pj["problem"] = o->problems[k];
+      pj["policy"] = r.policy_file;
+      pj["synthesis_seconds"] = s.seconds.total;
+      pj["converged"] = s.dp.converged;
+      pj["delta"] = to_json(s.delta);
+      double best = 0;
+      for (double v : t.initial_lower_bound) best = std::max(best, v);
+      pj["max_initial_lower_bound"] = best;
+      if (t.initial_state) {
+        const InitialDecision d = initial_decision(t, *t.initial_state);
+        pj["initial_state"] = to_json(*t.initial_state);
+        pj["bound_at_initial_state"] = d.lower_bound;
+        if (t.threshold) {
+          pj["threshold"] = *t.threshold;
+          pj["threshold_met"] = d.lower_bound >= *t.threshold;
+        }
+      }
+      if (!o->no_verify) {
+        std::fprintf(stderr, "mlsr run: [%zu/%zu] %s: verification\n", k + 1, P, problem.name.c_str());
+        VerifyOptions vo = default_verify_options(t);
+        if (o->samples > 0) vo.samples = o->samples;
+        if (o->horizon > 0) vo.horizon = o->horizon;
+        if (o->seed >= 0) vo.seed = static_cast<std::uint64_t>(o->seed);
+        vo.every = o->every;
+        vo.threads = o->threads;
+        vo.progress = true;
+        const VerifyResult vr = verify_policy(t, vo);
+        r.verify_file = problem.name + ".verify.h5";
+        write_verify_file((fs::path(o->output) / r.verify_file).string(), t, vr);
+        measured[k] = std::make_unique<plots::VerificationData>(plots::verification_data(t, vr));
+        r.verification = measured[k].get();
+        all_pass = all_pass && vr.pass;
+        pj["verify"] = r.verify_file;
+        pj["verification_pass"] = vr.pass;
+        pj["verification_seconds"] = vr.seconds;
+      }
+      j["problems"].push_back(pj);
+    }
+
+    std::vector<std::string> notes;
+    std::vector<plots::SweepRow> sweep;
+    plots::PlotInputs in;
+    for (const auto& t : tables) in.policies.push_back(&t);
+    for (const auto& m : measured)
+      if (m) in.verifications.push_back(m.get());
+    if (!o->no_sweep) {
+      std::fprintf(stderr, "mlsr run: ε–δ sweep (%d points)\n", o->sweep_points);
+      sweep = layer_sweep(tables.front(), problems.front().D.has_value(), o->sweep_points);
+      plots::write_sweep_csv((fs::path(o->output) / "sweep.csv").string(), sweep);
+      in.sweep = &sweep;
+      notes.push_back(std::string("ε–δ sweep (sweep.csv) of ") + problems.front().name + "'s model, " +
+                      (problems.front().D ? "with the problem's fixed D" : "with D computed per ε") + ".");
+    }
+    std::vector<std::string> skipped;
+    const auto figures = plots::make_figures(in, &skipped);
+    plots::RenderOptions ro;
+    ro.svg = !o->no_svg;
+    std::fprintf(stderr, "mlsr run: drawing %zu figures\n", figures.size());
+    const auto drawn = plots::draw_figures(figures, o->output, ro);
+    for (const auto& s : skipped) notes.push_back("not drawn: " + s);
+
+    const std::string report = (fs::path(o->output) / "report.md").string();
+    {
+      std::ofstream f(report, std::ios::binary);
+      if (!f) throw Error("cannot write " + report);
+      f << plots::run_report(records, drawn, notes);
+      if (!f) throw Error("cannot write " + report);
+    }
+    j["report"] = "report.md";
+    j["verification_pass"] = o->no_verify ? nlohmann::json(nullptr) : nlohmann::json(all_pass);
+    j["figures"] = nlohmann::json::array();
+    for (const auto& f : drawn) j["figures"].push_back(f.png);
+    if (o->json) {
+      std::cout << j.dump(2) << "\n";
+    } else {
+      for (const auto& r : records)
+        std::printf("%s: verification %s\n", r.table->problem_name.c_str(), plots::verification_verdict(r).c_str());
+      std::printf("wrote %s (%zu figures)\n", report.c_str(), drawn.size());
+    }
+    exit_code = all_pass ? 0 : 2;
+    if (!all_pass) std::cerr << "mlsr run: a verified guarantee was violated (see " << report << ")\n";
   });
 }
 
