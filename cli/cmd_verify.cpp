@@ -1,16 +1,127 @@
-// `mlsr verify`: not built yet; says so and exits 1.
+// `mlsr verify POLICY.h5 [-o VERIFY.h5] [--samples N] [--seed S] [--threads N]
+//   [--horizon H] [--every K] [--json]`: Monte-Carlo check of the policy's guarantees
+// (SPEC §8, §11). Defaults come from the policy's verify settings. Exit code 2 when a
+// bound or an exit rate is violated. Logs on stderr; with --json one object on stdout.
+#include <cstdio>
 #include <iostream>
+#include <memory>
+
+#include <nlohmann/json.hpp>
 
 #include "cli/commands.hpp"
+#include "cli/json_util.hpp"
+#include "common/policy_table.hpp"
+#include "verify/verifier.hpp"
+#include "verify/verify_file.hpp"
 
 namespace mlsr::cli {
 
 void add_verify_command(CLI::App& app, int& exit_code) {
-  auto* sub = app.add_subcommand("verify", "(not built yet)");
-  sub->allow_extras();
-  sub->callback([&exit_code] {
-    std::cerr << "mlsr: 'verify' is not built yet\n";
-    exit_code = 1;
+  struct Options {
+    std::string policy, output;
+    std::int64_t samples = 0, horizon = 0, seed = -1;
+    int threads = 0, every = 1;
+    bool json = false;
+  };
+  auto o = std::make_shared<Options>();
+  auto* sub = app.add_subcommand("verify", "Monte-Carlo check of a policy's guarantees on the real system");
+  sub->add_option("POLICY", o->policy, "policy file (HDF5, from `mlsr synth`)")->required();
+  sub->add_option("-o,--output", o->output, "write the measurements to this file (HDF5)");
+  sub->add_option("--samples", o->samples, "trajectories per initial state (default: the policy's)")->check(CLI::PositiveNumber);
+  sub->add_option("--seed", o->seed, "random seed (default: the policy's)")->check(CLI::NonNegativeNumber);
+  sub->add_option("--threads", o->threads, "OpenMP threads (default: all cores)")->check(CLI::NonNegativeNumber);
+  sub->add_option("--horizon", o->horizon, "maximal steps per trajectory (default: the policy's)")->check(CLI::PositiveNumber);
+  sub->add_option("--every", o->every, "check every K-th cell centre (default 1)")->check(CLI::PositiveNumber);
+  sub->add_flag("--json", o->json, "print one JSON object on stdout");
+  sub->callback([o, &exit_code] {
+    const PolicyTable table = read_policy_file(o->policy);
+    VerifyOptions options = default_verify_options(table);
+    if (o->samples > 0) options.samples = o->samples;
+    if (o->seed >= 0) options.seed = static_cast<std::uint64_t>(o->seed);
+    if (o->horizon > 0) options.horizon = o->horizon;
+    options.threads = o->threads;
+    options.every = o->every;
+    options.progress = true;
+    const VerifyResult r = verify_policy(table, options);
+    if (!o->output.empty()) write_verify_file(o->output, table, r);
+
+    const int L = table.num_layers();
+    nlohmann::json j;
+    j["pass"] = r.pass;
+    j["states_pass"] = r.states_pass;
+    j["exits_pass"] = r.exits_pass;
+    j["coupling_sound"] = r.coupling_sound;
+    j["samples"] = options.samples;
+    j["seed"] = options.seed;
+    j["horizon"] = options.horizon;
+    j["confidence"] = options.confidence;
+    j["threads"] = r.threads;
+    j["seconds"] = r.seconds;
+    j["total_steps"] = r.exits.total_steps;
+    if (!o->output.empty()) j["output"] = o->output;
+    nlohmann::json x0 = nlohmann::json::array(), bound = x0, empirical = x0, low = x0, high = x0, pass = x0, failed = x0;
+    for (size_t s = 0; s < r.states.size(); ++s) {
+      const InitialStateResult& st = r.states[s];
+      x0.push_back(to_json(st.x0));
+      bound.push_back(st.lower_bound);
+      empirical.push_back(st.empirical);
+      low.push_back(st.interval.low);
+      high.push_back(st.interval.high);
+      pass.push_back(st.pass);
+      if (!st.pass) failed.push_back(s);
+    }
+    j["initial_states"] = x0;
+    j["lower_bound"] = bound;
+    j["empirical"] = empirical;
+    j["ci_low"] = low;
+    j["ci_high"] = high;
+    j["state_pass"] = pass;
+    j["failed_states"] = failed;
+    j["delta"] = to_json(r.delta);
+    j["exit_rate"] = to_json(r.exit_rate);
+    j["exit_ci_low"] = to_json(r.exit_ci_low);
+    j["exit_ci_high"] = to_json(r.exit_ci_high);
+    nlohmann::json steps = nlohmann::json::array(), exits = steps, coupled = steps;
+    for (int a = 0; a < L; ++a) {
+      nlohmann::json rs = nlohmann::json::array(), re = rs, rc = rs;
+      for (int b = 0; b < L; ++b) {
+        const auto k = static_cast<size_t>(a * L + b);
+        rs.push_back(r.exits.steps[k]);
+        re.push_back(r.exits.exits[k]);
+        rc.push_back(r.exits.coupled_exits[k]);
+      }
+      steps.push_back(rs);
+      exits.push_back(re);
+      coupled.push_back(rc);
+    }
+    j["exit_steps"] = steps;
+    j["exit_counts"] = exits;
+    j["coupled_exits"] = coupled;
+
+    if (o->json) {
+      std::cout << j.dump(2) << "\n";
+    } else {
+      std::printf("%s: %zu initial states, %lld samples each: %s\n", o->policy.c_str(), r.states.size(),
+                  static_cast<long long>(options.samples), r.pass ? "PASS" : "FAIL");
+      for (const auto& st : r.states)
+        if (!st.pass)
+          std::printf("  violated: x0 = %s bound %.6f > ci_high %.6f (empirical %.6f)\n",
+                      to_json(st.x0).dump().c_str(), st.lower_bound, st.interval.high, st.empirical);
+      for (int a = 0; a < L; ++a)
+        for (int b = 0; b < L; ++b) {
+          const auto k = static_cast<size_t>(a * L + b);
+          std::printf("  exits %d→%d: %lld of %lld steps, rate %.6f [%.6f, %.6f], δ %.6f%s%s\n", a + 1, b + 1,
+                      static_cast<long long>(r.exits.exits[k]), static_cast<long long>(r.exits.steps[k]),
+                      r.exit_rate(a, b), r.exit_ci_low(a, b), r.exit_ci_high(a, b), r.delta(a, b),
+                      r.exit_pass[k] ? "" : "  VIOLATED",
+                      r.exits.coupled_exits[k] > 0 ? "  (exits under a holding coupling!)" : "");
+        }
+      if (!o->output.empty()) std::printf("wrote %s\n", o->output.c_str());
+    }
+    if (!r.pass) {
+      std::cerr << "mlsr verify: a guarantee was violated\n";
+      exit_code = 2;
+    }
   });
 }
 

@@ -1,0 +1,71 @@
+// One trajectory of the coupled system M̂‖M under the policy (SPEC §8).
+//
+// The real system x⁺ = A x + B u + a + Bw w with w ~ N(0, I) drawn from the trajectory's
+// own engine, driven by the RefinedController (which draws the coupled ŵ). A run starts
+// with reset(start) and ends when the DFA accepts (success), hits a sink, x̂ leaves X,
+// no layer is available, or after `horizon` steps (undecided: a failure).
+//
+// Exit statistics, per pair (i, j) (row-major L×L): `steps` counts the steps that START
+// inside R_i (‖x − x̂‖_D ≤ ε_i) with switch s_ij, `exits` those of them that END outside
+// R_j (‖x⁺ − x̂⁺‖_D > ε_j), `coupled_exits` those that end outside R_j although the
+// coupling held (ŵ_γ = w) — impossible when F_ij satisfies the LMI, so any count there
+// is a soundness bug in the similarity quantification — and `max_coupled_ratio` the
+// largest ‖x⁺ − x̂⁺‖_D / ε_j over coupled counted steps (≤ 1 when sound). Comparisons
+// allow a relative 1e-12 on the squared distance for floating-point rounding.
+// The hot loop (run) allocates nothing unless a TrajectoryRecord is given.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Dense>
+
+#include "common/policy_table.hpp"
+#include "verify/random_stream.hpp"
+#include "verify/refined_controller.hpp"
+
+namespace mlsr {
+
+enum class TrajectoryOutcome : std::uint8_t { accepted, sink, left_state_space, no_layer, horizon };
+inline constexpr int num_trajectory_outcomes = 5;
+const char* trajectory_outcome_name(TrajectoryOutcome outcome);
+
+struct ExitCounts {
+  int num_layers = 0;
+  std::vector<std::int64_t> steps, exits, coupled_exits;  // L×L, row = from-layer i
+  std::vector<double> max_coupled_ratio;                  // L×L
+  std::int64_t total_steps = 0;                           // every simulated step
+
+  explicit ExitCounts(int layers = 0);
+  void add(const ExitCounts& other);  // order-independent (sums and maxima)
+};
+
+// The paths of one trajectory, state frame: entry t is the state before step t
+// (entry 0 = the start); layer and DFA state are -1 after the run ended there.
+struct TrajectoryRecord {
+  int dim = 0;
+  std::vector<double> x, x_hat;  // length × dim
+  std::vector<std::int32_t> layer, dfa_state;
+  TrajectoryOutcome outcome = TrajectoryOutcome::horizon;
+  std::int64_t length() const { return static_cast<std::int64_t>(layer.size()); }
+};
+
+struct TrajectoryResult {
+  TrajectoryOutcome outcome = TrajectoryOutcome::horizon;
+  std::int64_t steps = 0;
+  bool success() const { return outcome == TrajectoryOutcome::accepted; }
+};
+
+class CoupledSimulator {
+ public:
+  explicit CoupledSimulator(const PolicyTable& table);
+  TrajectoryResult run(const RunStart& start, std::int64_t horizon, RandomEngine& rng, ExitCounts& counts,
+                       TrajectoryRecord* record = nullptr);
+  RefinedController& controller() { return controller_; }
+
+ private:
+  RefinedController controller_;
+  std::vector<double> w_, z_next_, epsilon2_;
+};
+
+}  // namespace mlsr

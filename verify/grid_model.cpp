@@ -1,0 +1,116 @@
+#include "verify/grid_model.hpp"
+
+#include <cmath>
+
+#include "common/error.hpp"
+
+namespace mlsr {
+
+namespace {
+
+std::vector<double> flat(const Eigen::MatrixXd& m) { return {m.data(), m.data() + m.size()}; }
+
+}  // namespace
+
+GridModel::GridModel(const PolicyTable& t)
+    : n(static_cast<int>(t.A.rows())),
+      m(static_cast<int>(t.B.cols())),
+      p(static_cast<int>(t.Bw.cols())),
+      q(static_cast<int>(t.C.rows())),
+      A(flat(t.A)),
+      Bw(flat(t.Bw)),
+      C(flat(t.C)),
+      D(flat(t.D)),
+      lower(t.grid_lower.data(), t.grid_lower.data() + t.grid_lower.size()),
+      widths(t.widths.data(), t.widths.data() + t.widths.size()),
+      inside(t.inside),
+      num_regions(static_cast<int>(t.regions.size())) {
+  ensure(t.A.cols() == n && t.B.rows() == n && t.Bw.rows() == n && t.C.cols() == n && t.D.rows() == n &&
+             t.D.cols() == n && t.offset.size() == n && t.inputs.cols() == m && t.grid_lower.size() == n &&
+             t.widths.size() == n && static_cast<int>(t.cells.size()) == n,
+         "GridModel: inconsistent dimensions in the policy table");
+  drift.resize(static_cast<size_t>(t.inputs.rows() * n));
+  for (Eigen::Index u = 0; u < t.inputs.rows(); ++u) {
+    const Eigen::VectorXd d = t.B * t.inputs.row(u).transpose() + t.offset;
+    for (int k = 0; k < n; ++k) drift[static_cast<size_t>(u * n + k)] = d(k);
+  }
+  cells.assign(t.cells.begin(), t.cells.end());
+  strides.assign(static_cast<size_t>(n), 1);
+  for (int d = n - 2; d >= 0; --d) strides[static_cast<size_t>(d)] = strides[static_cast<size_t>(d + 1)] * cells[static_cast<size_t>(d + 1)];
+  for (const auto& r : t.regions) {
+    ensure(r.box.lower.size() == q && r.box.upper.size() == q, "GridModel: region dimension differs from the output dimension");
+    for (int k = 0; k < q; ++k) {
+      region_lower.push_back(r.box.lower(k));
+      region_upper.push_back(r.box.upper(k));
+    }
+  }
+}
+
+void GridModel::successor(const double* z, int input, const double* w, double* out) const {
+  const double* a = drift.data() + static_cast<std::ptrdiff_t>(input) * n;
+  for (int r = 0; r < n; ++r) out[r] = a[r];
+  for (int c = 0; c < n; ++c) {
+    const double zc = z[c];
+    const double* col = A.data() + static_cast<std::ptrdiff_t>(c) * n;
+    for (int r = 0; r < n; ++r) out[r] += col[r] * zc;
+  }
+  for (int c = 0; c < p; ++c) {
+    const double wc = w[c];
+    const double* col = Bw.data() + static_cast<std::ptrdiff_t>(c) * n;
+    for (int r = 0; r < n; ++r) out[r] += col[r] * wc;
+  }
+}
+
+std::int64_t GridModel::project(const double* z, double* center) const {
+  std::int64_t index = 0;
+  bool in_box = true;
+  for (int d = 0; d < n; ++d) {
+    const double s = (z[d] - lower[static_cast<size_t>(d)]) / widths[static_cast<size_t>(d)];
+    double k = std::floor(s);
+    const auto cd = static_cast<double>(cells[static_cast<size_t>(d)]);
+    if (!(s >= 0.0 && s <= cd)) in_box = false;   // also catches NaN
+    else if (k >= cd) k = cd - 1.0;              // the closed upper face belongs to the last cell
+    center[d] = lower[static_cast<size_t>(d)] + (k + 0.5) * widths[static_cast<size_t>(d)];
+    if (in_box) index += static_cast<std::int64_t>(k) * strides[static_cast<size_t>(d)];
+  }
+  if (!in_box) return -1;
+  return inside[static_cast<size_t>(index)] ? index : -1;
+}
+
+std::uint32_t GridModel::letter(const double* z) const {
+  double y[16];
+  double* out = y;
+  std::vector<double> large;  // only for output dimensions above 16 (never in the hot loop of small models)
+  if (q > 16) {
+    large.resize(static_cast<size_t>(q));
+    out = large.data();
+  }
+  for (int r = 0; r < q; ++r) out[r] = 0.0;
+  for (int c = 0; c < n; ++c) {
+    const double* col = C.data() + static_cast<std::ptrdiff_t>(c) * q;
+    for (int r = 0; r < q; ++r) out[r] += col[r] * z[c];
+  }
+  std::uint32_t letter = 0;
+  for (int k = 0; k < num_regions; ++k) {
+    bool contains = true;
+    for (int r = 0; r < q && contains; ++r) {
+      const auto at = static_cast<size_t>(k * q + r);
+      contains = out[r] >= region_lower[at] && out[r] <= region_upper[at];
+    }
+    if (contains) letter |= (1u << k);
+  }
+  return letter;
+}
+
+double GridModel::distance_squared(const double* e) const {
+  double s = 0.0;
+  for (int c = 0; c < n; ++c) {
+    double dc = 0.0;
+    const double* col = D.data() + static_cast<std::ptrdiff_t>(c) * n;
+    for (int r = 0; r < n; ++r) dc += col[r] * e[r];
+    s += dc * e[c];
+  }
+  return s;
+}
+
+}  // namespace mlsr

@@ -1,0 +1,42 @@
+// The model, grid and labels of a PolicyTable in flat arrays for the verifier's hot
+// loop (SPEC §2–§4, §8). All vectors are in the grid frame z = Rᵀ x; matrices are
+// column-major (Eigen's layout). Nothing here allocates after construction.
+//
+// - successor(z, u, w, out):   out = A z + B û_u + a + Bw w   (u = abstract input index)
+// - project(z, center):        Π on the grid's lattice: writes the centre of the lattice
+//                              cell of z (defined everywhere, so that the error
+//                              x − Π(z) ∈ B also for points outside X) and returns the
+//                              cell index, or -1 when z is outside the grid box or in a
+//                              cell that is not inside X. Same convention as
+//                              PolicyTable::cell_of (the upper face is closed).
+// - letter(z):                 L(C z), bit k ↔ region k (closed boxes).
+// - distance_squared(e):       eᵀ D e.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "common/policy_table.hpp"
+
+namespace mlsr {
+
+struct GridModel {
+  int n = 0, m = 0, p = 0, q = 0;
+  std::vector<double> A, Bw, C, D;  // n×n, n×p, q×n, n×n (column-major)
+  std::vector<double> drift;        // inputs × n: B û + a per abstract input (row = input)
+  std::vector<double> lower, widths;
+  std::vector<std::int64_t> cells, strides;
+  std::vector<std::uint8_t> inside;
+  int num_regions = 0;
+  std::vector<double> region_lower, region_upper;  // num_regions × q (row-major)
+
+  explicit GridModel(const PolicyTable& table);
+  GridModel() = default;
+
+  void successor(const double* z, int input, const double* w, double* out) const;
+  std::int64_t project(const double* z, double* center) const;
+  std::uint32_t letter(const double* z) const;
+  double distance_squared(const double* e) const;
+};
+
+}  // namespace mlsr

@@ -1,0 +1,179 @@
+#include "verify/verifier.hpp"
+
+#include <omp.h>
+
+#include <chrono>
+#include <cstdio>
+#include <string>
+
+#include "common/error.hpp"
+
+namespace mlsr {
+
+VerifyOptions default_verify_options(const PolicyTable& table) {
+  VerifyOptions o;
+  o.samples = table.verify.samples;
+  o.horizon = table.verify.horizon;
+  o.seed = table.verify.seed;
+  o.confidence = table.verify.confidence;
+  return o;
+}
+
+std::vector<Eigen::VectorXd> verification_initial_states(const PolicyTable& table, int every) {
+  if (every < 1) throw Error("--every must be ≥ 1, got " + std::to_string(every));
+  if (!table.verify.initial_states.empty()) return table.verify.initial_states;
+  std::vector<Eigen::VectorXd> states;
+  std::int64_t k = 0;
+  for (std::int64_t cell = 0; cell < table.num_cells(); ++cell) {
+    if (!table.inside[static_cast<size_t>(cell)]) continue;
+    if (k++ % every != 0) continue;
+    states.push_back(table.frame * table.centers.row(cell).transpose());
+  }
+  return states;
+}
+
+namespace {
+
+void check_options(const VerifyOptions& o) {
+  if (o.samples < 1 || o.samples > 2'000'000'000)
+    throw Error("samples must lie in [1, 2e9], got " + std::to_string(o.samples));
+  if (o.horizon < 1) throw Error("horizon must be ≥ 1, got " + std::to_string(o.horizon));
+  if (!(o.confidence > 0.0 && o.confidence < 1.0))
+    throw Error("confidence must lie in (0, 1), got " + std::to_string(o.confidence));
+  if (o.every < 1) throw Error("every must be ≥ 1, got " + std::to_string(o.every));
+  if (o.threads < 0) throw Error("threads must be ≥ 0, got " + std::to_string(o.threads));
+}
+
+// Indices of the initial states whose trajectories are recorded: spread evenly over
+// the states where the controller starts (a layer applies), else over all.
+std::vector<std::int64_t> recorded_indices(const std::vector<InitialStateResult>& states, int count) {
+  std::vector<std::int64_t> candidates, out;
+  for (size_t s = 0; s < states.size(); ++s)
+    if (states[s].layer >= 0) candidates.push_back(static_cast<std::int64_t>(s));
+  if (candidates.empty())
+    for (size_t s = 0; s < states.size(); ++s) candidates.push_back(static_cast<std::int64_t>(s));
+  const auto c = static_cast<std::int64_t>(candidates.size());
+  const std::int64_t k = std::min<std::int64_t>(count, c);
+  for (std::int64_t r = 0; r < k; ++r) {
+    const std::int64_t at = k == 1 ? c / 2 : r * (c - 1) / (k - 1);
+    if (out.empty() || out.back() != candidates[static_cast<size_t>(at)]) out.push_back(candidates[static_cast<size_t>(at)]);
+  }
+  return out;
+}
+
+}  // namespace
+
+VerifyResult verify_policy(const PolicyTable& table, const VerifyOptions& options) {
+  check_options(options);
+  const auto started = std::chrono::steady_clock::now();
+  VerifyResult result;
+  result.options = options;
+  const int L = table.num_layers();
+  const std::vector<Eigen::VectorXd> points = verification_initial_states(table, options.every);
+  if (points.empty()) throw Error("no initial states to verify (no cell of the grid lies inside X)");
+  std::vector<RunStart> starts;
+  for (const auto& x0 : points) {
+    starts.push_back(make_run_start(table, x0));
+    InitialStateResult s;
+    s.x0 = x0;
+    s.cell = starts.back().decision.cell;
+    s.layer = starts.back().decision.layer;
+    s.dfa_state = starts.back().decision.dfa_state;
+    s.lower_bound = starts.back().decision.lower_bound;
+    s.samples = options.samples;
+    result.states.push_back(s);
+  }
+  const auto m = static_cast<std::int64_t>(starts.size());
+  const std::int64_t n = options.samples, total = m * n;
+
+  const int threads = options.threads > 0 ? options.threads : omp_get_max_threads();
+  result.threads = threads;
+  std::vector<ExitCounts> thread_counts(static_cast<size_t>(threads), ExitCounts(L));
+  std::vector<std::vector<std::int64_t>> thread_outcomes(
+      static_cast<size_t>(threads), std::vector<std::int64_t>(static_cast<size_t>(m * num_trajectory_outcomes), 0));
+  std::vector<std::string> errors(static_cast<size_t>(threads));
+
+#pragma omp parallel num_threads(threads)
+  {
+    const int tid = omp_get_thread_num();
+    try {
+      CoupledSimulator simulator(table);
+      ExitCounts& counts = thread_counts[static_cast<size_t>(tid)];
+      std::int64_t* outcomes = thread_outcomes[static_cast<size_t>(tid)].data();
+#pragma omp for schedule(dynamic, 256)
+      for (std::int64_t item = 0; item < total; ++item) {
+        const std::int64_t s = item / n, t = item % n;
+        RandomEngine rng = stream_engine(options.seed, static_cast<std::uint64_t>(s), static_cast<std::uint64_t>(t));
+        const TrajectoryResult r = simulator.run(starts[static_cast<size_t>(s)], options.horizon, rng, counts);
+        ++outcomes[s * num_trajectory_outcomes + static_cast<int>(r.outcome)];
+      }
+    } catch (const std::exception& e) {
+      errors[static_cast<size_t>(tid)] = e.what();
+    }
+  }
+  for (const auto& e : errors)
+    if (!e.empty()) throw Error("verification failed: " + e, ErrorKind::internal);
+
+  // Reduce (integer sums and maxima: independent of the thread count and order).
+  result.exits = ExitCounts(L);
+  for (const auto& c : thread_counts) result.exits.add(c);
+  for (std::int64_t s = 0; s < m; ++s) {
+    InitialStateResult& st = result.states[static_cast<size_t>(s)];
+    for (const auto& o : thread_outcomes)
+      for (int k = 0; k < num_trajectory_outcomes; ++k) st.outcomes[k] += o[static_cast<size_t>(s * num_trajectory_outcomes + k)];
+    st.successes = st.outcomes[static_cast<int>(TrajectoryOutcome::accepted)];
+  }
+
+  // Per initial state: Clopper–Pearson at Bonferroni level over all initial states.
+  result.state_alpha = bonferroni_alpha(options.confidence, m);
+  for (auto& st : result.states) {
+    st.empirical = static_cast<double>(st.successes) / static_cast<double>(st.samples);
+    st.interval = clopper_pearson(st.successes, st.samples, result.state_alpha);
+    st.pass = bound_consistent(st.lower_bound, st.interval);
+    result.states_pass = result.states_pass && st.pass;
+  }
+
+  // Exit rates per (i, j): Bonferroni over the L² pairs.
+  result.exit_alpha = bonferroni_alpha(options.confidence, static_cast<std::int64_t>(L) * L);
+  result.delta = table.delta;
+  result.exit_rate = Eigen::MatrixXd::Zero(L, L);
+  result.exit_ci_low = Eigen::MatrixXd::Zero(L, L);
+  result.exit_ci_high = Eigen::MatrixXd::Ones(L, L);
+  result.exit_pass.assign(static_cast<size_t>(L * L), 1);
+  for (int i = 0; i < L; ++i)
+    for (int j = 0; j < L; ++j) {
+      const auto k = static_cast<size_t>(i * L + j);
+      const std::int64_t steps = result.exits.steps[k], exits = result.exits.exits[k];
+      const BinomialInterval ci = clopper_pearson(exits, steps, result.exit_alpha);
+      result.exit_rate(i, j) = steps > 0 ? static_cast<double>(exits) / static_cast<double>(steps) : 0.0;
+      result.exit_ci_low(i, j) = ci.low;
+      result.exit_ci_high(i, j) = ci.high;
+      const bool ok = exit_rate_consistent(table.delta(i, j), ci);
+      result.exit_pass[k] = ok;
+      result.exits_pass = result.exits_pass && ok;
+      if (result.exits.coupled_exits[k] > 0) result.coupling_sound = false;
+    }
+  result.pass = result.states_pass && result.exits_pass && result.coupling_sound;
+
+  // Recorded trajectories: the same streams as in the run, replayed serially.
+  {
+    CoupledSimulator simulator(table);
+    ExitCounts scratch(L);
+    for (const std::int64_t s : recorded_indices(result.states, options.recorded_states))
+      for (std::int64_t t = 0; t < std::min<std::int64_t>(options.recorded_trajectories, n); ++t) {
+        RandomEngine rng = stream_engine(options.seed, static_cast<std::uint64_t>(s), static_cast<std::uint64_t>(t));
+        TrajectoryRecord record;
+        simulator.run(starts[static_cast<size_t>(s)], options.horizon, rng, scratch, &record);
+        result.trajectories.push_back(std::move(record));
+        result.trajectory_state.push_back(s);
+      }
+  }
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  if (options.progress)
+    std::fprintf(stderr, "mlsr verify: %lld initial states × %lld samples, %lld coupled steps, %d threads, %.2f s\n",
+                 static_cast<long long>(m), static_cast<long long>(n), static_cast<long long>(result.exits.total_steps),
+                 threads, result.seconds);
+  return result;
+}
+
+}  // namespace mlsr

@@ -1,0 +1,78 @@
+// The Monte-Carlo verifier (SPEC §8): does the real system under the refined controller
+// satisfy the specification at least as often as the policy file promises?
+//
+// Input: a PolicyTable and VerifyOptions. For each initial state x0 (state frame: the
+// problem's verify.initial_states, or every `every`-th cell centre inside X) it runs
+// `samples` trajectories of M̂‖M (coupled_simulation.hpp) of at most `horizon` steps
+// and counts the successes (the DFA accepts from the REAL outputs; undecided = failure).
+// Trajectory t of initial state s uses its own engine stream_engine(seed, s, t), and all
+// results are integer counts (or maxima), so the output is identical for every thread
+// count. OpenMP over trajectories; the hot loop allocates nothing.
+//
+// Output (VerifyResult): per x0 the lower bound (initial_decision, SPEC §6), successes,
+// empirical frequency, a Clopper–Pearson interval at Bonferroni level over all initial
+// states, and pass iff bound ≤ ci_high; per (i, j) the exit counts, the exit rate and its
+// Clopper–Pearson interval (Bonferroni over the L² pairs), pass iff ci_low ≤ δ_ij; the
+// number of exits under a holding coupling (must be 0). Overall pass iff all of these.
+// A few trajectories are recorded in full for plots (same streams as in the run).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Dense>
+
+#include "common/policy_table.hpp"
+#include "verify/coupled_simulation.hpp"
+#include "verify/statistics.hpp"
+
+namespace mlsr {
+
+struct VerifyOptions {
+  std::int64_t samples = 2000;
+  std::int64_t horizon = 1000;
+  std::uint64_t seed = 1;
+  double confidence = 0.99;
+  int every = 1;                       // cell centres: every K-th inside cell (ignored for explicit states)
+  int threads = 0;                     // 0: OpenMP default
+  int recorded_states = 4;             // initial states with recorded trajectories (spread evenly)
+  int recorded_trajectories = 3;       // per recorded initial state
+  bool progress = false;               // a summary line on stderr
+};
+
+// The policy file's verify settings as options.
+VerifyOptions default_verify_options(const PolicyTable& table);
+
+// The initial states to check (state frame).
+std::vector<Eigen::VectorXd> verification_initial_states(const PolicyTable& table, int every);
+
+struct InitialStateResult {
+  Eigen::VectorXd x0;  // state frame
+  std::int64_t cell = -1;
+  int layer = -1, dfa_state = -1;  // initial decision (-1: none)
+  double lower_bound = 0.0;
+  std::int64_t samples = 0, successes = 0;
+  std::int64_t outcomes[num_trajectory_outcomes] = {0, 0, 0, 0, 0};  // by TrajectoryOutcome
+  double empirical = 0.0;
+  BinomialInterval interval;
+  bool pass = true;
+};
+
+struct VerifyResult {
+  VerifyOptions options;
+  int threads = 1;  // actually used
+  double state_alpha = 0.0, exit_alpha = 0.0;  // per-test α after Bonferroni
+  std::vector<InitialStateResult> states;
+  ExitCounts exits;
+  Eigen::MatrixXd delta, exit_rate, exit_ci_low, exit_ci_high;  // L×L
+  std::vector<std::uint8_t> exit_pass;                          // L×L
+  bool states_pass = true, exits_pass = true, coupling_sound = true, pass = true;
+  std::vector<TrajectoryRecord> trajectories;
+  std::vector<std::int64_t> trajectory_state;  // index into states, per recorded trajectory
+  double seconds = 0.0;
+};
+
+// Throws Error for invalid options (samples < 1, horizon < 1, every < 1, confidence ∉ (0,1)).
+VerifyResult verify_policy(const PolicyTable& table, const VerifyOptions& options);
+
+}  // namespace mlsr
