@@ -1,16 +1,215 @@
-// `mlsr quantify`: not built yet; says so and exits 1.
+// `mlsr quantify PROBLEM [--json]`: D, δ_ij, r_ij, λ_ij, F_ij for the problem's
+// layers (SPEC §5, §11). With --sweep: the single-layer trade-off δ(ε) over a
+// range of ε (JSON or CSV with columns epsilon, delta, r, lambda). With
+// --inverse-delta: the smallest ε_j reaching a target δ from layer --from-layer.
+// D and F are reported in the problem's state frame (D_x = R D_z Rᵀ,
+// F_x = F_z Rᵀ with R the grid frame), so D can be pasted into the problem file.
+// With --json the only thing on stdout is one JSON object; warnings go to stderr.
+#include <chrono>
+#include <cmath>
+#include <iomanip>
 #include <iostream>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
 
 #include "cli/commands.hpp"
+#include "common/error.hpp"
+#include "common/grid.hpp"
+#include "common/model.hpp"
+#include "common/problem.hpp"
+#include "synth/similarity.hpp"
+#include "synth/similarity_query.hpp"
+#include "synth/synthesis.hpp"
 
 namespace mlsr::cli {
 
+namespace {
+
+nlohmann::json matrix_json(const Eigen::MatrixXd& m) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (Eigen::Index i = 0; i < m.rows(); ++i) {
+    nlohmann::json row = nlohmann::json::array();
+    for (Eigen::Index j = 0; j < m.cols(); ++j) {
+      if (std::isfinite(m(i, j)))
+        row.push_back(m(i, j));
+      else
+        row.push_back(nullptr);  // r of an infeasible pair
+    }
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+nlohmann::json number_or_null(double value) {
+  return std::isfinite(value) ? nlohmann::json(value) : nlohmann::json(nullptr);
+}
+
+struct Options {
+  std::string problem;
+  bool json = false;
+  bool sweep = false;
+  std::optional<double> sweep_min, sweep_max;
+  int sweep_points = 20;
+  bool csv = false;
+  std::optional<double> inverse_delta;
+  int from_layer = 1;
+};
+
+void run_layers(const Options& options, const Problem& problem, const LinearModel& model,
+                const SimilarityInput& input) {
+  const auto start = std::chrono::steady_clock::now();
+  const LayerSimilarity result = quantify_layers(input);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  for (const std::string& warning : result.warnings) std::cerr << "mlsr: warning: " << warning << "\n";
+  const Eigen::MatrixXd& R = model.frame;
+  const Eigen::MatrixXd D_state = R * result.D * R.transpose();
+  const int L = problem.num_layers();
+  if (options.json) {
+    nlohmann::json j;
+    j["epsilon"] = input.epsilon;
+    j["D"] = matrix_json(D_state);
+    j["delta"] = matrix_json(result.delta);
+    j["r"] = matrix_json(result.r);
+    j["lambda"] = matrix_json(result.lambda);
+    nlohmann::json F = nlohmann::json::array();
+    for (int i = 0; i < L; ++i) {
+      nlohmann::json row = nlohmann::json::array();
+      for (int k = 0; k < L; ++k) row.push_back(matrix_json(result.F[i][k] * R.transpose()));
+      F.push_back(row);
+    }
+    j["F"] = F;
+    j["D_given"] = problem.D.has_value();
+    j["warnings"] = result.warnings;
+    j["seconds"] = seconds;
+    std::cout << j.dump(2) << "\n";
+    return;
+  }
+  std::ostringstream out;
+  out << std::setprecision(6);
+  out << problem.name << ": " << L << " layer(s), epsilon =";
+  for (double e : input.epsilon) out << " " << e;
+  out << "\nD (" << (problem.D ? "given" : "computed from layer 1") << ", state frame) =\n"
+      << D_state << "\n";
+  auto table = [&](const char* title, const Eigen::MatrixXd& m) {
+    out << title << " (row = from-layer, column = to-layer):\n";
+    for (int i = 0; i < L; ++i) {
+      for (int k = 0; k < L; ++k) out << std::setw(14) << m(i, k);
+      out << "\n";
+    }
+  };
+  table("delta", result.delta);
+  table("r", result.r);
+  table("lambda", result.lambda);
+  out << "(" << seconds << " s)\n";
+  std::cout << out.str();
+}
+
+void run_sweep(const Options& options, const Problem& problem, const SimilarityInput& input) {
+  double smallest = input.epsilon.back(), largest = input.epsilon.front();
+  const double minimum = options.sweep_min.value_or(0.5 * smallest);
+  const double maximum = options.sweep_max.value_or(2.0 * largest);
+  const std::vector<double> epsilons = sweep_epsilons(minimum, maximum, options.sweep_points);
+  const std::vector<SweepPoint> points = sweep_self_pair(input, epsilons);
+  if (options.csv) {
+    std::ostringstream out;
+    out << std::setprecision(10) << "epsilon,delta,r,lambda\n";
+    for (const SweepPoint& p : points)
+      out << p.epsilon << "," << p.delta << "," << (p.feasible ? p.r : std::numeric_limits<double>::infinity())
+          << "," << p.lambda << "\n";
+    std::cout << out.str();
+    return;
+  }
+  nlohmann::json j;
+  j["name"] = problem.name;
+  j["D_given"] = problem.D.has_value();
+  nlohmann::json e = nlohmann::json::array(), d = nlohmann::json::array(), r = nlohmann::json::array(),
+                 l = nlohmann::json::array(), f = nlohmann::json::array();
+  for (const SweepPoint& p : points) {
+    e.push_back(p.epsilon);
+    d.push_back(p.delta);
+    r.push_back(number_or_null(p.r));
+    l.push_back(p.lambda);
+    f.push_back(p.feasible);
+  }
+  j["sweep"] = {{"epsilon", e}, {"delta", d}, {"r", r}, {"lambda", l}, {"feasible", f}};
+  if (options.json) {
+    std::cout << j.dump(2) << "\n";
+  } else {
+    std::ostringstream out;
+    out << std::setprecision(6) << std::setw(14) << "epsilon" << std::setw(14) << "delta"
+        << std::setw(14) << "r" << std::setw(14) << "lambda" << "\n";
+    for (const SweepPoint& p : points)
+      out << std::setw(14) << p.epsilon << std::setw(14) << p.delta << std::setw(14) << p.r
+          << std::setw(14) << p.lambda << "\n";
+    std::cout << out.str();
+  }
+}
+
+void run_inverse(const Options& options, const Problem& problem, const SimilarityInput& input) {
+  const int L = problem.num_layers();
+  if (options.from_layer < 1 || options.from_layer > L)
+    throw Error("--from-layer is " + std::to_string(options.from_layer) + ", expected 1.." +
+                std::to_string(L));
+  const double epsilon_from = input.epsilon[static_cast<std::size_t>(options.from_layer - 1)];
+  const Eigen::MatrixXd D = input.D ? *input.D : compute_weighting_matrix(input, input.epsilon.front());
+  const InverseQueryResult result =
+      smallest_epsilon_for_delta(input, D, epsilon_from, *options.inverse_delta);
+  if (options.json) {
+    nlohmann::json j;
+    j["from_layer"] = options.from_layer;
+    j["epsilon_from"] = epsilon_from;
+    j["target_delta"] = *options.inverse_delta;
+    j["epsilon_to"] = result.epsilon_to;
+    j["delta"] = result.pair.delta;
+    j["r"] = result.pair.r;
+    j["lambda"] = result.pair.lambda;
+    std::cout << j.dump(2) << "\n";
+  } else {
+    std::ostringstream out;
+    out << std::setprecision(6) << "from layer " << options.from_layer << " (epsilon = " << epsilon_from
+        << "): smallest epsilon_to with delta <= " << *options.inverse_delta << " is "
+        << result.epsilon_to << " (delta = " << result.pair.delta << ", r = " << result.pair.r << ")\n";
+    std::cout << out.str();
+  }
+}
+
+}  // namespace
+
 void add_quantify_command(CLI::App& app, int& exit_code) {
-  auto* sub = app.add_subcommand("quantify", "(not built yet)");
-  sub->allow_extras();
-  sub->callback([&exit_code] {
-    std::cerr << "mlsr: 'quantify' is not built yet\n";
-    exit_code = 1;
+  auto options = std::make_shared<Options>();
+  auto* sub = app.add_subcommand("quantify", "Similarity quantification: D, delta, r, lambda, F per layer pair");
+  sub->add_option("PROBLEM", options->problem, "problem file (TOML)")->required();
+  sub->add_flag("--json", options->json, "print one JSON object on stdout");
+  sub->add_flag("--sweep", options->sweep, "trade-off of a single layer: self-pair delta over a range of epsilon");
+  sub->add_option("--sweep-min", options->sweep_min, "smallest epsilon of the sweep (default: half the smallest layer's)");
+  sub->add_option("--sweep-max", options->sweep_max, "largest epsilon of the sweep (default: twice the largest layer's)");
+  sub->add_option("--sweep-points", options->sweep_points, "number of epsilon values, evenly spaced (default 20)")
+      ->check(CLI::PositiveNumber);
+  sub->add_flag("--csv", options->csv, "sweep as CSV: epsilon,delta,r,lambda");
+  sub->add_option("--inverse-delta", options->inverse_delta,
+                  "smallest epsilon_to whose pair from --from-layer has delta <= this target");
+  sub->add_option("--from-layer", options->from_layer, "layer (1-based) of the inverse query (default 1)");
+  sub->callback([options, &exit_code] {
+    if (options->csv && !options->sweep) throw Error("--csv needs --sweep");
+    if (options->sweep && options->inverse_delta) throw Error("--sweep and --inverse-delta exclude each other");
+    if (!options->sweep && (options->sweep_min || options->sweep_max))
+      throw Error("--sweep-min/--sweep-max need --sweep");
+    const Problem problem = load_problem(options->problem);
+    const LinearModel model = make_linear_model(problem.model);
+    const Grid grid = make_grid(problem, model);
+    const SimilarityInput input = similarity_input(problem, model, grid);
+    if (options->sweep)
+      run_sweep(*options, problem, input);
+    else if (options->inverse_delta)
+      run_inverse(*options, problem, input);
+    else
+      run_layers(*options, problem, model, input);
+    exit_code = 0;
   });
 }
 

@@ -4,7 +4,9 @@
 // Fixed D: the LMIs are solved in normalised coordinates z̃ = Lᵀx/ε_i
 // (D = L Lᵀ), where D becomes I and ε_i becomes 1, so that one absolute SDP
 // margin means the same for every problem:
-//   input       [[I, F̃ᵀ], [F̃, t I]] ⪰ μ I,                  F̃ = ε_i F L⁻ᵀ, t = r²
+//   input       [[t I, F̃ᵀ], [F̃, t I]] ⪰ μ I,                F̃ = ε_i F L⁻ᵀ, t = r
+// (⇔ ‖F̃‖₂ ≤ t, the same condition as [[I, F̃ᵀ], [F̃, r² I]] ⪰ 0, but with r
+// itself as objective so that the solver's tolerance applies to r, not r²)
 //   contraction [[λ I, 0, M̃ᵀ], [0, α² − λ, bᵀ], [M̃, b, I]] ⪰ μ I,
 //               M̃ = LᵀAL⁻ᵀ + (LᵀBw/ε_i) F̃,  b = Lᵀβ/ε_i.
 // These are congruent to the paper's LMIs, so feasibility is the same; μ > 0
@@ -29,7 +31,7 @@ namespace mlsr {
 namespace {
 
 // Back-off margins (normalised units), tried in order until a point passes.
-constexpr double pair_margins[] = {1e-7, 1e-5, 1e-3};
+constexpr double pair_margins[] = {1e-9, 1e-7, 1e-5, 1e-3};
 // r is enlarged by this much over the exact input bound of the returned F.
 constexpr double radius_relative_backoff = 1e-6;
 constexpr double radius_absolute_backoff = 1e-9;
@@ -125,15 +127,11 @@ Candidate solve_normalised(const NormalisedPair& pair, std::optional<double> lam
   {
     LmiBlock block;
     const Eigen::Index size = n + p;
-    block.constant = Eigen::MatrixXd::Zero(size, size);
-    block.constant.topLeftCorner(n, n).setIdentity();
-    block.constant.diagonal().array() -= margin;
+    block.constant = -margin * Eigen::MatrixXd::Identity(size, size);
     for (Eigen::Index i = 0; i < p; ++i)
       for (Eigen::Index l = 0; l < n; ++l)
         block.terms.emplace_back(f_index(i, l), symmetric_unit(size, n + i, l, 1.0));
-    Eigen::MatrixXd t_term = Eigen::MatrixXd::Zero(size, size);
-    t_term.bottomRightCorner(p, p).setIdentity();
-    block.terms.emplace_back(t_index, t_term);
+    block.terms.emplace_back(t_index, Eigen::MatrixXd::Identity(size, size));
     problem.blocks.push_back(std::move(block));
   }
   // Contraction, size 2n + 1, one per representative vertex.
@@ -215,7 +213,7 @@ bool certify(const SimilarityInput& system, const Eigen::MatrixXd& D, const Norm
 }
 
 // λ on the grid α² k/(N+1), k = 1..N, then golden section around the best
-// (r²(λ) is convex for fixed D). Returns candidates, best first.
+// (r(λ) is convex for fixed D). Returns candidates, best first.
 std::vector<Candidate> grid_search(const NormalisedPair& pair, int lambda_grid, double margin,
                                    int& solves) {
   std::vector<Candidate> candidates;
@@ -508,18 +506,24 @@ PairSimilarity quantify_pair(const SimilarityInput& system, const Eigen::MatrixX
       return result;
     }
   }
+  // The grid once at the smallest margin; if its best points fail the
+  // re-check, re-solve only at their λ with larger margins.
+  const std::vector<Candidate> candidates =
+      grid_search(pair, system.lambda_grid, pair_margins[0], result.sdp_solves);
+  if (candidates.empty() || !candidates.front().has_point) {
+    result.failure = "the LMIs are infeasible for every lambda on the grid";
+    return result;
+  }
   for (const double margin : pair_margins) {
-    const std::vector<Candidate> candidates =
-        grid_search(pair, system.lambda_grid, margin, result.sdp_solves);
-    int checked = 0;
-    for (const Candidate& candidate : candidates) {
-      if (!candidate.has_point || checked >= grid_candidates_checked) break;
-      ++checked;
-      if (certify(system, D, pair, epsilon_to, candidate, result, last_failure)) return result;
-    }
-    if (checked == 0) {
-      last_failure = "the LMIs are infeasible for every lambda on the grid";
-      break;
+    for (std::size_t c = 0; c < candidates.size() && c < static_cast<std::size_t>(grid_candidates_checked); ++c) {
+      if (!candidates[c].has_point) break;
+      if (margin == pair_margins[0]) {
+        if (certify(system, D, pair, epsilon_to, candidates[c], result, last_failure)) return result;
+        continue;
+      }
+      const Candidate backed_off = solve_normalised(pair, candidates[c].lambda, margin);
+      ++result.sdp_solves;
+      if (certify(system, D, pair, epsilon_to, backed_off, result, last_failure)) return result;
     }
   }
   result.failure = last_failure;

@@ -46,7 +46,7 @@ struct LayerSimilarity {
 // How λ is searched for a pair with D fixed. With D fixed the LMIs are jointly
 // linear in (F, λ, r²), so `joint` optimises λ exactly in one SDP; `grid`
 // evaluates lambda_grid values in (0, α²) and refines the best one by golden
-// section (r²(λ) is convex for fixed D). `automatic` = joint, falling back to
+// section (r(λ) is convex for fixed D). `automatic` = joint, falling back to
 // grid when the joint point fails its re-check.
 enum class LambdaSearch { automatic, joint, grid };
 
