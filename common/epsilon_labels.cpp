@@ -10,21 +10,55 @@
 namespace mlsr {
 namespace {
 
-// Relative enlargement of the radius so that rounding in the distance
-// computations can only add letters, never drop one.
-constexpr double radius_margin = 1e-12;
+// Distances are compared exactly when the floating-point arithmetic happens to be
+// exact (round numbers: a ball of radius 0.5 around 5.5 ends exactly at 6), and
+// otherwise with this relative enlargement of r², so that rounding can only add
+// letters, never drop one.
+constexpr double rounding_margin = 1e-12;
 
 // Beyond this many pieces of the box arrangement inside the ball's bounding box,
 // letters_in_ball switches to the coarser subset over-approximation.
 constexpr double max_arrangement_pieces = 65536.0;
 
+// A squared distance, and whether it was computed without rounding.
+struct Squared {
+  double value = 0.0;
+  bool exact = true;
+};
+
+// Error-free transformation of a + b (Knuth's TwoSum): the rounding error.
+double sum_error(double a, double b, double sum) {
+  const double b_virtual = sum - a;
+  const double a_virtual = sum - b_virtual;
+  return (a - a_virtual) + (b - b_virtual);
+}
+
+Squared squared_difference(double a, double b) {
+  const double d = a - b;
+  const double square = d * d;
+  return {square, sum_error(a, -b, d) == 0.0 && std::fma(d, d, -square) == 0.0};
+}
+
+Squared operator+(Squared x, Squared y) {
+  const double sum = x.value + y.value;
+  return {sum, x.exact && y.exact && sum_error(x.value, y.value, sum) == 0.0};
+}
+
+// Is a squared distance within the radius? `strict` when the distance is an
+// infimum that the set does not attain.
+bool within(Squared distance, Squared radius, bool strict) {
+  if (distance.exact && radius.exact)
+    return strict ? distance.value < radius.value : distance.value <= radius.value;
+  return distance.value <= radius.value * (1.0 + rounding_margin);
+}
+
 // One piece of the 1-D arrangement of breakpoints in a dimension: a breakpoint
 // or an open interval between neighbours. Box membership is constant on it
 // (inside the ball's bounding interval).
 struct Piece {
-  double squared_distance = 0.0;  // from the centre's coordinate to the piece
-  bool attained = true;           // the distance is attained inside the piece
-  std::uint32_t members = 0;      // candidate boxes whose interval contains the piece
+  Squared squared_distance;   // from the centre's coordinate to the piece
+  bool attained = true;       // the distance is attained inside the piece
+  std::uint32_t members = 0;  // candidate boxes whose interval contains the piece
 };
 
 void check_regions(const std::vector<Region>& regions, Eigen::Index dim, const char* where) {
@@ -38,31 +72,29 @@ void check_regions(const std::vector<Region>& regions, Eigen::Index dim, const c
                   std::to_string(dim));
 }
 
-double squared_distance(const Eigen::VectorXd& p, const Box& box) {
-  double s = 0.0;
+Squared squared_distance(const Eigen::VectorXd& p, const Box& box) {
+  Squared s;
   for (Eigen::Index d = 0; d < p.size(); ++d) {
-    const double gap = p[d] < box.lower[d] ? box.lower[d] - p[d]
-                       : p[d] > box.upper[d] ? p[d] - box.upper[d]
-                                             : 0.0;
-    s += gap * gap;
+    const double nearest = std::clamp(p[d], box.lower[d], box.upper[d]);
+    s = s + squared_difference(p[d], nearest);
   }
   return s;
 }
 
 // Exact letters of the ball, by enumerating the pieces of the arrangement of
-// the candidate boxes that meet the ball. Returns false when too many pieces.
-bool arrangement_letters(const Eigen::VectorXd& c, double r, double r2,
+// the candidate boxes that meet the ball. Returns false when there are too many pieces.
+bool arrangement_letters(const Eigen::VectorXd& c, Squared r2,
                          const std::vector<Region>& regions, const std::vector<int>& candidates,
                          std::vector<std::uint32_t>& letters) {
   const Eigen::Index dim = c.size();
   std::vector<std::vector<Piece>> pieces(static_cast<std::size_t>(dim));
   double total = 1.0;
   for (Eigen::Index d = 0; d < dim; ++d) {
-    const double window_low = c[d] - r, window_high = c[d] + r;
+    // Breakpoints farther than r cannot change membership inside the ball.
     std::vector<double> breaks;
     for (int k : candidates)
       for (double b : {regions[k].box.lower[d], regions[k].box.upper[d]})
-        if (b >= window_low && b <= window_high) breaks.push_back(b);
+        if (within(squared_difference(c[d], b), r2, false)) breaks.push_back(b);
     std::sort(breaks.begin(), breaks.end());
     breaks.erase(std::unique(breaks.begin(), breaks.end()), breaks.end());
     auto members = [&](auto&& contains) {
@@ -72,30 +104,34 @@ bool arrangement_letters(const Eigen::VectorXd& c, double r, double r2,
       return m;
     };
     std::vector<Piece>& out = pieces[static_cast<std::size_t>(d)];
+    auto keep = [&](const Piece& piece) {
+      if (within(piece.squared_distance, r2, !piece.attained)) out.push_back(piece);
+    };
     const double inf = std::numeric_limits<double>::infinity();
-    // Open intervals (breaks[i-1], breaks[i]) for i = 0..size, ±∞ at the ends, and the points.
+    // Open intervals (breaks[i-1], breaks[i]) for i = 0..size, ±∞ at the ends,
+    // and the breakpoints themselves.
     for (std::size_t i = 0; i <= breaks.size(); ++i) {
       const double lo = i == 0 ? -inf : breaks[i - 1];
       const double hi = i == breaks.size() ? inf : breaks[i];
       Piece open;
-      if (c[d] > lo && c[d] < hi) {
+      if (c[d] > lo && c[d] < hi) {  // holds the centre: distance 0, attained
         open.members = members([&](double l, double u) { return l <= c[d] && c[d] <= u; });
       } else if (hi <= c[d]) {  // left of the centre: its points approach hi from below
-        open.squared_distance = (c[d] - hi) * (c[d] - hi);
+        open.squared_distance = squared_difference(c[d], hi);
         open.attained = false;
         open.members = members([&](double l, double u) { return l < hi && hi <= u; });
       } else {  // right of the centre: its points approach lo from above
-        open.squared_distance = (lo - c[d]) * (lo - c[d]);
+        open.squared_distance = squared_difference(lo, c[d]);
         open.attained = false;
         open.members = members([&](double l, double u) { return l <= lo && lo < u; });
       }
-      if (open.squared_distance < r2) out.push_back(open);
+      keep(open);
       if (i < breaks.size()) {
         const double b = breaks[i];
         Piece point;
-        point.squared_distance = (c[d] - b) * (c[d] - b);
+        point.squared_distance = squared_difference(c[d], b);
         point.members = members([&](double l, double u) { return l <= b && b <= u; });
-        if (point.squared_distance <= r2) out.push_back(point);
+        keep(point);
       }
     }
     total *= static_cast<double>(out.size());
@@ -104,10 +140,10 @@ bool arrangement_letters(const Eigen::VectorXd& c, double r, double r2,
   std::uint32_t all = 0;
   for (int k : candidates) all |= 1U << k;
   // Depth-first over dimensions; a product of pieces meets the closed ball iff
-  // its distance is below r, or equal to r and attained.
-  auto visit = [&](auto&& self, Eigen::Index d, double sum, bool attained,
+  // its distance is below r, or equal to r and attained in every dimension.
+  auto visit = [&](auto&& self, Eigen::Index d, Squared sum, bool attained,
                    std::uint32_t letter) -> void {
-    if (sum > r2 || (sum >= r2 && !attained)) return;
+    if (!within(sum, r2, !attained)) return;
     if (d == dim) {
       letters.push_back(letter);
       return;
@@ -115,17 +151,22 @@ bool arrangement_letters(const Eigen::VectorXd& c, double r, double r2,
     for (const Piece& p : pieces[static_cast<std::size_t>(d)])
       self(self, d + 1, sum + p.squared_distance, attained && p.attained, letter & p.members);
   };
-  visit(visit, 0, 0.0, true, all);
+  visit(visit, 0, Squared{}, true, all);
   return true;
 }
 
 // Sound over-approximation: every subset S of the candidates whose boxes'
 // intersection meets the ball, unless that part of the ball provably lies in
 // another candidate box (then every point there has that letter bit too).
-void subset_letters(const Eigen::VectorXd& c, double r, double r2,
+void subset_letters(const Eigen::VectorXd& c, double window, Squared r2,
                     const std::vector<Region>& regions, const std::vector<int>& candidates,
                     std::vector<std::uint32_t>& letters) {
-  Box ball_bounds{(c.array() - r).matrix(), (c.array() + r).matrix()};
+  // The ball's bounding box, rounded outwards.
+  Box ball_bounds{c, c};
+  for (Eigen::Index d = 0; d < c.size(); ++d) {
+    ball_bounds.lower[d] = std::nextafter(c[d] - window, -std::numeric_limits<double>::infinity());
+    ball_bounds.upper[d] = std::nextafter(c[d] + window, std::numeric_limits<double>::infinity());
+  }
   auto visit = [&](auto&& self, std::size_t next, std::uint32_t letter, const Box& meet) -> void {
     // `meet` = intersection of the boxes in `letter`, clipped to the ball's bounding box.
     bool covered = false;
@@ -141,9 +182,9 @@ void subset_letters(const Eigen::VectorXd& c, double r, double r2,
     if (!covered) letters.push_back(letter);
     for (std::size_t i = next; i < candidates.size(); ++i) {
       const Box& box = regions[candidates[i]].box;
-      Box narrower{meet.lower.cwiseMax(box.lower), meet.upper.cwiseMin(box.upper)};
+      const Box narrower{meet.lower.cwiseMax(box.lower), meet.upper.cwiseMin(box.upper)};
       if ((narrower.lower.array() > narrower.upper.array()).any()) continue;
-      if (squared_distance(c, narrower) > r2) continue;
+      if (!within(squared_distance(c, narrower), r2, false)) continue;
       self(self, i + 1, letter | (1U << candidates[i]), narrower);
     }
   };
@@ -165,16 +206,17 @@ std::vector<std::uint32_t> letters_in_ball(const Eigen::VectorXd& center, double
   check_regions(regions, center.size(), "letters_in_ball");
   if (!(radius >= 0.0) || !std::isfinite(radius))
     throw Error("letters_in_ball: radius must be finite and ≥ 0, got " + std::to_string(radius));
-  const double r = radius * (1.0 + radius_margin);
-  const double r2 = r * r;
+  const Squared r2 = squared_difference(radius, 0.0);
+  const double window = radius * (1.0 + 1e-9);  // half-width of a generous bounding box
   std::vector<int> candidates;
   for (std::size_t k = 0; k < regions.size(); ++k)
-    if (squared_distance(center, regions[k].box) <= r2) candidates.push_back(static_cast<int>(k));
-  std::vector<std::uint32_t> letters;
+    if (within(squared_distance(center, regions[k].box), r2, false))
+      candidates.push_back(static_cast<int>(k));
   if (candidates.empty()) return {0U};
-  if (!arrangement_letters(center, r, r2, regions, candidates, letters)) {
+  std::vector<std::uint32_t> letters;
+  if (!arrangement_letters(center, r2, regions, candidates, letters)) {
     letters.clear();
-    subset_letters(center, r, r2, regions, candidates, letters);
+    subset_letters(center, window, r2, regions, candidates, letters);
   }
   std::sort(letters.begin(), letters.end());
   letters.erase(std::unique(letters.begin(), letters.end()), letters.end());
@@ -199,7 +241,7 @@ EpsilonSuccessors epsilon_successors(const Dfa& dfa, const Eigen::MatrixXd& outp
   // Per cell: the successor lists of all states, concatenated, and their lengths.
   std::vector<std::vector<std::int32_t>> per_cell(static_cast<std::size_t>(cells));
   std::vector<std::int32_t> counts(static_cast<std::size_t>(cells) * q_count);
-#pragma omp parallel for schedule(dynamic, 64)
+#pragma omp parallel for schedule(dynamic, 64) if (cells >= 1024)
   for (std::int64_t cell = 0; cell < cells; ++cell) {
     const Eigen::VectorXd y = outputs.row(cell).transpose();
     const std::vector<std::uint32_t> letters = letters_in_ball(y, radius, regions);

@@ -3,13 +3,15 @@
 //
 // Input: regions (closed boxes in output space ℝ^q, region k ↔ letter bit k, at
 // most 16), a centre ŷ and a radius ε ≥ 0. Output: the letters L(y) of the points y
-// of the closed ball, sorted and unique. Guarantees: never misses a letter (sound:
-// more letters only lower values); exact for boxes whatever their overlap, up to a
-// relative margin of 1e-12 on the radius that covers rounding (so a ball that fits
-// a box exactly, or ends within that margin of a box, also gets the letter just
-// beyond); radius 0 gives exactly { L(ŷ) }. Points outside every region have the
-// empty letter 0. When the arrangement of the nearby boxes is too fine to
-// enumerate (many boxes in high dimension) a coarser sound over-approximation is used.
+// of the closed ball, sorted and unique; points outside every region have the
+// empty letter 0. Guarantees: never misses a letter (sound: more letters only
+// lower values). Exact for boxes, overlapping or not, whenever the floating-point
+// distance computations are exact (round numbers: the ball of radius 0.5 around
+// 5.5 is [5, 6] and gets exactly the letters found there); otherwise distances
+// within a relative 1e-12 of ε count as inside, so rounding can only add letters.
+// Radius 0 gives exactly { L(ŷ) }. When the arrangement of the nearby boxes is
+// too fine to enumerate (many boxes in high dimension) a coarser sound
+// over-approximation is used.
 #pragma once
 
 #include <cstdint>
