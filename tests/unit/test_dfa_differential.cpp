@@ -281,6 +281,10 @@ TEST(DfaDifferential, RandomFormulasAgainstStrongFiniteSemantics) {
       ++checked_distinguishable;
     }
   }
+  RecordProperty("accepted_words", accepted);
+  RecordProperty("rejected_words", rejected);
+  RecordProperty("minimality_checked_by_oracle", checked_distinguishable);
+  RecordProperty("max_states", max_states);
   // The sample is not degenerate.
   EXPECT_GT(accepted, 50000);
   EXPECT_GT(rejected, 50000);
