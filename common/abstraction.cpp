@@ -125,17 +125,21 @@ Abstraction build_abstraction(const LinearModel& model, const Grid& grid, const 
   abs.truncated_mass = Eigen::MatrixXd::Zero(N, M);
   abs.truncation_bound = Eigen::MatrixXd::Zero(N, M);
 
-  const int threads = omp_get_max_threads();
-  std::vector<RowBuffers> buffers(static_cast<size_t>(threads));
-  std::vector<std::int64_t> block_start(static_cast<size_t>(threads) + 1);
-  for (int t = 0; t <= threads; ++t) block_start[static_cast<size_t>(t)] = N * t / threads;
+  // One contiguous block of rows per thread of the team the runtime actually
+  // grants (it may be smaller than asked: thread limits, nested regions).
+  const int max_threads = omp_get_max_threads();
+  std::vector<RowBuffers> buffers(static_cast<size_t>(max_threads));
+  int team = 1;
 
   const Eigen::MatrixXd centers = grid.centers();
   for (int u = 0; u < M; ++u) {
     const Eigen::VectorXd drive = model.B * inputs.row(u).transpose() + model.offset;
-#pragma omp parallel num_threads(threads)
+#pragma omp parallel num_threads(max_threads)
     {
       const int t = omp_get_thread_num();
+#pragma omp single
+      team = omp_get_num_threads();  // the implicit barrier publishes it
+      const std::int64_t first_row = N * t / team, end_row = N * (t + 1) / team;
       RowBuffers& buf = buffers[static_cast<size_t>(t)];
       buf.axes.resize(static_cast<size_t>(n));
       buf.counter.assign(static_cast<size_t>(n), 0);
@@ -143,7 +147,7 @@ Abstraction build_abstraction(const LinearModel& model, const Grid& grid, const 
       buf.values.clear();
       buf.row_counts.clear();
       Eigen::VectorXd mean(n);
-      for (std::int64_t cell = block_start[static_cast<size_t>(t)]; cell < block_start[static_cast<size_t>(t) + 1]; ++cell) {
+      for (std::int64_t cell = first_row; cell < end_row; ++cell) {
         if (!grid.inside[static_cast<size_t>(cell)]) {
           buf.row_counts.push_back(0);
           abs.outside_mass(cell, u) = 1.0;
@@ -197,8 +201,9 @@ Abstraction build_abstraction(const LinearModel& model, const Grid& grid, const 
       }
     }
     // Assemble the CSR matrix block by block, in row order (thread-count independent).
+    const auto used = buffers.begin() + team;
     std::int64_t nonzeros = 0;
-    for (const auto& b : buffers) nonzeros += static_cast<std::int64_t>(b.values.size());
+    for (auto b = buffers.begin(); b != used; ++b) nonzeros += static_cast<std::int64_t>(b->values.size());
     TransitionMatrix& P = abs.transitions[static_cast<size_t>(u)];
     P.resize(N, N);
     P.resizeNonZeros(nonzeros);
@@ -207,7 +212,8 @@ Abstraction build_abstraction(const LinearModel& model, const Grid& grid, const 
     double* values = P.valuePtr();
     std::int64_t row = 0, offset = 0;
     outer[0] = 0;
-    for (const auto& b : buffers) {
+    for (auto it = buffers.begin(); it != used; ++it) {
+      const RowBuffers& b = *it;
       std::copy(b.columns.begin(), b.columns.end(), inner + offset);
       std::copy(b.values.begin(), b.values.end(), values + offset);
       for (std::int64_t c : b.row_counts) {

@@ -27,9 +27,7 @@ std::int64_t Grid::cell_of(const Eigen::VectorXd& z) const {
   std::int64_t index = 0;
   for (int d = 0; d < dim(); ++d) {
     if (!(z(d) >= lower(d) && z(d) <= upper(d))) return -1;
-    auto k = static_cast<std::int64_t>(std::floor((z(d) - lower(d)) / widths(d)));
-    k = std::clamp<std::int64_t>(k, 0, cells[d] - 1);
-    index += k * strides[d];
+    index += axis_cell(z(d), lower(d), widths(d), cells[d]) * strides[d];
   }
   return inside[static_cast<size_t>(index)] ? index : -1;
 }

@@ -8,6 +8,8 @@
 // Deviation set B = {Π(z) − z} = box [−g/2, g/2] with g = widths.
 #pragma once
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -36,6 +38,17 @@ struct Grid {
   // The 2ⁿ vertices of B as columns (n × 2ⁿ).
   Eigen::MatrixXd deviation_vertices() const;
 };
+
+// Index along one axis of the cell holding coordinate z, with the same edges
+// lower + width·k as the abstraction's cell masses: cell k = [edge_k, edge_k+1),
+// the last cell closed above. z must lie in [lower, lower + width·cells].
+inline std::int64_t axis_cell(double z, double lower, double width, int cells) {
+  auto k = static_cast<std::int64_t>(std::floor((z - lower) / width));
+  // The division can round across an edge; settle k against the edges themselves.
+  if (k > 0 && z < lower + width * static_cast<double>(k)) --k;
+  if (k + 1 < cells && z >= lower + width * static_cast<double>(k + 1)) ++k;
+  return std::clamp<std::int64_t>(k, 0, cells - 1);
+}
 
 // Grid for the problem's X and cell counts in the model's frame.
 Grid make_grid(const Problem& problem, const LinearModel& model);

@@ -4,6 +4,7 @@
 
 #include "common/epsilon_labels.hpp"
 #include "common/error.hpp"
+#include "common/grid.hpp"
 #include "common/hdf5_io.hpp"
 
 namespace mlsr {
@@ -12,9 +13,7 @@ std::int64_t PolicyTable::cell_of(const Eigen::VectorXd& z) const {
   std::int64_t index = 0, stride = 1;
   for (int d = state_dim() - 1; d >= 0; --d) {
     if (!(z(d) >= grid_lower(d) && z(d) <= grid_upper(d))) return -1;
-    auto k = static_cast<std::int64_t>(std::floor((z(d) - grid_lower(d)) / widths(d)));
-    k = std::clamp<std::int64_t>(k, 0, cells[static_cast<size_t>(d)] - 1);
-    index += k * stride;
+    index += axis_cell(z(d), grid_lower(d), widths(d), cells[static_cast<size_t>(d)]) * stride;
     stride *= cells[static_cast<size_t>(d)];
   }
   return inside[static_cast<size_t>(index)] ? index : -1;

@@ -1,5 +1,7 @@
 #include "verify/grid_model.hpp"
 
+#include "common/grid.hpp"
+
 #include <cmath>
 
 #include "common/error.hpp"
@@ -66,10 +68,14 @@ std::int64_t GridModel::project(const double* z, double* center) const {
   bool in_box = true;
   for (int d = 0; d < n; ++d) {
     const double s = (z[d] - lower[static_cast<size_t>(d)]) / widths[static_cast<size_t>(d)];
-    double k = std::floor(s);
     const auto cd = static_cast<double>(cells[static_cast<size_t>(d)]);
-    if (!(s >= 0.0 && s <= cd)) in_box = false;   // also catches NaN
-    else if (k >= cd) k = cd - 1.0;              // the closed upper face belongs to the last cell
+    double k = std::floor(s);
+    if (!(s >= 0.0 && s <= cd)) {
+      in_box = false;  // also catches NaN
+    } else {
+      // Same edges as the abstraction and Grid::cell_of (the last cell closed above).
+      k = static_cast<double>(axis_cell(z[d], lower[static_cast<size_t>(d)], widths[static_cast<size_t>(d)], cells[static_cast<size_t>(d)]));
+    }
     center[d] = lower[static_cast<size_t>(d)] + (k + 0.5) * widths[static_cast<size_t>(d)];
     if (in_box) index += static_cast<std::int64_t>(k) * strides[static_cast<size_t>(d)];
   }

@@ -619,10 +619,7 @@ TEST(Abstraction, BuildInsideParallelRegion) {
     }
   }
   omp_set_num_threads(saved);
-  if (!error.empty())
-    GTEST_SKIP() << "known bug: build_abstraction inside an OpenMP parallel region (team smaller than "
-                    "omp_get_max_threads()) fails: "
-                 << error;
+  ASSERT_TRUE(error.empty()) << "build_abstraction inside an OpenMP parallel region failed: " << error;
   ASSERT_EQ(nested.nonzeros(), reference.abs.nonzeros());
   EXPECT_TRUE(nested.outside_mass == reference.abs.outside_mass);
 }

@@ -313,7 +313,7 @@ TEST(Grid, CellOfLowerEdgesCarPark) {
     // Centres always map to their own cell.
     EXPECT_EQ(g.cell_of(g.center(k)), k);
   }
-  if (wrong) GTEST_SKIP() << "known bug: Grid::cell_of maps " << wrong << " of 200 lower edges lower + k·g to cell k−1 (first: " << first << ")";
+  EXPECT_EQ(wrong, 0) << "Grid::cell_of maps " << wrong << " of 200 lower edges lower + k·g to cell k−1 (first: " << first << ")";
   EXPECT_EQ(g.cell_of(vec({10.0})), 199);
   EXPECT_EQ(g.cell_of(vec({-10.0})), 0);
 }

@@ -478,9 +478,7 @@ TEST(InfoCommand, BuildUnderThreadLimit) {
   const int status = std::system(command.c_str());
   const std::string err = mlsr::test::read_file(dir + "/err");
   std::filesystem::remove_all(dir);
-  if (status != 0)
-    GTEST_SKIP() << "known bug: `mlsr info --build` with OMP_NUM_THREADS=2 OMP_THREAD_LIMIT=1 fails: " << err;
-  SUCCEED();
+  EXPECT_EQ(status, 0) << "`mlsr info --build` with OMP_NUM_THREADS=2 OMP_THREAD_LIMIT=1 failed: " << err;
 }
 
 }  // namespace
