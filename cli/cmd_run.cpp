@@ -1,7 +1,7 @@
 // `mlsr run PROBLEM [PROBLEM2 …] -o DIR [--samples N] [--every K] [--horizon H] [--seed S]
 //   [--threads N] [--no-verify] [--no-sweep] [--sweep-points N] [--no-svg] [--json]`:
 // for each problem: synthesis (DIR/<name>.policy.h5) and verification (DIR/<name>.verify.h5);
-// then the ε–δ sweep of the first problem's model (DIR/sweep.csv), every figure of
+// then the ε–δ sweep of the model of the problem with the most layers (DIR/sweep.csv), every figure of
 // plots/plot_set.hpp over all the policies, and DIR/report.md (plots/run_report.hpp).
 // Several problems on one grid (e.g. the car park's variants) share the bounds chart.
 // Exit code 2 when a verification found a violated bound or exit rate.
@@ -56,7 +56,7 @@ void add_run_command(CLI::App& app, int& exit_code) {
   };
   auto o = std::make_shared<Options>();
   auto* sub = app.add_subcommand("run", "Synthesis, verification, figures and a report, into one directory");
-  sub->add_option("PROBLEM", o->problems, "problem files (TOML); the first is the main one")->required();
+  sub->add_option("PROBLEM", o->problems, "problem files (TOML); 1-D ones share the bounds chart, in this order")->required();
   sub->add_option("-o,--output", o->output, "output directory")->required();
   sub->add_option("--samples", o->samples, "verification runs per initial state (default: the problem's)")
       ->check(CLI::PositiveNumber);
@@ -160,12 +160,16 @@ void add_run_command(CLI::App& app, int& exit_code) {
     for (const auto& m : measured)
       if (m) in.verifications.push_back(m.get());
     if (!o->no_sweep) {
-      std::fprintf(stderr, "mlsr run: ε–δ sweep (%d points)\n", o->sweep_points);
-      sweep = layer_sweep(tables.front(), problems.front().D.has_value(), o->sweep_points);
+      // The sweep is of the problem with the most layers (the last such): its layers are marked on it.
+      size_t main = 0;
+      for (size_t k = 0; k < P; ++k)
+        if (problems[k].num_layers() >= problems[main].num_layers()) main = k;
+      std::fprintf(stderr, "mlsr run: ε–δ sweep of %s (%d points)\n", problems[main].name.c_str(), o->sweep_points);
+      sweep = layer_sweep(tables[main], problems[main].D.has_value(), o->sweep_points);
       plots::write_sweep_csv((fs::path(o->output) / "sweep.csv").string(), sweep);
       in.sweep = &sweep;
-      notes.push_back(std::string("ε–δ sweep (sweep.csv) of ") + problems.front().name + "'s model, " +
-                      (problems.front().D ? "with the problem's fixed D" : "with D computed per ε") + ".");
+      notes.push_back(std::string("ε–δ sweep (sweep.csv) of ") + problems[main].name + "'s model, " +
+                      (problems[main].D ? "with the problem's fixed D" : "with D computed per ε") + ".");
     }
     std::vector<std::string> skipped;
     const auto figures = plots::make_figures(in, &skipped);

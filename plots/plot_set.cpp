@@ -45,7 +45,7 @@ std::vector<Figure> make_figures(const PlotInputs& in, std::vector<std::string>*
   if (in.sweep) {
     const PolicyTable* most = in.policies.front();
     for (const PolicyTable* p : in.policies)
-      if (p->num_layers() > most->num_layers()) most = p;
+      if (p->num_layers() >= most->num_layers()) most = p;
     figures.push_back(tradeoff_chart(*in.sweep, most));
   } else {
     skip("tradeoff: no sweep given (--sweep)");

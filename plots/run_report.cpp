@@ -51,7 +51,9 @@ std::string verification_verdict(const RunRecord& r) {
 std::string run_report(const std::vector<RunRecord>& runs, const std::vector<RenderedFigure>& figures,
                        const std::vector<std::string>& notes) {
   std::ostringstream s;
-  s << "# mlsr run: " << (runs.empty() ? std::string("(nothing)") : runs.front().table->problem_name) << "\n\n";
+  s << "# mlsr run:";
+  for (size_t k = 0; k < runs.size(); ++k) s << (k ? ", " : " ") << runs[k].table->problem_name;
+  s << "\n\n";
   int verified = 0, failures = 0;
   for (const auto& r : runs) {
     verified += r.verification ? 1 : 0;

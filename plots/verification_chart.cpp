@@ -55,7 +55,7 @@ std::string verification_chart_script(const VerificationData& v, const std::stri
     << "\n";
   s << "set lmargin 10\nset rmargin 4\n";
   s << "set size 1,0.68\nset origin 0,0.30\n";
-  s << "set yrange [-0.02:1.08]\nset key bottom right\n";
+  s << "set yrange [-0.02:1.08]\nset key " << (n == 1 ? "bottom left" : "top left") << "\n";
   if (n == 1) {
     s << "set xlabel 'initial state x0'\nset ylabel 'probability'\n";
     s << "set title 'guaranteed lower bound vs. measured frequency (bars: confidence intervals)'\n";
@@ -84,7 +84,8 @@ std::string verification_chart_script(const VerificationData& v, const std::stri
       s << (k ? ", " : "") << gnuplot_quote(std::to_string(a + 1) + "→" + std::to_string(bb + 1)) << " " << k + 1;
   s << ")\nset key top right\n";
   s << "plot " << exit_file << " using 1:4:(0.3) with boxes fs solid 0.25 lc rgb '#ff7f0e' title 'δ_ij (claimed)', \\\n"
-    << "     '' using 1:5:6:7 with yerrorbars pt 7 ps 0.8 lc rgb '#1f77b4' title 'measured exit rate'\n";
+    << "     '' using 1:($8 > 0 ? $5 : NaN):6:7 with yerrorbars pt 7 ps 0.8 lc rgb '#1f77b4' title 'measured exit rate', \\\n"
+    << "     '' using 1:(0):($8 > 0 ? '' : 'never used') with labels offset 0,1 tc rgb '#808080' notitle\n";
   s << "unset multiplot\n";
   return s.str();
 }
