@@ -20,8 +20,8 @@ run() {  # name, problem files...
   echo "   $name: $((SECONDS - start)) s, report $out/$name/report.md"
 }
 extra=("$@")
-run carpark experiments/carpark1d.toml experiments/carpark1d_layer1.toml experiments/carpark1d_layer2.toml \
-  experiments/carpark1d_fixed.toml
+run carpark experiments/carpark1d_layer1.toml experiments/carpark1d_layer2.toml experiments/carpark1d_fixed.toml \
+  experiments/carpark1d.toml
 run carpark2d experiments/carpark2d.toml experiments/carpark2d_layer2.toml
 run package_delivery experiments/package_delivery.toml
 exit $status

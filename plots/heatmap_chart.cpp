@@ -24,7 +24,7 @@ std::string axes(const PolicyTable& t) {
   std::ostringstream s;
   s << "set size ratio -1\nset xrange [" << t.state_lower(0) << ":" << t.state_upper(0) << "]\n"
     << "set yrange [" << t.state_lower(1) << ":" << t.state_upper(1) << "]\n"
-    << "set xlabel 'x1'\nset ylabel 'x2'\nset grid front\n";
+    << "set xlabel 'x1'\nset ylabel 'x2'\nunset grid\n";
   return s.str();
 }
 
@@ -130,14 +130,16 @@ std::vector<DataTable> policy_map_data(const PolicyTable& t) {
   const std::string stem = "policy_map_" + t.problem_name;
   DataTable layer;
   layer.file = stem + "_layer.dat";
-  layer.notes = {"layer a run from x0 = cell centre starts in (1-based), " + policy_label(t)};
+  layer.notes = {"layer a run from x0 = cell centre starts in (1-based; NaN where the bound is 0: no decision matters), " +
+                 policy_label(t)};
   layer.columns = {"x1", "x2", "start_layer"};
   const std::int64_t block = t.cells[1];
   for (std::int64_t c = 0; c < t.num_cells(); ++c) {
     if (c > 0 && c % block == 0) layer.rows.emplace_back();
     const Eigen::VectorXd x = state_center(t, c);
     const int l = t.initial_layer[static_cast<size_t>(c)];
-    layer.rows.push_back({x(0), x(1), t.inside[static_cast<size_t>(c)] && l >= 0 ? l + 1.0 : nan});
+    const bool decided = t.inside[static_cast<size_t>(c)] && l >= 0 && t.initial_lower_bound[static_cast<size_t>(c)] > 0;
+    layer.rows.push_back({x(0), x(1), decided ? l + 1.0 : nan});
   }
   DataTable arrows;
   arrows.file = stem + "_arrows.dat";
@@ -153,7 +155,7 @@ std::vector<DataTable> policy_map_data(const PolicyTable& t) {
     if (i0 % k0 != k0 / 2 || i1 % k1 != k1 / 2) continue;
     const auto s = static_cast<size_t>(c);
     const int l = t.initial_layer[s], q = t.initial_dfa_state[s];
-    if (!t.inside[s] || l < 0 || q < 0) continue;
+    if (!t.inside[s] || l < 0 || q < 0 || !(t.initial_lower_bound[s] > 0)) continue;  // bound 0: any input
     const int u = t.input[static_cast<size_t>(t.index(l, q, c))];
     if (u < 0) continue;
     const Eigen::VectorXd x = state_center(t, c);
@@ -168,7 +170,7 @@ std::string policy_map_script(const PolicyTable& t) {
   const std::string stem = "policy_map_" + t.problem_name;
   const int L = t.num_layers();
   std::ostringstream s;
-  s << "set title " << gnuplot_quote("Policy of " + policy_label(t) + ": start layer (colour) and first input û (arrows)")
+  s << "set title " << gnuplot_quote("Policy of " + policy_label(t) + "\nstart layer (colour) and first input û (arrows); white: bound 0, or already decided")
     << "\n";
   s << axes(t) << "set cbrange [0.5:" << L + 0.5 << "]\nset cbtics 1\nset cblabel 'start layer'\n";
   s << "set palette defined (";

@@ -9,7 +9,7 @@
 //       bound_map_<name>_regions.dat: region (1-based) · x1 · x2 — closed polygons, one block each;
 //       bound_map_<name>_trajectories.dat: trajectory (1-based) · t · x1 · x2 · xhat1 · xhat2 · layer
 //         (1-based; 0 at the end) — one block per trajectory (only with measurements);
-//       policy_map_<name>_layer.dat: x1 · x2 · start_layer (1-based; NaN: none);
+//       policy_map_<name>_layer.dat: x1 · x2 · start_layer (1-based; NaN: none, or the bound is 0);
 //       policy_map_<name>_arrows.dat: x1 · x2 · u1 · u2 (û at the start, first two input coordinates) ·
 //         dx1 · dx2 (the arrow: û scaled so the longest has 0.8 of the arrow spacing).
 // Throws Error (bad_input) unless the policy is 2-D.

@@ -147,10 +147,12 @@ std::string switching_chart_script(const PolicyTable& t) {
   const int panels = L + 1;
   const int cols = panels <= 2 ? panels : 2, rows = (panels + cols - 1) / cols;
   s << "set multiplot layout " << rows << "," << cols << " title "
-    << gnuplot_quote("Switching strategy of " + policy_label(t) + " (colour = layer)") << "\n";
+    << gnuplot_quote("Switching strategy of " + policy_label(t) +
+                     " (colour = layer; white: layer absent, value 0, or already decided)")
+    << "\n";
   s << "set size ratio -1\nset xrange [" << t.state_lower(0) << ":" << t.state_upper(0) << "]\n";
   s << "set yrange [" << t.state_lower(1) << ":" << t.state_upper(1) << "]\n";
-  s << "set xlabel 'x1'\nset ylabel 'x2'\nunset colorbox\nset cbrange [0:" << L << "]\n";
+  s << "set xlabel 'x1'\nset ylabel 'x2'\nunset colorbox\nunset key\nset cbrange [0:" << L << "]\n";
   s << "set palette defined (0 '#ffffff'";
   for (int j = 1; j <= L; ++j) s << ", " << j << " '" << series_colour(j - 1) << "'";
   s << ")\nset palette maxcolors " << L + 1 << "\nset grid front\n";
@@ -172,7 +174,11 @@ std::string switching_chart_script(const PolicyTable& t) {
                                                 : "switch target s_" + std::to_string(row) + "j in layer " +
                                                       std::to_string(row))
       << "\n";
-    s << "plot " << file << " using 1:2:($" << col << " > 0 ? $" << col << " : NaN) " << image << " notitle\n";
+    if (row == 0)
+      s << "plot " << file << " using 1:2:($" << col << " > 0 ? $" << col << " : NaN) " << image << " notitle\n";
+    else
+      s << "plot " << file << " using 1:2:($" << col << " > 0 && $" << col + 2 << " > 0 ? $" << col << " : NaN) "
+        << image << " notitle\n";
   }
   s << "unset multiplot\n";
   return s.str();
