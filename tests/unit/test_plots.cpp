@@ -281,7 +281,21 @@ TEST(PlotData, HeatMapsOnA2dProblem) {
   EXPECT_EQ(r.rows[2], (std::vector<double>{1, 4, 0}));
   const auto pol = plots::policy_map_data(t);
   const DataTable& arrows = table_named(pol, "policy_map_small2d_arrows.dat");
-  EXPECT_FALSE(arrows.rows.empty());
+  // Arrows at every cell (8 × 6 ≤ 24 per axis) whose bound is positive and that starts in a layer.
+  size_t expected = 0;
+  for (std::int64_t c = 0; c < t.num_cells(); ++c)
+    expected += t.initial_lower_bound[static_cast<size_t>(c)] > 0 && t.initial_layer[static_cast<size_t>(c)] >= 0;
+  EXPECT_EQ(arrows.rows.size(), expected);
+  const DataTable& layer = table_named(pol, "policy_map_small2d_layer.dat");
+  for (const auto& row : layer.rows) {
+    if (row.empty()) continue;
+    const InitialDecision d = initial_decision(t, Eigen::Vector2d(row[0], row[1]));
+    if (d.lower_bound > 0 && d.layer >= 0) {
+      EXPECT_EQ(row[2], d.layer + 1);
+    } else {
+      EXPECT_TRUE(std::isnan(row[2]));
+    }
+  }
   for (const auto& row : arrows.rows) {
     const InitialDecision d = initial_decision(t, Eigen::Vector2d(row[0], row[1]));
     ASSERT_GE(d.input, 0);
