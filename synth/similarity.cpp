@@ -492,11 +492,9 @@ PairSimilarity quantify_pair(const SimilarityInput& system, const Eigen::MatrixX
       const Candidate candidate = solve_normalised(pair, std::nullopt, margin);
       ++result.sdp_solves;
       if (candidate.certified_infeasible) {
+        // Not final in `automatic`: the grid double-checks the claim (a wrong
+        // claim would cost optimality only, never soundness).
         last_failure = "the LMIs are infeasible (solver certificate)";
-        if (margin == pair_margins[0]) {
-          result.failure = last_failure;
-          return result;
-        }
         break;
       }
       if (certify(system, D, pair, epsilon_to, candidate, result, last_failure)) return result;

@@ -47,7 +47,8 @@ struct LayerSimilarity {
 // linear in (F, λ, r²), so `joint` optimises λ exactly in one SDP; `grid`
 // evaluates lambda_grid values in (0, α²) and refines the best one by golden
 // section (r(λ) is convex for fixed D). `automatic` = joint, falling back to
-// grid when the joint point fails its re-check.
+// grid when the joint SDP gives no point that passes its re-check (including
+// when CSDP claims infeasibility: the grid double-checks the claim).
 enum class LambdaSearch { automatic, joint, grid };
 
 struct PairSimilarity {

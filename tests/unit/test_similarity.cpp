@@ -3,10 +3,13 @@
 // the SDP layer itself.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <functional>
 #include <random>
+
+#include <nlohmann/json.hpp>
 
 #include "common/error.hpp"
 #include "support/test_support.hpp"
@@ -477,6 +480,70 @@ TEST(Similarity, UnstableSystemWithTinyEpsilonIsInfeasible) {
   EXPECT_EQ(result.delta(1, 1), 1.0);
   EXPECT_EQ(result.delta(0, 1), 1.0);
   EXPECT_FALSE(result.warnings.empty());
+}
+
+
+// ----- mlsr quantify ---------------------------------------------------------
+
+TEST(QuantifyCommand, CarparkJson) {
+  const test::CommandResult result =
+      test::run_mlsr("quantify " + test::source_path("experiments/carpark1d.toml") + " --json");
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  const nlohmann::json j = nlohmann::json::parse(result.out);  // stdout is one JSON object
+  EXPECT_EQ(j["epsilon"].size(), 2u);
+  EXPECT_DOUBLE_EQ(j["D"][0][0].get<double>(), 1.0);
+  EXPECT_LT(j["delta"][0][0].get<double>(), 1e-4);
+  EXPECT_NEAR(j["delta"][0][1].get<double>(), 0.120, 0.002);
+  EXPECT_NEAR(j["delta"][1][1].get<double>(), 0.0120, 0.0003);
+  EXPECT_LT(j["delta"][1][0].get<double>(), 1e-4);
+  EXPECT_NEAR(j["r"][0][1].get<double>(), 0.3016, 1e-3);
+  EXPECT_GT(j["lambda"][0][1].get<double>(), 0.0);
+  EXPECT_EQ(j["F"][0][1].size(), 1u);      // p = 1 row
+  EXPECT_EQ(j["F"][0][1][0].size(), 1u);   // n = 1 column
+}
+
+TEST(QuantifyCommand, SweepCsvAndJson) {
+  const std::string problem = test::source_path("experiments/carpark1d.toml");
+  const test::CommandResult csv = test::run_mlsr(
+      "quantify " + problem + " --sweep --csv --sweep-min 0.2 --sweep-max 0.6 --sweep-points 3");
+  ASSERT_EQ(csv.exit_code, 0) << csv.err;
+  EXPECT_EQ(csv.out.substr(0, csv.out.find('\n')), "epsilon,delta,r,lambda");
+  EXPECT_EQ(std::count(csv.out.begin(), csv.out.end(), '\n'), 4);
+  const test::CommandResult json =
+      test::run_mlsr("quantify " + problem + " --sweep --json --sweep-points 4");
+  ASSERT_EQ(json.exit_code, 0) << json.err;
+  const nlohmann::json j = nlohmann::json::parse(json.out);
+  ASSERT_EQ(j["sweep"]["epsilon"].size(), 4u);
+  EXPECT_EQ(j["sweep"]["delta"].size(), 4u);
+  // Default range [ε_L/2, 2ε_1]; δ of the self-pair falls as ε grows (closed form).
+  EXPECT_NEAR(j["sweep"]["epsilon"][0].get<double>(), 0.0992, 1e-12);
+  EXPECT_GE(j["sweep"]["delta"][0].get<double>(), j["sweep"]["delta"][3].get<double>());
+}
+
+TEST(QuantifyCommand, BadDIsAClearError) {
+  const std::string directory = test::make_temp_dir("quantify_bad_d");
+  std::string text = test::read_file(test::source_path("experiments/carpark1d.toml"));
+  const std::string given = "D = [[1.0]]";
+  ASSERT_NE(text.find(given), std::string::npos);
+  text.replace(text.find(given), given.size(), "D = [[0.5]]");
+  test::write_file(directory + "/bad.toml", text);
+  const test::CommandResult result = test::run_mlsr("quantify " + directory + "/bad.toml --json");
+  std::filesystem::remove_all(directory);
+  EXPECT_EQ(result.exit_code, 1);
+  EXPECT_EQ(result.out, "");
+  // The problem loader or the library refuses it, naming the condition.
+  EXPECT_TRUE(result.err.find("C'C <= D") != std::string::npos ||
+              result.err.find("CᵀC ⪯ D") != std::string::npos)
+      << result.err;
+}
+
+TEST(QuantifyCommand, InverseQuery) {
+  const test::CommandResult result = test::run_mlsr(
+      "quantify " + test::source_path("experiments/carpark1d.toml") + " --inverse-delta 0.12 --json");
+  ASSERT_EQ(result.exit_code, 0) << result.err;
+  const nlohmann::json j = nlohmann::json::parse(result.out);
+  EXPECT_NEAR(j["epsilon_to"].get<double>(), 0.1984, 2e-3);
+  EXPECT_LE(j["delta"].get<double>(), 0.12);
 }
 
 }  // namespace
