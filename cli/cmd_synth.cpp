@@ -1,4 +1,4 @@
-// `mlsr synth PROBLEM -o POLICY.h5 [--threads N] [--memory-limit BYTES] [--json]`:
+// `mlsr synth PROBLEM -o POLICY.h5 [--threads N] [--memory-limit GIB] [--json]`:
 // the whole synthesis; writes the policy table atomically (SPEC §7, §11).
 #include <omp.h>
 
