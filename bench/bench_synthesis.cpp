@@ -17,9 +17,9 @@ mlsr::Problem carpark(const char* file) {
 
 void report(benchmark::State& state, const mlsr::Synthesis& s) {
   state.counters["cells"] = static_cast<double>(s.grid.num_cells);
-  state.counters["inputs"] = s.abstraction.num_inputs();
+  state.counters["inputs"] = static_cast<double>(s.inputs.rows());
   state.counters["layers"] = s.problem.num_layers();
-  state.counters["nonzeros"] = static_cast<double>(s.abstraction.nonzeros());
+  state.counters["nonzeros"] = static_cast<double>(s.stored_entries);
   state.counters["sweeps"] = static_cast<double>(s.dp.iterations + s.dp.evaluation_iterations);
   state.counters["ms_per_sweep"] = 1e3 * s.seconds.dp / static_cast<double>(s.dp.iterations + s.dp.evaluation_iterations);
   state.counters["peak_MiB"] = static_cast<double>(mlsr::peak_resident_bytes()) / (1 << 20);

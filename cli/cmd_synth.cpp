@@ -51,13 +51,15 @@ void add_synth_command(CLI::App& app, int& exit_code) {
     j["seconds_by_stage"] = {{"abstraction", s.seconds.abstraction}, {"dfa", s.seconds.dfa},
                              {"similarity", s.seconds.similarity}, {"dp", s.seconds.dp}};
     j["num_cells"] = s.grid.num_cells;
-    j["num_inputs"] = s.abstraction.num_inputs();
+    j["num_inputs"] = s.inputs.rows();
+    j["abstraction_method"] = abstraction_method_name(s.choice.method);
+    j["abstraction_choice"] = s.choice.reason;
     j["num_dfa_states"] = s.dfa.num_states;
     j["num_layers"] = problem.num_layers();
-    j["nonzeros"] = s.abstraction.nonzeros();
+    j["nonzeros"] = s.stored_entries;
     j["delta"] = to_json(s.delta);
     j["delta_overridden"] = s.delta_overridden;
-    j["dropped_mass_bound"] = s.abstraction.max_truncation_bound();
+    j["dropped_mass_bound"] = s.max_truncation_bound;
     j["peak_memory_bytes"] = peak_resident_bytes();
     j["threads"] = omp_get_max_threads();
     j["warnings"] = s.warnings;
@@ -77,9 +79,10 @@ void add_synth_command(CLI::App& app, int& exit_code) {
       std::cout << j.dump(2) << "\n";
     } else {
       std::printf("wrote %s\n", o->output.c_str());
-      std::printf("cells %lld, inputs %d, DFA states %d, layers %d, transitions %lld\n",
-                  static_cast<long long>(s.grid.num_cells), s.abstraction.num_inputs(), s.dfa.num_states,
-                  problem.num_layers(), static_cast<long long>(s.abstraction.nonzeros()));
+      std::printf("cells %lld, inputs %d, DFA states %d, layers %d; abstraction %s, %lld stored entries (%s)\n",
+                  static_cast<long long>(s.grid.num_cells), static_cast<int>(s.inputs.rows()), s.dfa.num_states,
+                  problem.num_layers(), abstraction_method_name(s.choice.method),
+                  static_cast<long long>(s.stored_entries), s.choice.reason.c_str());
       std::printf("value iteration: %lld sweeps, %s (residual %.3g); policy evaluation: %lld sweeps, %s\n",
                   static_cast<long long>(s.dp.iterations), s.dp.converged ? "converged" : "NOT converged",
                   s.dp.residual, static_cast<long long>(s.dp.evaluation_iterations),

@@ -52,6 +52,14 @@ inline double probability_rounding_slack(std::int64_t row_nonzeros, int dim) {
   return (static_cast<double>(row_nonzeros) * (2.0 * dim + 6.0) + 8.0) * 1.2e-16;
 }
 
+// The same bound for an expectation computed as a sequence of 1-D contractions
+// (separable and snapped modes, SPEC §3 / docs/abstraction-modes.md): each stage
+// of w_d terms adds at most ~6 ulps per term (factor error, product, sum) to an
+// error carried through by weights summing to ≤ 1; factor_terms = Σ_d w_d.
+inline double contraction_rounding_slack(std::int64_t factor_terms) {
+  return (static_cast<double>(factor_terms) * 8.0 + 8.0) * 1.2e-16;
+}
+
 struct AbstractionSize {
   std::int64_t cells = 0;
   std::int64_t inside_cells = 0;

@@ -50,6 +50,17 @@ inline std::int64_t axis_cell(double z, double lower, double width, int cells) {
   return std::clamp<std::int64_t>(k, 0, cells - 1);
 }
 
+// Index of the lattice cell holding z along one axis, on the infinite lattice
+// lower + width·k (k may be negative or ≥ cells): inside the grid interval it is
+// axis_cell (the last cell closed above), outside it is ⌊(z − lower)/width⌋.
+// The verifier's Π and the snapped abstraction both use it. NaN gives cells.
+inline std::int64_t lattice_cell(double z, double lower, double width, int cells) {
+  const double s = (z - lower) / width;
+  if (s >= 0.0 && s <= static_cast<double>(cells)) return axis_cell(z, lower, width, cells);
+  if (!(s == s)) return cells;
+  return static_cast<std::int64_t>(std::max(-9.0e18, std::min(9.0e18, std::floor(s))));
+}
+
 // Grid for the problem's X and cell counts in the model's frame.
 Grid make_grid(const Problem& problem, const LinearModel& model);
 

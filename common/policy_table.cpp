@@ -132,6 +132,7 @@ void write_policy_file(const std::string& path, const PolicyTable& t) {
     w.scalar("/convergence/evaluation_converged", static_cast<std::int64_t>(t.evaluation_converged));
     w.scalar("/convergence/evaluation_residual", t.evaluation_residual);
     w.scalar("/convergence/seconds", t.synthesis_seconds);
+    w.strings("/abstraction/method", {t.abstraction_method});
     w.scalar("/abstraction/tolerance", t.truncation_tolerance);
     w.scalar("/abstraction/max_truncated_mass", t.max_truncated_mass);
     w.scalar("/abstraction/dropped_mass_bound", t.max_truncation_bound);
@@ -221,6 +222,12 @@ PolicyTable read_policy_file(const std::string& path) {
   t.evaluation_converged = r.integer("/convergence/evaluation_converged") != 0;
   t.evaluation_residual = r.scalar("/convergence/evaluation_residual");
   t.synthesis_seconds = r.scalar("/convergence/seconds");
+  if (r.has("/abstraction/method")) {
+    const std::vector<std::string> method = r.strings("/abstraction/method");
+    if (method.size() != 1 || (method[0] != "exact" && method[0] != "separable" && method[0] != "snapped"))
+      throw Error(path + ": /abstraction/method must be one of \"exact\", \"separable\", \"snapped\"");
+    t.abstraction_method = method[0];
+  }
   t.truncation_tolerance = r.scalar("/abstraction/tolerance");
   t.max_truncated_mass = r.scalar("/abstraction/max_truncated_mass");
   t.max_truncation_bound = r.scalar("/abstraction/dropped_mass_bound");

@@ -72,7 +72,7 @@ struct Problem {
   std::vector<int> input_points;  // per input dimension, ≥ 1 (1 → the midpoint)
 
   double truncation_tolerance = 1e-9;
-  AbstractionMethod abstraction_method = AbstractionMethod::exact;
+  AbstractionMethod abstraction_method = AbstractionMethod::automatic;
 
   std::string formula;
   std::vector<Region> regions;  // sorted by name: region k is atom bit k
@@ -88,6 +88,7 @@ struct Problem {
 
   double synthesis_tolerance = 1e-6;
   std::int64_t max_iterations = 10000;
+  bool gauss_seidel = false;  // synthesis.sweep = "gauss-seidel" (exact mode; the fast modes sweep by input)
   std::optional<Eigen::VectorXd> initial_state;
   std::optional<double> threshold;
 

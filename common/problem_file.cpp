@@ -415,7 +415,13 @@ void parse_synthesis(const Reader& r, const toml::table& root, Problem& p) {
   const auto* node = find(root, "synthesis");
   if (!node) return;
   const toml::table& t = r.table(*node, "synthesis");
-  r.check_keys(t, "synthesis", {"tolerance", "max_iterations", "initial_state", "threshold"});
+  r.check_keys(t, "synthesis", {"tolerance", "max_iterations", "initial_state", "threshold", "sweep"});
+  if (const auto* v = find(t, "sweep")) {
+    const std::string sweep = r.string(*v, "synthesis.sweep");
+    if (sweep != "jacobi" && sweep != "gauss-seidel")
+      r.fail_value(*v, "synthesis.sweep", "\"jacobi\" or \"gauss-seidel\"");
+    p.gauss_seidel = sweep == "gauss-seidel";
+  }
   if (const auto* v = find(t, "tolerance")) {
     p.synthesis_tolerance = r.number(*v, "synthesis.tolerance");
     if (!(p.synthesis_tolerance > 0.0 && p.synthesis_tolerance < 1.0)) r.fail_value(*v, "synthesis.tolerance", "a number in (0, 1)");

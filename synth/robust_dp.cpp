@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <type_traits>
 
 #include "common/error.hpp"
 
@@ -27,6 +28,9 @@ struct Workspace {
   std::vector<std::int32_t> choice_input, choice_layer;  // N × L × A
   std::vector<std::uint8_t> present;                     // N × L × A
   std::vector<std::uint8_t> cell_any;                    // N: some layer exists here
+  std::vector<double> best;                              // N × L × A: fast modes' running maximum
+  std::vector<std::uint8_t> input_used;                  // M: some slot's choice is this input
+  const std::vector<std::uint8_t>* inside = nullptr;     // fast modes: W is 0 at cells not inside X
   std::int64_t min_parallel_cells = 0;
 
   std::int64_t at(std::int64_t cell, int layer, int a) const {
@@ -34,45 +38,122 @@ struct Workspace {
   }
 };
 
-// W(x̂', j, q) = min over q' ∈ Q⁺_εj(q, x̂') of v(x̂', q', j).
+// W(x̂', j, q) = min over q' ∈ Q⁺_εj(q, x̂') of v(x̂', q', j), at one cell.
+void successor_minimum_at(Workspace& w, const Dfa& dfa, const std::vector<EpsilonSuccessors>& successors,
+                          std::int64_t cell) {
+  if (w.inside && !(*w.inside)[static_cast<size_t>(cell)]) {
+    // Mass reaching a cell outside X leaves X: value 0 (the exact mode never stores it).
+    std::fill(w.W.begin() + w.at(cell, 0, 0), w.W.begin() + w.at(cell + 1, 0, 0), 0.0);
+    return;
+  }
+  for (int j = 0; j < w.L; ++j) {
+    const EpsilonSuccessors& succ = successors[static_cast<size_t>(j)];
+    for (int a = 0; a < w.A; ++a) {
+      const auto successors_here = succ.at(cell, w.active_states[static_cast<size_t>(a)]);
+      // An empty Q⁺ would make the minimum vacuous (1); count it as failure.
+      double minimum = successors_here.empty() ? 0.0 : 1.0;
+      for (std::int32_t next : successors_here) {
+        double v;
+        if (dfa.accepting[static_cast<size_t>(next)]) {
+          v = 1.0;
+        } else if (dfa.sink[static_cast<size_t>(next)]) {
+          v = 0.0;
+        } else {
+          // V(x̂', q', ≤j): the best layer k ≤ j that exists at (x̂', q').
+          const int b = w.active_index[static_cast<size_t>(next)];
+          v = 0.0;
+          for (int k = 0; k <= j; ++k)
+            if (w.present[static_cast<size_t>(w.at(cell, k, b))]) v = std::max(v, w.V[static_cast<size_t>(w.at(cell, k, b))]);
+        }
+        minimum = std::min(minimum, v);
+      }
+      w.W[static_cast<size_t>(w.at(cell, j, a))] = minimum;
+    }
+  }
+}
+
 void build_successor_minimum(Workspace& w, const Dfa& dfa, const std::vector<EpsilonSuccessors>& successors) {
 #pragma omp parallel for schedule(static) if (w.N >= w.min_parallel_cells)
-  for (std::int64_t cell = 0; cell < w.N; ++cell) {
-    for (int j = 0; j < w.L; ++j) {
-      const EpsilonSuccessors& succ = successors[static_cast<size_t>(j)];
-      for (int a = 0; a < w.A; ++a) {
-        const auto successors_here = succ.at(cell, w.active_states[static_cast<size_t>(a)]);
-        // An empty Q⁺ would make the minimum vacuous (1); count it as failure.
-        double minimum = successors_here.empty() ? 0.0 : 1.0;
-        for (std::int32_t next : successors_here) {
-          double v;
-          if (dfa.accepting[static_cast<size_t>(next)]) {
-            v = 1.0;
-          } else if (dfa.sink[static_cast<size_t>(next)]) {
-            v = 0.0;
-          } else {
-            // V(x̂', q', ≤j): the best layer k ≤ j that exists at (x̂', q').
-            const int b = w.active_index[static_cast<size_t>(next)];
-            v = 0.0;
-            for (int k = 0; k <= j; ++k)
-              if (w.present[static_cast<size_t>(w.at(cell, k, b))]) v = std::max(v, w.V[static_cast<size_t>(w.at(cell, k, b))]);
-          }
-          minimum = std::min(minimum, v);
+  for (std::int64_t cell = 0; cell < w.N; ++cell) successor_minimum_at(w, dfa, successors, cell);
+}
+
+// Folds the candidates of input u at one cell into V_next and the choices.
+// acc: L × A expectations (nullptr: all 0); best: L × A running maxima of
+// this sweep (phase 1 only). Phase 2 (`evaluate`) only evaluates the stored choice.
+inline void fold_candidates(Workspace& w, std::int64_t cell, int u, const double* acc, double slack,
+                            const Eigen::MatrixXd& delta, const LayerStructure& layers, bool evaluate,
+                            double* best) {
+  const std::int64_t base = w.at(cell, 0, 0);
+  for (int i = 0; i < w.L; ++i) {
+    for (int a = 0; a < w.A; ++a) {
+      const auto slot = static_cast<size_t>(base + i * w.A + a);
+      if (!w.present[slot]) continue;
+      auto candidate = [&](int j) {
+        const double e = acc ? acc[j * w.A + a] : 0.0;
+        return std::clamp(e - delta(i, j) - slack, 0.0, 1.0);
+      };
+      if (evaluate) {
+        if (w.choice_input[slot] == u) w.V_next[slot] = candidate(w.choice_layer[slot]);
+        continue;
+      }
+      auto consider = [&](int j) {
+        const double c = candidate(j);
+        const bool incumbent = w.choice_input[slot] == u && w.choice_layer[slot] == j;
+        double& b = best[i * w.A + a];
+        // The previous choice wins ties; otherwise the first (lowest
+        // index) strictly better candidate does.
+        if (c > b || (incumbent && c == b)) {
+          b = c;
+          w.V_next[slot] = c;
+          w.choice_input[slot] = u;
+          w.choice_layer[slot] = j;
         }
-        w.W[static_cast<size_t>(w.at(cell, j, a))] = minimum;
+      };
+      if (layers.switching == SwitchingMode::fixed) {
+        consider(layers.fixed_next[static_cast<size_t>(i)][static_cast<size_t>(cell)]);
+      } else {
+        for (int j = 0; j < w.L; ++j) consider(j);
       }
     }
   }
 }
 
+// acc[k] = Σ_e probs[e] · W[cols[e]·K + k]: one sparse row against K value
+// vectors; K fixed at compile time for the common sizes (unrolled, vectorised).
+template <int K>
+inline void gather_row(const std::int32_t* cols, const double* probs, std::int32_t count, const double* W,
+                       double* acc) {
+  double sum[K] = {};
+  for (std::int32_t e = 0; e < count; ++e) {
+    const double p = probs[e];
+    const double* wrow = W + static_cast<std::int64_t>(cols[e]) * K;
+    for (int k = 0; k < K; ++k) sum[k] += p * wrow[k];
+  }
+  for (int k = 0; k < K; ++k) acc[k] = sum[k];
+}
+
+inline void gather_row_any(int K, const std::int32_t* cols, const double* probs, std::int32_t count, const double* W,
+                           double* acc) {
+  std::fill(acc, acc + K, 0.0);
+  for (std::int32_t e = 0; e < count; ++e) {
+    const double p = probs[e];
+    const double* wrow = W + static_cast<std::int64_t>(cols[e]) * K;
+    for (int k = 0; k < K; ++k) acc[k] += p * wrow[k];
+  }
+}
+
 // One sweep V_next = T(V) (phase 1, `evaluate` false: optimise and update the
-// choices) or V_next = T^μ(V) for the stored choices (phase 2). Returns the
-// sup-norm change.
-double sweep(Workspace& w, const Abstraction& abs, const Eigen::MatrixXd& delta, const LayerStructure& layers,
-             bool evaluate) {
+// choices) or V_next = T^μ(V) for the stored choices (phase 2), on the exact
+// abstraction, cell by cell. Gauss–Seidel (serial): each cell's new values and
+// its W are used at once by the cells after it; from V ≡ 0 the iterates stay
+// below the least fixed point (T is monotone), so stopping stays sound.
+// Returns the sup-norm change.
+double sweep_exact(Workspace& w, const Abstraction& abs, const Dfa& dfa,
+                   const std::vector<EpsilonSuccessors>& successors, const Eigen::MatrixXd& delta,
+                   const LayerStructure& layers, bool evaluate, bool gauss_seidel) {
   const int LA = w.L * w.A;
   double change = 0.0;
-#pragma omp parallel reduction(max : change) if (w.N >= w.min_parallel_cells)
+#pragma omp parallel reduction(max : change) if (!gauss_seidel && w.N >= w.min_parallel_cells)
   {
     std::vector<double> acc(static_cast<size_t>(LA));
     std::vector<double> best(static_cast<size_t>(LA));
@@ -80,10 +161,8 @@ double sweep(Workspace& w, const Abstraction& abs, const Eigen::MatrixXd& delta,
     for (std::int64_t cell = 0; cell < w.N; ++cell) {
       const std::int64_t base = w.at(cell, 0, 0);
       if (!w.cell_any[static_cast<size_t>(cell)]) continue;
-      if (!evaluate) {
-        // A kept choice is the incumbent: a new candidate must beat it strictly.
-        std::fill(best.begin(), best.end(), -1.0);
-      }
+      // A kept choice is the incumbent: a new candidate must beat it strictly.
+      if (!evaluate) std::fill(best.begin(), best.end(), -1.0);
       for (int u = 0; u < w.M; ++u) {
         if (evaluate) {
           bool used = false;
@@ -93,69 +172,121 @@ double sweep(Workspace& w, const Abstraction& abs, const Eigen::MatrixXd& delta,
         }
         const TransitionMatrix& P = abs.transitions[static_cast<size_t>(u)];
         const std::int32_t begin = P.outerIndexPtr()[cell], end = P.outerIndexPtr()[cell + 1];
-        std::fill(acc.begin(), acc.end(), 0.0);
-        const std::int32_t* cols = P.innerIndexPtr();
-        const double* probs = P.valuePtr();
-        for (std::int32_t e = begin; e < end; ++e) {
-          const double p = probs[e];
-          const double* wrow = &w.W[static_cast<size_t>(static_cast<std::int64_t>(cols[e]) * LA)];
-          for (int k = 0; k < LA; ++k) acc[static_cast<size_t>(k)] += p * wrow[k];
+        const std::int32_t* cols = P.innerIndexPtr() + begin;
+        const double* probs = P.valuePtr() + begin;
+        switch (LA) {
+          case 1: gather_row<1>(cols, probs, end - begin, w.W.data(), acc.data()); break;
+          case 2: gather_row<2>(cols, probs, end - begin, w.W.data(), acc.data()); break;
+          case 4: gather_row<4>(cols, probs, end - begin, w.W.data(), acc.data()); break;
+          default: gather_row_any(LA, cols, probs, end - begin, w.W.data(), acc.data());
         }
-        const double slack = probability_rounding_slack(end - begin, abs.state_dim);
-        for (int i = 0; i < w.L; ++i) {
-          for (int a = 0; a < w.A; ++a) {
-            const auto slot = static_cast<size_t>(base + i * w.A + a);
-            if (!w.present[slot]) continue;
-            auto candidate = [&](int j) {
-              return std::clamp(acc[static_cast<size_t>(j * w.A + a)] - delta(i, j) - slack, 0.0, 1.0);
-            };
-            if (evaluate) {
-              if (w.choice_input[slot] == u) w.V_next[slot] = candidate(w.choice_layer[slot]);
-              continue;
-            }
-            auto consider = [&](int j) {
-              const double c = candidate(j);
-              const bool incumbent = w.choice_input[slot] == u && w.choice_layer[slot] == j;
-              const size_t b = static_cast<size_t>(i * w.A + a);
-              // The previous choice wins ties; otherwise the first (lowest
-              // index) strictly better candidate does.
-              if (c > best[b] || (incumbent && c == best[b])) {
-                best[b] = c;
-                w.V_next[slot] = c;
-                w.choice_input[slot] = u;
-                w.choice_layer[slot] = j;
-              }
-            };
-            if (layers.switching == SwitchingMode::fixed) {
-              consider(layers.fixed_next[static_cast<size_t>(i)][static_cast<size_t>(cell)]);
-            } else {
-              for (int j = 0; j < w.L; ++j) consider(j);
-            }
-          }
-        }
+        fold_candidates(w, cell, u, acc.data(), probability_rounding_slack(end - begin, abs.state_dim), delta,
+                        layers, evaluate, best.data());
       }
       for (int k = 0; k < LA; ++k) {
         const auto slot = static_cast<size_t>(base + k);
         change = std::max(change, std::abs(w.V_next[slot] - w.V[slot]));
       }
+      if (gauss_seidel) {
+        std::copy(w.V_next.begin() + base, w.V_next.begin() + base + LA, w.V.begin() + base);
+        successor_minimum_at(w, dfa, successors, cell);
+      }
     }
   }
-  std::swap(w.V, w.V_next);
+  if (!gauss_seidel) std::swap(w.V, w.V_next);
   return change;
 }
 
-}  // namespace
+// The same sweep on a fast abstraction, input by input: the expectations of
+// all cells for one input come from whole-array contractions (separable) or
+// one convolution per sweep and a lookup (snapped). Inputs are visited in
+// ascending order, so the choices (and ties) are those of the exact sweep.
+struct FastBuffers {
+  std::vector<double> expectation, scratch;  // separable: N × LA; snapped: extended × LA
+};
 
-RobustDpResult robust_dynamic_program(const Abstraction& abs, const Dfa& dfa,
-                                      const std::vector<EpsilonSuccessors>& successors,
-                                      const Eigen::MatrixXd& delta, const LayerStructure& layers,
-                                      const RobustDpSettings& settings) {
+template <class Fast>
+double sweep_fast(Workspace& w, const Fast& fast, FastBuffers& buffers, const Eigen::MatrixXd& delta,
+                  const LayerStructure& layers, bool evaluate) {
+  const int LA = w.L * w.A;
+  if constexpr (std::is_same_v<Fast, SnappedAbstraction>) {
+    // One convolution, then cell by cell (one parallel loop): each input's
+    // expectations are a row of G.
+    fast.convolve(w.W.data(), LA, buffers.expectation.data(), buffers.scratch.data());
+    const double* G = buffers.expectation.data();
+    double change = 0.0;
+#pragma omp parallel reduction(max : change) if (w.N >= w.min_parallel_cells)
+    {
+      std::vector<double> best(static_cast<size_t>(LA));
+#pragma omp for schedule(dynamic, 256)
+      for (std::int64_t cell = 0; cell < w.N; ++cell) {
+        if (!w.cell_any[static_cast<size_t>(cell)]) continue;
+        const std::int32_t* targets = fast.target.data() + cell * w.M;
+        const std::int64_t base = w.at(cell, 0, 0);
+        if (evaluate) {
+          // Only the stored choice of each slot: L·A lookups instead of M·L·A.
+          for (int k = 0; k < LA; ++k) {
+            const auto slot = static_cast<size_t>(base + k);
+            if (!w.present[slot]) continue;
+            const std::int32_t t = targets[w.choice_input[slot]];
+            const double e = t < 0 ? 0.0 : G[static_cast<std::int64_t>(t) * LA + w.choice_layer[slot] * w.A + k % w.A];
+            w.V_next[slot] = std::clamp(e - delta(k / w.A, w.choice_layer[slot]) - fast.slack, 0.0, 1.0);
+            change = std::max(change, std::abs(w.V_next[slot] - w.V[slot]));
+          }
+          continue;
+        }
+        std::fill(best.begin(), best.end(), -1.0);
+        for (int u = 0; u < w.M; ++u) {
+          if (evaluate && !w.input_used[static_cast<size_t>(u)]) continue;
+          const std::int32_t t = targets[u];
+          fold_candidates(w, cell, u, t < 0 ? nullptr : G + static_cast<std::int64_t>(t) * LA, fast.slack, delta,
+                          layers, evaluate, best.data());
+        }
+        for (int k = 0; k < LA; ++k)
+          change = std::max(change, std::abs(w.V_next[static_cast<size_t>(base + k)] - w.V[static_cast<size_t>(base + k)]));
+      }
+    }
+    std::swap(w.V, w.V_next);
+    return change;
+  } else {
+    // Separable: all cells' expectations for one input come from the contractions.
+    if (!evaluate) std::fill(w.best.begin(), w.best.end(), -1.0);
+    for (int u = 0; u < w.M; ++u) {
+      if (evaluate && !w.input_used[static_cast<size_t>(u)]) continue;
+      fast.expectation(u, w.W.data(), LA, buffers.expectation.data(), buffers.scratch.data());
+      const double* E = buffers.expectation.data();
+#pragma omp parallel for schedule(static) if (w.N >= w.min_parallel_cells)
+      for (std::int64_t cell = 0; cell < w.N; ++cell) {
+        if (!w.cell_any[static_cast<size_t>(cell)]) continue;
+        fold_candidates(w, cell, u, E + cell * LA, fast.slack, delta, layers, evaluate, w.best.data() + w.at(cell, 0, 0));
+      }
+    }
+    double change = 0.0;
+#pragma omp parallel for reduction(max : change) schedule(static) if (w.N >= w.min_parallel_cells)
+    for (std::int64_t k = 0; k < w.N * LA; ++k)
+      change = std::max(change, std::abs(w.V_next[static_cast<size_t>(k)] - w.V[static_cast<size_t>(k)]));
+    std::swap(w.V, w.V_next);
+    return change;
+  }
+}
+
+// The method-specific part of a DP run.
+struct ExactKernel {
+  const Abstraction& abstraction;
+  bool gauss_seidel;
+};
+
+template <class Kernel>
+RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inputs, const Dfa& dfa,
+                      const std::vector<EpsilonSuccessors>& successors, const Eigen::MatrixXd& delta,
+                      const LayerStructure& layers, const RobustDpSettings& settings) {
+  constexpr bool exact = std::is_same_v<Kernel, ExactKernel>;
   const auto start = Clock::now();
   Workspace w;
   w.L = layers.num_layers;
   w.Q = dfa.num_states;
-  w.N = abs.num_cells();
-  w.M = abs.num_inputs();
+  w.N = num_cells;
+  w.M = num_inputs;
   w.min_parallel_cells = settings.min_parallel_cells;
   ensure(static_cast<int>(successors.size()) == w.L, "one Q⁺ table per layer");
   ensure(delta.rows() == w.L && delta.cols() == w.L, "δ is L × L");
@@ -175,6 +306,15 @@ RobustDpResult robust_dynamic_program(const Abstraction& abs, const Dfa& dfa,
   w.choice_layer.assign(size, -1);
   w.present.assign(size, 0);
   w.cell_any.assign(static_cast<size_t>(w.N), 0);
+  FastBuffers buffers;
+  if constexpr (!exact) {
+    w.inside = &kernel.inside;
+    if constexpr (std::is_same_v<Kernel, SeparableAbstraction>) w.best.assign(size, -1.0);
+    std::int64_t rows = w.N;
+    if constexpr (std::is_same_v<Kernel, SnappedAbstraction>) rows = kernel.extended_num_cells;
+    buffers.expectation.assign(static_cast<size_t>(rows * w.L * w.A), 0.0);
+    buffers.scratch.assign(static_cast<size_t>(rows * w.L * w.A), 0.0);
+  }
   for (std::int64_t cell = 0; cell < w.N; ++cell)
     for (int i = 0; i < w.L; ++i)
       for (int a = 0; a < w.A; ++a)
@@ -198,7 +338,10 @@ RobustDpResult robust_dynamic_program(const Abstraction& abs, const Dfa& dfa,
     residual = 0.0;
     while (iterations < settings.max_iterations) {
       build_successor_minimum(w, dfa, successors);
-      residual = sweep(w, abs, delta, layers, evaluate);
+      if constexpr (exact)
+        residual = sweep_exact(w, kernel.abstraction, dfa, successors, delta, layers, evaluate, kernel.gauss_seidel);
+      else
+        residual = sweep_fast(w, kernel, buffers, delta, layers, evaluate);
       ++iterations;
       if (settings.progress) {
         const auto now = Clock::now();
@@ -217,6 +360,9 @@ RobustDpResult robust_dynamic_program(const Abstraction& abs, const Dfa& dfa,
   };
   if (w.A > 0) {
     run_phase(false, result.iterations, result.converged, result.residual);
+    w.input_used.assign(static_cast<size_t>(w.M), 0);
+    for (size_t k = 0; k < w.present.size(); ++k)
+      if (w.present[k] && w.choice_input[k] >= 0) w.input_used[static_cast<size_t>(w.choice_input[k])] = 1;
     run_phase(true, result.evaluation_iterations, result.evaluation_converged, result.evaluation_residual);
   } else {
     result.converged = result.evaluation_converged = true;
@@ -244,6 +390,32 @@ RobustDpResult robust_dynamic_program(const Abstraction& abs, const Dfa& dfa,
   }
   result.seconds = std::chrono::duration<double>(Clock::now() - start).count();
   return result;
+}
+
+}  // namespace
+
+RobustDpResult robust_dynamic_program(const Abstraction& abstraction, const Dfa& dfa,
+                                      const std::vector<EpsilonSuccessors>& successors,
+                                      const Eigen::MatrixXd& delta, const LayerStructure& layers,
+                                      const RobustDpSettings& settings) {
+  return run_dp(ExactKernel{abstraction, settings.gauss_seidel}, abstraction.num_cells(), abstraction.num_inputs(),
+                dfa, successors, delta, layers, settings);
+}
+
+RobustDpResult robust_dynamic_program(const SeparableAbstraction& abstraction, const Dfa& dfa,
+                                      const std::vector<EpsilonSuccessors>& successors,
+                                      const Eigen::MatrixXd& delta, const LayerStructure& layers,
+                                      const RobustDpSettings& settings) {
+  return run_dp(abstraction, abstraction.num_cells, abstraction.num_inputs(), dfa, successors, delta, layers,
+                settings);
+}
+
+RobustDpResult robust_dynamic_program(const SnappedAbstraction& abstraction, const Dfa& dfa,
+                                      const std::vector<EpsilonSuccessors>& successors,
+                                      const Eigen::MatrixXd& delta, const LayerStructure& layers,
+                                      const RobustDpSettings& settings) {
+  return run_dp(abstraction, abstraction.num_cells, abstraction.num_inputs(), dfa, successors, delta, layers,
+                settings);
 }
 
 }  // namespace mlsr

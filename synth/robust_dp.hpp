@@ -17,6 +17,12 @@
 //     again from V ≡ 0. Its iterates are lower bounds on the robust value of
 //     the stored policy itself, whatever the stopping point: the reported
 //     value. (Phase-1 iterates bound the optimum, not the extracted policy.)
+// The expectations Σ_x̂' P(x̂'|x̂,û)·(…) come from the exact sparse rows, the
+// separable contractions or the snapped convolution (common/*_abstraction.hpp),
+// each with its own rounding slack s; the three give the same choices and ties
+// for the same kernel. Gauss–Seidel (exact mode only, serial): the sweep
+// updates cells in place; from V ≡ 0 its iterates also stay below the least
+// fixed point of the monotone T (resp. T^μ), so every stop is sound.
 // OpenMP over cells; results do not depend on the thread count.
 #pragma once
 
@@ -26,6 +32,8 @@
 #include <Eigen/Dense>
 
 #include "common/abstraction.hpp"
+#include "common/separable_abstraction.hpp"
+#include "common/snapped_abstraction.hpp"
 #include "common/dfa.hpp"
 #include "common/epsilon_labels.hpp"
 #include "synth/layer_structure.hpp"
@@ -38,6 +46,7 @@ struct RobustDpSettings {
   bool progress = false;  // report on stderr when a phase runs longer than ~2 s
   // Below this many cells a sweep is cheaper than waking the thread team.
   std::int64_t min_parallel_cells = 512;
+  bool gauss_seidel = false;  // exact mode only (ignored by the fast modes)
 };
 
 struct RobustDpResult {
@@ -64,6 +73,14 @@ struct RobustDpResult {
 
 // successors[j] = Q⁺_εj for layer j; delta is L × L (row = from-layer).
 RobustDpResult robust_dynamic_program(const Abstraction& abstraction, const Dfa& dfa,
+                                      const std::vector<EpsilonSuccessors>& successors,
+                                      const Eigen::MatrixXd& delta, const LayerStructure& layers,
+                                      const RobustDpSettings& settings);
+RobustDpResult robust_dynamic_program(const SeparableAbstraction& abstraction, const Dfa& dfa,
+                                      const std::vector<EpsilonSuccessors>& successors,
+                                      const Eigen::MatrixXd& delta, const LayerStructure& layers,
+                                      const RobustDpSettings& settings);
+RobustDpResult robust_dynamic_program(const SnappedAbstraction& abstraction, const Dfa& dfa,
                                       const std::vector<EpsilonSuccessors>& successors,
                                       const Eigen::MatrixXd& delta, const LayerStructure& layers,
                                       const RobustDpSettings& settings);

@@ -23,12 +23,13 @@ Dfa problem_dfa(const Problem& problem) {
   }
 }
 
-SimilarityInput similarity_input(const Problem& problem, const LinearModel& model, const Grid& grid) {
+SimilarityInput similarity_input(const Problem& problem, const LinearModel& model, const Grid& grid,
+                                 AbstractionMethod method) {
   SimilarityInput in;
   in.A = model.A;
   in.Bw = model.Bw;
   in.C = model.C;
-  in.cell_widths = grid.widths;
+  in.cell_widths = method == AbstractionMethod::snapped ? snapped_deviation_widths(grid) : grid.widths;
   for (const auto& layer : problem.layers) in.epsilon.push_back(layer.epsilon);
   if (problem.D) in.D = model.frame.transpose() * *problem.D * model.frame;
   in.lambda_grid = problem.lambda_grid;
@@ -51,17 +52,47 @@ Synthesis synthesize(const Problem& problem, const SynthesisOptions& options) {
   s.seconds.dfa = since(t);
 
   t = Clock::now();
-  const Eigen::MatrixXd inputs = make_input_points(problem.input_space, problem.input_points);
+  s.inputs = make_input_points(problem.input_space, problem.input_points);
   const std::int64_t limit = options.memory_limit_bytes > 0 ? options.memory_limit_bytes : default_memory_limit_bytes();
-  s.abstraction = build_abstraction(s.model, s.grid, inputs, problem.truncation_tolerance, limit);
+  int active = 0;
+  for (int q = 0; q < s.dfa.num_states; ++q) active += s.dfa.is_active(q) ? 1 : 0;
+  s.choice = choose_abstraction_method(problem.abstraction_method, s.model, s.grid, s.inputs.rows(),
+                                       problem.truncation_tolerance, problem.num_layers() * active, limit);
+  const double tolerance = problem.truncation_tolerance;
+  try {
+    switch (s.choice.method) {
+      case AbstractionMethod::separable:
+        s.separable = build_separable_abstraction(s.model, s.grid, s.inputs, tolerance, limit);
+        s.stored_entries = s.separable.factor_entries();
+        s.max_truncated_mass = s.separable.max_truncated_mass;
+        s.max_truncation_bound = s.separable.max_truncation_bound;
+        break;
+      case AbstractionMethod::snapped:
+        s.snapped = build_snapped_abstraction(s.model, s.grid, s.inputs, tolerance, limit);
+        s.stored_entries = static_cast<std::int64_t>(s.snapped.target.size());
+        // Per-entry truncation is not tracked; the union bound is the only figure.
+        s.max_truncated_mass = s.snapped.max_truncation_bound;
+        s.max_truncation_bound = s.snapped.max_truncation_bound;
+        break;
+      default:
+        s.abstraction = build_abstraction(s.model, s.grid, s.inputs, tolerance, limit);
+        s.stored_entries = s.abstraction.nonzeros();
+        s.max_truncated_mass = s.abstraction.max_truncated_mass();
+        s.max_truncation_bound = s.abstraction.max_truncation_bound();
+    }
+  } catch (const Error& e) {
+    throw Error(problem.source_path + ": abstraction.method = \"" + abstraction_method_name(s.choice.method) +
+                    "\": " + e.what(),
+                e.kind());
+  }
   s.seconds.abstraction = since(t);
   if (options.progress)
-    std::fprintf(stderr, "mlsr: abstraction: %lld cells × %d inputs, %lld transitions, %.2f s\n",
-                 static_cast<long long>(s.grid.num_cells), s.abstraction.num_inputs(),
-                 static_cast<long long>(s.abstraction.nonzeros()), s.seconds.abstraction);
+    std::fprintf(stderr, "mlsr: abstraction (%s): %lld cells × %d inputs, %lld stored entries, %.2f s\n",
+                 s.choice.reason.c_str(), static_cast<long long>(s.grid.num_cells), static_cast<int>(s.inputs.rows()),
+                 static_cast<long long>(s.stored_entries), s.seconds.abstraction);
 
   t = Clock::now();
-  s.similarity = quantify_layers(similarity_input(problem, s.model, s.grid));
+  s.similarity = quantify_layers(similarity_input(problem, s.model, s.grid, s.choice.method));
   s.seconds.similarity = since(t);
   s.warnings = s.similarity.warnings;
   s.delta = s.similarity.delta;
@@ -85,7 +116,17 @@ Synthesis synthesize(const Problem& problem, const SynthesisOptions& options) {
   dp.tolerance = problem.synthesis_tolerance;
   dp.max_iterations = problem.max_iterations;
   dp.progress = options.progress;
-  s.dp = robust_dynamic_program(s.abstraction, s.dfa, s.successors, s.delta, s.layers, dp);
+  dp.gauss_seidel = problem.gauss_seidel;
+  switch (s.choice.method) {
+    case AbstractionMethod::separable:
+      s.dp = robust_dynamic_program(s.separable, s.dfa, s.successors, s.delta, s.layers, dp);
+      break;
+    case AbstractionMethod::snapped:
+      s.dp = robust_dynamic_program(s.snapped, s.dfa, s.successors, s.delta, s.layers, dp);
+      break;
+    default:
+      s.dp = robust_dynamic_program(s.abstraction, s.dfa, s.successors, s.delta, s.layers, dp);
+  }
   s.seconds.dp = since(t);
   if (!s.dp.converged)
     s.warnings.push_back("value iteration stopped at max_iterations = " + std::to_string(problem.max_iterations) +
@@ -115,7 +156,8 @@ PolicyTable make_policy_table(const Synthesis& s) {
   t.cells.assign(s.grid.cells.begin(), s.grid.cells.end());
   t.inside = s.grid.inside;
   t.centers = s.grid.centers();
-  t.inputs = s.abstraction.inputs;
+  t.inputs = s.inputs;
+  t.abstraction_method = abstraction_method_name(s.choice.method);
   t.dfa = s.dfa;
   t.regions = p.regions;
   const int L = p.num_layers();
@@ -141,9 +183,9 @@ PolicyTable make_policy_table(const Synthesis& s) {
   t.evaluation_iterations = s.dp.evaluation_iterations;
   t.evaluation_converged = s.dp.evaluation_converged;
   t.evaluation_residual = s.dp.evaluation_residual;
-  t.truncation_tolerance = s.abstraction.tolerance;
-  t.max_truncated_mass = s.abstraction.max_truncated_mass();
-  t.max_truncation_bound = s.abstraction.max_truncation_bound();
+  t.truncation_tolerance = p.truncation_tolerance;
+  t.max_truncated_mass = s.max_truncated_mass;
+  t.max_truncation_bound = s.max_truncation_bound;
   t.synthesis_seconds = s.seconds.total;
   t.verify = p.verify;
   t.initial_state = p.initial_state;

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "common/abstraction.hpp"
+#include "common/abstraction_choice.hpp"
 #include "common/dfa.hpp"
 #include "common/epsilon_labels.hpp"
 #include "common/grid.hpp"
@@ -37,7 +38,13 @@ struct Synthesis {
   Problem problem;
   LinearModel model;
   Grid grid;
-  Abstraction abstraction;
+  AbstractionChoice choice;            // the method used (never auto) and why
+  Abstraction abstraction;             // exact mode (empty otherwise)
+  SeparableAbstraction separable;      // separable mode
+  SnappedAbstraction snapped;          // snapped mode
+  Eigen::MatrixXd inputs;              // Û
+  std::int64_t stored_entries = 0;     // transitions (exact) or factor / kernel entries
+  double max_truncated_mass = 0.0, max_truncation_bound = 0.0;
   Dfa dfa;
   std::vector<EpsilonSuccessors> successors;  // per layer
   LayerSimilarity similarity;
@@ -52,8 +59,11 @@ struct Synthesis {
 // The DFA for a problem: its formula over its region names. Throws Error.
 Dfa problem_dfa(const Problem& problem);
 
-// The similarity input (grid frame) of a problem and model.
-SimilarityInput similarity_input(const Problem& problem, const LinearModel& model, const Grid& grid);
+// The similarity input (grid frame) of a problem and model. The deviation set is
+// box[−g/2, g/2] for the exact and separable abstractions and box[−g, g] for
+// the snapped one.
+SimilarityInput similarity_input(const Problem& problem, const LinearModel& model, const Grid& grid,
+                                 AbstractionMethod method = AbstractionMethod::exact);
 
 Synthesis synthesize(const Problem& problem, const SynthesisOptions& options = {});
 

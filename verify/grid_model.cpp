@@ -26,6 +26,7 @@ GridModel::GridModel(const PolicyTable& t)
       lower(t.grid_lower.data(), t.grid_lower.data() + t.grid_lower.size()),
       widths(t.widths.data(), t.widths.data() + t.widths.size()),
       inside(t.inside),
+      snapped(t.abstraction_method == "snapped"),
       num_regions(static_cast<int>(t.regions.size())) {
   ensure(t.A.cols() == n && t.B.rows() == n && t.Bw.rows() == n && t.C.cols() == n && t.D.rows() == n &&
              t.D.cols() == n && t.offset.size() == n && t.inputs.cols() == m && t.grid_lower.size() == n &&
@@ -56,6 +57,26 @@ void GridModel::successor(const double* z, int input, const double* w, double* o
     const double* col = A.data() + static_cast<std::ptrdiff_t>(c) * n;
     for (int r = 0; r < n; ++r) out[r] += col[r] * zc;
   }
+  for (int c = 0; c < p; ++c) {
+    const double wc = w[c];
+    const double* col = Bw.data() + static_cast<std::ptrdiff_t>(c) * n;
+    for (int r = 0; r < n; ++r) out[r] += col[r] * wc;
+  }
+}
+
+void GridModel::abstract_successor(const double* z, int input, const double* w, double* out) const {
+  if (!snapped) {
+    successor(z, input, w, out);
+    return;
+  }
+  const double* a = drift.data() + static_cast<std::ptrdiff_t>(input) * n;
+  for (int r = 0; r < n; ++r) out[r] = a[r];
+  for (int c = 0; c < n; ++c) {
+    const double zc = z[c];
+    const double* col = A.data() + static_cast<std::ptrdiff_t>(c) * n;
+    for (int r = 0; r < n; ++r) out[r] += col[r] * zc;
+  }
+  (void)project(out, out);  // the nominal point's lattice centre (defined outside the grid too)
   for (int c = 0; c < p; ++c) {
     const double wc = w[c];
     const double* col = Bw.data() + static_cast<std::ptrdiff_t>(c) * n;

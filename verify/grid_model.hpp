@@ -9,6 +9,11 @@
 //                              cell index, or -1 when z is outside the grid box or in a
 //                              cell that is not inside X. Same convention as
 //                              PolicyTable::cell_of (the upper face is closed).
+// - abstract_successor(z, u, w, out): the point M̂ rounds to its next cell:
+//                              A z + B û_u + a + Bw w (exact and separable abstractions) or
+//                              Π(A z + B û_u + a) + Bw w (snapped: the nominal point is
+//                              snapped to its lattice centre first), SPEC §8 and
+//                              docs/abstraction-modes.md.
 // - letter(z):                 L(C z), bit k ↔ region k (closed boxes).
 // - distance_squared(e):       eᵀ D e.
 #pragma once
@@ -27,6 +32,7 @@ struct GridModel {
   std::vector<double> lower, widths;
   std::vector<std::int64_t> cells, strides;
   std::vector<std::uint8_t> inside;
+  bool snapped = false;  // the policy's abstraction_method is "snapped"
   int num_regions = 0;
   std::vector<double> region_lower, region_upper;  // num_regions × q (row-major)
 
@@ -34,7 +40,8 @@ struct GridModel {
   GridModel() = default;
 
   void successor(const double* z, int input, const double* w, double* out) const;
-  std::int64_t project(const double* z, double* center) const;
+  std::int64_t project(const double* z, double* center) const;  // center may alias z
+  void abstract_successor(const double* z, int input, const double* w, double* out) const;
   std::uint32_t letter(const double* z) const;
   double distance_squared(const double* e) const;
 };

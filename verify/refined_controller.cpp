@@ -124,8 +124,8 @@ ControllerStep RefinedController::advance(const double* z_next, const double* w,
   step.gamma_norm = std::sqrt(g2);
   step.coupled = draw_maximal_coupling({w, static_cast<size_t>(p)}, gamma_, w_gamma_, rng);
   for (int r = 0; r < p; ++r) w_hat_[static_cast<size_t>(r)] = w_gamma_[static_cast<size_t>(r)] - gamma_[static_cast<size_t>(r)];
-  // x̂⁺ = Π(A x̂ + B û + a + Bw ŵ).
-  model_.successor(z_hat_.data(), input_, w_hat_.data(), z_hat_next_.data());
+  // x̂⁺ = Π(A x̂ + B û + a + Bw ŵ), or Π(Π(A x̂ + B û + a) + Bw ŵ) for a snapped abstraction.
+  model_.abstract_successor(z_hat_.data(), input_, w_hat_.data(), z_hat_next_.data());
   const std::int64_t next_cell = model_.project(z_hat_next_.data(), z_hat_.data());
   for (int k = 0; k < n; ++k) {
     z_[static_cast<size_t>(k)] = z_next[k];

@@ -328,7 +328,7 @@ TEST(ProblemFile, DefaultsApply) {
   EXPECT_TRUE(p.model.noise_mean == Eigen::VectorXd::Zero(2));
   EXPECT_TRUE(p.model.offset == Eigen::VectorXd::Zero(1));
   EXPECT_EQ(p.truncation_tolerance, 1e-9);
-  EXPECT_EQ(p.abstraction_method, mlsr::AbstractionMethod::exact);
+  EXPECT_EQ(p.abstraction_method, mlsr::AbstractionMethod::automatic);
   EXPECT_EQ(p.layers[0].dfa_states, mlsr::LayerDfaStates::all);
   EXPECT_FALSE(p.D.has_value());
   EXPECT_FALSE(p.delta_override.has_value());

@@ -1,0 +1,71 @@
+// The exact abstraction M̂ in factorised form, for models whose grid-frame A is
+// diagonal (SPEC §3; docs/abstraction-modes.md).
+//
+// With A diagonal the mean of the successor in coordinate d, A_dd z_d + (B û + a)_d,
+// depends on z_d and û only, and the noise covariance is diagonal in the grid
+// frame, so P(x̂' | x̂, û) = Π_d p_d(x̂'_d | x̂_d, û) and the expectation of a
+// value array v over the successors is a sequence of 1-D contractions, one per
+// dimension (last first):
+//     E[v](x̂, û) = Σ_{x'_1} p_1(x'_1 | x̂_1, û) … Σ_{x'_n} p_n(x'_n | x̂_n, û) v(x'),
+// cost N·Σ_d w_d per input instead of N·Π_d w_d (w_d = kept factors per axis).
+// The factors are the exact mode's 1-D masses (axis_factors); unlike the exact
+// mode no product entry is dropped, so values are ≥ the exact mode's up to rounding.
+//
+// Contract of expectation(u, values, K, out, scratch):
+//   values: N × K (cell-major, K value vectors interleaved), entries in [0, 1],
+//   0 at cells that are not inside X (the caller's duty: such mass leaves X);
+//   out: N × K, E[v](x̂, û_u) for every cell, 0 at source cells not inside X;
+//   scratch: N × K doubles. |out − exact expectation| ≤ slack for each entry,
+//   and truncation only removes mass (≤ max_truncation_bound per row).
+// No allocation; OpenMP over lines when the array is large.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Dense>
+
+#include "common/grid.hpp"
+#include "common/model.hpp"
+
+namespace mlsr {
+
+struct SeparableAbstraction {
+  Eigen::MatrixXd inputs;  // Û: inputs × m
+  double tolerance = 0.0;
+  int state_dim = 0;
+  std::int64_t num_cells = 0;
+  std::vector<int> cells;             // per dimension
+  std::vector<std::int64_t> strides;  // C order
+  std::vector<std::uint8_t> inside;   // per cell
+  bool all_inside = true;
+  // Factor row of (u, d, k): index r = row_base[u·n + d] + k into first/count/offset.
+  std::vector<std::int64_t> row_base;
+  std::vector<std::int32_t> first, count;
+  std::vector<std::int64_t> offset;  // into masses
+  std::vector<double> masses;
+  double max_truncated_mass = 0.0;    // max over rows of in_box − kept
+  double max_truncation_bound = 0.0;  // max over rows of Σ_d dropped_d (union bound)
+  double slack = 0.0;                 // rounding bound per expectation entry
+  std::int64_t parallel_threshold = 1 << 14;  // N·K below which the contraction runs serially
+
+  int num_inputs() const { return static_cast<int>(inputs.rows()); }
+  std::int64_t factor_entries() const { return static_cast<std::int64_t>(masses.size()); }
+  std::int64_t bytes() const;
+  void expectation(int input, const double* values, int K, double* out, double* scratch) const;
+};
+
+// True when the grid-frame A is diagonal (off-diagonal entries exactly 0).
+bool is_separable(const LinearModel& model);
+
+// Memory of the factor tables, at most (computed before building).
+std::int64_t estimate_separable_bytes(const Grid& grid, const LinearModel& model, std::int64_t num_inputs,
+                                      double tolerance);
+
+// Throws Error (bad input) when A is not diagonal, naming the largest
+// off-diagonal entry, or when the tables exceed memory_limit_bytes.
+SeparableAbstraction build_separable_abstraction(const LinearModel& model, const Grid& grid,
+                                                 const Eigen::MatrixXd& inputs, double tolerance,
+                                                 std::int64_t memory_limit_bytes);
+
+}  // namespace mlsr

@@ -1,0 +1,151 @@
+#include "common/snapped_abstraction.hpp"
+
+#include <omp.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include "common/abstraction.hpp"
+#include "common/error.hpp"
+#include "common/gaussian.hpp"
+#include "common/memory.hpp"
+#include "common/weighted_rows.hpp"
+
+namespace mlsr {
+namespace {
+
+// k(o) for o ≥ 0 (the kernel is symmetric): mass of N(0, 1) over [(o − ½) g/σ, (o + ½) g/σ].
+double kernel_mass(int o, double ratio) {
+  return normal_interval_mass((o - 0.5) * ratio, (o + 0.5) * ratio);
+}
+
+int kernel_halo(double ratio, double tolerance, int cells) {
+  const int cap = 2 * cells + 2;  // wider offsets only reach targets far outside the grid
+  int h = 0;
+  while (h < cap && kernel_mass(h + 1, ratio) >= tolerance && kernel_mass(h + 1, ratio) > 0.0) ++h;
+  return h;
+}
+
+}  // namespace
+
+std::int64_t SnappedAbstraction::bytes() const {
+  std::int64_t b = static_cast<std::int64_t>(target.size() * sizeof(std::int32_t));
+  for (const auto& k : kernel) b += static_cast<std::int64_t>(k.size() * sizeof(double));
+  return b;
+}
+
+Eigen::VectorXd snapped_deviation_widths(const Grid& grid) { return 2.0 * grid.widths; }
+
+std::int64_t estimate_snapped_bytes(const Grid& grid, const LinearModel& model, std::int64_t num_inputs,
+                                    double tolerance, int K) {
+  double extended = 1.0;
+  for (int d = 0; d < grid.dim(); ++d)
+    extended *= grid.cells[static_cast<size_t>(d)] +
+                2.0 * kernel_halo(grid.widths(d) / model.noise_std(d), tolerance, grid.cells[static_cast<size_t>(d)]);
+  const double bytes = static_cast<double>(grid.num_cells) * static_cast<double>(num_inputs) * sizeof(std::int32_t) +
+                       2.0 * extended * K * sizeof(double);
+  return static_cast<std::int64_t>(std::min(bytes, 4.0e18));
+}
+
+SnappedAbstraction build_snapped_abstraction(const LinearModel& model, const Grid& grid,
+                                             const Eigen::MatrixXd& inputs, double tolerance,
+                                             std::int64_t memory_limit_bytes) {
+  const int n = grid.dim();
+  const auto M = static_cast<int>(inputs.rows());
+  const std::int64_t estimate = estimate_snapped_bytes(grid, model, M, tolerance, 1);
+  if (estimate > memory_limit_bytes)
+    throw Error("the snapped abstraction needs at least " + format_bytes(estimate) + ", above the memory limit of " +
+                format_bytes(memory_limit_bytes) + "; use fewer cells or inputs, or raise --memory-limit");
+  SnappedAbstraction s;
+  s.inputs = inputs;
+  s.tolerance = tolerance;
+  s.state_dim = n;
+  s.num_cells = grid.num_cells;
+  s.cells = grid.cells;
+  s.inside = grid.inside;
+  double extended = 1.0;
+  std::int64_t terms = 0;
+  for (int d = 0; d < n; ++d) {
+    const double ratio = grid.widths(d) / model.noise_std(d);
+    const int cells = grid.cells[static_cast<size_t>(d)];
+    const int h = kernel_halo(ratio, tolerance, cells);
+    s.halo.push_back(h);
+    s.extended_cells.push_back(cells + 2 * h);
+    extended *= cells + 2.0 * h;
+    std::vector<double> k(static_cast<size_t>(2 * h + 1));
+    for (int o = 0; o <= h; ++o) k[static_cast<size_t>(h + o)] = k[static_cast<size_t>(h - o)] = kernel_mass(o, ratio);
+    s.kernel.push_back(std::move(k));
+    // Mass beyond ±(h + ½) g, both tails (exact tail via erfc), plus rounding of the sum.
+    s.max_truncation_bound += 2.0 * normal_upper_tail((h + 0.5) * ratio) + 4e-16 * (2 * h + 2);
+    terms += 2 * h + 1;
+  }
+  if (extended > static_cast<double>(std::numeric_limits<std::int32_t>::max()))
+    throw Error("the snapped abstraction's extended grid has " + std::to_string(extended) +
+                " cells, more than 2^31; use fewer cells");
+  s.extended_num_cells = static_cast<std::int64_t>(extended);
+  s.extended_strides.assign(static_cast<size_t>(n), 1);
+  for (int d = n - 2; d >= 0; --d)
+    s.extended_strides[static_cast<size_t>(d)] =
+        s.extended_strides[static_cast<size_t>(d + 1)] * s.extended_cells[static_cast<size_t>(d + 1)];
+  s.slack = contraction_rounding_slack(terms);
+
+  // target(x̂, û): the extended index of Π(A x̂ + B û + a), or −1.
+  s.target.assign(static_cast<size_t>(grid.num_cells * M), -1);
+  const Eigen::MatrixXd drives = (inputs * model.B.transpose()).rowwise() + model.offset.transpose();
+#pragma omp parallel for schedule(static) if (grid.num_cells * M > 100000)
+  for (std::int64_t cell = 0; cell < grid.num_cells; ++cell) {
+    if (!grid.inside[static_cast<size_t>(cell)]) continue;
+    Eigen::VectorXd nominal(n);
+    const Eigen::VectorXd base = model.A * grid.center(cell);
+    for (int u = 0; u < M; ++u) {
+      nominal = base + drives.row(u).transpose();
+      std::int64_t index = 0;
+      bool reached = true;
+      for (int d = 0; d < n && reached; ++d) {
+        const std::int64_t e =
+            lattice_cell(nominal(d), grid.lower(d), grid.widths(d), grid.cells[static_cast<size_t>(d)]) +
+            s.halo[static_cast<size_t>(d)];
+        reached = e >= 0 && e < s.extended_cells[static_cast<size_t>(d)];
+        index += e * s.extended_strides[static_cast<size_t>(d)];
+      }
+      if (reached) s.target[static_cast<size_t>(cell * M + u)] = static_cast<std::int32_t>(index);
+    }
+  }
+  return s;
+}
+
+void SnappedAbstraction::convolve(const double* values, int K, double* out, double* scratch) const {
+  const int n = state_dim;
+  const double* source = values;
+  // Before stage d the dimensions < d have grid sizes, those > d extended sizes.
+  std::int64_t inner = K;  // K × Π_{d' > d} E_d'
+  for (int d = n - 1; d >= 0; --d) {
+    double* target_array = (d % 2 == 0) ? out : scratch;
+    std::int64_t outer = 1;
+    for (int e = 0; e < d; ++e) outer *= cells[static_cast<size_t>(e)];
+    const int length = cells[static_cast<size_t>(d)], extended = extended_cells[static_cast<size_t>(d)];
+    const int h = halo[static_cast<size_t>(d)];
+    const double* k = kernel[static_cast<size_t>(d)].data();
+    const std::int64_t blocks = outer * extended;
+#pragma omp parallel for schedule(static) if (blocks * inner >= parallel_threshold)
+    for (std::int64_t b = 0; b < blocks; ++b) {
+      const std::int64_t o = b / extended;
+      const int e = static_cast<int>(b % extended);
+      double* dst = target_array + b * inner;
+      // out(e) = Σ_x k(x − e + 2h) in(x), x ∈ [e − 2h, e] ∩ [0, length).
+      const int x_begin = std::max(0, e - 2 * h), x_end = std::min(length - 1, e);
+      if (x_end < x_begin) {
+        std::fill(dst, dst + inner, 0.0);
+        continue;
+      }
+      weighted_rows(k + (x_begin - e + 2 * h), x_end - x_begin + 1, source + (o * length + x_begin) * inner, inner,
+                    dst);
+    }
+    source = target_array;
+    inner *= extended;
+  }
+}
+
+}  // namespace mlsr
