@@ -6,6 +6,7 @@
 // F_x = F_z Rᵀ with R the grid frame), so D can be pasted into the problem file.
 // With --json the only thing on stdout is one JSON object; warnings go to stderr.
 #include <chrono>
+#include <cstdio>
 #include <cmath>
 #include <iomanip>
 #include <iostream>
@@ -202,7 +203,13 @@ void add_quantify_command(CLI::App& app, int& exit_code) {
     const Problem problem = load_problem(options->problem);
     const LinearModel model = make_linear_model(problem.model);
     const Grid grid = make_grid(problem, model);
-    const SimilarityInput input = similarity_input(problem, model, grid);
+    // The deviation set depends on the abstraction the synthesis would build.
+    const AbstractionChoice choice = problem_abstraction_choice(problem, model, grid, problem_dfa(problem));
+    const SimilarityInput input = similarity_input(problem, model, grid, choice.method);
+    std::fprintf(stderr, "mlsr: abstraction %s (%s): deviation set box[-%s g, %s g]\n",
+                 abstraction_method_name(choice.method), choice.reason.c_str(),
+                 choice.method == AbstractionMethod::snapped ? "1" : "1/2",
+                 choice.method == AbstractionMethod::snapped ? "1" : "1/2");
     if (options->sweep)
       run_sweep(*options, problem, input);
     else if (options->inverse_delta)

@@ -134,16 +134,17 @@ void SeparableAbstraction::expectation(int input, const double* values, int K, d
     const int length = cells[static_cast<size_t>(d)];
     const std::int64_t outer = N / (static_cast<std::int64_t>(length) * strides[static_cast<size_t>(d)]);
     const std::int64_t base = row_base[static_cast<size_t>(input * n + d)];
-    const std::int64_t blocks = outer * length;
+    const std::int64_t tile = std::min(inner, weighted_rows_tile);
+    const std::int64_t tiles = (inner + tile - 1) / tile;
 #pragma omp parallel for schedule(static) if (N * K >= parallel_threshold)
-    for (std::int64_t b = 0; b < blocks; ++b) {
-      const std::int64_t o = b / length;
-      const auto k = static_cast<std::int64_t>(b % length);
-      const auto r = static_cast<size_t>(base + k);
-      double* dst = target + b * inner;
-      const double* src = source + (o * length + first[r]) * inner;
-      const double* p = masses.data() + offset[r];
-      weighted_rows(p, count[r], src, inner, dst);
+    for (std::int64_t b = 0; b < outer * tiles; ++b) {
+      const std::int64_t o = b / tiles, start = (b % tiles) * tile;
+      const std::int64_t length_here = std::min(tile, inner - start);
+      for (int k = 0; k < length; ++k) {
+        const auto r = static_cast<size_t>(base + k);
+        weighted_rows(masses.data() + offset[r], count[r], source + (o * length + first[r]) * inner + start, inner,
+                      length_here, target + (o * length + k) * inner + start);
+      }
     }
     source = target;
   }

@@ -128,20 +128,24 @@ void SnappedAbstraction::convolve(const double* values, int K, double* out, doub
     const int length = cells[static_cast<size_t>(d)], extended = extended_cells[static_cast<size_t>(d)];
     const int h = halo[static_cast<size_t>(d)];
     const double* k = kernel[static_cast<size_t>(d)].data();
-    const std::int64_t blocks = outer * extended;
-#pragma omp parallel for schedule(static) if (blocks * inner >= parallel_threshold)
-    for (std::int64_t b = 0; b < blocks; ++b) {
-      const std::int64_t o = b / extended;
-      const int e = static_cast<int>(b % extended);
-      double* dst = target_array + b * inner;
-      // out(e) = Σ_x k(x − e + 2h) in(x), x ∈ [e − 2h, e] ∩ [0, length).
-      const int x_begin = std::max(0, e - 2 * h), x_end = std::min(length - 1, e);
-      if (x_end < x_begin) {
-        std::fill(dst, dst + inner, 0.0);
-        continue;
+    // Tiles of the inner block: the input column of one tile stays in cache for all outputs e.
+    const std::int64_t tile = std::min(inner, weighted_rows_tile);
+    const std::int64_t tiles = (inner + tile - 1) / tile;
+#pragma omp parallel for schedule(static) if (outer * extended * inner >= parallel_threshold)
+    for (std::int64_t b = 0; b < outer * tiles; ++b) {
+      const std::int64_t o = b / tiles, first = (b % tiles) * tile;
+      const std::int64_t length_here = std::min(tile, inner - first);
+      for (int e = 0; e < extended; ++e) {
+        double* dst = target_array + (o * extended + e) * inner + first;
+        // out(e) = Σ_x k(x − e + 2h) in(x), x ∈ [e − 2h, e] ∩ [0, length).
+        const int x_begin = std::max(0, e - 2 * h), x_end = std::min(length - 1, e);
+        if (x_end < x_begin) {
+          std::fill(dst, dst + length_here, 0.0);
+          continue;
+        }
+        weighted_rows(k + (x_begin - e + 2 * h), x_end - x_begin + 1, source + (o * length + x_begin) * inner + first,
+                      inner, length_here, dst);
       }
-      weighted_rows(k + (x_begin - e + 2 * h), x_end - x_begin + 1, source + (o * length + x_begin) * inner, inner,
-                    dst);
     }
     source = target_array;
     inner *= extended;

@@ -28,7 +28,7 @@ namespace mlsr {
 
 struct SimilarityInput {
   Eigen::MatrixXd A, Bw, C;           // grid frame, noise already normalised to N(0,I)
-  Eigen::VectorXd cell_widths;        // g; deviation set B = box[-g/2, g/2]
+  Eigen::VectorXd cell_widths;        // w: deviation set B = box[-w/2, w/2] (w = g; 2g for the snapped abstraction)
   std::vector<double> epsilon;        // ε_1 > ε_2 > ... > 0
   std::optional<Eigen::MatrixXd> D;   // fixed D (grid frame) or computed
   int lambda_grid = 100;

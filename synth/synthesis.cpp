@@ -23,6 +23,16 @@ Dfa problem_dfa(const Problem& problem) {
   }
 }
 
+AbstractionChoice problem_abstraction_choice(const Problem& problem, const LinearModel& model, const Grid& grid,
+                                             const Dfa& dfa, std::int64_t memory_limit_bytes) {
+  int active = 0;
+  for (int q = 0; q < dfa.num_states; ++q) active += dfa.is_active(q) ? 1 : 0;
+  const std::int64_t inputs = make_input_points(problem.input_space, problem.input_points).rows();
+  return choose_abstraction_method(problem.abstraction_method, model, grid, inputs, problem.truncation_tolerance,
+                                   problem.num_layers() * active,
+                                   memory_limit_bytes > 0 ? memory_limit_bytes : default_memory_limit_bytes());
+}
+
 SimilarityInput similarity_input(const Problem& problem, const LinearModel& model, const Grid& grid,
                                  AbstractionMethod method) {
   SimilarityInput in;
@@ -54,10 +64,7 @@ Synthesis synthesize(const Problem& problem, const SynthesisOptions& options) {
   t = Clock::now();
   s.inputs = make_input_points(problem.input_space, problem.input_points);
   const std::int64_t limit = options.memory_limit_bytes > 0 ? options.memory_limit_bytes : default_memory_limit_bytes();
-  int active = 0;
-  for (int q = 0; q < s.dfa.num_states; ++q) active += s.dfa.is_active(q) ? 1 : 0;
-  s.choice = choose_abstraction_method(problem.abstraction_method, s.model, s.grid, s.inputs.rows(),
-                                       problem.truncation_tolerance, problem.num_layers() * active, limit);
+  s.choice = problem_abstraction_choice(problem, s.model, s.grid, s.dfa, limit);
   const double tolerance = problem.truncation_tolerance;
   try {
     switch (s.choice.method) {
