@@ -134,7 +134,7 @@ void SeparableAbstraction::expectation(int input, const double* values, int K, d
     const int length = cells[static_cast<size_t>(d)];
     const std::int64_t outer = N / (static_cast<std::int64_t>(length) * strides[static_cast<size_t>(d)]);
     const std::int64_t base = row_base[static_cast<size_t>(input * n + d)];
-    const std::int64_t tile = std::min(inner, weighted_rows_tile);
+    const std::int64_t tile = weighted_rows_tile_for(inner, outer);
     const std::int64_t tiles = (inner + tile - 1) / tile;
 #pragma omp parallel for schedule(static) if (N * K >= parallel_threshold)
     for (std::int64_t b = 0; b < outer * tiles; ++b) {

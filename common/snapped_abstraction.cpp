@@ -65,15 +65,11 @@ SnappedAbstraction build_snapped_abstraction(const LinearModel& model, const Gri
   s.num_cells = grid.num_cells;
   s.cells = grid.cells;
   s.inside = grid.inside;
-  double extended = 1.0;
   std::int64_t terms = 0;
   for (int d = 0; d < n; ++d) {
     const double ratio = grid.widths(d) / model.noise_std(d);
-    const int cells = grid.cells[static_cast<size_t>(d)];
-    const int h = kernel_halo(ratio, tolerance, cells);
+    const int h = kernel_halo(ratio, tolerance, grid.cells[static_cast<size_t>(d)]);
     s.halo.push_back(h);
-    s.extended_cells.push_back(cells + 2 * h);
-    extended *= cells + 2.0 * h;
     std::vector<double> k(static_cast<size_t>(2 * h + 1));
     for (int o = 0; o <= h; ++o) k[static_cast<size_t>(h + o)] = k[static_cast<size_t>(h - o)] = kernel_mass(o, ratio);
     s.kernel.push_back(std::move(k));
@@ -81,36 +77,76 @@ SnappedAbstraction build_snapped_abstraction(const LinearModel& model, const Gri
     s.max_truncation_bound += 2.0 * normal_upper_tail((h + 0.5) * ratio) + 4e-16 * (2 * h + 2);
     terms += 2 * h + 1;
   }
+  s.slack = contraction_rounding_slack(terms);
+
+  // Lattice index of Π(A x̂ + B û + a) per (cell, input); G is only needed there, and only
+  // where it can be nonzero (within h_d of the grid): the extended grid covers that range.
+  const Eigen::MatrixXd drives = (inputs * model.B.transpose()).rowwise() + model.offset.transpose();
+  const Eigen::MatrixXd moved = grid.centers() * model.A.transpose();  // A x̂ per cell (rows)
+  auto lattice_target = [&](std::int64_t cell, int u, std::int64_t* t) {
+    bool near = true;
+    for (int d = 0; d < n; ++d) {
+      const double nominal = moved(cell, d) + drives(u, d);
+      t[d] = lattice_cell(nominal, grid.lower(d), grid.widths(d), grid.cells[static_cast<size_t>(d)]);
+      near = near && t[d] >= -s.halo[static_cast<size_t>(d)] &&
+             t[d] <= grid.cells[static_cast<size_t>(d)] - 1 + s.halo[static_cast<size_t>(d)];
+    }
+    return near;
+  };
+  std::vector<std::int64_t> lo(static_cast<size_t>(n), std::numeric_limits<std::int64_t>::max()),
+      hi(static_cast<size_t>(n), std::numeric_limits<std::int64_t>::min());
+  std::vector<std::int64_t> t(static_cast<size_t>(n));
+  for (std::int64_t cell = 0; cell < grid.num_cells; ++cell) {
+    if (!grid.inside[static_cast<size_t>(cell)]) continue;
+    for (int u = 0; u < M; ++u)
+      if (lattice_target(cell, u, t.data()))
+        for (int d = 0; d < n; ++d) {
+          lo[static_cast<size_t>(d)] = std::min(lo[static_cast<size_t>(d)], t[static_cast<size_t>(d)]);
+          hi[static_cast<size_t>(d)] = std::max(hi[static_cast<size_t>(d)], t[static_cast<size_t>(d)]);
+        }
+  }
+  double extended = 1.0;
+  for (int d = 0; d < n; ++d) {
+    if (lo[static_cast<size_t>(d)] > hi[static_cast<size_t>(d)]) lo[static_cast<size_t>(d)] = hi[static_cast<size_t>(d)] = 0;
+    s.extended_first.push_back(static_cast<int>(lo[static_cast<size_t>(d)]));
+    s.extended_cells.push_back(static_cast<int>(hi[static_cast<size_t>(d)] - lo[static_cast<size_t>(d)] + 1));
+    extended *= s.extended_cells.back();
+  }
   if (extended > static_cast<double>(std::numeric_limits<std::int32_t>::max()))
     throw Error("the snapped abstraction's extended grid has " + std::to_string(extended) +
                 " cells, more than 2^31; use fewer cells");
   s.extended_num_cells = static_cast<std::int64_t>(extended);
+  // Stage d of the convolution holds grid sizes below d and extended sizes from d on.
+  s.workspace_cells = 0;
+  for (int d = 0; d < n; ++d) {
+    std::int64_t cells_here = 1;
+    for (int e = 0; e < n; ++e)
+      cells_here *= e < d ? grid.cells[static_cast<size_t>(e)] : s.extended_cells[static_cast<size_t>(e)];
+    s.workspace_cells = std::max(s.workspace_cells, cells_here);
+  }
   s.extended_strides.assign(static_cast<size_t>(n), 1);
   for (int d = n - 2; d >= 0; --d)
     s.extended_strides[static_cast<size_t>(d)] =
         s.extended_strides[static_cast<size_t>(d + 1)] * s.extended_cells[static_cast<size_t>(d + 1)];
-  s.slack = contraction_rounding_slack(terms);
 
-  // target(x̂, û): the extended index of Π(A x̂ + B û + a), or −1.
+  // target(x̂, û): the extended index of Π(A x̂ + B û + a), or −1 (beyond: value 0).
   s.target.assign(static_cast<size_t>(grid.num_cells * M), -1);
-  const Eigen::MatrixXd drives = (inputs * model.B.transpose()).rowwise() + model.offset.transpose();
 #pragma omp parallel for schedule(static) if (grid.num_cells * M > 100000)
   for (std::int64_t cell = 0; cell < grid.num_cells; ++cell) {
     if (!grid.inside[static_cast<size_t>(cell)]) continue;
-    Eigen::VectorXd nominal(n);
-    const Eigen::VectorXd base = model.A * grid.center(cell);
+    std::int64_t here[16];
+    std::vector<std::int64_t> large;
+    std::int64_t* index_of = here;
+    if (n > 16) {
+      large.resize(static_cast<size_t>(n));
+      index_of = large.data();
+    }
     for (int u = 0; u < M; ++u) {
-      nominal = base + drives.row(u).transpose();
+      if (!lattice_target(cell, u, index_of)) continue;
       std::int64_t index = 0;
-      bool reached = true;
-      for (int d = 0; d < n && reached; ++d) {
-        const std::int64_t e =
-            lattice_cell(nominal(d), grid.lower(d), grid.widths(d), grid.cells[static_cast<size_t>(d)]) +
-            s.halo[static_cast<size_t>(d)];
-        reached = e >= 0 && e < s.extended_cells[static_cast<size_t>(d)];
-        index += e * s.extended_strides[static_cast<size_t>(d)];
-      }
-      if (reached) s.target[static_cast<size_t>(cell * M + u)] = static_cast<std::int32_t>(index);
+      for (int d = 0; d < n; ++d)
+        index += (index_of[d] - s.extended_first[static_cast<size_t>(d)]) * s.extended_strides[static_cast<size_t>(d)];
+      s.target[static_cast<size_t>(cell * M + u)] = static_cast<std::int32_t>(index);
     }
   }
   return s;
@@ -126,10 +162,10 @@ void SnappedAbstraction::convolve(const double* values, int K, double* out, doub
     std::int64_t outer = 1;
     for (int e = 0; e < d; ++e) outer *= cells[static_cast<size_t>(e)];
     const int length = cells[static_cast<size_t>(d)], extended = extended_cells[static_cast<size_t>(d)];
-    const int h = halo[static_cast<size_t>(d)];
+    const int h = halo[static_cast<size_t>(d)], start = extended_first[static_cast<size_t>(d)];
     const double* k = kernel[static_cast<size_t>(d)].data();
     // Tiles of the inner block: the input column of one tile stays in cache for all outputs e.
-    const std::int64_t tile = std::min(inner, weighted_rows_tile);
+    const std::int64_t tile = weighted_rows_tile_for(inner, outer);
     const std::int64_t tiles = (inner + tile - 1) / tile;
 #pragma omp parallel for schedule(static) if (outer * extended * inner >= parallel_threshold)
     for (std::int64_t b = 0; b < outer * tiles; ++b) {
@@ -137,13 +173,14 @@ void SnappedAbstraction::convolve(const double* values, int K, double* out, doub
       const std::int64_t length_here = std::min(tile, inner - first);
       for (int e = 0; e < extended; ++e) {
         double* dst = target_array + (o * extended + e) * inner + first;
-        // out(e) = Σ_x k(x − e + 2h) in(x), x ∈ [e − 2h, e] ∩ [0, length).
-        const int x_begin = std::max(0, e - 2 * h), x_end = std::min(length - 1, e);
+        // out(t) = Σ_x k(x − t + h) in(x), x ∈ [t − h, t + h] ∩ [0, length), t = lattice index of e.
+        const int t = start + e;
+        const int x_begin = std::max(0, t - h), x_end = std::min(length - 1, t + h);
         if (x_end < x_begin) {
           std::fill(dst, dst + length_here, 0.0);
           continue;
         }
-        weighted_rows(k + (x_begin - e + 2 * h), x_end - x_begin + 1, source + (o * length + x_begin) * inner + first,
+        weighted_rows(k + (x_begin - t + h), x_end - x_begin + 1, source + (o * length + x_begin) * inner + first,
                       inner, length_here, dst);
       }
     }

@@ -8,14 +8,15 @@
 //   k_d(o) = Φ((o + ½) g_d / σ_d) − Φ((o − ½) g_d / σ_d),  |o| ≤ h_d,
 // where h_d is the last offset with k_d(o) ≥ tolerance (the rest is dropped,
 // never renormalised). One separable convolution per sweep, G = k * v on the
-// grid extended by h_d cells on each side, then E[v](x̂, û) = G(target(x̂, û)),
-// a lookup; targets beyond the extended grid have value 0 (all kept mass misses X).
+// lattice range of the targets (within h_d cells of the grid: farther targets have
+// value 0, all their kept mass misses X), then E[v](x̂, û) = G(target(x̂, û)), a lookup.
 // Deviation set: x̂⁺ − (A x̂ + B û + a + Bw ŵ) = (Π(c + Bw ŵ) − (c + Bw ŵ)) + (c − (A x̂ + B û + a))
 // ∈ box[−g, g] (two roundings), so the LMIs must use the vertices of box[−g, g].
 //
 // Contract of convolve(values, K, out, scratch):
 //   values: N × K (cell-major), in [0, 1], 0 at cells not inside X (caller's duty);
-//   out, scratch: extended_num_cells × K; out = G. |G − exact| ≤ slack per entry.
+//   out, scratch: workspace_cells × K (intermediate stages may exceed the extended
+//   grid when it is narrower than the grid); out = G on the first extended_num_cells rows. |G − exact| ≤ slack per entry.
 // expectation lookup: target[cell·M + u] ≥ 0 indexes out (row of K), −1 means 0.
 #pragma once
 
@@ -37,9 +38,11 @@ struct SnappedAbstraction {
   std::vector<int> cells;                      // grid, per dimension
   std::vector<std::uint8_t> inside;            // per grid cell
   std::vector<int> halo;                       // h_d
-  std::vector<int> extended_cells;             // N_d + 2 h_d
+  std::vector<int> extended_first;             // lattice index of extended index 0 (≥ −h_d)
+  std::vector<int> extended_cells;             // ≤ N_d + 2 h_d: the range of the targets
   std::vector<std::int64_t> extended_strides;  // C order
   std::int64_t extended_num_cells = 0;
+  std::int64_t workspace_cells = 0;  // ≥ extended_num_cells: the largest intermediate array of convolve
   std::vector<std::vector<double>> kernel;  // per d: k_d(o) at index o + h_d
   std::vector<std::int32_t> target;         // cells × inputs
   double max_truncation_bound = 0.0;        // Σ_d (1 − Σ_o k_d(o)), union bound

@@ -15,6 +15,16 @@ namespace mlsr {
 
 inline constexpr std::int64_t weighted_rows_tile = 512;
 
+// The tile length for rows of `inner` entries in `outer` independent blocks: at most
+// weighted_rows_tile, and small enough that there are ≥ 16 tiles to share among threads.
+inline std::int64_t weighted_rows_tile_for(std::int64_t inner, std::int64_t outer) {
+  if (inner <= 64) return inner;
+  const std::int64_t wanted_tiles = std::max<std::int64_t>(1, (16 + outer - 1) / outer);
+  std::int64_t tile = (inner + wanted_tiles - 1) / wanted_tiles;
+  tile = std::clamp<std::int64_t>((tile + 7) / 8 * 8, 64, weighted_rows_tile);
+  return std::min(tile, inner);
+}
+
 template <int K>
 inline void weighted_rows_fixed(const double* weights, int count, const double* src, double* dst) {
   double sum[K] = {};
@@ -25,22 +35,11 @@ inline void weighted_rows_fixed(const double* weights, int count, const double* 
   for (int k = 0; k < K; ++k) dst[k] = sum[k];
 }
 
-inline void weighted_rows(const double* weights, int count, const double* src, std::int64_t stride,
-                          std::int64_t length, double* dst) {
-  if (stride == length) switch (length) {
-    case 1: weighted_rows_fixed<1>(weights, count, src, dst); return;
-    case 2: weighted_rows_fixed<2>(weights, count, src, dst); return;
-    case 3: weighted_rows_fixed<3>(weights, count, src, dst); return;
-    case 4: weighted_rows_fixed<4>(weights, count, src, dst); return;
-    case 8: weighted_rows_fixed<8>(weights, count, src, dst); return;
-    default: break;
-  }
-  std::fill(dst, dst + length, 0.0);
-  for (int t = 0; t < count; ++t) {
-    const double w = weights[t];
-    const double* row = src + t * stride;
-    for (std::int64_t i = 0; i < length; ++i) dst[i] += w * row[i];
-  }
-}
+// Out of line: on x86-64 it is compiled twice (baseline and x86-64-v3, i.e. AVX2 +
+// FMA) and the loader picks the clone the CPU supports. FMA rounds once instead of
+// twice, so the rounding slack of the callers still bounds the error; results may
+// differ in the last bits between CPUs (never between thread counts).
+void weighted_rows(const double* weights, int count, const double* src, std::int64_t stride, std::int64_t length,
+                   double* dst);
 
 }  // namespace mlsr

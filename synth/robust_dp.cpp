@@ -26,6 +26,7 @@ struct Workspace {
   std::vector<double> V, V_next;   // N × L × A
   std::vector<double> W;           // N × L × A: min over Q⁺ of v
   std::vector<std::int32_t> choice_input, choice_layer;  // N × L × A
+  std::vector<std::int32_t> previous_input, previous_layer;  // the choices before this sweep (the incumbents)
   std::vector<std::uint8_t> present;                     // N × L × A
   std::vector<std::uint8_t> cell_any;                    // N: some layer exists here
   std::vector<double> best;                              // N × L × A: fast modes' running maximum
@@ -98,7 +99,7 @@ inline void fold_candidates(Workspace& w, std::int64_t cell, int u, const double
       }
       auto consider = [&](int j) {
         const double c = candidate(j);
-        const bool incumbent = w.choice_input[slot] == u && w.choice_layer[slot] == j;
+        const bool incumbent = w.previous_input[slot] == u && w.previous_layer[slot] == j;
         double& b = best[i * w.A + a];
         // The previous choice wins ties; otherwise the first (lowest
         // index) strictly better candidate does.
@@ -214,10 +215,14 @@ double sweep_fast(Workspace& w, const Fast& fast, FastBuffers& buffers, const Ei
     // expectations are a row of G.
     fast.convolve(w.W.data(), LA, buffers.expectation.data(), buffers.scratch.data());
     const double* G = buffers.expectation.data();
+    std::vector<double> cost(static_cast<size_t>(w.L * w.L));  // δ_ij + s
+    for (int i = 0; i < w.L; ++i)
+      for (int j = 0; j < w.L; ++j) cost[static_cast<size_t>(i * w.L + j)] = delta(i, j) + fast.slack;
     double change = 0.0;
 #pragma omp parallel reduction(max : change) if (w.N >= w.min_parallel_cells)
     {
-      std::vector<double> best(static_cast<size_t>(LA));
+      std::vector<double> best(static_cast<size_t>(LA)), zeros(static_cast<size_t>(LA), 0.0);
+      std::vector<std::int32_t> best_input(static_cast<size_t>(LA)), best_layer(static_cast<size_t>(LA));
 #pragma omp for schedule(dynamic, 256)
       for (std::int64_t cell = 0; cell < w.N; ++cell) {
         if (!w.cell_any[static_cast<size_t>(cell)]) continue;
@@ -235,12 +240,46 @@ double sweep_fast(Workspace& w, const Fast& fast, FastBuffers& buffers, const Ei
           }
           continue;
         }
-        std::fill(best.begin(), best.end(), -1.0);
+        // Phase 1, the same rule as fold_candidates (the incumbent wins ties, otherwise the
+        // first strictly better (û, j) in input-then-layer order), with the slot's state
+        // kept in locals across the inputs.
+        const bool fixed = layers.switching == SwitchingMode::fixed;
+        for (int k = 0; k < LA; ++k) {
+          const auto slot = static_cast<size_t>(base + k);
+          best[static_cast<size_t>(k)] = -1.0;
+          best_input[static_cast<size_t>(k)] = w.choice_input[slot];
+          best_layer[static_cast<size_t>(k)] = w.choice_layer[slot];
+        }
         for (int u = 0; u < w.M; ++u) {
-          if (evaluate && !w.input_used[static_cast<size_t>(u)]) continue;
           const std::int32_t t = targets[u];
-          fold_candidates(w, cell, u, t < 0 ? nullptr : G + static_cast<std::int64_t>(t) * LA, fast.slack, delta,
-                          layers, evaluate, best.data());
+          const double* acc = t < 0 ? zeros.data() : G + static_cast<std::int64_t>(t) * LA;
+          for (int i = 0; i < w.L; ++i) {
+            const int j_first = fixed ? layers.fixed_next[static_cast<size_t>(i)][static_cast<size_t>(cell)] : 0;
+            const int j_end = fixed ? j_first + 1 : w.L;
+            for (int a = 0; a < w.A; ++a) {
+              const int k = i * w.A + a;
+              if (!w.present[static_cast<size_t>(base + k)]) continue;
+              const std::int32_t incumbent_input = w.choice_input[static_cast<size_t>(base + k)];
+              const std::int32_t incumbent_layer = w.choice_layer[static_cast<size_t>(base + k)];
+              double b = best[static_cast<size_t>(k)];
+              for (int j = j_first; j < j_end; ++j) {
+                const double c = std::clamp(acc[j * w.A + a] - cost[static_cast<size_t>(i * w.L + j)], 0.0, 1.0);
+                if (c > b || (c == b && u == incumbent_input && j == incumbent_layer)) {
+                  b = c;
+                  best_input[static_cast<size_t>(k)] = u;
+                  best_layer[static_cast<size_t>(k)] = j;
+                }
+              }
+              best[static_cast<size_t>(k)] = b;
+            }
+          }
+        }
+        for (int k = 0; k < LA; ++k) {
+          const auto slot = static_cast<size_t>(base + k);
+          if (!w.present[slot]) continue;
+          w.V_next[slot] = best[static_cast<size_t>(k)];
+          w.choice_input[slot] = best_input[static_cast<size_t>(k)];
+          w.choice_layer[slot] = best_layer[static_cast<size_t>(k)];
         }
         for (int k = 0; k < LA; ++k)
           change = std::max(change, std::abs(w.V_next[static_cast<size_t>(base + k)] - w.V[static_cast<size_t>(base + k)]));
@@ -311,7 +350,7 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
     w.inside = &kernel.inside;
     if constexpr (std::is_same_v<Kernel, SeparableAbstraction>) w.best.assign(size, -1.0);
     std::int64_t rows = w.N;
-    if constexpr (std::is_same_v<Kernel, SnappedAbstraction>) rows = kernel.extended_num_cells;
+    if constexpr (std::is_same_v<Kernel, SnappedAbstraction>) rows = kernel.workspace_cells;
     buffers.expectation.assign(static_cast<size_t>(rows * w.L * w.A), 0.0);
     buffers.scratch.assign(static_cast<size_t>(rows * w.L * w.A), 0.0);
   }
@@ -338,6 +377,10 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
     residual = 0.0;
     while (iterations < settings.max_iterations) {
       build_successor_minimum(w, dfa, successors);
+      if (!evaluate) {
+        w.previous_input = w.choice_input;  // same size: no allocation after the first sweep
+        w.previous_layer = w.choice_layer;
+      }
       if constexpr (exact)
         residual = sweep_exact(w, kernel.abstraction, dfa, successors, delta, layers, evaluate, kernel.gauss_seidel);
       else

@@ -13,6 +13,7 @@
 
 #include <cmath>
 #include <random>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -42,12 +43,19 @@ double mass(double a, double b) {
   return 1.0 - upper(-a) - upper(b);
 }
 
+std::string number(double x) {
+  std::ostringstream s;
+  s.precision(17);
+  s << x;
+  return s.str();
+}
+
 // A small problem: state dimension from `space`, regions a (target) and b (avoid) as boxes.
 Problem small_problem(const std::string& model, const std::string& space, const std::string& inputs,
                       const std::string& region_a, const std::string& region_b, double tolerance,
                       const std::string& method, const std::string& layers) {
   const std::string text = "[model]\n" + model + "\n[state_space]\n" + space + "\n[inputs]\n" + inputs +
-                           "\n[abstraction]\ntolerance = " + std::to_string(tolerance) + "\nmethod = \"" + method +
+                           "\n[abstraction]\ntolerance = " + number(tolerance) + "\nmethod = \"" + method +
                            "\"\n[spec]\nformula = \"!b U a\"\n[spec.regions.a]\n" + region_a +
                            "\n[spec.regions.b]\n" + region_b + "\n" + layers;
   return parse_problem(text, "modes_" + method + ".toml");
@@ -192,17 +200,32 @@ Eigen::VectorXd dense_snapped_row(const Problem& p, const Grid& grid, const Eige
   return row;
 }
 
+Problem unstable_2d(double tolerance, bool contracting) {
+  return small_problem(
+      std::string(contracting ? "A = [[0.3, 0.1], [0.0, 0.25]]" : "A = [[2.5, 0.25], [-0.15, 2.4]]") +
+      "\nB = [[0.6, 0.0], [0.1, 0.5]]\nC = [[1.0, 0.0], [0.0, 1.0]]\n"
+      "Bw = [[0.5, 0.0], [0.0, 0.4]]",
+      "lower = [-3.0, -2.0]\nupper = [3.0, 2.5]\ncells = [14, 12]", "lower = [-1.0, -1.0]\nupper = [1.0, 1.0]\npoints = [3, 3]",
+      "lower = [1.0, -0.5]\nupper = [2.5, 1.0]", "lower = [-1.0, 1.2]\nupper = [0.5, 2.5]", tolerance, "snapped",
+      kLayersCoupled);
+}
+
 TEST(SnappedAbstraction, KernelMatchesExactGaussianMassesOfItsAbstraction) {
-  for (const double tolerance : {1e-12, 1e-4}) {
-    const Problem p = coupled_2d("snapped", tolerance);
+  int beyond_total = 0, narrower = 0;
+  for (const double tolerance : {1e-12, 1e-4, -1.0, -2.0}) {
+    // −1: an expanding A, whose nominal points leave the grid by more than the kernel;
+    // −2: a strongly contracting A, whose nominal points cover less than the grid.
+    const Problem p = tolerance > 0 ? coupled_2d("snapped", tolerance) : unstable_2d(1e-9, tolerance < -1.5);
     const LinearModel model = make_linear_model(p.model);
     ASSERT_FALSE(model.rotated);
     const Grid grid = make_grid(p, model);
     const Eigen::MatrixXd inputs = make_input_points(p.input_space, p.input_points);
-    const SnappedAbstraction s = build_snapped_abstraction(model, grid, inputs, tolerance, std::int64_t{1} << 32);
+    const SnappedAbstraction s =
+        build_snapped_abstraction(model, grid, inputs, p.truncation_tolerance, std::int64_t{1} << 32);
     const int K = 2;
     const std::vector<double> v = random_values(grid.num_cells, K, grid.inside, 11);
-    std::vector<double> G(static_cast<size_t>(s.extended_num_cells * K)), scratch(G.size());
+    ASSERT_GE(s.workspace_cells, s.extended_num_cells);
+    std::vector<double> G(static_cast<size_t>(s.workspace_cells * K)), scratch(G.size());
     s.convolve(v.data(), K, G.data(), scratch.data());
     double worst_above = -1.0, worst_below = 0.0;
     int lookups = 0, beyond = 0;
@@ -222,11 +245,18 @@ TEST(SnappedAbstraction, KernelMatchesExactGaussianMassesOfItsAbstraction) {
       }
     EXPECT_LE(worst_above, s.slack) << "tolerance " << tolerance;
     EXPECT_LE(worst_below, s.max_truncation_bound + s.slack) << "tolerance " << tolerance;
-    if (tolerance < 1e-10) EXPECT_LE(worst_below, 1e-11);
+    if (p.truncation_tolerance < 1e-10) {
+      EXPECT_LE(worst_below, 1e-11);
+    }
     EXPECT_GT(lookups, 1000);
     std::printf("snapped tolerance %g: kernel lengths %d, %d; %d lookups beyond the halo; max |fast − dense| %.3g\n",
-                tolerance, 2 * s.halo[0] + 1, 2 * s.halo[1] + 1, beyond, std::max(worst_above, worst_below));
+                p.truncation_tolerance, 2 * s.halo[0] + 1, 2 * s.halo[1] + 1, beyond,
+                std::max(worst_above, worst_below));
+    beyond_total += beyond;
+    narrower += s.extended_cells[0] < grid.cells[0] || s.extended_cells[1] < grid.cells[1];
   }
+  EXPECT_GT(narrower, 0) << "an extended range narrower than the grid must be exercised";
+  EXPECT_GT(beyond_total, 0) << "the lookups beyond the extended grid must be exercised";
 }
 
 TEST(SnappedAbstraction, VerifierSamplesTheSameKernel) {
