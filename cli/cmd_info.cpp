@@ -1,11 +1,17 @@
-// `mlsr info PROBLEM [--json]`: the sizes of a problem before any heavy work —
-// dimensions, cells, inputs, transitions and the memory the abstraction needs.
+// `mlsr info PROBLEM [--memory-limit GIB] [--build] [--json]`: the sizes of a problem
+// before any heavy work — dimensions, cells, inputs, DFA states, the abstraction method
+// the synthesis would use (auto resolved, with its reason and work per DP sweep),
+// transitions and the memory each abstraction needs.
 #include <iostream>
 
 #include <nlohmann/json.hpp>
 
 #include "cli/commands.hpp"
 #include "common/abstraction.hpp"
+#include "common/abstraction_choice.hpp"
+#include "common/separable_abstraction.hpp"
+#include "common/snapped_abstraction.hpp"
+#include "synth/synthesis.hpp"
 #include "common/grid.hpp"
 #include "common/memory.hpp"
 #include "common/model.hpp"
@@ -18,12 +24,15 @@ void add_info_command(CLI::App& app, int& exit_code) {
     std::string problem;
     bool json = false;
     bool build = false;
+    double memory_limit_gib = 0;
   };
   auto options = std::make_shared<Options>();
   auto* sub = app.add_subcommand("info", "Sizes of a problem: cells, inputs, transitions, memory");
   sub->add_option("PROBLEM", options->problem, "problem file (TOML)")->required();
   sub->add_flag("--json", options->json, "print one JSON object on stdout");
-  sub->add_flag("--build", options->build, "also build the abstraction and report its exact size");
+  sub->add_flag("--build", options->build, "also build the exact abstraction and report its exact size");
+  sub->add_option("--memory-limit", options->memory_limit_gib, "memory limit in GiB (default: 80 % of RAM)")
+      ->check(CLI::PositiveNumber);
   sub->callback([options, &exit_code] {
     const Problem problem = load_problem(options->problem);
     const LinearModel model = make_linear_model(problem.model);
@@ -31,7 +40,18 @@ void add_info_command(CLI::App& app, int& exit_code) {
     const Eigen::MatrixXd inputs = make_input_points(problem.input_space, problem.input_points);
     const AbstractionSize size =
         estimate_abstraction_size(grid, model, inputs.rows(), problem.truncation_tolerance);
-    const std::int64_t limit = default_memory_limit_bytes();
+    const std::int64_t limit = options->memory_limit_gib > 0
+                                   ? static_cast<std::int64_t>(options->memory_limit_gib * (1 << 30))
+                                   : default_memory_limit_bytes();
+    const Dfa dfa = problem_dfa(problem);
+    const AbstractionChoice choice = problem_abstraction_choice(problem, model, grid, dfa, limit);
+    int active = 0;
+    for (int q = 0; q < dfa.num_states; ++q) active += dfa.is_active(q) ? 1 : 0;
+    const int K = problem.num_layers() * active;
+    const std::int64_t separable_bytes =
+        is_separable(model) ? estimate_separable_bytes(grid, model, inputs.rows(), problem.truncation_tolerance) : -1;
+    const std::int64_t snapped_bytes =
+        estimate_snapped_bytes(grid, model, inputs.rows(), problem.truncation_tolerance, K);
 
     nlohmann::json j;
     j["name"] = problem.name;
@@ -44,6 +64,13 @@ void add_info_command(CLI::App& app, int& exit_code) {
     j["num_inside_cells"] = size.inside_cells;
     j["num_inputs"] = inputs.rows();
     j["num_layers"] = problem.num_layers();
+    j["num_dfa_states"] = dfa.num_states;
+    j["abstraction_method"] = abstraction_method_name(choice.method);
+    j["abstraction_choice"] = choice.reason;
+    j["work_per_sweep"] = {{"exact", choice.exact_work}, {"separable", choice.separable_work},
+                           {"snapped", choice.snapped_work}};
+    j["separable_bytes_bound"] = separable_bytes;  // -1: A is not diagonal
+    j["snapped_bytes_bound"] = snapped_bytes;
     j["atoms"] = problem.atom_names();
     j["formula"] = problem.formula;
     j["nonzeros_bound"] = size.nonzeros_bound;
@@ -66,11 +93,15 @@ void add_info_command(CLI::App& app, int& exit_code) {
       if (size.inside_cells != grid.num_cells) std::cout << " (" << size.inside_cells << " inside X)";
       std::cout << "\ninputs       " << inputs.rows() << "\n"
                 << "layers       " << problem.num_layers() << "\n"
-                << "formula      " << problem.formula << "\n"
+                << "formula      " << problem.formula << " (" << dfa.num_states << " DFA states, " << active
+                << " active)\n"
+                << "abstraction  " << abstraction_method_name(choice.method) << " — " << choice.reason << "\n"
                 << "transitions  ≤ " << size.nonzeros_bound;
       if (options->build) std::cout << " (built: " << j["nonzeros"].get<std::int64_t>() << ")";
-      std::cout << "\nmemory       ≤ " << format_bytes(size.bytes_bound) << " for the abstraction (limit "
+      std::cout << "\nmemory       ≤ " << format_bytes(size.bytes_bound) << " for the exact abstraction (limit "
                 << format_bytes(limit) << (size.bytes_bound <= limit ? ")" : ", does NOT fit)") << "\n";
+      if (separable_bytes >= 0) std::cout << "             ≤ " << format_bytes(separable_bytes) << " separable\n";
+      std::cout << "             ≤ " << format_bytes(snapped_bytes) << " snapped (tables and one sweep's workspace)\n";
     }
     exit_code = 0;
   });

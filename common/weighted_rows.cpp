@@ -15,11 +15,24 @@ void weighted_rows(const double* weights, int count, const double* src, std::int
       case 8: weighted_rows_fixed<8>(weights, count, src, dst); return;
       default: break;
     }
-  std::fill(dst, dst + length, 0.0);
+  // Blocks of 32 entries summed in registers over all rows (no store per row).
+  constexpr std::int64_t block = 32;
+  std::int64_t i0 = 0;
+  for (; i0 + block <= length; i0 += block) {
+    double acc[block] = {};
+    for (int t = 0; t < count; ++t) {
+      const double w = weights[t];
+      const double* row = src + t * stride + i0;
+      for (std::int64_t k = 0; k < block; ++k) acc[k] += w * row[k];
+    }
+    for (std::int64_t k = 0; k < block; ++k) dst[i0 + k] = acc[k];
+  }
+  if (i0 == length) return;
+  std::fill(dst + i0, dst + length, 0.0);
   for (int t = 0; t < count; ++t) {
     const double w = weights[t];
     const double* row = src + t * stride;
-    for (std::int64_t i = 0; i < length; ++i) dst[i] += w * row[i];
+    for (std::int64_t i = i0; i < length; ++i) dst[i] += w * row[i];
   }
 }
 

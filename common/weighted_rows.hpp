@@ -13,7 +13,7 @@
 
 namespace mlsr {
 
-inline constexpr std::int64_t weighted_rows_tile = 512;
+inline constexpr std::int64_t weighted_rows_tile = 128;
 
 // The tile length for rows of `inner` entries in `outer` independent blocks: at most
 // weighted_rows_tile, and small enough that there are ≥ 16 tiles to share among threads.
@@ -21,18 +21,28 @@ inline std::int64_t weighted_rows_tile_for(std::int64_t inner, std::int64_t oute
   if (inner <= 64) return inner;
   const std::int64_t wanted_tiles = std::max<std::int64_t>(1, (16 + outer - 1) / outer);
   std::int64_t tile = (inner + wanted_tiles - 1) / wanted_tiles;
-  tile = std::clamp<std::int64_t>((tile + 7) / 8 * 8, 64, weighted_rows_tile);
+  tile = std::clamp<std::int64_t>((tile + 7) / 8 * 8, std::min<std::int64_t>(64, weighted_rows_tile), weighted_rows_tile);
   return std::min(tile, inner);
 }
 
 template <int K>
 inline void weighted_rows_fixed(const double* weights, int count, const double* src, double* dst) {
-  double sum[K] = {};
-  for (int t = 0; t < count; ++t) {
-    const double w = weights[t];
-    for (int k = 0; k < K; ++k) sum[k] += w * src[t * K + k];
+  // Four independent partial sums (t mod 4) hide the latency of the multiply-add chain;
+  // they are combined in a fixed order, so the result does not depend on threads.
+  double s0[K] = {}, s1[K] = {}, s2[K] = {}, s3[K] = {};
+  int t = 0;
+  for (; t + 4 <= count; t += 4) {
+    const double* r = src + t * K;
+    for (int k = 0; k < K; ++k) {
+      s0[k] += weights[t] * r[k];
+      s1[k] += weights[t + 1] * r[K + k];
+      s2[k] += weights[t + 2] * r[2 * K + k];
+      s3[k] += weights[t + 3] * r[3 * K + k];
+    }
   }
-  for (int k = 0; k < K; ++k) dst[k] = sum[k];
+  for (; t < count; ++t)
+    for (int k = 0; k < K; ++k) s0[k] += weights[t] * src[t * K + k];
+  for (int k = 0; k < K; ++k) dst[k] = (s0[k] + s1[k]) + (s2[k] + s3[k]);
 }
 
 // Out of line: on x86-64 it is compiled twice (baseline and x86-64-v3, i.e. AVX2 +
