@@ -55,12 +55,9 @@ Synthesis synthesize(const Problem& problem, const SynthesisOptions& options) {
 
   auto t = Clock::now();
   s.dfa = problem_dfa(problem);
-  const Eigen::MatrixXd outputs = s.grid.centers() * s.model.C.transpose();
-  for (const auto& layer : problem.layers)
-    s.successors.push_back(epsilon_successors(s.dfa, outputs, layer.epsilon, problem.regions));
-  s.layers = make_layer_structure(problem, s.model, s.grid, s.dfa);
   s.seconds.dfa = since(t);
 
+  // The abstraction first: a refused method or size is reported before the ε-labels' work.
   t = Clock::now();
   s.inputs = make_input_points(problem.input_space, problem.input_points);
   const std::int64_t limit = options.memory_limit_bytes > 0 ? options.memory_limit_bytes : default_memory_limit_bytes();
@@ -97,6 +94,13 @@ Synthesis synthesize(const Problem& problem, const SynthesisOptions& options) {
     std::fprintf(stderr, "mlsr: abstraction (%s): %lld cells × %d inputs, %lld stored entries, %.2f s\n",
                  s.choice.reason.c_str(), static_cast<long long>(s.grid.num_cells), static_cast<int>(s.inputs.rows()),
                  static_cast<long long>(s.stored_entries), s.seconds.abstraction);
+
+  t = Clock::now();
+  const Eigen::MatrixXd outputs = s.grid.centers() * s.model.C.transpose();
+  for (const auto& layer : problem.layers)
+    s.successors.push_back(epsilon_successors(s.dfa, outputs, layer.epsilon, problem.regions));
+  s.layers = make_layer_structure(problem, s.model, s.grid, s.dfa);
+  s.seconds.dfa += since(t);
 
   t = Clock::now();
   s.similarity = quantify_layers(similarity_input(problem, s.model, s.grid, s.choice.method));

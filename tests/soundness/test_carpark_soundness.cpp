@@ -12,6 +12,7 @@
 
 #include "common/problem.hpp"
 #include "support/test_support.hpp"
+#include "support/verify_checks.hpp"
 #include "synth/synthesis.hpp"
 #include "verify/verifier.hpp"
 
@@ -75,16 +76,7 @@ TEST_P(CarparkSoundness, BoundsAndExitRatesHoldOnTheRealSystem) {
                         << s.interval.high << " (empirical " << s.empirical << ")";
   }
   EXPECT_GT(max_bound, 0.5) << "the check must not be vacuous";
-  EXPECT_TRUE(r.exits_pass);
-  EXPECT_TRUE(r.coupling_sound);
-  EXPECT_TRUE(r.pass);
-  const int L = t.num_layers();
-  for (int i = 0; i < L; ++i)
-    for (int j = 0; j < L; ++j) {
-      const auto k = static_cast<size_t>(i * L + j);
-      EXPECT_LE(r.exit_ci_low(i, j), t.delta(i, j)) << "exit rate " << i + 1 << "→" << j + 1;
-      EXPECT_EQ(r.exits.coupled_exits[k], 0) << "exit under a holding coupling " << i + 1 << "→" << j + 1;
-    }
+  test::expect_sound_verification(t, r, GetParam());
 }
 
 INSTANTIATE_TEST_SUITE_P(Experiments, CarparkSoundness,

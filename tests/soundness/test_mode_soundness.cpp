@@ -12,6 +12,7 @@
 
 #include "common/problem.hpp"
 #include "support/test_support.hpp"
+#include "support/verify_checks.hpp"
 #include "synth/synthesis.hpp"
 #include "verify/verifier.hpp"
 
@@ -94,16 +95,7 @@ TEST_P(ModeSoundness, BoundsAndExitRatesHoldOnTheRealSystem) {
               r.pass ? "PASS" : "FAIL");
   EXPECT_GE(informative, 5) << "the check must not be vacuous";
   EXPECT_GT(max_informative, 0.2);
-  EXPECT_TRUE(r.exits_pass);
-  EXPECT_TRUE(r.coupling_sound);
-  EXPECT_TRUE(r.pass);
-  const int L = t.num_layers();
-  for (int i = 0; i < L; ++i)
-    for (int j = 0; j < L; ++j) {
-      const auto k = static_cast<size_t>(i * L + j);
-      EXPECT_LE(r.exit_ci_low(i, j), t.delta(i, j)) << c.name << ": exit rate " << i + 1 << "→" << j + 1;
-      EXPECT_EQ(r.exits.coupled_exits[k], 0) << c.name << ": exit under a holding coupling " << i + 1 << "→" << j + 1;
-    }
+  test::expect_sound_verification(t, r, c.name);
 }
 
 INSTANTIATE_TEST_SUITE_P(

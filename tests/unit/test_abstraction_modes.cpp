@@ -12,6 +12,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
 #include <random>
 #include <sstream>
 #include <string>
@@ -413,6 +414,36 @@ TEST(PolicyFile, RecordsTheAbstractionMethod) {
   const PolicyTable t = read_policy_file(dir + "/p.h5");
   EXPECT_EQ(t.abstraction_method, "snapped");
   EXPECT_GT(t.max_truncation_bound, 0.0);
+}
+
+}  // namespace
+}  // namespace mlsr
+
+namespace mlsr {
+namespace {
+
+TEST(AbstractionModesCli, InfoReportsTheChoiceAndPerModeMemory) {
+  const test::CommandResult r = test::run_mlsr("info " + test::source_path("experiments/carpark2d_200.toml") + " --json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("\"abstraction_method\": \"snapped\""), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"fits_in_memory\": false"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"num_dfa_states\": 3"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("\"snapped_bytes_bound\""), std::string::npos) << r.out;
+}
+
+TEST(AbstractionModesCli, SeparableForACoupledModelIsABadInput) {
+  const std::string dir = test::make_temp_dir("modes_cli");
+  std::string text = test::read_file(test::source_path("experiments/box3d_100.toml"));
+  const std::string key = "method = \"auto\"";
+  ASSERT_NE(text.find(key), std::string::npos);
+  text.replace(text.find(key), key.size(), "method = \"separable\"");
+  test::write_file(dir + "/p.toml", text);
+  const test::CommandResult r = test::run_mlsr("synth " + dir + "/p.toml -o " + dir + "/p.h5");
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_NE(r.err.find("abstraction.method = \"separable\" needs A diagonal"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("p.toml"), std::string::npos) << r.err;
+  std::ifstream policy(dir + "/p.h5");
+  EXPECT_FALSE(policy.good()) << "nothing may be written on bad input";
 }
 
 }  // namespace
