@@ -1,5 +1,6 @@
 #include "synth/synthesis.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 
@@ -62,6 +63,21 @@ Synthesis synthesize(const Problem& problem, const SynthesisOptions& options) {
   s.inputs = make_input_points(problem.input_space, problem.input_points);
   const std::int64_t limit = options.memory_limit_bytes > 0 ? options.memory_limit_bytes : default_memory_limit_bytes();
   s.choice = problem_abstraction_choice(problem, s.model, s.grid, s.dfa, limit);
+  {
+    // The DP's own arrays (values, successor minima, choices, labels) come on top of the
+    // abstraction; refuse before anything large is allocated.
+    int active = 0;
+    for (int q = 0; q < s.dfa.num_states; ++q) active += s.dfa.is_active(q) ? 1 : 0;
+    const double slots = static_cast<double>(s.grid.num_cells) * problem.num_layers() * std::max(active, 1);
+    const double dp_bytes = slots * (5 * sizeof(double) + 4 * sizeof(std::int32_t) + 1) +
+                            static_cast<double>(s.grid.num_cells) * problem.num_layers() * s.dfa.num_states * 8.0;
+    if (dp_bytes > static_cast<double>(limit))
+      throw Error(problem.source_path + ": the dynamic program needs about " +
+                  format_bytes(static_cast<std::int64_t>(std::min(dp_bytes, 4e18))) + " for " +
+                  std::to_string(s.grid.num_cells) + " cells × " + std::to_string(problem.num_layers()) +
+                  " layers × " + std::to_string(active) + " active DFA states, above the memory limit of " +
+                  format_bytes(limit) + "; use fewer cells or raise --memory-limit");
+  }
   const double tolerance = problem.truncation_tolerance;
   try {
     switch (s.choice.method) {

@@ -448,3 +448,25 @@ TEST(AbstractionModesCli, SeparableForACoupledModelIsABadInput) {
 
 }  // namespace
 }  // namespace mlsr
+
+namespace mlsr {
+namespace {
+
+TEST(AbstractionModesCli, DynamicProgramTooLargeIsRefusedBeforeAllocating) {
+  const std::string dir = test::make_temp_dir("modes_dp_memory");
+  std::string text = test::read_file(test::source_path("experiments/box3d_100.toml"));
+  const std::string key = "cells = [100, 100, 100]";
+  ASSERT_NE(text.find(key), std::string::npos);
+  text.replace(text.find(key), key.size(), "cells = [200, 200, 200]");
+  test::write_file(dir + "/big.toml", text);
+  const test::CommandResult r = test::run_mlsr("synth " + dir + "/big.toml -o " + dir + "/big.h5 --memory-limit 1");
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_NE(r.err.find("the dynamic program needs about"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("8000000 cells × 2 layers × 1 active DFA states"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("memory limit of 1.0 GiB"), std::string::npos) << r.err;
+  std::ifstream policy(dir + "/big.h5");
+  EXPECT_FALSE(policy.good());
+}
+
+}  // namespace
+}  // namespace mlsr
