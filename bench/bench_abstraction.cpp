@@ -1,38 +1,68 @@
-// Time and memory of building the abstraction M̂ (SPEC §3).
+// Time and memory of building the abstraction M̂ (SPEC §3, docs/abstraction-modes.md).
 //
-//   BM_CarPark1D/threads:   the SPEC §9 car park (200 cells, 7 inputs), 1 and 2 threads
-//   BM_CarPark2D/cells/threads: the 2-D car park (A = 0.9 I, B = 0.7 I, C = Bw = I,
-//       X = [−10, 10]², U = [−1, 1]² with 7×7 inputs) on cells×cells grids small
-//       enough to build (200×200 is far beyond memory: see `mlsr info`).
+//   BM_Build/<problem>/<method>/threads:T   one abstraction of the given method
+//       (exact | separable | snapped) from the prepared problem, T = 1, 2 threads, on
+//       every problem of bench_common.hpp. Exact is skipped where its bound exceeds
+//       MLSR_BENCH_EXACT_GIB (default 4 GiB), separable where A is not diagonal.
+//   BM_Exact2DScaling/cells/threads      the exact 2-D car park (A = 0.9 I, B = 0.7 I,
+//       C = Bw = I, X = [−10, 10]², 7×7 inputs, tolerance 1e-9) on cells×cells grids.
 //
-// Counters: cells, inputs, nonzeros, bound_nonzeros (the pre-allocation
-// estimate), peak_rss_MiB (VmHWM of the whole process so far).
-#include <benchmark/benchmark.h>
-#include <omp.h>
-
+// Counters: the problem sizes (dim, cells, inputs, layers, dfa_states, active),
+// stored_entries (transitions / factor entries / targets), table_MiB (stored
+// tables), bound_MiB (the pre-allocation estimate of the method), threads, peak_MiB (VmHWM
+// since the start of this benchmark). The label is the method.
 #include <string>
 
-#include "common/abstraction.hpp"
-#include "common/grid.hpp"
-#include "common/memory.hpp"
-#include "common/model.hpp"
-#include "common/problem.hpp"
+#include "bench_common.hpp"
 
 namespace {
 
-struct Setup {
-  mlsr::Problem problem;
-  mlsr::LinearModel model;
-  mlsr::Grid grid;
-  Eigen::MatrixXd inputs;
-};
+using namespace mlsr_bench;
 
-Setup make_setup(const mlsr::Problem& p) {
-  Setup s{p, mlsr::make_linear_model(p.model), {}, {}};
-  s.grid = mlsr::make_grid(p, s.model);
-  s.inputs = mlsr::make_input_points(p.input_space, p.input_points);
-  return s;
+void build_benchmark(benchmark::State& state, const std::string& name, mlsr::AbstractionMethod method,
+                     int threads) {
+  reset_peak_rss();
+  const auto p = prepared(state, name);
+  if (!p) return;
+  const std::string why = not_applicable(*p, method);
+  if (!why.empty()) {
+    state.SkipWithError(why.c_str());
+    return;
+  }
+  Threads team(threads);
+  std::int64_t entries = 0, bytes = 0;
+  for (auto _ : state) {
+    Built b;
+    try {
+      build_into(b, *p, method);
+    } catch (const std::exception& e) {
+      state.SkipWithError(e.what());
+      break;
+    }
+    entries = b.stored_entries;
+    bytes = b.bytes;
+    benchmark::DoNotOptimize(b);
+  }
+  size_counters(state, *p);
+  state.counters["stored_entries"] = static_cast<double>(entries);
+  state.counters["table_MiB"] = mib(bytes);
+  state.counters["bound_MiB"] = mib(estimated_bytes(*p, method));
+  common_counters(state, threads);
+  state.SetLabel(method_name(method));
 }
+
+[[maybe_unused]] const bool registered = [] {
+  for (const std::string& name : all_problems())
+    for (mlsr::AbstractionMethod method : methods())
+      for (int threads : {1, 2}) {
+        const std::string id = "BM_Build/" + name + "/" + method_name(method) + "/threads:" + std::to_string(threads);
+        auto* b = benchmark::RegisterBenchmark(
+            id.c_str(), [=](benchmark::State& state) { build_benchmark(state, name, method, threads); });
+        b->Unit(is_large(name) ? benchmark::kSecond : benchmark::kMillisecond)->UseRealTime();
+        if (is_large(name)) b->Iterations(1);
+      }
+  return true;
+}();
 
 mlsr::Problem carpark2d(int cells) {
   mlsr::Problem p;
@@ -51,44 +81,40 @@ mlsr::Problem carpark2d(int cells) {
   return p;
 }
 
-void run(benchmark::State& state, const Setup& s, int threads) {
-  const int saved = omp_get_max_threads();
-  omp_set_num_threads(threads);
-  const mlsr::AbstractionSize size = mlsr::estimate_abstraction_size(
-      s.grid, s.model, s.inputs.rows(), s.problem.truncation_tolerance);
-  std::int64_t nonzeros = 0;
+void BM_Exact2DScaling(benchmark::State& state) {
+  reset_peak_rss();
+  const mlsr::Problem problem = carpark2d(static_cast<int>(state.range(0)));
+  const int threads = static_cast<int>(state.range(1));
+  const mlsr::LinearModel model = mlsr::make_linear_model(problem.model);
+  const mlsr::Grid grid = mlsr::make_grid(problem, model);
+  const Eigen::MatrixXd inputs = mlsr::make_input_points(problem.input_space, problem.input_points);
+  const mlsr::AbstractionSize size =
+      mlsr::estimate_abstraction_size(grid, model, inputs.rows(), problem.truncation_tolerance);
+  Threads team(threads);
+  std::int64_t entries = 0, bytes = 0;
   for (auto _ : state) {
-    mlsr::Abstraction abs = mlsr::build_abstraction(s.model, s.grid, s.inputs, s.problem.truncation_tolerance,
+    mlsr::Abstraction abs = mlsr::build_abstraction(model, grid, inputs, problem.truncation_tolerance,
                                                     mlsr::default_memory_limit_bytes());
-    nonzeros = abs.nonzeros();
+    entries = abs.nonzeros();
+    bytes = exact_bytes(abs);
     benchmark::DoNotOptimize(abs);
   }
-  omp_set_num_threads(saved);
-  state.counters["threads"] = threads;
-  state.counters["cells"] = static_cast<double>(s.grid.num_cells);
-  state.counters["inputs"] = static_cast<double>(s.inputs.rows());
-  state.counters["nonzeros"] = static_cast<double>(nonzeros);
-  state.counters["bound_nonzeros"] = static_cast<double>(size.nonzeros_bound);
-  state.counters["bound_MiB"] = static_cast<double>(size.bytes_bound) / (1 << 20);
-  state.counters["peak_rss_MiB"] = static_cast<double>(mlsr::peak_resident_bytes()) / (1 << 20);
+  state.counters["dim"] = 2;
+  state.counters["cells"] = static_cast<double>(grid.num_cells);
+  state.counters["inputs"] = static_cast<double>(inputs.rows());
+  state.counters["stored_entries"] = static_cast<double>(entries);
+  state.counters["table_MiB"] = mib(bytes);
+  state.counters["bound_MiB"] = mib(size.bytes_bound);
+  common_counters(state, threads);
+  state.SetLabel("exact");
 }
-
-void BM_CarPark1D(benchmark::State& state) {
-  static const Setup s = make_setup(mlsr::load_problem(std::string(MLSR_SOURCE_DIR) + "/experiments/carpark1d.toml"));
-  run(state, s, static_cast<int>(state.range(0)));
-}
-BENCHMARK(BM_CarPark1D)->ArgName("threads")->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
-
-void BM_CarPark2D(benchmark::State& state) {
-  const Setup s = make_setup(carpark2d(static_cast<int>(state.range(0))));
-  run(state, s, static_cast<int>(state.range(1)));
-}
-BENCHMARK(BM_CarPark2D)
+BENCHMARK(BM_Exact2DScaling)
     ->ArgNames({"cells", "threads"})
     ->Args({20, 1})
     ->Args({20, 2})
     ->Args({40, 1})
     ->Args({40, 2})
-    ->Unit(benchmark::kMillisecond);
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 }  // namespace

@@ -5,14 +5,19 @@
 //   BM_CarParkSpecification/threads: DFA + both ε-label tables, end to end
 //   BM_BuildDfa/formula:             DFA construction alone, a few formulas
 //   BM_EpsilonSuccessors2D/cells/threads: ε-labels on a cells×cells grid in ℝ²
+//   BM_Specification/<problem>/threads:T: for each problem file of bench_common.hpp,
+//       the DFA, the ε-labels of every layer on the grid's centres and the layer
+//       structure (what synthesis does before the abstraction)
 //
-// Counters: dfa_states, cells, successor_entries.
+// Counters: dfa_states, cells, successor_entries (and dim, inputs, layers, active,
+// threads, peak_MiB for the problem files).
 #include <benchmark/benchmark.h>
 #include <omp.h>
 
 #include <string>
 #include <vector>
 
+#include "bench_common.hpp"
 #include "common/dfa.hpp"
 #include "common/epsilon_labels.hpp"
 #include "common/problem.hpp"
@@ -99,5 +104,33 @@ BENCHMARK(BM_EpsilonSuccessors2D)
     ->Args({200, 2})
     ->Args({1000, 2})
     ->Unit(benchmark::kMillisecond);
+
+void specification(benchmark::State& state, const std::string& name, int threads) {
+  mlsr_bench::reset_peak_rss();
+  const auto problem = mlsr_bench::load(state, name);
+  if (!problem) return;
+  mlsr_bench::Threads team(threads);
+  std::shared_ptr<const mlsr_bench::Prepared> p;
+  for (auto _ : state) {
+    p.reset();
+    p = mlsr_bench::prepare_problem(name, *problem);
+    benchmark::DoNotOptimize(p->successors.data());
+  }
+  std::int64_t entries = 0;
+  for (const auto& s : p->successors) entries += static_cast<std::int64_t>(s.states.size());
+  mlsr_bench::size_counters(state, *p);
+  state.counters["successor_entries"] = static_cast<double>(entries);
+  mlsr_bench::common_counters(state, threads);
+}
+
+[[maybe_unused]] const bool registered = [] {
+  for (const std::string& name : mlsr_bench::all_problems())
+    for (int threads : {1, 2})
+      benchmark::RegisterBenchmark(("BM_Specification/" + name + "/threads:" + std::to_string(threads)).c_str(),
+                                   [=](benchmark::State& state) { specification(state, name, threads); })
+          ->Unit(benchmark::kMillisecond)
+          ->UseRealTime();
+  return true;
+}();
 
 }  // namespace

@@ -2,11 +2,19 @@
 //   car-park two-layer quantification (D given)           target < 0.2 s
 //   one 4-D pair, 16 vertices, 100 λ values (grid search)  target < 2 s
 // plus the joint-λ pair and the D computation for the same 4-D system.
+// plus, for the problem files (bench_common.hpp):
+//   BM_Quantify/<problem>   quantify_layers on the problem's similarity input, with
+//       the deviation box of the method the synthesis picks automatically (snapped:
+//       box[−g, g], else box[−g/2, g/2]); D computed unless the file fixes it.
+//       Counters: dim, cells, layers, vertices (2^n of the deviation box), given_D,
+//       infeasible (pairs with δ = 1); label: the method.
 // Single-threaded by construction: CSDP calls are serialised.
 #include <benchmark/benchmark.h>
 
 #include <random>
+#include <string>
 
+#include "bench_common.hpp"
 #include "synth/similarity.hpp"
 
 namespace {
@@ -77,5 +85,42 @@ void BM_FourDimensionalComputeD(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(mlsr::compute_weighting_matrix(input, 1.0));
 }
 BENCHMARK(BM_FourDimensionalComputeD)->Unit(benchmark::kMillisecond)->Iterations(2);
+
+void quantify_problem(benchmark::State& state, const std::string& name) {
+  const auto problem = mlsr_bench::load(state, name);
+  if (!problem) return;
+  const mlsr::LinearModel model = mlsr::make_linear_model(problem->model);
+  const mlsr::Grid grid = mlsr::make_grid(*problem, model);
+  const mlsr::Dfa dfa = mlsr::problem_dfa(*problem);
+  int active = 0;
+  for (int q = 0; q < dfa.num_states; ++q) active += dfa.is_active(q) ? 1 : 0;
+  const Eigen::MatrixXd inputs = mlsr::make_input_points(problem->input_space, problem->input_points);
+  const mlsr::AbstractionChoice choice = mlsr::choose_abstraction_method(
+      problem->abstraction_method, model, grid, inputs.rows(), problem->truncation_tolerance,
+      problem->num_layers() * active, mlsr::default_memory_limit_bytes());
+  const mlsr::SimilarityInput input = mlsr::similarity_input(*problem, model, grid, choice.method);
+  int infeasible = 0;
+  for (auto _ : state) {
+    const mlsr::LayerSimilarity s = mlsr::quantify_layers(input);
+    infeasible = static_cast<int>((s.delta.array() >= 1.0).count());
+    benchmark::DoNotOptimize(s.delta.data());
+  }
+  state.counters["dim"] = grid.dim();
+  state.counters["cells"] = static_cast<double>(grid.num_cells);
+  state.counters["layers"] = problem->num_layers();
+  state.counters["vertices"] = static_cast<double>(1ll << grid.dim());
+  state.counters["given_D"] = problem->D ? 1 : 0;
+  state.counters["infeasible"] = infeasible;
+  state.SetLabel(mlsr_bench::method_name(choice.method));
+}
+
+[[maybe_unused]] const bool registered = [] {
+  for (const std::string& name : mlsr_bench::all_problems())
+    benchmark::RegisterBenchmark(("BM_Quantify/" + name).c_str(),
+                                 [=](benchmark::State& state) { quantify_problem(state, name); })
+        ->Unit(benchmark::kMillisecond)
+        ->UseRealTime();
+  return true;
+}();
 
 }  // namespace
