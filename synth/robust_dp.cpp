@@ -124,13 +124,27 @@ inline void fold_candidates(Workspace& w, std::int64_t cell, int u, const double
 template <int K>
 inline void gather_row(const std::int32_t* cols, const double* probs, std::int32_t count, const double* W,
                        double* acc) {
-  double sum[K] = {};
-  for (std::int32_t e = 0; e < count; ++e) {
-    const double p = probs[e];
-    const double* wrow = W + static_cast<std::int64_t>(cols[e]) * K;
-    for (int k = 0; k < K; ++k) sum[k] += p * wrow[k];
+  // Four partial sums (entry index mod 4) keep the multiply-adds independent, so the
+  // row streams at memory speed instead of waiting on one dependency chain.
+  double s0[K] = {}, s1[K] = {}, s2[K] = {}, s3[K] = {};
+  std::int32_t e = 0;
+  for (; e + 4 <= count; e += 4) {
+    const double* w0 = W + static_cast<std::int64_t>(cols[e]) * K;
+    const double* w1 = W + static_cast<std::int64_t>(cols[e + 1]) * K;
+    const double* w2 = W + static_cast<std::int64_t>(cols[e + 2]) * K;
+    const double* w3 = W + static_cast<std::int64_t>(cols[e + 3]) * K;
+    for (int k = 0; k < K; ++k) {
+      s0[k] += probs[e] * w0[k];
+      s1[k] += probs[e + 1] * w1[k];
+      s2[k] += probs[e + 2] * w2[k];
+      s3[k] += probs[e + 3] * w3[k];
+    }
   }
-  for (int k = 0; k < K; ++k) acc[k] = sum[k];
+  for (; e < count; ++e) {
+    const double* wr = W + static_cast<std::int64_t>(cols[e]) * K;
+    for (int k = 0; k < K; ++k) s0[k] += probs[e] * wr[k];
+  }
+  for (int k = 0; k < K; ++k) acc[k] = (s0[k] + s1[k]) + (s2[k] + s3[k]);
 }
 
 inline void gather_row_any(int K, const std::int32_t* cols, const double* probs, std::int32_t count, const double* W,
@@ -149,9 +163,9 @@ inline void gather_row_any(int K, const std::int32_t* cols, const double* probs,
 // its W are used at once by the cells after it; from V ≡ 0 the iterates stay
 // below the least fixed point (T is monotone), so stopping stays sound.
 // Returns the sup-norm change.
-double sweep_exact(Workspace& w, const Abstraction& abs, const Dfa& dfa,
-                   const std::vector<EpsilonSuccessors>& successors, const Eigen::MatrixXd& delta,
-                   const LayerStructure& layers, bool evaluate, bool gauss_seidel) {
+double sweep_exact_by_cell(Workspace& w, const Abstraction& abs, const Dfa& dfa,
+                           const std::vector<EpsilonSuccessors>& successors, const Eigen::MatrixXd& delta,
+                           const LayerStructure& layers, bool evaluate, bool gauss_seidel) {
   const int LA = w.L * w.A;
   double change = 0.0;
 #pragma omp parallel reduction(max : change) if (!gauss_seidel && w.N >= w.min_parallel_cells)
@@ -195,6 +209,56 @@ double sweep_exact(Workspace& w, const Abstraction& abs, const Dfa& dfa,
     }
   }
   if (!gauss_seidel) std::swap(w.V, w.V_next);
+  return change;
+}
+
+inline void gather(int LA, const std::int32_t* cols, const double* probs, std::int32_t count, const double* W,
+                   double* acc) {
+  switch (LA) {
+    case 1: gather_row<1>(cols, probs, count, W, acc); break;
+    case 2: gather_row<2>(cols, probs, count, W, acc); break;
+    case 4: gather_row<4>(cols, probs, count, W, acc); break;
+    default: gather_row_any(LA, cols, probs, count, W, acc);
+  }
+}
+
+// Jacobi on the exact abstraction, input by input: each thread streams a contiguous
+// block of one input's matrix at a time (two read streams instead of two per input),
+// which is what memory bandwidth wants. Inputs ascend, so choices and ties are those
+// of the cell-by-cell sweep.
+double sweep_exact_by_input(Workspace& w, const Abstraction& abs, const Eigen::MatrixXd& delta,
+                            const LayerStructure& layers, bool evaluate) {
+  const int LA = w.L * w.A;
+  if (!evaluate) std::fill(w.best.begin(), w.best.end(), -1.0);
+#pragma omp parallel if (w.N >= w.min_parallel_cells)
+  {
+    std::vector<double> acc(static_cast<size_t>(LA));
+    for (int u = 0; u < w.M; ++u) {
+      if (evaluate && !w.input_used[static_cast<size_t>(u)]) continue;
+      const TransitionMatrix& P = abs.transitions[static_cast<size_t>(u)];
+      const std::int32_t* outer = P.outerIndexPtr();
+#pragma omp for schedule(static)
+      for (std::int64_t cell = 0; cell < w.N; ++cell) {
+        if (!w.cell_any[static_cast<size_t>(cell)]) continue;
+        const std::int64_t base = w.at(cell, 0, 0);
+        if (evaluate) {
+          bool used = false;
+          for (int k = 0; k < LA && !used; ++k)
+            used = w.present[static_cast<size_t>(base + k)] && w.choice_input[static_cast<size_t>(base + k)] == u;
+          if (!used) continue;
+        }
+        const std::int32_t begin = outer[cell], end = outer[cell + 1];
+        gather(LA, P.innerIndexPtr() + begin, P.valuePtr() + begin, end - begin, w.W.data(), acc.data());
+        fold_candidates(w, cell, u, acc.data(), probability_rounding_slack(end - begin, abs.state_dim), delta,
+                        layers, evaluate, w.best.data() + base);
+      }
+    }
+  }
+  double change = 0.0;
+#pragma omp parallel for reduction(max : change) schedule(static) if (w.N >= w.min_parallel_cells)
+  for (std::int64_t k = 0; k < w.N * LA; ++k)
+    change = std::max(change, std::abs(w.V_next[static_cast<size_t>(k)] - w.V[static_cast<size_t>(k)]));
+  std::swap(w.V, w.V_next);
   return change;
 }
 
@@ -346,7 +410,9 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
   w.present.assign(size, 0);
   w.cell_any.assign(static_cast<size_t>(w.N), 0);
   FastBuffers buffers;
-  if constexpr (!exact) {
+  if constexpr (exact) {
+    if (!kernel.gauss_seidel) w.best.assign(size, -1.0);
+  } else {
     w.inside = &kernel.inside;
     if constexpr (std::is_same_v<Kernel, SeparableAbstraction>) w.best.assign(size, -1.0);
     std::int64_t rows = w.N;
@@ -382,7 +448,9 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
         w.previous_layer = w.choice_layer;
       }
       if constexpr (exact)
-        residual = sweep_exact(w, kernel.abstraction, dfa, successors, delta, layers, evaluate, kernel.gauss_seidel);
+        residual = kernel.gauss_seidel
+                       ? sweep_exact_by_cell(w, kernel.abstraction, dfa, successors, delta, layers, evaluate, true)
+                       : sweep_exact_by_input(w, kernel.abstraction, delta, layers, evaluate);
       else
         residual = sweep_fast(w, kernel, buffers, delta, layers, evaluate);
       ++iterations;
