@@ -211,12 +211,24 @@ Problem unstable_2d(double tolerance, bool contracting) {
       kLayersCoupled);
 }
 
+Problem coupled_3d() {
+  return small_problem(
+      "A = [[0.8, 0.2, 0.0], [0.0, 0.7, -0.15], [0.1, 0.0, 0.9]]\nB = [[0.5, 0.0], [0.0, 0.4], [0.2, 0.3]]\n"
+      "C = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]\nBw = [[0.5, 0.0, 0.0], [0.0, 0.3, 0.0], [0.0, 0.0, 0.6]]",
+      "lower = [-2.0, -1.0, -3.0]\nupper = [2.0, 1.5, 3.0]\ncells = [6, 5, 7]",
+      "lower = [-1.0, -1.0]\nupper = [1.0, 1.0]\npoints = [2, 3]", "lower = [0.5, 0.0, 0.0]\nupper = [2.0, 1.5, 3.0]",
+      "lower = [-2.0, -1.0, -3.0]\nupper = [-1.5, 1.5, 3.0]", 1e-10, "snapped", kLayersCoupled);
+}
+
 TEST(SnappedAbstraction, KernelMatchesExactGaussianMassesOfItsAbstraction) {
   int beyond_total = 0, narrower = 0;
-  for (const double tolerance : {1e-12, 1e-4, -1.0, -2.0}) {
+  for (const double tolerance : {1e-12, 1e-4, -1.0, -2.0, -3.0}) {
     // −1: an expanding A, whose nominal points leave the grid by more than the kernel;
-    // −2: a strongly contracting A, whose nominal points cover less than the grid.
-    const Problem p = tolerance > 0 ? coupled_2d("snapped", tolerance) : unstable_2d(1e-9, tolerance < -1.5);
+    // −2: a strongly contracting A, whose nominal points cover less than the grid;
+    // −3: a coupled 3-D system (three axis rotations in the convolution).
+    const Problem p = tolerance > 0    ? coupled_2d("snapped", tolerance)
+                      : tolerance > -2.5 ? unstable_2d(1e-9, tolerance < -1.5)
+                                         : coupled_3d();
     const LinearModel model = make_linear_model(p.model);
     ASSERT_FALSE(model.rotated);
     const Grid grid = make_grid(p, model);
@@ -250,11 +262,11 @@ TEST(SnappedAbstraction, KernelMatchesExactGaussianMassesOfItsAbstraction) {
       EXPECT_LE(worst_below, 1e-11);
     }
     EXPECT_GT(lookups, 1000);
-    std::printf("snapped tolerance %g: kernel lengths %d, %d; %d lookups beyond the halo; max |fast − dense| %.3g\n",
-                p.truncation_tolerance, 2 * s.halo[0] + 1, 2 * s.halo[1] + 1, beyond,
+    std::printf("snapped %d-D, tolerance %g: kernel lengths %d, %d; %d lookups beyond the halo; max |fast − dense| %.3g\n",
+                grid.dim(), p.truncation_tolerance, 2 * s.halo[0] + 1, 2 * s.halo[1] + 1, beyond,
                 std::max(worst_above, worst_below));
     beyond_total += beyond;
-    narrower += s.extended_cells[0] < grid.cells[0] || s.extended_cells[1] < grid.cells[1];
+    for (int d = 0; d < grid.dim(); ++d) narrower += s.extended_cells[static_cast<size_t>(d)] < grid.cells[static_cast<size_t>(d)];
   }
   EXPECT_GT(narrower, 0) << "an extended range narrower than the grid must be exercised";
   EXPECT_GT(beyond_total, 0) << "the lookups beyond the extended grid must be exercised";
