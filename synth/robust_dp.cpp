@@ -212,6 +212,15 @@ double sweep_exact_by_cell(Workspace& w, const Abstraction& abs, const Dfa& dfa,
   return change;
 }
 
+// After a Jacobi sweep: the sup-norm change V_next − V, and V ← V_next.
+double swap_values_and_measure_change(Workspace& w) {
+  double change = 0.0;
+#pragma omp parallel for reduction(max : change) schedule(static) if (w.N >= w.min_parallel_cells)
+  for (size_t k = 0; k < w.V.size(); ++k) change = std::max(change, std::abs(w.V_next[k] - w.V[k]));
+  std::swap(w.V, w.V_next);
+  return change;
+}
+
 inline void gather(int LA, const std::int32_t* cols, const double* probs, std::int32_t count, const double* W,
                    double* acc) {
   switch (LA) {
@@ -254,12 +263,7 @@ double sweep_exact_by_input(Workspace& w, const Abstraction& abs, const Eigen::M
       }
     }
   }
-  double change = 0.0;
-#pragma omp parallel for reduction(max : change) schedule(static) if (w.N >= w.min_parallel_cells)
-  for (std::int64_t k = 0; k < w.N * LA; ++k)
-    change = std::max(change, std::abs(w.V_next[static_cast<size_t>(k)] - w.V[static_cast<size_t>(k)]));
-  std::swap(w.V, w.V_next);
-  return change;
+  return swap_values_and_measure_change(w);
 }
 
 // The same sweep on a fast abstraction, input by input: the expectations of
@@ -364,12 +368,7 @@ double sweep_fast(Workspace& w, const Fast& fast, FastBuffers& buffers, const Ei
         fold_candidates(w, cell, u, E + cell * LA, fast.slack, delta, layers, evaluate, w.best.data() + w.at(cell, 0, 0));
       }
     }
-    double change = 0.0;
-#pragma omp parallel for reduction(max : change) schedule(static) if (w.N >= w.min_parallel_cells)
-    for (std::int64_t k = 0; k < w.N * LA; ++k)
-      change = std::max(change, std::abs(w.V_next[static_cast<size_t>(k)] - w.V[static_cast<size_t>(k)]));
-    std::swap(w.V, w.V_next);
-    return change;
+    return swap_values_and_measure_change(w);
   }
 }
 

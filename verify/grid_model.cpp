@@ -49,39 +49,39 @@ GridModel::GridModel(const PolicyTable& t)
   }
 }
 
-void GridModel::successor(const double* z, int input, const double* w, double* out) const {
-  const double* a = drift.data() + static_cast<std::ptrdiff_t>(input) * n;
-  for (int r = 0; r < n; ++r) out[r] = a[r];
+namespace {
+
+// out = A z + drift (n × n column-major A).
+void nominal_successor(int n, const double* A, const double* drift, const double* z, double* out) {
+  for (int r = 0; r < n; ++r) out[r] = drift[r];
   for (int c = 0; c < n; ++c) {
     const double zc = z[c];
-    const double* col = A.data() + static_cast<std::ptrdiff_t>(c) * n;
+    const double* col = A + static_cast<std::ptrdiff_t>(c) * n;
     for (int r = 0; r < n; ++r) out[r] += col[r] * zc;
   }
+}
+
+// out += Bw w (n × p column-major Bw).
+void add_noise(int n, int p, const double* Bw, const double* w, double* out) {
   for (int c = 0; c < p; ++c) {
     const double wc = w[c];
-    const double* col = Bw.data() + static_cast<std::ptrdiff_t>(c) * n;
+    const double* col = Bw + static_cast<std::ptrdiff_t>(c) * n;
     for (int r = 0; r < n; ++r) out[r] += col[r] * wc;
   }
 }
 
+}  // namespace
+
+void GridModel::successor(const double* z, int input, const double* w, double* out) const {
+  nominal_successor(n, A.data(), drift.data() + static_cast<std::ptrdiff_t>(input) * n, z, out);
+  add_noise(n, p, Bw.data(), w, out);
+}
+
 void GridModel::abstract_successor(const double* z, int input, const double* w, double* out) const {
-  if (!snapped) {
-    successor(z, input, w, out);
-    return;
-  }
-  const double* a = drift.data() + static_cast<std::ptrdiff_t>(input) * n;
-  for (int r = 0; r < n; ++r) out[r] = a[r];
-  for (int c = 0; c < n; ++c) {
-    const double zc = z[c];
-    const double* col = A.data() + static_cast<std::ptrdiff_t>(c) * n;
-    for (int r = 0; r < n; ++r) out[r] += col[r] * zc;
-  }
-  (void)project(out, out);  // the nominal point's lattice centre (defined outside the grid too)
-  for (int c = 0; c < p; ++c) {
-    const double wc = w[c];
-    const double* col = Bw.data() + static_cast<std::ptrdiff_t>(c) * n;
-    for (int r = 0; r < n; ++r) out[r] += col[r] * wc;
-  }
+  nominal_successor(n, A.data(), drift.data() + static_cast<std::ptrdiff_t>(input) * n, z, out);
+  // Snapped: the nominal point's lattice centre first (defined outside the grid too).
+  if (snapped) (void)project(out, out);
+  add_noise(n, p, Bw.data(), w, out);
 }
 
 std::int64_t GridModel::project(const double* z, double* center) const {
