@@ -127,7 +127,7 @@ inline std::shared_ptr<const Prepared> prepare_problem(const std::string& name, 
   for (const auto& layer : problem.layers)
     p->successors.push_back(mlsr::epsilon_successors(p->dfa, outputs, layer.epsilon, problem.regions));
   p->layers = mlsr::make_layer_structure(problem, p->model, p->grid, p->dfa);
-  for (int q = 0; q < p->dfa.num_states; ++q) p->active_states += p->dfa.is_active(q) ? 1 : 0;
+  p->active_states = p->dfa.num_active();
   p->seconds = seconds_since(start);
   return p;
 }

@@ -92,8 +92,7 @@ void quantify_problem(benchmark::State& state, const std::string& name) {
   const mlsr::LinearModel model = mlsr::make_linear_model(problem->model);
   const mlsr::Grid grid = mlsr::make_grid(*problem, model);
   const mlsr::Dfa dfa = mlsr::problem_dfa(*problem);
-  int active = 0;
-  for (int q = 0; q < dfa.num_states; ++q) active += dfa.is_active(q) ? 1 : 0;
+  const int active = dfa.num_active();
   const Eigen::MatrixXd inputs = mlsr::make_input_points(problem->input_space, problem->input_points);
   const mlsr::AbstractionChoice choice = mlsr::choose_abstraction_method(
       problem->abstraction_method, model, grid, inputs.rows(), problem->truncation_tolerance,

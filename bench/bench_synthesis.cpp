@@ -104,8 +104,7 @@ void full_synthesis(benchmark::State& state, const std::string& name, int thread
     }
     benchmark::DoNotOptimize(last.dp.value.data());
   }
-  int active = 0;
-  for (int q = 0; q < last.dfa.num_states; ++q) active += last.dfa.is_active(q) ? 1 : 0;
+  const int active = last.dfa.num_active();
   const double sweeps = static_cast<double>(last.dp.iterations + last.dp.evaluation_iterations);
   state.counters["dim"] = last.grid.dim();
   state.counters["cells"] = static_cast<double>(last.grid.num_cells);

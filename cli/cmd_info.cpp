@@ -45,8 +45,7 @@ void add_info_command(CLI::App& app, int& exit_code) {
                                    : default_memory_limit_bytes();
     const Dfa dfa = problem_dfa(problem);
     const AbstractionChoice choice = problem_abstraction_choice(problem, model, grid, dfa, limit);
-    int active = 0;
-    for (int q = 0; q < dfa.num_states; ++q) active += dfa.is_active(q) ? 1 : 0;
+    const int active = dfa.num_active();
     const int K = problem.num_layers() * active;
     const std::int64_t separable_bytes =
         is_separable(model) ? estimate_separable_bytes(grid, model, inputs.rows(), problem.truncation_tolerance) : -1;

@@ -28,7 +28,6 @@ AbstractionChoice choose_abstraction_method(AbstractionMethod requested, const L
   AbstractionChoice c;
   const double K = std::max(1, value_vectors);
   const AbstractionSize exact = estimate_abstraction_size(grid, model, num_inputs, tolerance);
-  c.exact_bytes = exact.bytes_bound;
   c.exact_work = static_cast<double>(exact.nonzeros_bound) * K;
   double sum_factors = 0.0;
   for (std::int64_t f : exact.max_factors) sum_factors += static_cast<double>(f);
@@ -61,10 +60,11 @@ AbstractionChoice choose_abstraction_method(AbstractionMethod requested, const L
                   c.snapped_work);
   } else {
     c.method = AbstractionMethod::snapped;
+    char separable_text[32] = "n/a";
+    if (separable) std::snprintf(separable_text, sizeof separable_text, "%.3g", c.separable_work);
     std::snprintf(line, sizeof line,
-                  "auto: snapped, %.3g multiply-adds per sweep (exact %.3g%s, separable %s%.3g; limit %.3g)",
-                  c.snapped_work, c.exact_work, exact_fits ? "" : " does not fit", separable ? "" : "n/a ",
-                  c.separable_work, auto_work_limit);
+                  "auto: snapped, %.3g multiply-adds per sweep (exact %.3g%s, separable %s; limit %.3g)",
+                  c.snapped_work, c.exact_work, exact_fits ? "" : " does not fit", separable_text, auto_work_limit);
   }
   c.reason = line;
   return c;

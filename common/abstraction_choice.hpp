@@ -28,7 +28,6 @@ struct AbstractionChoice {
   AbstractionMethod method = AbstractionMethod::exact;  // never automatic
   std::string reason;                                   // one line, for logs and reports
   double exact_work = 0, separable_work = 0, snapped_work = 0;  // per sweep (separable: 0 if not applicable)
-  std::int64_t exact_bytes = 0;
 };
 
 const char* abstraction_method_name(AbstractionMethod method);

@@ -40,6 +40,11 @@ struct Dfa {
                        letter];
   }
   bool is_active(int q) const { return !accepting[q] && !sink[q]; }
+  int num_active() const {
+    int count = 0;
+    for (int q = 0; q < num_states; ++q) count += is_active(q) ? 1 : 0;
+    return count;
+  }
   bool has_self_loop(int q) const;  // some letter maps q to q
 };
 

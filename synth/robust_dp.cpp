@@ -157,58 +157,53 @@ inline void gather_row_any(int K, const std::int32_t* cols, const double* probs,
   }
 }
 
-// One sweep V_next = T(V) (phase 1, `evaluate` false: optimise and update the
-// choices) or V_next = T^μ(V) for the stored choices (phase 2), on the exact
-// abstraction, cell by cell. Gauss–Seidel (serial): each cell's new values and
-// its W are used at once by the cells after it; from V ≡ 0 the iterates stay
-// below the least fixed point (T is monotone), so stopping stays sound.
-// Returns the sup-norm change.
-double sweep_exact_by_cell(Workspace& w, const Abstraction& abs, const Dfa& dfa,
-                           const std::vector<EpsilonSuccessors>& successors, const Eigen::MatrixXd& delta,
-                           const LayerStructure& layers, bool evaluate, bool gauss_seidel) {
+inline void gather(int LA, const std::int32_t* cols, const double* probs, std::int32_t count, const double* W,
+                   double* acc) {
+  switch (LA) {
+    case 1: gather_row<1>(cols, probs, count, W, acc); break;
+    case 2: gather_row<2>(cols, probs, count, W, acc); break;
+    case 4: gather_row<4>(cols, probs, count, W, acc); break;
+    default: gather_row_any(LA, cols, probs, count, W, acc);
+  }
+}
+
+// Phase 2: does some slot of the cell (base = w.at(cell, 0, 0)) use input u?
+inline bool slot_uses_input(const Workspace& w, std::int64_t base, int u) {
+  for (int k = 0; k < w.L * w.A; ++k)
+    if (w.present[static_cast<size_t>(base + k)] && w.choice_input[static_cast<size_t>(base + k)] == u) return true;
+  return false;
+}
+
+// One Gauss–Seidel sweep on the exact abstraction (phase 1, `evaluate` false:
+// optimise and update the choices; phase 2: the stored choices only), serial,
+// cell by cell: each cell's new values and its W are used at once by the cells
+// after it. From V ≡ 0 the iterates stay below the least fixed point (T is
+// monotone), so stopping stays sound. Returns the sup-norm change.
+double sweep_exact_gauss_seidel(Workspace& w, const Abstraction& abs, const Dfa& dfa,
+                                const std::vector<EpsilonSuccessors>& successors, const Eigen::MatrixXd& delta,
+                                const LayerStructure& layers, bool evaluate) {
   const int LA = w.L * w.A;
   double change = 0.0;
-#pragma omp parallel reduction(max : change) if (!gauss_seidel && w.N >= w.min_parallel_cells)
-  {
-    std::vector<double> acc(static_cast<size_t>(LA));
-    std::vector<double> best(static_cast<size_t>(LA));
-#pragma omp for schedule(dynamic, 64)
-    for (std::int64_t cell = 0; cell < w.N; ++cell) {
-      const std::int64_t base = w.at(cell, 0, 0);
-      if (!w.cell_any[static_cast<size_t>(cell)]) continue;
-      // A kept choice is the incumbent: a new candidate must beat it strictly.
-      if (!evaluate) std::fill(best.begin(), best.end(), -1.0);
-      for (int u = 0; u < w.M; ++u) {
-        if (evaluate) {
-          bool used = false;
-          for (int k = 0; k < LA && !used; ++k)
-            used = w.present[static_cast<size_t>(base + k)] && w.choice_input[static_cast<size_t>(base + k)] == u;
-          if (!used) continue;
-        }
-        const TransitionMatrix& P = abs.transitions[static_cast<size_t>(u)];
-        const std::int32_t begin = P.outerIndexPtr()[cell], end = P.outerIndexPtr()[cell + 1];
-        const std::int32_t* cols = P.innerIndexPtr() + begin;
-        const double* probs = P.valuePtr() + begin;
-        switch (LA) {
-          case 1: gather_row<1>(cols, probs, end - begin, w.W.data(), acc.data()); break;
-          case 2: gather_row<2>(cols, probs, end - begin, w.W.data(), acc.data()); break;
-          case 4: gather_row<4>(cols, probs, end - begin, w.W.data(), acc.data()); break;
-          default: gather_row_any(LA, cols, probs, end - begin, w.W.data(), acc.data());
-        }
-        fold_candidates(w, cell, u, acc.data(), probability_rounding_slack(end - begin, abs.state_dim), delta,
-                        layers, evaluate, best.data());
-      }
-      for (int k = 0; k < LA; ++k) {
-        const auto slot = static_cast<size_t>(base + k);
-        change = std::max(change, std::abs(w.V_next[slot] - w.V[slot]));
-      }
-      if (gauss_seidel) {
-        std::copy(w.V_next.begin() + base, w.V_next.begin() + base + LA, w.V.begin() + base);
-        successor_minimum_at(w, dfa, successors, cell);
-      }
+  std::vector<double> acc(static_cast<size_t>(LA)), best(static_cast<size_t>(LA));
+  for (std::int64_t cell = 0; cell < w.N; ++cell) {
+    const std::int64_t base = w.at(cell, 0, 0);
+    if (!w.cell_any[static_cast<size_t>(cell)]) continue;
+    if (!evaluate) std::fill(best.begin(), best.end(), -1.0);
+    for (int u = 0; u < w.M; ++u) {
+      if (evaluate && !slot_uses_input(w, base, u)) continue;
+      const TransitionMatrix& P = abs.transitions[static_cast<size_t>(u)];
+      const std::int32_t begin = P.outerIndexPtr()[cell], end = P.outerIndexPtr()[cell + 1];
+      gather(LA, P.innerIndexPtr() + begin, P.valuePtr() + begin, end - begin, w.W.data(), acc.data());
+      fold_candidates(w, cell, u, acc.data(), probability_rounding_slack(end - begin, abs.state_dim), delta, layers,
+                      evaluate, best.data());
     }
+    for (int k = 0; k < LA; ++k) {
+      const auto slot = static_cast<size_t>(base + k);
+      change = std::max(change, std::abs(w.V_next[slot] - w.V[slot]));
+      w.V[slot] = w.V_next[slot];
+    }
+    successor_minimum_at(w, dfa, successors, cell);
   }
-  if (!gauss_seidel) std::swap(w.V, w.V_next);
   return change;
 }
 
@@ -221,15 +216,6 @@ double swap_values_and_measure_change(Workspace& w) {
   return change;
 }
 
-inline void gather(int LA, const std::int32_t* cols, const double* probs, std::int32_t count, const double* W,
-                   double* acc) {
-  switch (LA) {
-    case 1: gather_row<1>(cols, probs, count, W, acc); break;
-    case 2: gather_row<2>(cols, probs, count, W, acc); break;
-    case 4: gather_row<4>(cols, probs, count, W, acc); break;
-    default: gather_row_any(LA, cols, probs, count, W, acc);
-  }
-}
 
 // Jacobi on the exact abstraction, input by input: each thread streams a contiguous
 // block of one input's matrix at a time (two read streams instead of two per input),
@@ -250,12 +236,7 @@ double sweep_exact_by_input(Workspace& w, const Abstraction& abs, const Eigen::M
       for (std::int64_t cell = 0; cell < w.N; ++cell) {
         if (!w.cell_any[static_cast<size_t>(cell)]) continue;
         const std::int64_t base = w.at(cell, 0, 0);
-        if (evaluate) {
-          bool used = false;
-          for (int k = 0; k < LA && !used; ++k)
-            used = w.present[static_cast<size_t>(base + k)] && w.choice_input[static_cast<size_t>(base + k)] == u;
-          if (!used) continue;
-        }
+        if (evaluate && !slot_uses_input(w, base, u)) continue;
         const std::int32_t begin = outer[cell], end = outer[cell + 1];
         gather(LA, P.innerIndexPtr() + begin, P.valuePtr() + begin, end - begin, w.W.data(), acc.data());
         fold_candidates(w, cell, u, acc.data(), probability_rounding_slack(end - begin, abs.state_dim), delta,
@@ -271,7 +252,7 @@ double sweep_exact_by_input(Workspace& w, const Abstraction& abs, const Eigen::M
 // one convolution per sweep and a lookup (snapped). Inputs are visited in
 // ascending order, so the choices (and ties) are those of the exact sweep.
 struct FastBuffers {
-  std::vector<double> expectation, scratch;  // separable: N × LA; snapped: extended × LA
+  std::vector<double> expectation, scratch;  // separable: N × LA; snapped: workspace_cells × LA
 };
 
 template <class Fast>
@@ -448,7 +429,7 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
       }
       if constexpr (exact)
         residual = kernel.gauss_seidel
-                       ? sweep_exact_by_cell(w, kernel.abstraction, dfa, successors, delta, layers, evaluate, true)
+                       ? sweep_exact_gauss_seidel(w, kernel.abstraction, dfa, successors, delta, layers, evaluate)
                        : sweep_exact_by_input(w, kernel.abstraction, delta, layers, evaluate);
       else
         residual = sweep_fast(w, kernel, buffers, delta, layers, evaluate);

@@ -26,8 +26,7 @@ Dfa problem_dfa(const Problem& problem) {
 
 AbstractionChoice problem_abstraction_choice(const Problem& problem, const LinearModel& model, const Grid& grid,
                                              const Dfa& dfa, std::int64_t memory_limit_bytes) {
-  int active = 0;
-  for (int q = 0; q < dfa.num_states; ++q) active += dfa.is_active(q) ? 1 : 0;
+  const int active = dfa.num_active();
   const std::int64_t inputs = make_input_points(problem.input_space, problem.input_points).rows();
   return choose_abstraction_method(problem.abstraction_method, model, grid, inputs, problem.truncation_tolerance,
                                    problem.num_layers() * active,
@@ -66,8 +65,7 @@ Synthesis synthesize(const Problem& problem, const SynthesisOptions& options) {
   {
     // The DP's own arrays (values, successor minima, choices, labels) come on top of the
     // abstraction; refuse before anything large is allocated.
-    int active = 0;
-    for (int q = 0; q < s.dfa.num_states; ++q) active += s.dfa.is_active(q) ? 1 : 0;
+    const int active = s.dfa.num_active();
     const double slots = static_cast<double>(s.grid.num_cells) * problem.num_layers() * std::max(active, 1);
     const double dp_bytes = slots * (5 * sizeof(double) + 4 * sizeof(std::int32_t) + 1) +
                             static_cast<double>(s.grid.num_cells) * problem.num_layers() * s.dfa.num_states * 8.0;
