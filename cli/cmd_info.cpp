@@ -4,6 +4,7 @@
 // transitions and the memory each abstraction needs.
 #include <algorithm>
 #include <iostream>
+#include <sstream>
 
 #include <nlohmann/json.hpp>
 
@@ -20,6 +21,21 @@
 #include "common/problem.hpp"
 
 namespace mlsr::cli {
+namespace {
+
+// "2", or for [layers_auto] "automatic: count 2 (objective initial_state, budget 300 s)".
+std::string layers_line(const Problem& p) {
+  if (!p.layers_auto) return std::to_string(p.num_layers());
+  const LayersAuto& a = *p.layers_auto;
+  std::ostringstream s;
+  s << "automatic: count "
+    << (a.count == 0 ? "auto (up to " + std::to_string(LayersAuto::max_auto_layers) + ")" : std::to_string(a.count))
+    << " (objective " << (a.objective == LayerObjective::mean ? "mean" : "initial_state") << ", budget "
+    << a.budget_seconds << " s; `mlsr tune` chooses them)";
+  return s.str();
+}
+
+}  // namespace
 
 void add_info_command(CLI::App& app, int& exit_code) {
   struct Options {
@@ -74,6 +90,10 @@ void add_info_command(CLI::App& app, int& exit_code) {
     j["num_inside_cells"] = size.inside_cells;
     j["num_inputs"] = inputs.rows();
     j["num_layers"] = problem.num_layers();
+    if (problem.layers_auto)
+      j["layers_auto"] = {{"count", problem.layers_auto->count == 0 ? nlohmann::json("auto") : nlohmann::json(problem.layers_auto->count)},
+                          {"objective", problem.layers_auto->objective == LayerObjective::mean ? "mean" : "initial_state"},
+                          {"budget_seconds", problem.layers_auto->budget_seconds}};
     j["num_dfa_states"] = dfa.num_states;
     j["abstraction_method"] = abstraction_method_name(choice.method);
     j["abstraction_choice"] = choice.reason;
@@ -112,7 +132,7 @@ void add_info_command(CLI::App& app, int& exit_code) {
                 << "cells        " << grid.num_cells;
       if (size.inside_cells != grid.num_cells) std::cout << " (" << size.inside_cells << " inside X)";
       std::cout << "\ninputs       " << inputs.rows() << "\n"
-                << "layers       " << problem.num_layers() << "\n"
+                << "layers       " << layers_line(problem) << "\n"
                 << "formula      " << problem.formula << " (" << dfa.num_states << " DFA states, " << active
                 << " active)\n"
                 << "abstraction  " << abstraction_method_name(choice.method) << " — " << choice.reason << "\n"

@@ -272,7 +272,7 @@ void parse_reduction(const Reader& r, const toml::table& root, Problem& p) {
   const auto* node = find(root, "reduction");
   if (!node) return;
   const toml::table& t = r.table(*node, "reduction");
-  r.check_keys(t, "reduction", {"projection", "dimension", "offset", "truncation", "interface_share"});
+  r.check_keys(t, "reduction", {"projection", "dimension", "offset", "truncation", "interface_share", "cover_epsilon"});
   const int n = p.state_dim();
   ReductionSpec spec;
   const auto* projection = find(t, "projection");
@@ -316,6 +316,11 @@ void parse_reduction(const Reader& r, const toml::table& root, Problem& p) {
     spec.interface_share = r.number(*share, "reduction.interface_share");
     if (!(spec.interface_share > 0.0 && spec.interface_share <= 1.0))
       r.fail_value(*share, "reduction.interface_share", "a share of the input box in (0, 1], e.g. 0.5");
+  }
+  if (const auto* cover = find(t, "cover_epsilon")) {
+    spec.cover_epsilon = r.number(*cover, "reduction.cover_epsilon");
+    if (!(*spec.cover_epsilon > 0.0))
+      r.fail_value(*cover, "reduction.cover_epsilon", "a grid-layer precision ε > 0 (at least layer 1's epsilon)");
   }
   p.reduction = spec;
 }

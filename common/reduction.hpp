@@ -39,6 +39,10 @@ struct ReductionSpec {
   // The largest |K_r,k e| over R_r as a share of U's half-width (an LMI constraint that
   // trades ε_r for room inside U; docs/reduction.md). In (0, 1].
   double interface_share = 0.5;
+  // The largest grid-layer ε the relation's box of x_r covers (the box is enlarged by that
+  // layer's ellipsoid); default: layer 1's ε. Lets one quantification serve every layer set
+  // with ε_1 ≤ cover_epsilon ([layers_auto], docs/reduction.md).
+  std::optional<double> cover_epsilon;
 };
 
 struct ReducedModel {
@@ -115,6 +119,8 @@ struct ReductionRecord {
   ReducedRelation relation;
   Eigen::MatrixXd grid_delta;                // L×L
   Eigen::VectorXd input_lower, input_upper;  // U
+  double cover_epsilon = 0.0;                // the largest grid-layer ε the relation's box covers
+  Eigen::MatrixXd cover_D;                   // with the ellipsoid of this D (grid layers', grid frame)
 };
 
 // δ_r = P(some |s_l| > z) = 1 − (1 − 2Φ(−z))^k for k independent standard normals,

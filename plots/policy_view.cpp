@@ -17,11 +17,16 @@ std::vector<RegionShape> region_shapes(const PolicyTable& table) {
   if (Cx.rows() != Cx.cols() || n > 2) return shapes;
   Eigen::FullPivLU<Eigen::MatrixXd> lu(Cx);
   if (!lu.isInvertible()) return shapes;
+  // With a reduction the grid's outputs are C_r x_r and y = C_r x_r + Cc (SPEC §12): the
+  // pre-image of a region is that of the region shifted by −Cc.
+  Eigen::VectorXd shift = Eigen::VectorXd::Zero(Cx.rows());
+  if (table.reduction && table.reduction->model.output_offset.size() == Cx.rows())
+    shift = table.reduction->model.output_offset;
   for (const auto& region : table.regions) {
     RegionShape s;
     s.name = region.name;
-    const Eigen::VectorXd& lo = region.box.lower;
-    const Eigen::VectorXd& hi = region.box.upper;
+    const Eigen::VectorXd lo = region.box.lower - shift;
+    const Eigen::VectorXd hi = region.box.upper - shift;
     if (n == 1) {
       double a = lu.solve(lo)(0), b = lu.solve(hi)(0);
       if (a > b) std::swap(a, b);

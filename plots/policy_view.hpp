@@ -23,7 +23,8 @@ struct RegionShape {
   std::string name;
   std::vector<Eigen::VectorXd> corners;  // 1-D: {lower, upper}; 2-D: polygon (not closed)
 };
-// The pre-image {x : C x ∈ region} of every region, when it can be drawn (see above).
+// The pre-image {x : C x ∈ region} of every region, when it can be drawn (see above); with a
+// reduction {x_r : C_r x_r + Cc ∈ region} (the output offset Cc of SPEC §12).
 std::vector<RegionShape> region_shapes(const PolicyTable& table);
 
 // "name (ε = 0.5, 0.1984)" plus ", fixed switching" when the switching is fixed.

@@ -40,6 +40,12 @@ constexpr double auto_layer_gain = 1e-3;
 constexpr double refine_min_step = 0.005;
 // Problems whose full evaluations take longer than budget / this rank candidates with fewer DP sweeps.
 constexpr double ranking_budget_fraction = 25.0;
+// A ranking DP stops at this sup-norm change (every iterate is a valid lower bound, SPEC §6);
+// on carpark2d_200 it takes 60 of the 108 sweeps and loses 0.004 of 0.554 at x0.
+constexpr double ranking_tolerance = 1e-3;
+// The add stage first tries, next to each present layer, the candidates nearest to these
+// ratios ε_new / ε_k (a finer layer close to a coarse one switches at a small δ_12).
+constexpr double add_ratios[] = {0.8, 0.6, 1.25, 0.45, 0.9, 0.3};
 
 std::string format(double v) {
   std::ostringstream s;
@@ -122,7 +128,7 @@ class Search {
       if (budget_left_for_one() <= 0) break;
       std::optional<Candidate> step;
       double step_objective = -1.0;
-      for (double epsilon : feasible) {
+      for (double epsilon : add_order(feasible, best->epsilon)) {
         if (std::find(best->epsilon.begin(), best->epsilon.end(), epsilon) != best->epsilon.end()) continue;
         Candidate c = insert_layer(*best, epsilon);
         const auto o = evaluate(c, "add");
@@ -176,15 +182,31 @@ class Search {
   }
 
   void prepare() {
+    // ε_high: the largest half of a region's smallest side (output space). A
+    // larger ε cannot place a relation ball inside any region.
+    double high = 0.0;
+    for (const Region& r : problem_.regions) high = std::max(high, 0.5 * (r.box.upper - r.box.lower).minCoeff());
+    if (!(high > 0.0)) high = 0.5 * (problem_.state_space.upper - problem_.state_space.lower).minCoeff();
     // The abstraction method is chosen (and its memory checked) for the largest layer count tried.
     Problem sized = problem_;
+    const bool reduced = problem_.reduction.has_value();
+    double top = 1.0;
+    if (reduced) {
+      // One quantification of R_r serves every candidate (docs/reduction.md): its box of x_r
+      // covers grid layers up to cover_epsilon (the problem's, or ε_high), with the D of a
+      // layer-1 self-pair at that ε (or the given D) — the D every candidate then uses.
+      top = problem_.reduction->cover_epsilon.value_or(high);
+      sized.reduction->cover_epsilon = top;
+    }
     sized.layers.assign(static_cast<size_t>(max_layers_), LayerSpec{});
-    for (int i = 0; i < max_layers_; ++i) sized.layers[static_cast<size_t>(i)].epsilon = 1.0 / (i + 1);
+    for (int i = 0; i < max_layers_; ++i) sized.layers[static_cast<size_t>(i)].epsilon = top / (i + 1);
     base_ = prepare_synthesis(sized, options_.synthesis);
-    base_.problem.layers.clear();
-    base_.problem.layers_auto.reset();
-    base_.problem.abstraction_method = base_.choice.method;
-    system_ = similarity_input(base_.problem, base_.model, base_.grid, base_.choice.method);
+    for (Problem* p : {&base_.problem, &base_.grid_problem}) {
+      p->layers.clear();
+      p->layers_auto.reset();
+      p->abstraction_method = base_.choice.method;
+    }
+    system_ = similarity_input(base_.grid_problem, base_.model, base_.grid, base_.choice.method);
     const Eigen::MatrixXd vertices = deviation_vertices(system_.cell_widths);
     auto deviation_norm = [&](const Eigen::MatrixXd& D) {
       double m = 0.0;
@@ -192,12 +214,16 @@ class Search {
         m = std::max(m, std::sqrt(vertices.col(v).dot(D * vertices.col(v))));
       return m;
     };
-    // ε_high: the largest half of a region's smallest side (output space). A
-    // larger ε cannot place a relation ball inside any region.
-    double high = 0.0;
-    for (const Region& r : problem_.regions) high = std::max(high, 0.5 * (r.box.upper - r.box.lower).minCoeff());
-    if (!(high > 0.0)) high = 0.5 * (problem_.state_space.upper - problem_.state_space.lower).minCoeff();
-    if (problem_.D) {
+    if (reduced) {
+      D_ = base_.similarity.D;
+      result_.D_computed = !problem_.D;
+      // The composed precision ε_r + ε_i must fit in a region, and ε_1 ≤ cover_epsilon.
+      epsilon_reduction_ = base_.reduction->relation.epsilon;
+      high = std::min(top, high - epsilon_reduction_);
+      if (options_.synthesis.progress)
+        std::fprintf(stderr, "mlsr tune: reduction quantified once for grid layers up to ε = %.4g: ε_r = %.6g, δ_r = %.3g\n",
+                     top, epsilon_reduction_, base_.reduction->relation.delta);
+    } else if (problem_.D) {
       D_ = base_.model.frame.transpose() * *problem_.D * base_.model.frame;
     } else {
       // SPEC §5: D from layer 1's self-pair, once, at the coarse end of the range.
@@ -211,10 +237,22 @@ class Search {
     }
     // ε_low: just above the deviation set's D-radius (below it no relation is invariant).
     const double low = 1.02 * deviation_norm(D_);
+    if (reduced && !(high > low)) {
+      result_.epsilon_low = low;
+      result_.epsilon_high = high;
+      std::ostringstream m;
+      m << problem_.source_path << ": [layers_auto] has no ε range: the smallest invariant grid layer needs ε > "
+        << format(low) << " but the regions leave at most " << format(high)
+        << (reduced ? " after the reduction's ε_r = " + format(epsilon_reduction_) : std::string())
+        << "; expected a finer grid (smaller cells) or larger regions"
+        << (reduced ? ", or a reduction with a smaller ε_r (reduction.cover_epsilon, truncation, projection)" : "");
+      throw Error(m.str());
+    }
     result_.epsilon_low = std::min(low, high);
     result_.epsilon_high = high;
     result_.D = base_.model.frame * D_ * base_.model.frame.transpose();
     base_.problem.D = result_.D;
+    base_.grid_problem.D = result_.D;
     system_.D = D_;
     if (options_.synthesis.progress)
       std::fprintf(stderr, "mlsr tune: prepared the abstraction (%s) in %.2f s; ε range [%.4g, %.4g]\n",
@@ -238,13 +276,15 @@ class Search {
   // crossing a boundary, so the ε-labels of a whole row of cells get sharper
   // and the bound jumps. At most `count` of them, evenly picked, coarse first.
   std::vector<double> label_breakpoints(double lo, double hi, int count) {
+    // The grid's outputs against the grid problem's regions (with a reduction: C_r x_r
+    // against the regions shifted by −Cc), composed precision ε + ε_r.
     const Eigen::MatrixXd outputs = base_.grid.centers() * base_.model.C.transpose();
     std::vector<double> d;
-    for (const Region& r : problem_.regions)
+    for (const Region& r : base_.grid_problem.regions)
       for (Eigen::Index axis = 0; axis < outputs.cols(); ++axis)
         for (double face : {r.box.lower(axis), r.box.upper(axis)})
           for (Eigen::Index c = 0; c < outputs.rows(); ++c) {
-            const double distance = std::abs(outputs(c, axis) - face) * (1.0 - 1e-6);
+            const double distance = (std::abs(outputs(c, axis) - face) - epsilon_reduction_) * (1.0 - 1e-6);
             if (distance >= lo && distance <= hi) d.push_back(distance);
           }
     std::sort(d.begin(), d.end(), std::greater<>());
@@ -268,7 +308,9 @@ class Search {
       epsilons.push_back(hi <= lo ? hi : hi * std::pow(lo / hi, static_cast<double>(k) / (points - 1)));
       if (hi <= lo) break;
     }
-    for (double b : label_breakpoints(lo, hi, points)) epsilons.push_back(b);
+    // Label breakpoints: up to four times as many as the curve's points (the bound jumps there;
+    // between two of them the labels do not change).
+    for (double b : label_breakpoints(lo, hi, 4 * points)) epsilons.push_back(b);
     std::sort(epsilons.begin(), epsilons.end(), std::greater<>());
     epsilons.erase(std::unique(epsilons.begin(), epsilons.end()), epsilons.end());
     for (const double epsilon : epsilons) {
@@ -368,7 +410,8 @@ class Search {
     SynthesisOptions so = options_.synthesis;
     so.progress = false;
     e.ranking = !full && ranking_iterations_ > 0;
-    if (e.ranking) so.max_iterations = ranking_iterations_;
+    base_.grid_problem.synthesis_tolerance =
+        e.ranking ? std::max(problem_.synthesis_tolerance, ranking_tolerance) : problem_.synthesis_tolerance;
     e.max_iterations = so.max_iterations > 0 ? so.max_iterations : base_.problem.max_iterations;
     try {
       synthesize_layers(base_, specs(c), so, &similarity);
@@ -391,7 +434,7 @@ class Search {
       typical_evaluation_ = std::max(typical_evaluation_, e.seconds);
       if (!ranking_disabled_ && ranking_iterations_ == 0 && e.seconds > budget_ / ranking_budget_fraction &&
           base_.dp.iterations > 20)
-        ranking_iterations_ = std::max<std::int64_t>(10, base_.dp.iterations / 3);
+        ranking_iterations_ = 1;  // on: ranking DPs stop at ranking_tolerance
     } else if (e.ranking) {
       typical_evaluation_ = e.seconds;
     }
@@ -408,6 +451,30 @@ class Search {
     return e.objective;
   }
 
+  // The candidates for a further layer: first, for each ratio of add_ratios and each present
+  // layer, the feasible ε nearest to ε_k · ratio (in log distance); then the rest in spread order.
+  static std::vector<double> add_order(const std::vector<double>& feasible, const std::vector<double>& present) {
+    std::vector<double> out;
+    auto push = [&](double e) {
+      if (std::find(out.begin(), out.end(), e) == out.end() &&
+          std::find(present.begin(), present.end(), e) == present.end())
+        out.push_back(e);
+    };
+    for (double ratio : add_ratios)
+      for (double layer : present) {
+        double nearest = 0.0, distance = std::numeric_limits<double>::infinity();
+        for (double e : feasible)
+          if (std::find(present.begin(), present.end(), e) == present.end() &&
+              std::abs(std::log(e / (layer * ratio))) < distance) {
+            distance = std::abs(std::log(e / (layer * ratio)));
+            nearest = e;
+          }
+        if (nearest > 0.0) push(nearest);
+      }
+    for (double e : feasible) push(e);
+    return out;
+  }
+
   static Candidate insert_layer(const Candidate& c, double epsilon) {
     Candidate out = c;
     const auto at = std::find_if(out.epsilon.begin(), out.epsilon.end(), [&](double e) { return e < epsilon; });
@@ -421,22 +488,30 @@ class Search {
   void refine(Candidate& best, double& best_objective) {
     const int points = std::max(2, options_.sweep_points);
     double h = 0.5 * (std::pow(result_.epsilon_high / result_.epsilon_low, 1.0 / (points - 1)) - 1.0);
-    // First the label breakpoints next to each ε (where the bound jumps).
+    // First the label breakpoints next to each ε (where the bound jumps): a hill-climb that
+    // moves a layer to the next breakpoint above or below while that improves the objective.
     for (size_t k = 0; k < best.epsilon.size(); ++k) {
-      const auto below = std::find_if(breakpoints_.begin(), breakpoints_.end(), [&](double b) { return b < best.epsilon[k]; });
-      std::vector<double> tries;
-      if (below != breakpoints_.end()) tries.push_back(*below);
-      if (below != breakpoints_.begin()) tries.push_back(*(below - 1));
-      for (double epsilon : tries) {
-        if (budget_left_for_one() <= 0) return;
-        Candidate c = best;
-        c.epsilon[k] = epsilon;
-        if (k > 0 && !(c.epsilon[k] < c.epsilon[k - 1])) continue;
-        if (k + 1 < c.epsilon.size() && !(c.epsilon[k] > c.epsilon[k + 1])) continue;
-        const auto o = evaluate(c, "refine");
-        if (o && *o > best_objective + 1e-12) {
-          best_objective = *o;
-          best = c;
+      for (bool moved = true; moved;) {
+        moved = false;
+        const auto below = std::find_if(breakpoints_.begin(), breakpoints_.end(), [&](double b) { return b < best.epsilon[k] * (1.0 - 1e-9); });
+        const auto above = std::find_if(breakpoints_.rbegin(), breakpoints_.rend(), [&](double b) { return b > best.epsilon[k] * (1.0 + 1e-9); });
+        std::vector<double> tries;
+        if (below != breakpoints_.end()) tries.push_back(*below);
+        if (above != breakpoints_.rend()) tries.push_back(*above);
+        for (double epsilon : tries) {
+          if (budget_left_for_one() <= 0) return;
+          Candidate c = best;
+          c.epsilon[k] = epsilon;
+          if (k > 0 && !(c.epsilon[k] < c.epsilon[k - 1])) continue;
+          if (k + 1 < c.epsilon.size() && !(c.epsilon[k] > c.epsilon[k + 1])) continue;
+          if (c.epsilon[k] > result_.epsilon_high || c.epsilon[k] < result_.epsilon_low) continue;
+          const auto o = evaluate(c, "refine");
+          if (o && *o > best_objective + 1e-12) {
+            best_objective = *o;
+            best = c;
+            moved = true;
+            break;
+          }
         }
       }
     }
@@ -447,7 +522,7 @@ class Search {
           if (budget_left_for_one() <= 0) return;
           Candidate c = best;
           c.epsilon[k] = best.epsilon[k] * (1.0 + sign * h);
-          if (c.epsilon[k] < result_.epsilon_low) continue;
+          if (c.epsilon[k] < result_.epsilon_low || c.epsilon[k] > result_.epsilon_high) continue;
           if (k > 0 && !(c.epsilon[k] < c.epsilon[k - 1])) continue;
           if (k + 1 < c.epsilon.size() && !(c.epsilon[k] > c.epsilon[k + 1])) continue;
           const auto o = evaluate(c, "refine");
@@ -552,6 +627,7 @@ class Search {
   Synthesis base_;
   SimilarityInput system_;
   Eigen::MatrixXd D_;
+  double epsilon_reduction_ = 0.0;  // ε_r of the problem's reduction (0 without one)
   std::map<std::pair<double, double>, PairSimilarity> pairs_;
   double typical_evaluation_ = 0.0;  // the latest ranking evaluation, or the slowest full one
   double full_evaluation_ = 0.0;     // the slowest full evaluation (what the final re-synthesis costs)
@@ -604,6 +680,8 @@ std::string tuned_problem_text(const Problem& input, const LayerSearchResult& re
   root["similarity"].as_table()->insert_or_assign("D", to_toml(result.D));
   if (!root.contains("abstraction")) root.insert("abstraction", toml::table{});
   root["abstraction"].as_table()->insert_or_assign("method", std::string(abstraction_method_name(result.problem.abstraction_method)));
+  if (result.problem.reduction && result.problem.reduction->cover_epsilon)
+    root["reduction"].as_table()->insert_or_assign("cover_epsilon", *result.problem.reduction->cover_epsilon);
   std::ostringstream out;
   out << "# Written by `mlsr tune` from " << input.source_path << ": the layers chosen by [layers_auto]\n"
       << "# (objective " << result.objective_name << ", " << result.configurations.size()

@@ -141,12 +141,13 @@ Synthesis prepare_synthesis(const Problem& problem, const SynthesisOptions& opti
     // (U shrunk by the interface) before the abstraction is built.
     const auto ts = Clock::now();
     if (gp.layers.empty())
-      throw Error(problem.source_path + ": [reduction] needs explicit [[layers]] ([layers_auto] is not supported "
-                  "with a reduction yet)");
+      throw Error(problem.source_path + ": [reduction] needs [[layers]] or [layers_auto] (the layer search)");
     s.similarity = quantify_layers(similarity_input(gp, s.model, s.grid, s.choice.method));
     ReductionRecord record;
     record.model = reduced->model;
-    record.relation = quantify_reduction(problem, reduced->model, gp, s.model, s.similarity.D, gp.layers.front().epsilon);
+    record.cover_epsilon = problem.reduction->cover_epsilon.value_or(gp.layers.front().epsilon);
+    record.cover_D = s.similarity.D;
+    record.relation = quantify_reduction(problem, reduced->model, gp, s.model, s.similarity.D, record.cover_epsilon);
     record.input_lower = problem.input_space.lower;
     record.input_upper = problem.input_space.upper;
     s.grid_problem.input_space = interface_input_box(problem, reduced->model, record.relation);
@@ -223,6 +224,10 @@ void synthesize_layers(Synthesis& s, const std::vector<LayerSpec>& layers, const
   const Eigen::MatrixXd outputs = s.grid.centers() * s.model.C.transpose();
   // With a reduction the output precision is ε_r + ε_i (SPEC §12).
   const double epsilon_reduction = s.reduction ? s.reduction->relation.epsilon : 0.0;
+  if (s.reduction && !gp.layers.empty() && gp.layers.front().epsilon > s.reduction->cover_epsilon)
+    throw Error(s.problem.source_path + ": key 'reduction.cover_epsilon': the relation covers grid layers up to ε = " +
+                std::to_string(s.reduction->cover_epsilon) + ", below layer 1's epsilon = " +
+                std::to_string(gp.layers.front().epsilon) + "; expected cover_epsilon ≥ layer 1's epsilon");
   for (const auto& layer : gp.layers)
     s.successors.push_back(epsilon_successors(s.dfa, outputs, layer.epsilon + epsilon_reduction, gp.regions));
   s.layers = make_layer_structure(gp, s.model, s.grid, s.dfa);
@@ -252,6 +257,10 @@ void synthesize_layers(Synthesis& s, const std::vector<LayerSpec>& layers, const
         }
   }
   if (s.reduction) {
+    // The relation's box of x_r was enlarged by the ellipsoid of this D: the layers must use it.
+    if (s.similarity.D.rows() != s.reduction->cover_D.rows() || !(s.similarity.D == s.reduction->cover_D))
+      throw Error(s.problem.source_path + ": the grid layers' D differs from the D the reduction was quantified "
+                  "with; expected [similarity] D fixed (or the same layer 1)", ErrorKind::internal);
     // Per-step failure δ_ij + δ_r (union bound); the grid layers' own δ is kept for the verifier.
     s.reduction->grid_delta = s.delta;
     s.delta = (s.delta.array() + s.reduction->relation.delta).min(1.0).matrix();

@@ -191,6 +191,12 @@ TEST(TuneCommand, WrittenProblemReproducesTheBoundThroughSynth) {
   const auto direct = run_mlsr("synth '" + in + "' -o '" + dir + "/q.h5' --json");
   ASSERT_EQ(direct.exit_code, 0) << direct.err;
   EXPECT_EQ(nlohmann::json::parse(direct.out)["bound_at_initial_state"].get<double>(), tuned);
+  // `mlsr info` on the [layers_auto] file says the layers are automatic, with the count.
+  const auto info = run_mlsr("info '" + in + "'");
+  ASSERT_EQ(info.exit_code, 0) << info.err;
+  EXPECT_NE(info.out.find("layers       automatic: count 2"), std::string::npos) << info.out;
+  const auto info_json = nlohmann::json::parse(run_mlsr("info '" + in + "' --json").out);
+  EXPECT_EQ(info_json["layers_auto"]["count"].get<int>(), 2);
   // A problem with explicit layers is refused by tune, naming the table it needs.
   const auto refused = run_mlsr("tune '" + source_path("experiments/carpark1d.toml") + "' -o '" + dir + "/r.toml'");
   EXPECT_EQ(refused.exit_code, 1);

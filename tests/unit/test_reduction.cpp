@@ -14,7 +14,9 @@
 #include "common/policy_table.hpp"
 #include "common/problem.hpp"
 #include "common/reduction.hpp"
+#include "plots/policy_view.hpp"
 #include "support/test_support.hpp"
+#include "synth/layer_search.hpp"
 #include "synth/reduced_relation.hpp"
 #include "synth/synthesis.hpp"
 #include "verify/verifier.hpp"
@@ -372,6 +374,83 @@ TEST(Reduction, BadInputIsRefusedNamingTheKey) {
           << message;
     }
   }
+}
+
+// [layers_auto] with a [reduction] (docs/reduction.md, docs/tuning.md): one quantification of
+// R_r covers every candidate (ε_1 ≤ reduction.cover_epsilon, with the search's D), the
+// candidates' ε-labels use ε_r + ε_i, the written problem states cover_epsilon and
+// reproduces the bound, and the tuned policy passes the verifier on the full model.
+TEST(Reduction, LayersAutoWithAReductionCoversEveryCandidate) {
+  std::string text = exact_problem(0.01, 0.01, "truncation = 1e-3\ncover_epsilon = 0.45");
+  const std::string layers = "[[layers]]\nepsilon = 0.3\n";
+  ASSERT_NE(text.find(layers), std::string::npos);
+  text.replace(text.find(layers), layers.size(), "[layers_auto]\ncount = 2\nobjective = \"mean\"\nbudget_seconds = 30\n");
+  Problem p = parse_problem(text);
+  p.model.A(2, 0) = 0.01;
+  const LayerSearchResult r = search_layers(p);
+  ASSERT_TRUE(r.synthesis.reduction.has_value());
+  const double epsilon_r = r.synthesis.reduction->relation.epsilon;
+  EXPECT_GT(epsilon_r, 0.0);
+  EXPECT_EQ(r.synthesis.reduction->cover_epsilon, 0.45);
+  // Every candidate lies below the cover and fits the composed precision in the goal (side 2).
+  EXPECT_LE(r.epsilon_high, 0.45);
+  EXPECT_LE(r.epsilon_high + epsilon_r, 1.0 + 1e-12);
+  for (const auto& c : r.configurations)
+    if (!c.epsilon.empty()) {
+      EXPECT_LE(c.epsilon.front(), 0.45 * (1 + 1e-9));
+    }
+  const auto& w = r.configurations[static_cast<size_t>(r.winner)];
+  EXPECT_GT(w.objective, 0.0);
+  ASSERT_TRUE(r.problem.reduction && r.problem.reduction->cover_epsilon);
+  EXPECT_EQ(*r.problem.reduction->cover_epsilon, 0.45);
+  EXPECT_NE(r.problem.source_text.find("cover_epsilon = 0.45"), std::string::npos) << r.problem.source_text;
+  // The written problem reproduces the same reduction and bound without the search.
+  Problem written = parse_problem(r.problem.source_text, "tuned.toml");
+  written.model.A(2, 0) = 0.01;
+  const Synthesis s = synthesize(written);
+  ASSERT_TRUE(s.reduction.has_value());
+  EXPECT_EQ(s.reduction->relation.epsilon, epsilon_r);
+  const PolicyTable t = make_policy_table(s);
+  EXPECT_EQ(initial_decision(t, *p.initial_state).lower_bound, w.bound_at_initial_state);
+  // The composed labels: a layer-1 ε above the cover is refused naming the key.
+  {
+    Problem above = written;
+    above.layers.front().epsilon = 0.7;
+    above.layers.resize(1);
+    try {
+      (void)synthesize(above);
+      ADD_FAILURE() << "a layer above reduction.cover_epsilon was accepted";
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("reduction.cover_epsilon"), std::string::npos) << e.what();
+    }
+  }
+  // Sound on the full model.
+  VerifyOptions o = default_verify_options(t);
+  o.samples = 300;
+  o.threads = 2;
+  const VerifyResult v = verify_policy(t, o);
+  EXPECT_TRUE(v.pass);
+  EXPECT_TRUE(v.reduction_sound);
+}
+
+// Plots of a reduced policy draw the regions' pre-images in x_r: shifted by −Cc.
+TEST(Reduction, PlottedRegionsAreShiftedByTheOutputOffset) {
+  Problem p = parse_problem(exact_problem(0.0, 0.0, "offset = [0.5, 0.0, 0.0]"));
+  const Synthesis s = synthesize(p);
+  ASSERT_TRUE(s.reduction.has_value());
+  ASSERT_NEAR(s.reduction->model.output_offset(0), 0.5, 1e-15);
+  const PolicyTable t = make_policy_table(s);
+  bool found = false;
+  for (const auto& shape : plots::region_shapes(t)) {
+    if (shape.name != "goal") continue;
+    found = true;
+    ASSERT_EQ(shape.corners.size(), 4u);
+    double lo = 1e9, hi = -1e9;
+    for (const auto& c : shape.corners) lo = std::min(lo, c(0)), hi = std::max(hi, c(0));
+    EXPECT_NEAR(lo, 0.5, 1e-12);  // goal x1 ∈ [1, 3] ⇔ x_r1 ∈ [0.5, 2.5]
+    EXPECT_NEAR(hi, 2.5, 1e-12);
+  }
+  EXPECT_TRUE(found);
 }
 
 TEST(Reduction, SingularFullNoiseIsAcceptedWithAReduction) {
