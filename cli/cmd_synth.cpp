@@ -65,6 +65,11 @@ void add_synth_command(CLI::App& app, int& exit_code) {
     j["nonzeros"] = s.stored_entries;
     j["delta"] = to_json(s.delta);
     j["delta_overridden"] = s.delta_overridden;
+    if (s.reduction)  // SPEC §12: delta above is the composed δ_ij + δ_r
+      j["reduction"] = {{"full_dimension", s.reduction->model.full_dim()}, {"reduced_dimension", s.reduction->model.reduced_dim()},
+                        {"epsilon", s.reduction->relation.epsilon},
+                        {"delta", s.reduction->relation.delta},
+                        {"grid_delta", to_json(s.reduction->grid_delta)}};
     j["dropped_mass_bound"] = s.max_truncation_bound;
     j["peak_memory_bytes"] = peak_resident_bytes();
     j["threads"] = omp_get_max_threads();

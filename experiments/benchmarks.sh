@@ -21,7 +21,7 @@ shift || true
 threads=${MLSR_THREADS:-2}
 mkdir -p "$out"
 
-all=(bas4d bas7d integrator_chain_2 integrator_chain_3 syscore_carpark2d syscore_carpark2d_bilayer
+all=(bas4d bas4d_reduced bas7d bas7d_reduced integrator_chain_2 integrator_chain_3 syscore_carpark2d syscore_carpark2d_bilayer
      syscore_package_delivery syscore_package_delivery_bilayer)
 names=("$@")
 [ ${#names[@]} -gt 0 ] || names=("${all[@]}")

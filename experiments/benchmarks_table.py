@@ -27,6 +27,14 @@ META = {
         source="ARCH-COMP19 CS2 (BAS 7-D)",
         anchor="not checked",
         citation=ARCH19),
+    "bas4d_reduced": dict(
+        source="ARCH-COMP19 CS1 (BAS 4-D), reduced to the two rooms (SPEC §12)",
+        anchor="SySCoRe (reduction) ε ≈ 0.1 + 0.022 on 2000² cells, ~50 s (as quoted in issue 13; not checked)",
+        citation=ARCH19 + "; anchor: " + SYSCORE + "BAS"),
+    "bas7d_reduced": dict(
+        source="ARCH-COMP19 CS2 (BAS 7-D), reduced to the room (SPEC §12)",
+        anchor="SySCoRe (reduction to 2-D) ε ≈ 0.24 + 0.11 on 3000² cells, ~120 s (as quoted in issue 13; not checked)",
+        citation=ARCH19 + "; anchor: " + SYSCORE + "BAS"),
     "integrator_chain_2": dict(
         source="ARCH-COMP20 integrator chain, n = 2",
         anchor="not checked",
@@ -115,7 +123,8 @@ def collect(out, name):
                max_bound=synth["max_initial_lower_bound"], mean_bound=synth.get("mean_initial_lower_bound"),
                synthesis_seconds=float(wall), synthesis_seconds_internal=synth["seconds"],
                peak_memory_mib=int(kib) / 1024.0, threads=synth["threads"],
-               iterations=synth["iterations"], converged=synth["converged"])
+               iterations=synth["iterations"], converged=synth["converged"],
+               reduction=synth.get("reduction"))
     points = []
     if verify:
         x0 = row["x0"]
@@ -143,7 +152,12 @@ def layers_text(row):
         return f"ε = {eps}"
     d = row["delta"]
     deltas = "; ".join(" ".join(f"{v:.3g}" for v in r) for r in d)
-    return f"{len(row['epsilon'])}: ε = ({eps}), δ = [{deltas}]"
+    text = f"{len(row['epsilon'])}: ε = ({eps}), δ = [{deltas}]"
+    if row.get("reduction"):  # SPEC §12: δ above is the composed δ_ij + δ_r
+        r = row["reduction"]
+        text += (f"; reduced {r['full_dimension']}-D → {r['reduced_dimension']}-D: "
+                 f"ε_r = {r['epsilon']:.3g}, δ_r = {r['delta']:.3g} (composed: ε_r + ε_i, δ_ij + δ_r)")
+    return text
 
 
 def markdown(rows, machine):
