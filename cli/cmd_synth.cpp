@@ -53,6 +53,13 @@ void add_synth_command(CLI::App& app, int& exit_code) {
     j["certified"] = s.dp.certified;
     j["extrapolations_accepted"] = s.dp.extrapolations_accepted;
     j["extrapolations_rejected"] = s.dp.extrapolations_rejected;
+    j["upper_iterations"] = s.dp.upper_iterations;
+    j["upper_certified"] = s.dp.upper_certified;
+    if (s.dp.upper_certified) {
+      j["gap"] = s.dp.gap;
+    } else {
+      j["gap"] = nullptr;
+    }
     j["seconds"] = s.seconds.total;
     j["seconds_by_stage"] = {{"abstraction", s.seconds.abstraction}, {"dfa", s.seconds.dfa + s.seconds.labels},
                              {"similarity", s.seconds.similarity}, {"dp", s.seconds.dp}};
@@ -84,6 +91,12 @@ void add_synth_command(CLI::App& app, int& exit_code) {
                   s.dp.residual, static_cast<long long>(s.dp.extrapolations_accepted),
                   static_cast<long long>(s.dp.extrapolations_rejected),
                   s.dp.certified ? "values certified by the last sweep" : "last sweep not monotone");
+      if (s.dp.upper_certified)
+        std::printf("interval check: %lld sweeps, certified gap (upper − lower, max over states) %.3g\n",
+                    static_cast<long long>(s.dp.upper_iterations), s.dp.gap);
+      else if (s.dp.upper_iterations > 0)
+        std::printf("interval check: %lld sweeps, no upper bound certified (no gap reported)\n",
+                    static_cast<long long>(s.dp.upper_iterations));
       if (s.dp.evaluation_iterations > 0)
         std::printf("policy evaluation: %lld sweeps, %s\n", static_cast<long long>(s.dp.evaluation_iterations),
                     s.dp.evaluation_converged ? "converged" : "NOT converged");

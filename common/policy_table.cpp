@@ -150,6 +150,8 @@ void write_policy_file(const std::string& path, const PolicyTable& t) {
     w.scalar("/convergence/certified", static_cast<std::int64_t>(t.certified));
     w.scalar("/convergence/extrapolations_accepted", t.extrapolations_accepted);
     w.scalar("/convergence/extrapolations_rejected", t.extrapolations_rejected);
+    w.scalar("/convergence/gap", t.gap);
+    w.scalar("/convergence/upper_iterations", t.upper_iterations);
     w.strings("/abstraction/method", {t.abstraction_method});
     w.scalar("/abstraction/tolerance", t.truncation_tolerance);
     w.scalar("/abstraction/max_truncated_mass", t.max_truncated_mass);
@@ -298,6 +300,13 @@ void read_convergence_group(const Hdf5Input& in, PolicyTable& t) {
     t.certified = in.integer("/convergence/certified", 0, 1) != 0;
     t.extrapolations_accepted = in.integer("/convergence/extrapolations_accepted", 0, max64);
     t.extrapolations_rejected = in.integer("/convergence/extrapolations_rejected", 0, max64);
+  }
+  // Written since the interval check; older files lack them (no gap: −1).
+  if (in.has("/convergence/gap")) {
+    t.gap = in.real("/convergence/gap", ValueRange::between(-1.0, 1.0));
+    if (t.gap < 0.0 && t.gap != -1.0)
+      in.fail("/convergence/gap", "is " + std::to_string(t.gap) + "; expected a value in [0, 1], or -1 (no certified upper bound)");
+    t.upper_iterations = in.integer("/convergence/upper_iterations", 0, max64);
   }
 }
 

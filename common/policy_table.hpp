@@ -66,6 +66,11 @@ struct PolicyTable {
   // The values are certified by a monotone last sweep (docs/solver.md); extrapolation steps kept / rejected.
   bool certified = false;
   std::int64_t extrapolations_accepted = 0, extrapolations_rejected = 0;
+  // The certified gap: max over active slots of (upper − lower value), the upper values a
+  // checked upper bound of the optimal robust value on the abstraction (docs/solver.md,
+  // interval check); −1 when no upper bound was certified; upper_iterations its sweeps.
+  double gap = -1.0;
+  std::int64_t upper_iterations = 0;
   std::string abstraction_method = "exact";  // "exact" | "separable" | "snapped" (the verifier's x̂⁺)
   double truncation_tolerance = 0.0, max_truncated_mass = 0.0, max_truncation_bound = 0.0;
   double synthesis_seconds = 0.0;

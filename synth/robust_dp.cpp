@@ -38,11 +38,50 @@ struct Workspace {
   std::vector<std::uint8_t> input_used;                  // M: some slot's choice is this input
   const std::vector<std::uint8_t>* inside = nullptr;     // fast modes: W is 0 at cells not inside X
   std::int64_t min_parallel_cells = 0;
+  const DpCommunication* communication = nullptr;
+  // The upper operator T̂ (docs/solver.md, interval check): expectations rounded up
+  // (cost δ_ij − slack − cost_floor) instead of down.
+  bool upper = false;
 
   std::int64_t at(std::int64_t cell, int layer, int a) const {
     return (cell * L + layer) * A + a;
   }
 };
+
+// The element-wise maximum over all ranks of a distributed run (nothing for one process).
+// Every global decision of the solver (stopping, the monotone checks, the gap) is a max over
+// slots — each thread and rank reduces its own slots, then this — so that it does not depend
+// on the thread or rank count. (No decision is taken from a sum over slots; a sum would be
+// formed per axis-0 row, rows in ascending order, through DpCommunication::sum_rows.)
+void global_max(const Workspace& w, double* values, int count) {
+  if (w.communication) w.communication->max(values, count);
+}
+
+// For the upper candidate: per active state a (index into active_states), the length of
+// the longest chain of strongly connected components of active DFA states that starts at
+// a's component (0 when every active successor of a is in a's own component). A value at
+// q depends on q's own component and on components of smaller depth only, so a margin
+// τ·(1 + depth) decreases along every transition out of a component (docs/solver.md).
+std::vector<int> component_depths(const Dfa& dfa, const std::vector<int>& active_states, const std::vector<int>& active_index) {
+  const auto A = active_states.size();
+  std::vector<std::uint8_t> reach(A * A, 0);  // reach[a·A + b]: b reachable from a (one step or more)
+  for (size_t a = 0; a < A; ++a)
+    for (int letter = 0; letter < dfa.num_letters(); ++letter) {
+      const int b = active_index[static_cast<size_t>(dfa.next(active_states[a], static_cast<std::uint32_t>(letter)))];
+      if (b >= 0) reach[a * A + static_cast<size_t>(b)] = 1;
+    }
+  for (size_t k = 0; k < A; ++k)
+    for (size_t a = 0; a < A; ++a)
+      if (reach[a * A + k])
+        for (size_t b = 0; b < A; ++b)
+          if (reach[k * A + b]) reach[a * A + b] = 1;
+  std::vector<int> depth(A, 0);
+  for (size_t round = 0; round < A; ++round)  // longest paths in the condensation (a DAG)
+    for (size_t a = 0; a < A; ++a)
+      for (size_t b = 0; b < A; ++b)
+        if (reach[a * A + b] && !reach[b * A + a]) depth[a] = std::max(depth[a], depth[b] + 1);
+  return depth;
+}
 
 // W(x̂', j, q) = min over q' ∈ Q⁺_εj(q, x̂') of v(x̂', q', j), at one cell.
 void successor_minimum_at(Workspace& w, const Dfa& dfa, const std::vector<EpsilonSuccessors>& successors,
@@ -195,11 +234,15 @@ inline bool slot_uses_input(const Workspace& w, std::int64_t base, int u) {
 // afterwards; w.previous_difference the change of the sweep before.
 struct SweepChange {
   double change = 0.0;
-  bool monotone = true;
+  bool monotone = true;   // no slot decreased
+  bool antitone = true;   // no slot increased (the upper check: T̂(U) ≤ U)
 };
 
-// The cost of a row besides δ_ij: its rounding slack and the floor that makes c_min > 0.
-inline double row_cost(double slack) { return slack + cost_floor; }
+// The cost of a row besides δ_ij: its rounding slack and the floor that makes c_min > 0
+// (lower operator T̃). For the upper operator T̂ both are given back: the expectation is
+// rounded up by its slack, and the floor covers the rounding of the subtraction itself,
+// so that T̂ ≥ T_δ (docs/solver.md).
+inline double row_cost(const Workspace& w, double slack) { return w.upper ? -(slack + cost_floor) : slack + cost_floor; }
 
 // One Gauss–Seidel sweep on the exact abstraction (`evaluate` false: optimise and
 // update the choices; true: the stored choices only), serial, cell by cell: each
@@ -223,7 +266,7 @@ SweepChange sweep_exact_gauss_seidel(Workspace& w, const Abstraction& abs, const
       const TransitionMatrix& P = abs.transitions[static_cast<size_t>(u)];
       const std::int32_t begin = P.outerIndexPtr()[cell], end = P.outerIndexPtr()[cell + 1];
       gather(LA, P.innerIndexPtr() + begin, P.valuePtr() + begin, end - begin, w.W.data(), acc.data());
-      fold_candidates(w, cell, u, acc.data(), row_cost(rounding_slack(end - begin, abs.state_dim)), delta, layers,
+      fold_candidates(w, cell, u, acc.data(), row_cost(w, rounding_slack(end - begin, abs.state_dim)), delta, layers,
                       evaluate, best.data());
     }
     for (int k = 0; k < LA; ++k) {
@@ -232,27 +275,31 @@ SweepChange sweep_exact_gauss_seidel(Workspace& w, const Abstraction& abs, const
       w.difference[slot] = d;
       result.change = std::max(result.change, std::abs(d));
       if (d < 0.0) result.monotone = false;
+      if (d > 0.0) result.antitone = false;
       w.V[slot] = w.V_next[slot];
     }
     successor_minimum_at(w, dfa, successors, cell);
   }
-  return result;
+  return result;  // serial, one process: nothing to reduce
 }
 
 // After a Jacobi sweep: the change V_next − V (per slot and its sup norm), and V ← V_next.
 SweepChange swap_values_and_measure_change(Workspace& w) {
   double change = 0.0;
-  int decreased = 0;
+  int decreased = 0, increased = 0;
   std::swap(w.difference, w.previous_difference);
-#pragma omp parallel for reduction(max : change) reduction(| : decreased) schedule(static) if (w.N >= w.min_parallel_cells)
+#pragma omp parallel for reduction(max : change) reduction(| : decreased, increased) schedule(static) if (w.N >= w.min_parallel_cells)
   for (size_t k = 0; k < w.V.size(); ++k) {
     const double d = w.V_next[k] - w.V[k];
     w.difference[k] = d;
     change = std::max(change, std::abs(d));
     decreased |= d < 0.0 ? 1 : 0;
+    increased |= d > 0.0 ? 1 : 0;
   }
   std::swap(w.V, w.V_next);
-  return {change, decreased == 0};
+  double reduced[3] = {change, static_cast<double>(decreased), static_cast<double>(increased)};
+  global_max(w, reduced, 3);
+  return {reduced[0], reduced[1] == 0.0, reduced[2] == 0.0};
 }
 
 
@@ -278,7 +325,7 @@ SweepChange sweep_exact_by_input(Workspace& w, const Abstraction& abs, const Eig
         if (evaluate && !slot_uses_input(w, base, u)) continue;
         const std::int32_t begin = outer[cell], end = outer[cell + 1];
         gather(LA, P.innerIndexPtr() + begin, P.valuePtr() + begin, end - begin, w.W.data(), acc.data());
-        fold_candidates(w, cell, u, acc.data(), row_cost(rounding_slack(end - begin, abs.state_dim)), delta,
+        fold_candidates(w, cell, u, acc.data(), row_cost(w, rounding_slack(end - begin, abs.state_dim)), delta,
                         layers, evaluate, w.best.data() + base);
       }
     }
@@ -305,7 +352,7 @@ SweepChange sweep_fast(Workspace& w, const Fast& fast, FastBuffers& buffers, con
     const double* G = buffers.expectation.data();
     std::vector<double> cost(static_cast<size_t>(w.L * w.L));  // δ_ij + s + floor
     for (int i = 0; i < w.L; ++i)
-      for (int j = 0; j < w.L; ++j) cost[static_cast<size_t>(i * w.L + j)] = delta(i, j) + row_cost(fast.slack);
+      for (int j = 0; j < w.L; ++j) cost[static_cast<size_t>(i * w.L + j)] = delta(i, j) + row_cost(w, fast.slack);
 #pragma omp parallel if (w.N >= w.min_parallel_cells)
     {
       std::vector<double> best(static_cast<size_t>(LA)), zeros(static_cast<size_t>(LA), 0.0);
@@ -380,7 +427,7 @@ SweepChange sweep_fast(Workspace& w, const Fast& fast, FastBuffers& buffers, con
 #pragma omp parallel for schedule(static) if (w.N >= w.min_parallel_cells)
       for (std::int64_t cell = 0; cell < w.N; ++cell) {
         if (!w.cell_any[static_cast<size_t>(cell)]) continue;
-        fold_candidates(w, cell, u, E + cell * LA, row_cost(fast.slack), delta, layers, evaluate,
+        fold_candidates(w, cell, u, E + cell * LA, row_cost(w, fast.slack), delta, layers, evaluate,
                         w.best.data() + w.at(cell, 0, 0));
       }
     }
@@ -449,6 +496,9 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
   w.N = num_cells;
   w.M = num_inputs;
   w.min_parallel_cells = settings.min_parallel_cells;
+  w.communication = settings.communication;
+  ensure(settings.row_cells >= 0 && (settings.row_cells == 0 || num_cells % settings.row_cells == 0),
+         "row_cells divides the number of cells");
   ensure(static_cast<int>(successors.size()) == w.L, "one Q⁺ table per layer");
   ensure(delta.rows() == w.L && delta.cols() == w.L, "δ is L × L");
   w.active_index.assign(static_cast<size_t>(w.Q), -1);
@@ -469,7 +519,7 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
   w.choice_layer.assign(size, -1);
   w.present.assign(size, 0);
   w.cell_any.assign(static_cast<size_t>(w.N), 0);
-  if (settings.extrapolate) {
+  if (settings.extrapolate || settings.upper_bound) {
     w.saved_V.assign(size, 0.0);
     w.saved_input.assign(size, -1);
     w.saved_layer.assign(size, -1);
@@ -533,6 +583,18 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
     }
   };
 
+  auto save = [&]() {
+    w.saved_V = w.V;  // same sizes: no allocation after the first time
+    w.saved_input = w.choice_input;
+    w.saved_layer = w.choice_layer;
+  };
+  auto restore = [&]() {
+    w.V = w.saved_V;
+    w.choice_input = w.saved_input;
+    w.choice_layer = w.saved_layer;
+  };
+  double rate_estimate = 0.0;  // the last ratio of two consecutive plain monotone sweeps' changes
+
   // Phase 1: value iteration from V ≡ 0 with extrapolation steps that are kept only
   // when the next sweep is monotone. `certified`: the current values and choices came
   // out of a monotone sweep (V ≤ T̃^μ(V) up to the certificate of docs/solver.md).
@@ -542,11 +604,6 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
     bool certified = true, checking = false;
     double theta = settings.extrapolation_damping, previous_change = -1.0, previous_ratio = -1.0;
     int plain = 0;  // plain monotone sweeps since the last extrapolation check (or restore)
-    auto restore = [&]() {
-      w.V = w.saved_V;
-      w.choice_input = w.saved_input;
-      w.choice_layer = w.saved_layer;
-    };
     while (result.iterations < settings.max_iterations) {
       const SweepChange change = sweep(false);
       ++result.iterations;
@@ -575,13 +632,12 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
         break;
       }
       const double ratio = previous_change > 0.0 ? change.change / previous_change : -1.0;
+      if (certified && ratio > 0.0) rate_estimate = ratio;
       previous_change = change.change;
       if (settings.extrapolate && certified && plain >= 2 && ratio > 0.0 && ratio < 1.0 && previous_ratio > 0.0 &&
           std::abs(ratio - previous_ratio) <= settings.extrapolation_ratio_spread * (1.0 - ratio) &&
           result.iterations < settings.max_iterations) {
-        w.saved_V = w.V;
-        w.saved_input = w.choice_input;
-        w.saved_layer = w.choice_layer;
+        save();
         extrapolate(w, ratio, theta);
         checking = true;
       }
@@ -591,6 +647,59 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
     // guard does not fire today; it keeps the invariant local.
     if (checking) restore();
     return certified;
+  };
+
+  // The upper bound (interval check, docs/solver.md). A candidate U above the certified
+  // values V is built from the convergence so far: with d the last sweep's change and ρ the
+  // last ratio of sweep changes, the geometric tail is V* − V ≈ d·ρ/(1 − ρ), so
+  //   U = min(1, V + 2·d⁺/(1 − ρ) + τ·(1 + depth(q)))   (τ the tolerance),
+  // the depth term for the slots that have converged exactly (d = 0, e.g. bounded
+  // specifications), where the rounding margin of T̂ must be absorbed by a margin that
+  // decreases along the DFA's components.
+  // U is swept with the upper operator T̂. If no slot increased (T̂U ≤ U), U′ = T̂U satisfies
+  // T̂U′ ≤ U′ (monotonicity), hence T_δU′ ≤ U′, so U′ ≥ the least fixed point of T_δ
+  // (Knaster–Tarski); U′ is reported. Otherwise the slots that increased are raised by
+  // 2·(increase)/(1 − ρ) and the check repeats, up to `upper_rounds` sweeps; without a
+  // passing check no upper bound is reported. The lower values and the policy are restored.
+  bool upper_computed = false;
+  auto upper_check = [&]() {
+    save();
+    const double tau = settings.tolerance;
+    const double tail = 2.0 / (1.0 - std::clamp(rate_estimate, 0.0, 0.999));
+    const std::vector<int> depth = component_depths(dfa, w.active_states, w.active_index);
+#pragma omp parallel for schedule(static) if (w.N >= w.min_parallel_cells)
+    for (size_t k = 0; k < w.V.size(); ++k)
+      if (w.present[k])
+        w.V[k] = std::min(1.0, w.V[k] + tail * std::max(w.difference[k], 0.0) +
+                                   tau * (1.0 + depth[k % static_cast<size_t>(w.A)]));
+    std::vector<double>& before = w.V_next;  // U before each check sweep (V_next is free between sweeps)
+    w.upper = true;
+    for (int round = 0; round < settings.upper_rounds; ++round) {
+      before = w.V;
+      const SweepChange change = sweep(false);
+      ++result.upper_iterations;
+      if (change.antitone) {
+        result.upper_certified = true;
+        break;
+      }
+#pragma omp parallel for schedule(static) if (w.N >= w.min_parallel_cells)
+      for (size_t k = 0; k < w.V.size(); ++k) {
+        const double increase = w.V[k] - before[k];
+        w.V[k] = increase > 0.0 ? std::min(1.0, w.V[k] + tail * increase) : before[k];
+      }
+    }
+    w.upper = false;
+    if (result.upper_certified) {
+      double gap = 0.0;
+      for (size_t k = 0; k < w.V.size(); ++k)
+        if (w.present[k]) gap = std::max(gap, w.V[k] - w.saved_V[k]);
+      global_max(w, &gap, 1);
+      result.gap = gap;
+      result.upper_value = w.V;  // U′ by workspace slot until the result is written
+      upper_computed = true;
+    }
+    restore();
+    std::fill(w.V_next.begin(), w.V_next.end(), 0.0);
   };
 
   // Fallback phase 2 (not reached when phase 1 ends with a monotone sweep): evaluation
@@ -614,6 +723,7 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
 
   if (w.A > 0) {
     result.certified = value_iteration();
+    if (settings.upper_bound && result.certified) upper_check();
     if (!result.certified || settings.force_policy_evaluation) {
       w.input_used.assign(static_cast<size_t>(w.M), 0);
       for (size_t k = 0; k < w.present.size(); ++k)
@@ -630,6 +740,11 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
   result.value.assign(total, 0.0);
   result.input.assign(total, -1);
   result.next_layer.assign(total, -1);
+  std::vector<double> upper_slots;  // U′ by workspace slot
+  if (upper_computed) {
+    upper_slots.swap(result.upper_value);
+    result.upper_value.assign(total, 0.0);
+  }
   for (int i = 0; i < w.L; ++i) {
     for (int q = 0; q < w.Q; ++q) {
       const int a = w.active_index[static_cast<size_t>(q)];
@@ -637,11 +752,13 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
         const auto out = static_cast<size_t>(result.index(i, q, cell));
         if (dfa.accepting[static_cast<size_t>(q)]) {
           result.value[out] = 1.0;
+          if (upper_computed) result.upper_value[out] = 1.0;
         } else if (a >= 0 && w.present[static_cast<size_t>(w.at(cell, i, a))]) {
           const auto slot = static_cast<size_t>(w.at(cell, i, a));
           result.value[out] = w.V[slot];
           result.input[out] = w.choice_input[slot];
           result.next_layer[out] = w.choice_layer[slot];
+          if (upper_computed) result.upper_value[out] = upper_slots[slot];
         }
       }
     }

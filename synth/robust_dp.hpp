@@ -29,6 +29,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include <Eigen/Dense>
@@ -42,6 +43,22 @@
 
 namespace mlsr {
 
+// The communication of a distributed DP (synth/distributed_dp.hpp, docs/distributed.md);
+// none (nullptr) for one process. Every global decision of the solver (stopping, the
+// monotone check, extrapolation) is taken from numbers reduced through these calls, so
+// that every rank sees the same numbers as the single-process run. Jacobi sweeps only.
+struct DpCommunication {
+  std::int64_t read_cells = 0;  // rows of the W array the kernel reads (its halo included)
+  // Fills read (read_cells × K) from this rank's W (its cells × K) and the other ranks'.
+  std::function<void(const double* local, int K, double* read)> exchange;
+  // In place, element by element, the maximum over all ranks (flags as 0/1: max is "or").
+  std::function<void(double* values, int count)> max;
+  // Reproducible sums: `partials` holds this rank's partial sums, k per axis-0 row of its
+  // slab (rows × k, rows ascending); `out` (k) receives, on every rank, the sum over all the
+  // grid's rows in ascending row order (the same additions as one process would do).
+  std::function<void(const double* partials, std::int64_t rows, int k, double* out)> sum_rows;
+};
+
 struct RobustDpSettings {
   double tolerance = 1e-6;
   std::int64_t max_iterations = 10000;
@@ -53,10 +70,16 @@ struct RobustDpSettings {
   bool extrapolate = true;
   double extrapolation_damping = 0.9;       // θ: the largest step (halved after a rejected step, doubled after a kept one)
   double extrapolation_ratio_spread = 0.005;  // a step needs |ρ_k − ρ_{k−1}| ≤ this · (1 − ρ_k)
+  // The interval check after phase 1 (docs/solver.md): an upper bound of the optimal robust
+  // value by the upper operator (expectations rounded up), in at most `upper_rounds` sweeps.
+  bool upper_bound = true;
+  int upper_rounds = 4;
   // Choose 1 or all threads per sweep by measured sweep times (results do not depend on it).
   bool adaptive_threads = true;
   // Run the policy evaluation (phase 2) even when phase 1 ends certified (tests).
   bool force_policy_evaluation = false;
+  const DpCommunication* communication = nullptr;  // distributed run (not owned)
+  std::int64_t row_cells = 0;  // cells per axis-0 row of the grid (0: all cells are one row)
 };
 
 struct RobustDpResult {
@@ -73,12 +96,20 @@ struct RobustDpResult {
   double residual = 0.0;                   // last phase-1 sup-norm change
   bool certified = false;                  // the last phase-1 sweep was monotone (no phase 2 needed)
   std::int64_t extrapolations_accepted = 0, extrapolations_rejected = 0;
+  // The interval check (docs/solver.md): when upper_certified, upper_value ≥ the least fixed
+  // point of the paper's operator T_δ on this abstraction (the optimal robust value; same
+  // layout as value, empty otherwise) and gap = max over active slots of upper_value − value.
+  // upper_iterations counts its sweeps (in sweeps()), passed or not.
+  std::int64_t upper_iterations = 0;
+  bool upper_certified = false;
+  double gap = -1.0;                       // −1: not computed
+  std::vector<double> upper_value;
   std::int64_t evaluation_iterations = 0;  // phase 2 (0 when certified)
   bool evaluation_converged = false;
   double evaluation_residual = 0.0;
   double seconds = 0.0;
 
-  std::int64_t sweeps() const { return iterations + evaluation_iterations; }
+  std::int64_t sweeps() const { return iterations + evaluation_iterations + upper_iterations; }
 
   std::int64_t index(int layer, int q, std::int64_t cell) const {
     return (static_cast<std::int64_t>(layer) * num_states + q) * num_cells + cell;

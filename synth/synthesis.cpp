@@ -265,6 +265,7 @@ void synthesize_layers(Synthesis& s, const std::vector<LayerSpec>& layers, const
   dp.gauss_seidel = gp.gauss_seidel;
   dp.extrapolate = options.extrapolate;
   dp.force_policy_evaluation = options.force_policy_evaluation;
+  dp.row_cells = s.grid.num_cells / s.grid.cells[0];
   switch (s.choice.method) {
     case AbstractionMethod::separable:
       s.dp = robust_dynamic_program(s.separable, s.dfa, s.successors, s.delta, s.layers, dp);
@@ -344,6 +345,8 @@ PolicyTable make_policy_table(const Synthesis& s) {
   t.certified = s.dp.certified;
   t.extrapolations_accepted = s.dp.extrapolations_accepted;
   t.extrapolations_rejected = s.dp.extrapolations_rejected;
+  t.gap = s.dp.upper_certified ? s.dp.gap : -1.0;
+  t.upper_iterations = s.dp.upper_iterations;
   t.truncation_tolerance = p.truncation_tolerance;
   t.max_truncated_mass = s.max_truncated_mass;
   t.max_truncation_bound = s.max_truncation_bound;

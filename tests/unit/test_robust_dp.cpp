@@ -400,6 +400,78 @@ TEST(Solver, NeverAboveTheOldJacobiIterationAndWithinToleranceBelow) {
   EXPECT_LT(new_sweeps, old_sweeps);
 }
 
+// The interval check: the reported upper values are an upper bound of the fixed point of
+// the paper's operator (here: at or above a plain Jacobi run of the lower operator to
+// 1e-13, and at or above the stored policy's independently evaluated robust value), they
+// are not vacuous (the gap is within a few hundred tolerances), and the lower values and
+// the policy are those of the run without the check.
+TEST(Solver, UpperBoundIsAboveTheFixedPointAndTight) {
+  int trial = 0, certified = 0, runs = 0;
+  for (const SolverCase& c : solver_cases()) {
+    const Pieces& p = c.pieces;
+    const RobustDpResult reference = robust_dynamic_program(p.abs, p.dfa, c.successors, c.delta, p.layers, old_jacobi());
+    for (double tolerance : {1e-6, 1e-9}) {
+      for (bool gauss_seidel : {false, true}) {
+        RobustDpSettings s;
+        s.tolerance = tolerance;
+        s.gauss_seidel = gauss_seidel;
+        const RobustDpResult r = robust_dynamic_program(p.abs, p.dfa, c.successors, c.delta, p.layers, s);
+        RobustDpSettings without = s;
+        without.upper_bound = false;
+        const RobustDpResult plain = robust_dynamic_program(p.abs, p.dfa, c.successors, c.delta, p.layers, without);
+        EXPECT_EQ(r.value, plain.value) << trial;
+        EXPECT_EQ(r.input, plain.input) << trial;
+        EXPECT_EQ(r.next_layer, plain.next_layer) << trial;
+        EXPECT_EQ(plain.upper_iterations, 0);
+        EXPECT_EQ(r.sweeps(), plain.sweeps() + r.upper_iterations);
+        ++runs;
+        if (!r.upper_certified) {
+          EXPECT_EQ(r.gap, -1.0);
+          EXPECT_TRUE(r.upper_value.empty());
+          continue;
+        }
+        ++certified;
+        ASSERT_EQ(r.upper_value.size(), r.value.size());
+        EXPECT_LE(r.upper_iterations, s.upper_rounds);
+        const std::vector<double> truth = evaluate_stored_policy(p, c.successors, c.delta, r);
+        double gap = 0.0;
+        for (size_t k = 0; k < r.value.size(); ++k) {
+          ASSERT_GE(r.upper_value[k], reference.value[k]) << "trial " << trial << " slot " << k;
+          ASSERT_GE(r.upper_value[k], truth[k]) << "trial " << trial << " slot " << k;
+          ASSERT_LE(r.upper_value[k], 1.0);
+          if (r.input[k] >= 0) gap = std::max(gap, r.upper_value[k] - r.value[k]);
+        }
+        EXPECT_EQ(gap, r.gap) << trial;
+        EXPECT_LE(r.gap, 1000 * tolerance) << "trial " << trial << ": a vacuous upper bound";
+      }
+    }
+    ++trial;
+  }
+  std::printf("interval check certified in %d of %d runs\n", certified, runs);
+  EXPECT_GE(certified, runs * 9 / 10);
+}
+
+// Far from the fixed point (a loose tolerance, no extrapolation, one round) the candidate
+// is often refused; whatever passes is still at or above the truth.
+TEST(Solver, UpperBoundFarFromTheFixedPointIsStillAbove) {
+  int refused = 0;
+  for (const SolverCase& c : solver_cases()) {
+    const Pieces& p = c.pieces;
+    RobustDpSettings s;
+    s.tolerance = 1e-3;  // stop far from the fixed point
+    s.extrapolate = false;
+    s.upper_rounds = 1;
+    const RobustDpResult r = robust_dynamic_program(p.abs, p.dfa, c.successors, c.delta, p.layers, s);
+    if (!r.upper_certified) {
+      ++refused;
+      continue;
+    }
+    const RobustDpResult reference = robust_dynamic_program(p.abs, p.dfa, c.successors, c.delta, p.layers, old_jacobi());
+    for (size_t k = 0; k < r.value.size(); ++k) ASSERT_GE(r.upper_value[k], reference.value[k]) << k;
+  }
+  std::printf("one-round interval check at tolerance 1e-3 refused in %d of 12 problems\n", refused);
+}
+
 TEST(Solver, StoredPolicyHasTheReportedValue) {
   int trial = 0;
   for (const SolverCase& c : solver_cases()) {
@@ -507,7 +579,9 @@ TEST(Solver, BoundedSpecificationNeedsHorizonPlusAFewSweeps) {
       if (r.input[k] >= 0) largest = std::max(largest, r.value[k]);
     EXPECT_GT(largest, 0.3) << "not a vacuous problem";
     EXPECT_GE(r.sweeps(), 7) << "values need one sweep per step";
-    EXPECT_LE(r.sweeps(), 7 + 2) << "horizon: 7 active states in a chain";
+    EXPECT_LE(r.sweeps(), 7 + 2) << "horizon: 7 active states in a chain, and one interval check sweep";
+    EXPECT_TRUE(r.upper_certified) << "the depth margin absorbs the rounding of exactly converged slots";
+    EXPECT_LE(r.gap, 1e-4);
     std::printf("bounded specification (%s switching): %lld sweeps\n", fixed ? "fixed" : "optimised", static_cast<long long>(r.sweeps()));
     for (size_t k = 0; k < r.value.size(); ++k) EXPECT_NEAR(r.value[k], reference.value[k], 1e-15);
   }
@@ -552,6 +626,10 @@ TEST(Solver, IdenticalWithOneAndTwoThreadsInEveryMode) {
     EXPECT_EQ(one.next_layer, two.next_layer) << mode;
     EXPECT_EQ(one.iterations, two.iterations) << mode;
     EXPECT_EQ(one.extrapolations_accepted, two.extrapolations_accepted) << mode;
+    EXPECT_EQ(one.upper_iterations, two.upper_iterations) << mode;
+    EXPECT_EQ(one.upper_certified, two.upper_certified) << mode;
+    EXPECT_EQ(one.upper_value, two.upper_value) << mode;
+    EXPECT_EQ(one.gap, two.gap) << mode;
   };
   both([&] { return robust_dynamic_program(exact, dfa, succ, delta, layers, s); }, "exact");
   both([&] { return robust_dynamic_program(separable_parallel, dfa, succ, delta, layers, s); }, "separable");
