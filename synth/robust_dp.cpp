@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <type_traits>
 
@@ -593,7 +594,16 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
     w.choice_input = w.saved_input;
     w.choice_layer = w.saved_layer;
   };
-  double rate_estimate = 0.0;  // the last ratio of two consecutive plain monotone sweeps' changes
+  // The convergence rate for the upper candidate: the largest of the last `recent` ratios of
+  // two consecutive monotone sweeps' changes (an estimate of the slowest mode's rate).
+  constexpr int recent = 8;
+  double ratios[recent] = {};
+  int ratio_count = 0;
+  auto rate_estimate = [&]() {
+    double r = 0.0;
+    for (int k = 0; k < std::min(ratio_count, recent); ++k) r = std::max(r, ratios[k]);
+    return r;
+  };
 
   // Phase 1: value iteration from V ≡ 0 with extrapolation steps that are kept only
   // when the next sweep is monotone. `certified`: the current values and choices came
@@ -632,7 +642,7 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
         break;
       }
       const double ratio = previous_change > 0.0 ? change.change / previous_change : -1.0;
-      if (certified && ratio > 0.0) rate_estimate = ratio;
+      if (certified && ratio > 0.0) ratios[ratio_count++ % recent] = ratio;
       previous_change = change.change;
       if (settings.extrapolate && certified && plain >= 2 && ratio > 0.0 && ratio < 1.0 && previous_ratio > 0.0 &&
           std::abs(ratio - previous_ratio) <= settings.extrapolation_ratio_spread * (1.0 - ratio) &&
@@ -649,46 +659,43 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
     return certified;
   };
 
-  // The upper bound (interval check, docs/solver.md). A candidate U above the certified
+  // The upper bound (interval check, docs/solver.md). A start U_0 above the certified
   // values V is built from the convergence so far: with d the last sweep's change and ρ the
-  // last ratio of sweep changes, the geometric tail is V* − V ≈ d·ρ/(1 − ρ), so
-  //   U = min(1, V + 2·d⁺/(1 − ρ) + τ·(1 + depth(q)))   (τ the tolerance),
+  // largest recent ratio of sweep changes, the geometric tail is V* − V ≈ d·ρ/(1 − ρ), so
+  //   U_0 = min(1, V + 4·d⁺/(1 − ρ) + τ·(1 + depth(q)))   (τ the tolerance),
   // the depth term for the slots that have converged exactly (d = 0, e.g. bounded
   // specifications), where the rounding margin of T̂ must be absorbed by a margin that
-  // decreases along the DFA's components.
-  // U is swept with the upper operator T̂. If no slot increased (T̂U ≤ U), U′ = T̂U satisfies
+  // decreases along the DFA's components. Then U_{r+1} = T̂U_r (the upper operator), each
+  // sweep also being a check: if no slot increased (T̂U_r ≤ U_r), U′ = T̂U_r satisfies
   // T̂U′ ≤ U′ (monotonicity), hence T_δU′ ≤ U′, so U′ ≥ the least fixed point of T_δ
-  // (Knaster–Tarski); U′ is reported. Otherwise the slots that increased are raised by
-  // 2·(increase)/(1 − ρ) and the check repeats, up to `upper_rounds` sweeps; without a
-  // passing check no upper bound is reported. The lower values and the policy are restored.
+  // (Knaster–Tarski); U′ is reported. The sweeps smooth U_0's local defects (where d is
+  // not yet proportional to the slowest mode) until the check passes, up to `upper_rounds`
+  // sweeps; without a passing check no upper bound is reported. The lower values and the
+  // policy are restored afterwards.
   bool upper_computed = false;
   auto upper_check = [&]() {
     save();
-    const double tau = settings.tolerance;
-    const double tail = 2.0 / (1.0 - std::clamp(rate_estimate, 0.0, 0.999));
+    // U_0 = min(1, V + c·d⁺ + τ·(1 + depth)), d the last phase-1 change; U_{r+1} = T̂U_r.
+    std::vector<double>& margin = result.upper_value;  // a buffer until U′ is stored
+    margin.assign(w.V.size(), 0.0);
+    const double c = 4.0 / (1.0 - std::clamp(rate_estimate(), 0.0, 0.9999));
     const std::vector<int> depth = component_depths(dfa, w.active_states, w.active_index);
-#pragma omp parallel for schedule(static) if (w.N >= w.min_parallel_cells)
     for (size_t k = 0; k < w.V.size(); ++k)
       if (w.present[k])
-        w.V[k] = std::min(1.0, w.V[k] + tail * std::max(w.difference[k], 0.0) +
-                                   tau * (1.0 + depth[k % static_cast<size_t>(w.A)]));
-    std::vector<double>& before = w.V_next;  // U before each check sweep (V_next is free between sweeps)
+        margin[k] = c * std::max(w.difference[k], 0.0) + settings.tolerance * (1.0 + depth[k % static_cast<size_t>(w.A)]);
+#pragma omp parallel for schedule(static) if (w.N >= w.min_parallel_cells)
+    for (size_t k = 0; k < w.V.size(); ++k) w.V[k] = std::min(1.0, w.saved_V[k] + margin[k]);
     w.upper = true;
     for (int round = 0; round < settings.upper_rounds; ++round) {
-      before = w.V;
       const SweepChange change = sweep(false);
       ++result.upper_iterations;
       if (change.antitone) {
         result.upper_certified = true;
         break;
       }
-#pragma omp parallel for schedule(static) if (w.N >= w.min_parallel_cells)
-      for (size_t k = 0; k < w.V.size(); ++k) {
-        const double increase = w.V[k] - before[k];
-        w.V[k] = increase > 0.0 ? std::min(1.0, w.V[k] + tail * increase) : before[k];
-      }
     }
     w.upper = false;
+    result.upper_value.clear();
     if (result.upper_certified) {
       double gap = 0.0;
       for (size_t k = 0; k < w.V.size(); ++k)

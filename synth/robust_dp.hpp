@@ -73,7 +73,7 @@ struct RobustDpSettings {
   // The interval check after phase 1 (docs/solver.md): an upper bound of the optimal robust
   // value by the upper operator (expectations rounded up), in at most `upper_rounds` sweeps.
   bool upper_bound = true;
-  int upper_rounds = 4;
+  int upper_rounds = 32;
   // Choose 1 or all threads per sweep by measured sweep times (results do not depend on it).
   bool adaptive_threads = true;
   // Run the policy evaluation (phase 2) even when phase 1 ends certified (tests).
