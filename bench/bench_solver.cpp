@@ -5,7 +5,8 @@
 //       old:       value iteration, then evaluation of the extracted policy from 0 (two phases);
 //       certified: value iteration alone, the last monotone sweep certifies (no phase 2);
 //       new:       certified + extrapolation steps (the default of mlsr synth).
-//     Counters: sweeps (phase 1 + 2), iterations, evaluation_iterations, accepted / rejected
+//     Counters: sweeps (phase 1 + 2 + interval check), iterations, evaluation_iterations,
+//     upper_iterations, gap (−1: no certified upper bound), accepted / rejected
 //     extrapolations, s_dp, s_total, bound_x0 (lower bound at the problem's initial state),
 //     max_diff_old (largest |value − old value| over all slots, from the old run of the
 //     same problem, which runs first), certified.
@@ -99,6 +100,8 @@ void solver_run(benchmark::State& state, const std::string& name, const std::str
   state.counters["accepted"] = static_cast<double>(last.dp.extrapolations_accepted);
   state.counters["rejected"] = static_cast<double>(last.dp.extrapolations_rejected);
   state.counters["certified"] = last.dp.certified ? 1 : 0;
+  state.counters["upper_iterations"] = static_cast<double>(last.dp.upper_iterations);
+  state.counters["gap"] = last.dp.upper_certified ? last.dp.gap : -1.0;
   state.counters["s_dp"] = last.seconds.dp;
   state.counters["s_total"] = total;
   state.counters["bound_x0"] =

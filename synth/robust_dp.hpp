@@ -22,6 +22,11 @@
 // the sweep after it is monotone (else the last certified values are restored).
 // If the last sweep was not monotone (not expected: T̃ is monotone), the old second
 // phase runs: evaluation of the stored policy alone from V ≡ 0.
+// Interval check (upper_bound): from a start above V, sweeps of the upper operator T̂
+// (expectations rounded up by their slack, cost δ − slack − floor) until one does
+// not increase any slot; its output U′ then satisfies T_δU′ ≤ U′ and is ≥ the optimal
+// robust value on the abstraction (Knaster–Tarski; docs/solver.md). It reports U′ and the
+// gap max(U′ − V); the values and the policy are those of phase 1.
 // The expectations Σ_x̂' P(x̂'|x̂,û)·(…) come from the exact sparse rows, the
 // separable contractions or the snapped convolution (common/*_abstraction.hpp);
 // the three give the same choices and ties for the same kernel.
