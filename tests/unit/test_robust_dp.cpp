@@ -15,6 +15,7 @@
 #include "common/error.hpp"
 #include "common/grid.hpp"
 #include "common/model.hpp"
+#include "common/policy_table.hpp"
 #include "common/problem.hpp"
 #include "common/rounding_slack.hpp"
 #include "common/separable_abstraction.hpp"
@@ -640,6 +641,22 @@ TEST(Solver, IdenticalWithOneAndTwoThreadsInEveryMode) {
 
 PolicyTable carpark(const std::string& file) {
   return make_policy_table(synthesize(load_problem(test::source_path("experiments/" + file))));
+}
+
+// The certified gap reaches the policy file and comes back: written, validated and read.
+TEST(CarPark, CertifiedGapIsStoredInThePolicyFile) {
+  const Synthesis s = synthesize(load_problem(test::source_path("experiments/carpark1d.toml")));
+  ASSERT_TRUE(s.dp.upper_certified);
+  EXPECT_GE(s.dp.gap, 0.0);
+  EXPECT_LE(s.dp.gap, 1e-2);
+  const PolicyTable t = make_policy_table(s);
+  EXPECT_EQ(t.gap, s.dp.gap);
+  const std::string path = test::make_temp_dir("certified_gap") + "/carpark.policy.h5";
+  write_policy_file(path, t);
+  const PolicyTable back = read_policy_file(path);
+  EXPECT_EQ(back.gap, s.dp.gap);
+  EXPECT_EQ(back.upper_iterations, s.dp.upper_iterations);
+  EXPECT_GT(back.upper_iterations, 0);
 }
 
 TEST(CarPark, PaperClaims) {
