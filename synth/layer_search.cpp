@@ -409,6 +409,7 @@ class Search {
       }
     SynthesisOptions so = options_.synthesis;
     so.progress = false;
+    so.upper_bound = stage == "final";  // candidates need no gap: up to 32 sweeps saved each
     e.ranking = !full && ranking_iterations_ > 0;
     base_.grid_problem.synthesis_tolerance =
         e.ranking ? std::max(problem_.synthesis_tolerance, ranking_tolerance) : problem_.synthesis_tolerance;

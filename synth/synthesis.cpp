@@ -275,6 +275,7 @@ void synthesize_layers(Synthesis& s, const std::vector<LayerSpec>& layers, const
   dp.extrapolate = options.extrapolate;
   dp.force_policy_evaluation = options.force_policy_evaluation;
   dp.row_cells = s.grid.num_cells / s.grid.cells[0];
+  dp.upper_bound = options.upper_bound;
   switch (s.choice.method) {
     case AbstractionMethod::separable:
       s.dp = robust_dynamic_program(s.separable, s.dfa, s.successors, s.delta, s.layers, dp);

@@ -35,6 +35,9 @@ struct SynthesisOptions {
   bool extrapolate = true;
   bool force_policy_evaluation = false;
   std::int64_t max_iterations = 0;      // 0: the problem's synthesis.max_iterations
+  // The interval check (a certified upper bound and the gap, docs/solver.md). The layer
+  // search turns it off for its candidates and on for the winner's final synthesis.
+  bool upper_bound = true;
 };
 
 struct SynthesisTimings {
