@@ -15,6 +15,7 @@ option(MLSR_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(MLSR_BUILD_BENCH "Build the Google Benchmark programs in bench/" OFF)
 option(MLSR_WARNINGS_AS_ERRORS "Treat compiler warnings as errors (on in CI)" OFF)
 option(MLSR_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(MLSR_MPI "Distributed synth/verify under mpirun when MPI is found (docs/distributed.md)" ON)
 
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow)
 if(MLSR_WARNINGS_AS_ERRORS)
@@ -34,6 +35,18 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(LAPACK REQUIRED)
 find_package(BLAS REQUIRED)
+# Optional: MPI (Debian libopenmpi-dev) for `mpirun -np N mlsr synth|verify|info`; the same
+# binary runs without mpirun. Only the command line (cli/) links it.
+if(MLSR_MPI)
+  find_package(MPI COMPONENTS CXX)
+endif()
+if(MLSR_MPI AND MPI_CXX_FOUND)
+  set(MLSR_HAVE_MPI ON)
+  message(STATUS "mlsr: MPI found (MPI ${MPI_CXX_VERSION}): distributed synthesis on")
+else()
+  set(MLSR_HAVE_MPI OFF)
+  message(STATUS "mlsr: building without MPI (distributed synthesis off)")
+endif()
 
 # CSDP (Debian libsdp-dev): no CMake config.
 find_path(CSDP_INCLUDE_DIR csdp/declarations.h REQUIRED)
@@ -99,6 +112,10 @@ target_link_libraries(mlsr_plots ${mlsr_plots_scope} mlsr::synth mlsr::verify ml
 
 add_executable(mlsr ${MLSR_CLI_SOURCES})
 target_link_libraries(mlsr PRIVATE mlsr::common mlsr::synth mlsr::verify mlsr::plots CLI11::CLI11)
+if(MLSR_HAVE_MPI)
+  target_link_libraries(mlsr PRIVATE MPI::MPI_CXX)
+  target_compile_definitions(mlsr PRIVATE MLSR_HAVE_MPI)
+endif()
 
 include(GNUInstallDirs)
 install(TARGETS mlsr RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

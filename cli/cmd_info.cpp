@@ -16,6 +16,8 @@
 #include "synth/synthesis.hpp"
 #include "common/grid.hpp"
 #include "common/memory.hpp"
+#include "common/slab_partition.hpp"
+#include "cli/mpi_session.hpp"
 #include "common/model.hpp"
 #include "common/problem.hpp"
 
@@ -49,19 +51,35 @@ void add_info_command(CLI::App& app, int& exit_code) {
       throw Error(loaded.source_path + ": " + e.what(), e.kind());
     }
     const Eigen::MatrixXd inputs = make_input_points(problem.input_space, problem.input_points);
-    const AbstractionSize size =
-        estimate_abstraction_size(grid, model, inputs.rows(), problem.truncation_tolerance);
+    // Under mpirun the bounds are per process: those of the largest slab (docs/distributed.md).
+    Communicator* comm = communicator();
+    const int processes = comm ? comm->size() : 1;
+    std::optional<CellRange> largest;
+    AbstractionSize size = estimate_abstraction_size(grid, model, inputs.rows(), problem.truncation_tolerance);
+    if (comm) {
+      size.bytes_bound = -1;
+      for (int r = 0; r < processes; ++r) {
+        const CellRange slab = slab_of(grid.cells, r, processes);
+        const AbstractionSize here =
+            estimate_abstraction_size(grid, model, inputs.rows(), problem.truncation_tolerance, slab);
+        if (here.bytes_bound > size.bytes_bound) {
+          size = here;
+          largest = slab;
+        }
+      }
+      size.inside_cells = std::count(grid.inside.begin(), grid.inside.end(), 1);
+    }
     const std::int64_t limit = options->memory_limit_gib > 0
                                    ? static_cast<std::int64_t>(options->memory_limit_gib * (1 << 30))
                                    : default_memory_limit_bytes();
     const Dfa dfa = problem_dfa(problem);
-    const AbstractionChoice choice = problem_abstraction_choice(problem, model, grid, dfa, limit);
+    const AbstractionChoice choice = problem_abstraction_choice(problem, model, grid, dfa, limit * processes);
     const int active = dfa.num_active();
     const int K = problem.num_layers() * active;
     const std::int64_t separable_bytes =
         is_separable(model) ? estimate_separable_bytes(grid, model, inputs.rows(), problem.truncation_tolerance) : -1;
     const std::int64_t snapped_bytes =
-        estimate_snapped_bytes(grid, model, inputs.rows(), problem.truncation_tolerance, K);
+        estimate_snapped_bytes(grid, model, inputs.rows(), problem.truncation_tolerance, K, largest);
 
     nlohmann::json j;
     j["name"] = problem.name;
@@ -86,6 +104,7 @@ void add_info_command(CLI::App& app, int& exit_code) {
     j["nonzeros_bound"] = size.nonzeros_bound;
     j["memory_bytes_bound"] = size.bytes_bound;
     j["memory_limit_bytes"] = limit;
+    j["processes"] = processes;  // > 1: the bounds and the limit are per process
     j["fits_in_memory"] = size.bytes_bound <= limit;
     // Does any form of the abstraction fit? If none does, say what would.
     std::int64_t smallest = std::min(size.bytes_bound, snapped_bytes);
@@ -97,6 +116,10 @@ void add_info_command(CLI::App& app, int& exit_code) {
         " dimensions); what would work: a coarser grid (state_space.cells), fewer inputs (inputs.points), a larger "
         "abstraction.tolerance, a [reduction] section (SPEC §12) that grids fewer dimensions, or a higher --memory-limit";
     if (smallest > limit) j["does_not_fit"] = no_fit;
+    if (!is_root()) {
+      exit_code = 0;
+      return;
+    }
     if (options->build) {
       const Abstraction abs = build_abstraction(model, grid, inputs, problem.truncation_tolerance, limit);
       j["nonzeros"] = abs.nonzeros();
@@ -119,7 +142,8 @@ void add_info_command(CLI::App& app, int& exit_code) {
                 << "transitions  ≤ " << size.nonzeros_bound;
       if (options->build) std::cout << " (built: " << j["nonzeros"].get<std::int64_t>() << ")";
       std::cout << "\nmemory       ≤ " << format_bytes(size.bytes_bound) << " for the exact abstraction (limit "
-                << format_bytes(limit) << (size.bytes_bound <= limit ? ")" : ", does NOT fit)") << "\n";
+                << format_bytes(limit) << (size.bytes_bound <= limit ? ")" : ", does NOT fit)")
+                << (processes > 1 ? " per process of " + std::to_string(processes) : std::string()) << "\n";
       if (separable_bytes >= 0) std::cout << "             ≤ " << format_bytes(separable_bytes) << " separable\n";
       std::cout << "             ≤ " << format_bytes(snapped_bytes) << " snapped (tables and one sweep's workspace)\n";
       if (smallest > limit) std::cout << "verdict      " << no_fit << "\n";

@@ -2,13 +2,18 @@
 // the whole synthesis; writes the policy table atomically (SPEC §7, §11).
 #include <omp.h>
 
+#include <algorithm>
+#include <cstdint>
 #include <cstdio>
 #include <iostream>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
 #include "cli/commands.hpp"
 #include "cli/json_util.hpp"
+#include "cli/mpi_session.hpp"
+#include "common/error.hpp"
 #include "common/memory.hpp"
 #include "common/policy_table.hpp"
 #include "cli/tuned_synthesis.hpp"
@@ -35,11 +40,41 @@ void add_synth_command(CLI::App& app, int& exit_code) {
     if (o->threads > 0) omp_set_num_threads(o->threads);
     const Problem problem = load_problem(o->problem);
     SynthesisOptions options;
-    options.progress = true;
+    // Under mpirun (docs/distributed.md): slabs per rank, --memory-limit per rank; rank 0
+    // logs, assembles the policy and writes the file (the same file as one process's).
+    options.communicator = communicator();
+    options.progress = is_root();
     if (o->memory_limit_gib > 0) options.memory_limit_bytes = static_cast<std::int64_t>(o->memory_limit_gib * (1 << 30));
-    const Synthesis s = synthesize_problem(problem, options, o->report);
+    if (options.communicator && problem.layers_auto)
+      throw mlsr::Error(problem.source_path + ": [layers_auto] runs in one process (the layer search is not distributed); "
+                  "run `mlsr tune` first or give [[layers]]");
+    if (options.communicator && options.progress)
+      std::fprintf(stderr, "mlsr: distributed over %d processes (slabs along axis 1)\n", options.communicator->size());
+    Synthesis s = synthesize_problem(problem, options, o->report);
+    // Per-process peaks, collected on rank 0 after it wrote the file (its peak includes that).
+    auto process_peaks = [&options] {
+      std::vector<std::int64_t> peaks(static_cast<size_t>(options.communicator ? options.communicator->size() : 1));
+      const std::int64_t mine = peak_resident_bytes();
+      if (options.communicator) options.communicator->allgather(&mine, 1, peaks.data());
+      else peaks[0] = mine;
+      return peaks;
+    };
+    if (!is_root()) {
+      process_peaks();
+      exit_code = 0;
+      return;
+    }
+    if (s.slab)
+      std::fprintf(stderr, "mlsr: halo exchange %s per sweep over all processes (%lld sweeps)\n",
+                   format_bytes(s.halo_bytes).c_str(), static_cast<long long>(s.dp.sweeps()));
     for (const auto& w : s.warnings) std::cerr << "mlsr: warning: " << w << "\n";
     const PolicyTable table = make_policy_table(s);
+    if (s.slab) {
+      // The table holds the gathered arrays now; rank 0's peak is then that of one copy.
+      std::vector<double>().swap(s.dp.value);
+      std::vector<std::int32_t>().swap(s.dp.input);
+      std::vector<std::int32_t>().swap(s.dp.next_layer);
+    }
     write_policy_file(o->output, table);
 
     nlohmann::json j;
@@ -66,8 +101,12 @@ void add_synth_command(CLI::App& app, int& exit_code) {
     j["delta"] = to_json(s.delta);
     j["delta_overridden"] = s.delta_overridden;
     j["dropped_mass_bound"] = s.max_truncation_bound;
-    j["peak_memory_bytes"] = peak_resident_bytes();
+    const std::vector<std::int64_t> peaks = process_peaks();
+    j["peak_memory_bytes"] = *std::max_element(peaks.begin(), peaks.end());  // the largest process's
+    j["peak_memory_bytes_by_process"] = peaks;
     j["threads"] = omp_get_max_threads();
+    j["processes"] = options.communicator ? options.communicator->size() : 1;
+    if (s.slab) j["halo_bytes_per_sweep"] = s.halo_bytes;
     j["warnings"] = s.warnings;
     const PolicySummary summary = summarize_policy(table);
     add_policy_summary(j, table, summary);
@@ -89,7 +128,7 @@ void add_synth_command(CLI::App& app, int& exit_code) {
                     s.dp.evaluation_converged ? "converged" : "NOT converged");
       std::printf("time %.3f s (abstraction %.3f, DFA %.3f, similarity %.3f, DP %.3f), peak memory %s\n",
                   s.seconds.total, s.seconds.abstraction, s.seconds.dfa + s.seconds.labels, s.seconds.similarity, s.seconds.dp,
-                  format_bytes(peak_resident_bytes()).c_str());
+                  format_bytes(j["peak_memory_bytes"].get<std::int64_t>()).c_str());
       std::printf("max lower bound over cell centres: %.6f\n", summary.max_initial_lower_bound);
       if (j.contains("bound_at_initial_state")) {
         std::printf("lower bound at x0 = %s: %.6f", j["initial_state"].dump().c_str(),

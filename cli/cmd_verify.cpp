@@ -10,6 +10,7 @@
 
 #include "cli/commands.hpp"
 #include "cli/json_util.hpp"
+#include "cli/mpi_session.hpp"
 #include "common/policy_table.hpp"
 #include "verify/verifier.hpp"
 #include "verify/verify_file.hpp"
@@ -41,8 +42,15 @@ void add_verify_command(CLI::App& app, int& exit_code) {
     if (o->horizon > 0) options.horizon = o->horizon;
     options.threads = o->threads;
     options.every = o->every;
-    options.progress = true;
+    // Under mpirun the initial states are split over the processes (docs/distributed.md);
+    // every rank ends with the whole result; rank 0 prints and writes.
+    options.communicator = communicator();
+    options.progress = is_root();
     const VerifyResult r = verify_policy(table, options);
+    if (!is_root()) {
+      if (!r.pass) exit_code = 2;
+      return;
+    }
     if (!o->output.empty()) write_verify_file(o->output, table, r);
 
     const int L = table.num_layers();

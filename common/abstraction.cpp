@@ -21,10 +21,12 @@ std::int64_t Abstraction::nonzeros() const {
 }
 
 AbstractionSize estimate_abstraction_size(const Grid& grid, const LinearModel& model,
-                                          std::int64_t num_inputs, double tolerance) {
+                                          std::int64_t num_inputs, double tolerance,
+                                          std::optional<CellRange> rows) {
+  const CellRange range = rows.value_or(CellRange{0, grid.num_cells});
   AbstractionSize size;
-  size.cells = grid.num_cells;
-  size.inside_cells = std::count(grid.inside.begin(), grid.inside.end(), 1);
+  size.cells = range.size();
+  size.inside_cells = std::count(grid.inside.begin() + range.first, grid.inside.begin() + range.end, 1);
   size.inputs = num_inputs;
   // A cell that lies entirely beyond t·σ of the mean has mass < Q(t) = tolerance,
   // so at most ⌈2tσ/g⌉ + 1 cells per dimension keep a factor ≥ tolerance.
@@ -59,8 +61,10 @@ struct RowBuffers {
 }  // namespace
 
 Abstraction build_abstraction(const LinearModel& model, const Grid& grid, const Eigen::MatrixXd& inputs,
-                              double tolerance, std::int64_t memory_limit_bytes) {
-  const AbstractionSize size = estimate_abstraction_size(grid, model, inputs.rows(), tolerance);
+                              double tolerance, std::int64_t memory_limit_bytes, std::optional<CellRange> rows) {
+  const CellRange range = rows.value_or(CellRange{0, grid.num_cells});
+  ensure(range.first >= 0 && range.first <= range.end && range.end <= grid.num_cells, "abstraction rows within the grid");
+  const AbstractionSize size = estimate_abstraction_size(grid, model, inputs.rows(), tolerance, range);
   if (size.bytes_bound > memory_limit_bytes) {
     std::ostringstream s;
     s << "the abstraction does not fit in memory: " << size.inside_cells << " cells × " << size.inputs
@@ -76,9 +80,11 @@ Abstraction build_abstraction(const LinearModel& model, const Grid& grid, const 
     throw Error("the abstraction has more than 2^31 transitions for one input; use fewer cells");
 
   const int n = grid.dim();
-  const std::int64_t N = grid.num_cells;
+  const std::int64_t N = range.size(), first = range.first;
   const auto M = static_cast<int>(inputs.rows());
   Abstraction abs;
+  abs.first_cell = first;
+  abs.read_cells = grid.num_cells;
   abs.inputs = inputs;
   abs.tolerance = tolerance;
   abs.state_dim = n;
@@ -109,10 +115,11 @@ Abstraction build_abstraction(const LinearModel& model, const Grid& grid, const 
       buf.values.clear();
       buf.row_counts.clear();
       Eigen::VectorXd mean(n);
-      for (std::int64_t cell = first_row; cell < end_row; ++cell) {
+      for (std::int64_t row = first_row; row < end_row; ++row) {
+        const std::int64_t cell = first + row;
         if (!grid.inside[static_cast<size_t>(cell)]) {
           buf.row_counts.push_back(0);
-          abs.outside_mass(cell, u) = 1.0;
+          abs.outside_mass(row, u) = 1.0;
           continue;
         }
         mean.noalias() = model.A * centers.row(cell).transpose();
@@ -160,10 +167,10 @@ Abstraction build_abstraction(const LinearModel& model, const Grid& grid, const 
           if (d < 0) break;
         }
         buf.row_counts.push_back(count);
-        abs.outside_mass(cell, u) = (1.0 - in_box) + not_inside;
-        abs.truncated_mass(cell, u) = std::max(0.0, in_box - kept - not_inside);
+        abs.outside_mass(row, u) = (1.0 - in_box) + not_inside;
+        abs.truncated_mass(row, u) = std::max(0.0, in_box - kept - not_inside);
         // Σ dropped_d from the axis masses, `small` from products of n masses.
-        abs.truncation_bound(cell, u) =
+        abs.truncation_bound(row, u) =
             bound + small + rounding_slack(axis_masses, 1) + rounding_slack(enumerated, n);
       }
     }
@@ -172,7 +179,7 @@ Abstraction build_abstraction(const LinearModel& model, const Grid& grid, const 
     std::int64_t nonzeros = 0;
     for (auto b = buffers.begin(); b != used; ++b) nonzeros += static_cast<std::int64_t>(b->values.size());
     TransitionMatrix& P = abs.transitions[static_cast<size_t>(u)];
-    P.resize(N, N);
+    P.resize(N, grid.num_cells);
     P.resizeNonZeros(nonzeros);
     std::int32_t* outer = P.outerIndexPtr();
     std::int32_t* inner = P.innerIndexPtr();
@@ -189,6 +196,20 @@ Abstraction build_abstraction(const LinearModel& model, const Grid& grid, const 
       }
     }
     ensure(row == N && offset == nonzeros, "abstraction assembly lost rows");
+  }
+  if (rows) {
+    // A slab reads W on the cells its rows reach: columns relative to the first of them.
+    std::int32_t lowest = std::numeric_limits<std::int32_t>::max(), highest = -1;
+    for (const TransitionMatrix& P : abs.transitions)
+      for (std::int64_t e = 0; e < P.nonZeros(); ++e) {
+        lowest = std::min(lowest, P.innerIndexPtr()[e]);
+        highest = std::max(highest, P.innerIndexPtr()[e]);
+      }
+    if (highest < 0) lowest = highest = static_cast<std::int32_t>(first);
+    abs.column_offset = lowest;
+    abs.read_cells = highest < lowest ? 0 : highest - lowest + 1;
+    for (TransitionMatrix& P : abs.transitions)
+      for (std::int64_t e = 0; e < P.nonZeros(); ++e) P.innerIndexPtr()[e] -= lowest;
   }
   return abs;
 }

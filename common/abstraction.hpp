@@ -16,6 +16,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include <Eigen/Dense>
@@ -25,6 +26,7 @@
 #include "common/model.hpp"
 #include "common/problem.hpp"
 #include "common/rounding_slack.hpp"
+#include "common/slab_partition.hpp"
 
 namespace mlsr {
 
@@ -39,6 +41,10 @@ struct Abstraction {
   Eigen::MatrixXd truncation_bound;           // cells × inputs
   double tolerance = 0.0;
   int state_dim = 0;  // n: factors per entry, for the rounding slack
+  // A slab (docs/distributed.md): the rows are the cells [first_cell, first_cell + rows) and
+  // a column c is the cell column_offset + c, within the read range of read_cells cells.
+  // One process: 0, 0 and all cells.
+  std::int64_t first_cell = 0, column_offset = 0, read_cells = 0;
 
   std::int64_t num_cells() const { return outside_mass.rows(); }
   int num_inputs() const { return static_cast<int>(transitions.size()); }
@@ -57,13 +63,17 @@ struct AbstractionSize {
 };
 
 // Computed before anything large is allocated (no abstraction is built).
+// rows: the slab to build (all cells when absent).
 AbstractionSize estimate_abstraction_size(const Grid& grid, const LinearModel& model,
-                                          std::int64_t num_inputs, double tolerance);
+                                          std::int64_t num_inputs, double tolerance,
+                                          std::optional<CellRange> rows = std::nullopt);
 
-// Builds M̂. Refuses (Error naming the numbers) when the size bound exceeds
+// Builds M̂ (with `rows`: only the rows of that slab, the memory bound being the slab's;
+// the rows are bitwise those of the whole build). Refuses (Error naming the numbers) when the size bound exceeds
 // memory_limit_bytes. Uses OpenMP over rows; the result does not depend on
 // the thread count.
 Abstraction build_abstraction(const LinearModel& model, const Grid& grid, const Eigen::MatrixXd& inputs,
-                              double tolerance, std::int64_t memory_limit_bytes);
+                              double tolerance, std::int64_t memory_limit_bytes,
+                              std::optional<CellRange> rows = std::nullopt);
 
 }  // namespace mlsr

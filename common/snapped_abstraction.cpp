@@ -40,22 +40,28 @@ std::int64_t SnappedAbstraction::bytes() const {
 Eigen::VectorXd snapped_deviation_widths(const Grid& grid) { return 2.0 * grid.widths; }
 
 std::int64_t estimate_snapped_bytes(const Grid& grid, const LinearModel& model, std::int64_t num_inputs,
-                                    double tolerance, int K) {
+                                    double tolerance, int K, std::optional<CellRange> rows) {
   double extended = 1.0;
   for (int d = 0; d < grid.dim(); ++d)
     extended *= grid.cells[static_cast<size_t>(d)] +
                 2.0 * kernel_halo(grid.widths(d) / model.noise_std(d), tolerance, grid.cells[static_cast<size_t>(d)]);
-  const double bytes = static_cast<double>(grid.num_cells) * static_cast<double>(num_inputs) * sizeof(std::int32_t) +
+  const double cells = static_cast<double>(rows ? rows->size() : grid.num_cells);
+  const double bytes = cells * static_cast<double>(num_inputs) * sizeof(std::int32_t) +
                        2.0 * extended * K * sizeof(double);
   return static_cast<std::int64_t>(std::min(bytes, 4.0e18));
 }
 
 SnappedAbstraction build_snapped_abstraction(const LinearModel& model, const Grid& grid,
                                              const Eigen::MatrixXd& inputs, double tolerance,
-                                             std::int64_t memory_limit_bytes) {
+                                             std::int64_t memory_limit_bytes, std::optional<CellRange> rows) {
   const int n = grid.dim();
   const auto M = static_cast<int>(inputs.rows());
-  const std::int64_t estimate = estimate_snapped_bytes(grid, model, M, tolerance, 1);
+  const CellRange range = rows.value_or(CellRange{0, grid.num_cells});
+  const std::int64_t row_cells = slab_row_cells(grid.cells);
+  ensure(range.first >= 0 && range.first <= range.end && range.end <= grid.num_cells &&
+             range.first % row_cells == 0 && range.end % row_cells == 0,
+         "a snapped slab is whole axis-0 rows of the grid");
+  const std::int64_t estimate = estimate_snapped_bytes(grid, model, M, tolerance, 1, range);
   if (estimate > memory_limit_bytes)
     throw Error("the snapped abstraction needs at least " + format_bytes(estimate) + ", above the memory limit of " +
                 format_bytes(memory_limit_bytes) + "; use fewer cells or inputs, or raise --memory-limit");
@@ -63,9 +69,10 @@ SnappedAbstraction build_snapped_abstraction(const LinearModel& model, const Gri
   s.inputs = inputs;
   s.tolerance = tolerance;
   s.state_dim = n;
-  s.num_cells = grid.num_cells;
+  s.num_cells = range.size();
+  s.first_cell = range.first;
   s.cells = grid.cells;
-  s.inside = grid.inside;
+  s.inside.assign(grid.inside.begin() + range.first, grid.inside.begin() + range.end);
   std::vector<std::int64_t> terms;
   for (int d = 0; d < n; ++d) {
     const double ratio = grid.widths(d) / model.noise_std(d);
@@ -97,7 +104,7 @@ SnappedAbstraction build_snapped_abstraction(const LinearModel& model, const Gri
   std::vector<std::int64_t> lo(static_cast<size_t>(n), std::numeric_limits<std::int64_t>::max()),
       hi(static_cast<size_t>(n), std::numeric_limits<std::int64_t>::min());
   std::vector<std::int64_t> t(static_cast<size_t>(n));
-  for (std::int64_t cell = 0; cell < grid.num_cells; ++cell) {
+  for (std::int64_t cell = range.first; cell < range.end; ++cell) {
     if (!grid.inside[static_cast<size_t>(cell)]) continue;
     for (int u = 0; u < M; ++u)
       if (lattice_target(cell, u, t.data()))
@@ -113,6 +120,17 @@ SnappedAbstraction build_snapped_abstraction(const LinearModel& model, const Gri
     s.extended_cells.push_back(static_cast<int>(hi[static_cast<size_t>(d)] - lo[static_cast<size_t>(d)] + 1));
     extended *= s.extended_cells.back();
   }
+  // The values the slab's G reads: axis-0 rows within h_0 of its targets, on the grid.
+  std::int64_t read_begin = 0, read_end = grid.cells[0];
+  if (rows) {
+    read_begin = std::clamp<std::int64_t>(s.extended_first[0] - s.halo[0], 0, grid.cells[0]);
+    read_end = std::clamp<std::int64_t>(s.extended_first[0] + s.extended_cells[0] + s.halo[0], read_begin,
+                                        grid.cells[0]);
+    s.cells[0] = static_cast<int>(read_end - read_begin);
+    s.extended_first[0] -= static_cast<int>(read_begin);
+  }
+  s.read_first = read_begin * row_cells;
+  s.read_cells = (read_end - read_begin) * row_cells;
   if (extended > static_cast<double>(std::numeric_limits<std::int32_t>::max()))
     throw Error("the snapped abstraction's extended grid has " + std::to_string(extended) +
                 " cells, more than 2^31; use fewer cells");
@@ -122,7 +140,7 @@ SnappedAbstraction build_snapped_abstraction(const LinearModel& model, const Gri
   for (int d = 0; d < n; ++d) {
     std::int64_t cells_here = 1;
     for (int e = 0; e < n; ++e)
-      cells_here *= e < d ? grid.cells[static_cast<size_t>(e)] : s.extended_cells[static_cast<size_t>(e)];
+      cells_here *= e < d ? s.cells[static_cast<size_t>(e)] : s.extended_cells[static_cast<size_t>(e)];
     s.workspace_cells = std::max(s.workspace_cells, cells_here);
   }
   s.extended_strides.assign(static_cast<size_t>(n), 1);
@@ -131,9 +149,11 @@ SnappedAbstraction build_snapped_abstraction(const LinearModel& model, const Gri
         s.extended_strides[static_cast<size_t>(d + 1)] * s.extended_cells[static_cast<size_t>(d + 1)];
 
   // target(x̂, û): the extended index of Π(A x̂ + B û + a), or −1 (beyond: value 0).
-  s.target.assign(static_cast<size_t>(grid.num_cells * M), -1);
-#pragma omp parallel for schedule(static) if (grid.num_cells * M > 100000)
-  for (std::int64_t cell = 0; cell < grid.num_cells; ++cell) {
+  s.target.assign(static_cast<size_t>(range.size() * M), -1);
+  const std::int64_t axis0_shift = rows ? read_begin : 0;  // lattice_target is in grid rows
+#pragma omp parallel for schedule(static) if (range.size() * M > 100000)
+  for (std::int64_t row = 0; row < range.size(); ++row) {
+    const std::int64_t cell = range.first + row;
     if (!grid.inside[static_cast<size_t>(cell)]) continue;
     std::int64_t here[16];
     std::vector<std::int64_t> large;
@@ -145,9 +165,10 @@ SnappedAbstraction build_snapped_abstraction(const LinearModel& model, const Gri
     for (int u = 0; u < M; ++u) {
       if (!lattice_target(cell, u, index_of)) continue;
       std::int64_t index = 0;
+      index_of[0] -= axis0_shift;
       for (int d = 0; d < n; ++d)
         index += (index_of[d] - s.extended_first[static_cast<size_t>(d)]) * s.extended_strides[static_cast<size_t>(d)];
-      s.target[static_cast<size_t>(cell * M + u)] = static_cast<std::int32_t>(index);
+      s.target[static_cast<size_t>(row * M + u)] = static_cast<std::int32_t>(index);
     }
   }
   return s;

@@ -21,12 +21,14 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include <Eigen/Dense>
 
 #include "common/grid.hpp"
 #include "common/model.hpp"
+#include "common/slab_partition.hpp"
 
 namespace mlsr {
 
@@ -48,6 +50,12 @@ struct SnappedAbstraction {
   double max_truncation_bound = 0.0;        // Σ_d (1 − Σ_o k_d(o)), union bound
   double slack = 0.0;
   std::int64_t parallel_threshold = 1 << 14;
+  // A slab (docs/distributed.md): num_cells, inside and target cover the cells
+  // [first_cell, first_cell + num_cells); convolve reads the values of the read range of
+  // read_cells cells from read_first (whole axis-0 rows: cells[0] is its row count, and
+  // extended_first[0] is relative to its first row). G at every target of the slab is
+  // bitwise that of the whole grid. One process: 0, 0, all cells.
+  std::int64_t first_cell = 0, read_first = 0, read_cells = 0;
 
   int num_inputs() const { return static_cast<int>(inputs.rows()); }
   std::int64_t bytes() const;
@@ -55,14 +63,16 @@ struct SnappedAbstraction {
 };
 
 // Memory of the tables and of one K-vector convolution workspace (2 extended arrays).
+// rows: a slab (its share of the target table; the convolution workspace counted whole).
 std::int64_t estimate_snapped_bytes(const Grid& grid, const LinearModel& model, std::int64_t num_inputs,
-                                    double tolerance, int K);
+                                    double tolerance, int K, std::optional<CellRange> rows = std::nullopt);
 
 // Throws Error when the tables exceed memory_limit_bytes or the extended grid
 // exceeds 2^31 cells.
 SnappedAbstraction build_snapped_abstraction(const LinearModel& model, const Grid& grid,
                                              const Eigen::MatrixXd& inputs, double tolerance,
-                                             std::int64_t memory_limit_bytes);
+                                             std::int64_t memory_limit_bytes,
+                                             std::optional<CellRange> rows = std::nullopt);
 
 // The deviation box of the snapped abstraction: widths 2g (box[−g, g]).
 Eigen::VectorXd snapped_deviation_widths(const Grid& grid);

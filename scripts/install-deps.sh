@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs every Debian package mlsr needs to build, test and draw figures
 # (python3-h5py: the tests' h5py-written corpus of damaged files).
+# (libopenmpi-dev, openmpi-bin: the optional distributed synthesis, docs/distributed.md).
 # A no-op (no apt-get at all) when they are all present. Needs root or sudo.
 set -euo pipefail
 
@@ -14,6 +15,7 @@ packages=(
   libcli11-dev libtomlplusplus-dev nlohmann-json3-dev
   libgnuplot-iostream-dev gnuplot-nox
   libsdp-dev libblas-dev liblapack-dev
+  libopenmpi-dev openmpi-bin
   time
   python3-h5py
 )

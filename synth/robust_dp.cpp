@@ -30,6 +30,7 @@ struct Workspace {
   std::vector<double> difference, previous_difference, saved_V;
   std::vector<std::int32_t> saved_input, saved_layer;
   std::vector<double> W;           // N × L × A: min over Q⁺ of v
+  std::vector<double> W_read;      // distributed: W on the cells the kernel reads (DpCommunication)
   std::vector<std::int32_t> choice_input, choice_layer;  // N × L × A
   std::vector<std::int32_t> previous_input, previous_layer;  // the choices before this sweep (the incumbents)
   std::vector<std::uint8_t> present;                     // N × L × A
@@ -39,6 +40,7 @@ struct Workspace {
   const std::vector<std::uint8_t>* inside = nullptr;     // fast modes: W is 0 at cells not inside X
   std::int64_t min_parallel_cells = 0;
 
+  const double* read() const { return W_read.empty() ? W.data() : W_read.data(); }
   std::int64_t at(std::int64_t cell, int layer, int a) const {
     return (cell * L + layer) * A + a;
   }
@@ -277,7 +279,7 @@ SweepChange sweep_exact_by_input(Workspace& w, const Abstraction& abs, const Eig
         const std::int64_t base = w.at(cell, 0, 0);
         if (evaluate && !slot_uses_input(w, base, u)) continue;
         const std::int32_t begin = outer[cell], end = outer[cell + 1];
-        gather(LA, P.innerIndexPtr() + begin, P.valuePtr() + begin, end - begin, w.W.data(), acc.data());
+        gather(LA, P.innerIndexPtr() + begin, P.valuePtr() + begin, end - begin, w.read(), acc.data());
         fold_candidates(w, cell, u, acc.data(), row_cost(rounding_slack(end - begin, abs.state_dim)), delta,
                         layers, evaluate, w.best.data() + base);
       }
@@ -301,7 +303,7 @@ SweepChange sweep_fast(Workspace& w, const Fast& fast, FastBuffers& buffers, con
   if constexpr (std::is_same_v<Fast, SnappedAbstraction>) {
     // One convolution, then cell by cell (one parallel loop): each input's
     // expectations are a row of G.
-    fast.convolve(w.W.data(), LA, buffers.expectation.data(), buffers.scratch.data());
+    fast.convolve(w.read(), LA, buffers.expectation.data(), buffers.scratch.data());
     const double* G = buffers.expectation.data();
     std::vector<double> cost(static_cast<size_t>(w.L * w.L));  // δ_ij + s + floor
     for (int i = 0; i < w.L; ++i)
@@ -375,7 +377,7 @@ SweepChange sweep_fast(Workspace& w, const Fast& fast, FastBuffers& buffers, con
     if (!evaluate) std::fill(w.best.begin(), w.best.end(), -1.0);
     for (int u = 0; u < w.M; ++u) {
       if (evaluate && !w.input_used[static_cast<size_t>(u)]) continue;
-      fast.expectation(u, w.W.data(), LA, buffers.expectation.data(), buffers.scratch.data());
+      fast.expectation(u, w.read(), LA, buffers.expectation.data(), buffers.scratch.data());
       const double* E = buffers.expectation.data();
 #pragma omp parallel for schedule(static) if (w.N >= w.min_parallel_cells)
       for (std::int64_t cell = 0; cell < w.N; ++cell) {
@@ -474,8 +476,11 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
     w.saved_input.assign(size, -1);
     w.saved_layer.assign(size, -1);
   }
+  const DpCommunication* comm = settings.communication;
+  if (comm) w.W_read.assign(static_cast<size_t>(comm->read_cells * w.L * w.A), 0.0);
   FastBuffers buffers;
   if constexpr (exact) {
+    ensure(!comm || !kernel.gauss_seidel, "a distributed DP runs Jacobi sweeps");
     if (!kernel.gauss_seidel) w.best.assign(size, -1.0);
   } else {
     w.inside = &kernel.inside;
@@ -502,6 +507,7 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
   ThreadChooser chooser(settings.adaptive_threads && w.N >= w.min_parallel_cells ? most_threads : 1);
   auto kernel_sweep = [&](bool evaluate) {
     build_successor_minimum(w, dfa, successors);
+    if (comm) comm->exchange(w.W.data(), w.L * w.A, w.W_read.data());
     if (!evaluate) {
       w.previous_input = w.choice_input;  // same size: no allocation after the first sweep
       w.previous_layer = w.choice_layer;
@@ -517,7 +523,14 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
     const int threads = chooser.next();
     if (threads != most_threads) omp_set_num_threads(threads);
     const auto sweep_start = Clock::now();
-    const SweepChange change = kernel_sweep(evaluate);
+    SweepChange change = kernel_sweep(evaluate);
+    if (comm) {
+      // The sweep's sup-norm change and "some slot decreased" over all ranks: one max.
+      double global[2] = {change.change, change.monotone ? 0.0 : 1.0};
+      comm->max(global, 2);
+      change.change = global[0];
+      change.monotone = global[1] == 0.0;
+    }
     chooser.record(threads, std::chrono::duration<double>(Clock::now() - sweep_start).count());
     if (threads != most_threads) omp_set_num_threads(most_threads);
     return change;

@@ -29,6 +29,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include <Eigen/Dense>
@@ -41,6 +42,22 @@
 #include "synth/layer_structure.hpp"
 
 namespace mlsr {
+
+// The communication of a distributed DP (synth/distributed_dp.hpp, docs/distributed.md);
+// none (nullptr) for one process. Every global decision of the solver (stopping, the
+// monotone check, extrapolation) is taken from numbers reduced through these calls, so
+// that every rank sees the same numbers as the single-process run. Jacobi sweeps only.
+struct DpCommunication {
+  std::int64_t read_cells = 0;  // rows of the W array the kernel reads (its halo included)
+  // Fills read (read_cells × K) from this rank's W (its cells × K) and the other ranks'.
+  std::function<void(const double* local, int K, double* read)> exchange;
+  // In place, element by element, the maximum over all ranks (flags as 0/1: max is "or").
+  std::function<void(double* values, int count)> max;
+  // Reproducible sums: `partials` holds this rank's partial sums, k per axis-0 row of its
+  // slab (rows × k, rows ascending); `out` (k) receives, on every rank, the sum over all the
+  // grid's rows in ascending row order (the same additions as one process would do).
+  std::function<void(const double* partials, std::int64_t rows, int k, double* out)> sum_rows;
+};
 
 struct RobustDpSettings {
   double tolerance = 1e-6;
@@ -57,6 +74,8 @@ struct RobustDpSettings {
   bool adaptive_threads = true;
   // Run the policy evaluation (phase 2) even when phase 1 ends certified (tests).
   bool force_policy_evaluation = false;
+  const DpCommunication* communication = nullptr;  // distributed run (not owned)
+  std::int64_t row_cells = 0;  // cells per axis-0 row of the grid (0: all cells are one row)
 };
 
 struct RobustDpResult {

@@ -6,6 +6,7 @@
 
 #include "common/error.hpp"
 #include "common/memory.hpp"
+#include "synth/distributed_dp.hpp"
 #include "mlsr/version.hpp"
 
 namespace mlsr {
@@ -135,7 +136,15 @@ Synthesis prepare_synthesis(const Problem& problem, const SynthesisOptions& opti
   // The abstraction first: a refused method or size is reported before the ε-labels' work.
   t = Clock::now();
   const std::int64_t limit = options.memory_limit_bytes > 0 ? options.memory_limit_bytes : default_memory_limit_bytes();
-  s.choice = problem_abstraction_choice(gp, s.model, s.grid, s.dfa, limit);
+  Communicator* comm = options.communicator;
+  if (comm) {
+    if (gp.gauss_seidel)
+      throw Error(gp.source_path + ": key 'synthesis.solver': Gauss–Seidel sweeps are serial; a distributed run "
+                  "(mpirun) needs Jacobi (the default)");
+    s.slab = slab_of(s.grid.cells, comm->rank(), comm->size());
+  }
+  // auto sees the memory of all ranks together (the choice is the same on every rank).
+  s.choice = problem_abstraction_choice(gp, s.model, s.grid, s.dfa, comm ? limit * comm->size() : limit);
   if (reduced) {
     // The reduction needs the grid layers' D (the box of x_r it covers) and fixes Û
     // (U shrunk by the interface) before the abstraction is built.
@@ -162,34 +171,42 @@ Synthesis prepare_synthesis(const Problem& problem, const SynthesisOptions& opti
     // The DP's own arrays (values, successor minima, choices, labels) come on top of the
     // abstraction; refuse before anything large is allocated.
     const int active = s.dfa.num_active();
-    const double slots = static_cast<double>(s.grid.num_cells) * gp.num_layers() * std::max(active, 1);
+    // Distributed: this rank's slab (rank 0 also holds the gathered value and policy arrays).
+    const double cells = static_cast<double>(s.slab ? s.slab->size() : s.grid.num_cells);
+    const double result_cells = static_cast<double>(s.slab && comm->rank() != 0 ? s.slab->size() : s.grid.num_cells);
+    const double slots = cells * gp.num_layers() * std::max(active, 1);
     const double dp_bytes = slots * (8 * sizeof(double) + 6 * sizeof(std::int32_t) + 1) +
-                            static_cast<double>(s.grid.num_cells) * gp.num_layers() * s.dfa.num_states * 8.0;
+                            result_cells * gp.num_layers() * s.dfa.num_states * 8.0;
     if (dp_bytes > static_cast<double>(limit))
       throw Error(gp.source_path + ": the dynamic program needs about " +
                   format_bytes(static_cast<std::int64_t>(std::min(dp_bytes, 4e18))) + " for " +
-                  std::to_string(s.grid.num_cells) + " cells × " + std::to_string(gp.num_layers()) +
+                  std::to_string(static_cast<std::int64_t>(cells)) + (s.slab ? " cells of this process" : " cells") +
+                  " × " + std::to_string(gp.num_layers()) +
                   " layers × " + std::to_string(active) + " active DFA states, above the memory limit of " +
-                  format_bytes(limit) + "; use fewer cells or raise --memory-limit");
+                  format_bytes(limit) + (s.slab ? " per process" : "") +
+                  "; use fewer cells, more processes (mpirun) or raise --memory-limit");
   }
   const double tolerance = gp.truncation_tolerance;
   try {
     switch (s.choice.method) {
       case AbstractionMethod::separable:
+        if (s.slab)
+          throw Error("the separable abstraction is not distributed yet; use abstraction.method = \"exact\" or "
+                      "\"snapped\" with mpirun, or run one process");
         s.separable = build_separable_abstraction(s.model, s.grid, s.inputs, tolerance, limit);
         s.stored_entries = s.separable.factor_entries();
         s.max_truncated_mass = s.separable.max_truncated_mass;
         s.max_truncation_bound = s.separable.max_truncation_bound;
         break;
       case AbstractionMethod::snapped:
-        s.snapped = build_snapped_abstraction(s.model, s.grid, s.inputs, tolerance, limit);
+        s.snapped = build_snapped_abstraction(s.model, s.grid, s.inputs, tolerance, limit, s.slab);
         s.stored_entries = static_cast<std::int64_t>(s.snapped.target.size());
         // Per-entry truncation is not tracked; the union bound is the only figure.
         s.max_truncated_mass = s.snapped.max_truncation_bound;
         s.max_truncation_bound = s.snapped.max_truncation_bound;
         break;
       default:
-        s.abstraction = build_abstraction(s.model, s.grid, s.inputs, tolerance, limit);
+        s.abstraction = build_abstraction(s.model, s.grid, s.inputs, tolerance, limit, s.slab);
         s.stored_entries = s.abstraction.nonzeros();
         s.max_truncated_mass = s.abstraction.max_truncated_mass();
         s.max_truncation_bound = s.abstraction.max_truncation_bound();
@@ -198,6 +215,14 @@ Synthesis prepare_synthesis(const Problem& problem, const SynthesisOptions& opti
     throw Error(gp.source_path + ": abstraction.method = \"" + abstraction_method_name(s.choice.method) +
                     "\": " + e.what(),
                 e.kind());
+  }
+  if (comm) {
+    // The figures of the whole abstraction: the maxima and the sum over the slabs.
+    double maxima[2] = {s.max_truncated_mass, s.max_truncation_bound};
+    comm->max(maxima, 2);
+    s.max_truncated_mass = maxima[0];
+    s.max_truncation_bound = maxima[1];
+    comm->sum(&s.stored_entries, 1);
   }
   s.seconds.abstraction = since(t);
   if (options.progress)
@@ -220,7 +245,12 @@ void synthesize_layers(Synthesis& s, const std::vector<LayerSpec>& layers, const
   s.delta_overridden = false;
   s.seconds.labels = s.seconds.similarity = s.seconds.dp = 0.0;
   auto t = Clock::now();
-  const Eigen::MatrixXd outputs = s.grid.centers() * s.model.C.transpose();
+  // Distributed: the ε-labels of this rank's slab only (cell_rows).
+  const CellRange rows = s.slab.value_or(CellRange{0, s.grid.num_cells});
+  Eigen::MatrixXd centers(rows.size(), s.grid.dim());
+  for (std::int64_t cell = rows.first; cell < rows.end; ++cell) centers.row(cell - rows.first) = s.grid.center(cell).transpose();
+  const Eigen::MatrixXd outputs = centers * s.model.C.transpose();
+  centers.resize(0, 0);
   // With a reduction the output precision is ε_r + ε_i (SPEC §12).
   const double epsilon_reduction = s.reduction ? s.reduction->relation.epsilon : 0.0;
   for (const auto& layer : gp.layers)
@@ -265,15 +295,19 @@ void synthesize_layers(Synthesis& s, const std::vector<LayerSpec>& layers, const
   dp.gauss_seidel = gp.gauss_seidel;
   dp.extrapolate = options.extrapolate;
   dp.force_policy_evaluation = options.force_policy_evaluation;
-  switch (s.choice.method) {
-    case AbstractionMethod::separable:
-      s.dp = robust_dynamic_program(s.separable, s.dfa, s.successors, s.delta, s.layers, dp);
-      break;
-    case AbstractionMethod::snapped:
-      s.dp = robust_dynamic_program(s.snapped, s.dfa, s.successors, s.delta, s.layers, dp);
-      break;
-    default:
-      s.dp = robust_dynamic_program(s.abstraction, s.dfa, s.successors, s.delta, s.layers, dp);
+  if (s.slab) {
+    run_distributed_dp(s, dp, *options.communicator);
+  } else {
+    switch (s.choice.method) {
+      case AbstractionMethod::separable:
+        s.dp = robust_dynamic_program(s.separable, s.dfa, s.successors, s.delta, s.layers, dp);
+        break;
+      case AbstractionMethod::snapped:
+        s.dp = robust_dynamic_program(s.snapped, s.dfa, s.successors, s.delta, s.layers, dp);
+        break;
+      default:
+        s.dp = robust_dynamic_program(s.abstraction, s.dfa, s.successors, s.delta, s.layers, dp);
+    }
   }
   s.seconds.dp = since(t);
   if (!s.dp.converged)

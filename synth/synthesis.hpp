@@ -13,6 +13,8 @@
 
 #include "common/abstraction.hpp"
 #include "common/abstraction_choice.hpp"
+#include "common/communicator.hpp"
+#include "common/slab_partition.hpp"
 #include "common/dfa.hpp"
 #include "common/epsilon_labels.hpp"
 #include "common/grid.hpp"
@@ -35,6 +37,10 @@ struct SynthesisOptions {
   bool extrapolate = true;
   bool force_policy_evaluation = false;
   std::int64_t max_iterations = 0;      // 0: the problem's synthesis.max_iterations
+  // A distributed run (docs/distributed.md; not owned): this rank builds and solves its slab
+  // only; memory_limit_bytes is then per rank. After synthesize only rank 0 holds the whole
+  // value and policy arrays (dp); the other ranks' dp arrays are empty.
+  Communicator* communicator = nullptr;
 };
 
 struct SynthesisTimings {
@@ -65,6 +71,8 @@ struct Synthesis {
   bool delta_overridden = false;
   LayerStructure layers;
   RobustDpResult dp;
+  std::optional<CellRange> slab;  // distributed: this rank's cells (abstraction and successors are the slab's)
+  std::int64_t halo_bytes = 0;    // distributed: bytes received by all ranks per halo exchange (one per sweep)
   SynthesisTimings seconds;
   std::vector<std::string> warnings;
 };

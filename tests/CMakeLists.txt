@@ -17,3 +17,24 @@ foreach(suite unit slow soundness)
       DISCOVERY_TIMEOUT 60)
   endif()
 endforeach()
+
+# The distributed runs (docs/distributed.md), label `mpi`: the tests start
+# `mpirun -np N --oversubscribe mlsr …` themselves and compare with one process; in a build
+# without MPI they are compiled and skip with the reason.
+file(GLOB mpi_sources CONFIGURE_DEPENDS mpi/*.cpp)
+add_executable(mlsr_mpi_tests ${mpi_sources} support/test_support.cpp)
+target_include_directories(mlsr_mpi_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(mlsr_mpi_tests PRIVATE mlsr_common GTest::gtest GTest::gtest_main)
+target_compile_definitions(mlsr_mpi_tests PRIVATE
+  MLSR_SOURCE_DIR="${CMAKE_SOURCE_DIR}" MLSR_BINARY="$<TARGET_FILE:mlsr>")
+add_dependencies(mlsr_mpi_tests mlsr)
+if(MLSR_HAVE_MPI)
+  # Checks the row sums of the distributed DP under mpirun (needs MPI itself).
+  add_executable(mlsr_mpi_row_sum mpi/worker/row_sum_worker.cpp ${CMAKE_SOURCE_DIR}/cli/mpi_session.cpp)
+  target_link_libraries(mlsr_mpi_row_sum PRIVATE mlsr_synth MPI::MPI_CXX)
+  target_compile_definitions(mlsr_mpi_row_sum PRIVATE MLSR_HAVE_MPI)
+  target_compile_definitions(mlsr_mpi_tests PRIVATE MLSR_MPIEXEC="${MPIEXEC_EXECUTABLE}"
+    MLSR_ROW_SUM_PROGRAM="$<TARGET_FILE:mlsr_mpi_row_sum>")
+  add_dependencies(mlsr_mpi_tests mlsr_mpi_row_sum)
+endif()
+gtest_discover_tests(mlsr_mpi_tests PROPERTIES LABELS mpi TIMEOUT 120 DISCOVERY_TIMEOUT 60)

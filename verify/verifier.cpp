@@ -4,6 +4,7 @@
 
 #include <optional>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <string>
@@ -88,6 +89,11 @@ VerifyResult verify_policy(const PolicyTable& table, const VerifyOptions& option
   }
   const auto m = static_cast<std::int64_t>(starts.size());
   const std::int64_t n = options.samples, total = m * n;
+  // This process's share of the (initial state, trajectory) items (all in a single-process
+  // run): each item has its own random stream, so the split does not change any outcome.
+  Communicator* comm = options.communicator;
+  const std::int64_t first_item = comm ? total * comm->rank() / comm->size() : 0;
+  const std::int64_t end_item = comm ? total * (comm->rank() + 1) / comm->size() : total;
 
   const int threads = options.threads > 0 ? options.threads : omp_get_max_threads();
   result.threads = threads;
@@ -104,7 +110,7 @@ VerifyResult verify_policy(const PolicyTable& table, const VerifyOptions& option
     ExitCounts& counts = thread_counts[static_cast<size_t>(tid)];
     std::int64_t* outcomes = thread_outcomes[static_cast<size_t>(tid)].data();
 #pragma omp for schedule(dynamic, 256)
-    for (std::int64_t item = 0; item < total; ++item) {
+    for (std::int64_t item = first_item; item < end_item; ++item) {
       if (errors.failed()) continue;
       errors.capture([&] {
         const std::int64_t s = item / n, t = item % n;
@@ -123,8 +129,32 @@ VerifyResult verify_policy(const PolicyTable& table, const VerifyOptions& option
     InitialStateResult& st = result.states[static_cast<size_t>(s)];
     for (const auto& o : thread_outcomes)
       for (int k = 0; k < num_trajectory_outcomes; ++k) st.outcomes[k] += o[static_cast<size_t>(s * num_trajectory_outcomes + k)];
-    st.successes = st.outcomes[static_cast<int>(TrajectoryOutcome::accepted)];
   }
+  if (comm) {
+    // Over the processes: integer sums and maxima, as over the threads.
+    ExitCounts& e = result.exits;
+    std::vector<std::int64_t> sums;
+    for (const auto* v : {&e.steps, &e.exits, &e.coupled_exits}) sums.insert(sums.end(), v->begin(), v->end());
+    for (std::int64_t x : {e.total_steps, e.reduction_steps, e.reduction_exits, e.reduction_truncated_exits,
+                           e.reduction_clamped})
+      sums.push_back(x);
+    for (const auto& st : result.states) sums.insert(sums.end(), st.outcomes, st.outcomes + num_trajectory_outcomes);
+    comm->sum(sums.data(), static_cast<int>(sums.size()));
+    std::vector<double> maxima(e.max_coupled_ratio);
+    maxima.push_back(e.reduction_max_ratio);
+    comm->max(maxima.data(), static_cast<int>(maxima.size()));
+    size_t at = 0;
+    for (auto* v : {&e.steps, &e.exits, &e.coupled_exits})
+      for (auto& x : *v) x = sums[at++];
+    for (std::int64_t* x : {&e.total_steps, &e.reduction_steps, &e.reduction_exits, &e.reduction_truncated_exits,
+                            &e.reduction_clamped})
+      *x = sums[at++];
+    for (auto& st : result.states)
+      for (int k = 0; k < num_trajectory_outcomes; ++k) st.outcomes[k] = sums[at++];
+    std::copy(maxima.begin(), maxima.end() - 1, e.max_coupled_ratio.begin());
+    e.reduction_max_ratio = maxima.back();
+  }
+  for (auto& st : result.states) st.successes = st.outcomes[static_cast<int>(TrajectoryOutcome::accepted)];
 
   // Per initial state: Clopper–Pearson at Bonferroni level over all initial states.
   result.state_alpha = bonferroni_alpha(options.confidence, m);

@@ -24,6 +24,7 @@
 
 #include <Eigen/Dense>
 
+#include "common/communicator.hpp"
 #include "common/policy_table.hpp"
 #include "verify/coupled_simulation.hpp"
 #include "verify/statistics.hpp"
@@ -40,6 +41,11 @@ struct VerifyOptions {
   int recorded_states = 4;             // initial states with recorded trajectories (spread evenly)
   int recorded_trajectories = 3;       // per recorded initial state
   bool progress = false;               // a summary line on stderr
+  // Distributed (docs/distributed.md; not owned): rank r simulates the items
+  // [T·r/R, T·(r+1)/R) of the T = states × samples (state, trajectory) pairs and the counts
+  // are summed (maxima: max) over the ranks, so every rank's result is the single-process
+  // one (each pair has its own random stream).
+  Communicator* communicator = nullptr;
 };
 
 // The policy file's verify settings as options.

@@ -1,0 +1,126 @@
+#include "cli/mpi_session.hpp"
+
+#include <cstdlib>
+#include <string>
+
+#include "common/error.hpp"
+
+#ifdef MLSR_HAVE_MPI
+#include <mpi.h>
+#endif
+
+namespace mlsr::cli {
+namespace {
+
+#ifdef MLSR_HAVE_MPI
+bool launched_by_mpirun() {
+  for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "PMI_RANK", "PMI_SIZE"})
+    if (std::getenv(v)) return true;
+  return false;
+}
+
+// MPI counts are int: pieces above 2^30 elements go in several messages.
+constexpr std::int64_t chunk = std::int64_t{1} << 30;
+
+class MpiCommunicator final : public Communicator {
+ public:
+  MpiCommunicator() {
+    MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
+    MPI_Comm_size(MPI_COMM_WORLD, &size_);
+  }
+  int rank() const override { return rank_; }
+  int size() const override { return size_; }
+  void max(double* values, int count) override {
+    MPI_Allreduce(MPI_IN_PLACE, values, count, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
+  }
+  void sum(std::int64_t* values, int count) override {
+    MPI_Allreduce(MPI_IN_PLACE, values, count, MPI_INT64_T, MPI_SUM, MPI_COMM_WORLD);
+  }
+  void allgather(const std::int64_t* mine, int count, std::int64_t* all) override {
+    MPI_Allgather(mine, count, MPI_INT64_T, all, count, MPI_INT64_T, MPI_COMM_WORLD);
+  }
+  void alltoallv(const double* send, const std::vector<std::int64_t>& send_counts,
+                 const std::vector<std::int64_t>& send_offsets, double* recv,
+                 const std::vector<std::int64_t>& recv_counts, const std::vector<std::int64_t>& recv_offsets) override {
+    // Point to point (pointers instead of int displacements, so no 2^31 limit on arrays).
+    requests_.clear();
+    for (int r = 0; r < size_; ++r)
+      post(recv + recv_offsets[static_cast<size_t>(r)], recv_counts[static_cast<size_t>(r)], MPI_DOUBLE, r, false);
+    for (int r = 0; r < size_; ++r)
+      post(const_cast<double*>(send + send_offsets[static_cast<size_t>(r)]), send_counts[static_cast<size_t>(r)],
+           MPI_DOUBLE, r, true);
+    MPI_Waitall(static_cast<int>(requests_.size()), requests_.data(), MPI_STATUSES_IGNORE);
+  }
+  void gather_bytes(const void* send, std::int64_t bytes, void* recv, const std::vector<std::int64_t>& counts,
+                    const std::vector<std::int64_t>& offsets) override {
+    requests_.clear();
+    if (rank_ == 0)
+      for (int r = 0; r < size_; ++r)
+        post(static_cast<char*>(recv) + offsets[static_cast<size_t>(r)], counts[static_cast<size_t>(r)], MPI_BYTE, r,
+             false);
+    post(const_cast<void*>(send), bytes, MPI_BYTE, 0, true);
+    MPI_Waitall(static_cast<int>(requests_.size()), requests_.data(), MPI_STATUSES_IGNORE);
+  }
+
+ private:
+  void post(void* buffer, std::int64_t count, MPI_Datatype type, int peer, bool sending) {
+    int type_size = 0;
+    MPI_Type_size(type, &type_size);
+    char* p = static_cast<char*>(buffer);
+    for (std::int64_t done = 0; done < count; done += chunk) {
+      const int n = static_cast<int>(std::min(chunk, count - done));
+      MPI_Request request;
+      if (sending)
+        MPI_Isend(p + done * type_size, n, type, peer, 0, MPI_COMM_WORLD, &request);
+      else
+        MPI_Irecv(p + done * type_size, n, type, peer, 0, MPI_COMM_WORLD, &request);
+      requests_.push_back(request);
+    }
+  }
+  int rank_ = 0, size_ = 1;
+  std::vector<MPI_Request> requests_;
+};
+
+std::unique_ptr<MpiCommunicator> session;
+#endif
+
+}  // namespace
+
+void start_mpi(int& argc, char**& argv) {
+#ifdef MLSR_HAVE_MPI
+  if (!launched_by_mpirun()) return;
+  MPI_Init(&argc, &argv);
+  session = std::make_unique<MpiCommunicator>();
+#else
+  (void)argc;
+  (void)argv;
+#endif
+}
+
+void finish_mpi() {
+#ifdef MLSR_HAVE_MPI
+  if (!session) return;
+  session.reset();
+  MPI_Finalize();
+#endif
+}
+
+Communicator* communicator() {
+#ifdef MLSR_HAVE_MPI
+  return session.get();
+#else
+  return nullptr;
+#endif
+}
+
+bool is_root() { return communicator() == nullptr || communicator()->rank() == 0; }
+
+void abort_all(int code) {
+#ifdef MLSR_HAVE_MPI
+  if (session && session->size() > 1) MPI_Abort(MPI_COMM_WORLD, code);
+#else
+  (void)code;
+#endif
+}
+
+}  // namespace mlsr::cli

@@ -1,0 +1,207 @@
+// The distributed runs (docs/distributed.md) against one process: `mpirun -np N mlsr synth`
+// must write the values and policy of the single-process run bit for bit (exact and snapped
+// abstractions, even and uneven slabs), `mpirun mlsr verify` must report the same counts,
+// an error on one rank must end every rank with exit code 1, one message and no file, and
+// the row sums of DpCommunication must equal the serial sum exactly.
+//
+// Skipped (GTEST_SKIP, with the reason) only in a build without MPI.
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+
+#include <filesystem>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "common/policy_table.hpp"
+#include "support/test_support.hpp"
+
+namespace {
+
+using mlsr::test::make_temp_dir;
+using mlsr::test::read_file;
+using mlsr::test::source_path;
+using mlsr::test::write_file;
+
+#ifdef MLSR_MPIEXEC
+constexpr bool have_mpi = true;
+#else
+constexpr bool have_mpi = false;
+#define MLSR_MPIEXEC ""
+#define MLSR_ROW_SUM_PROGRAM ""
+#endif
+
+#define SKIP_WITHOUT_MPI()                                                                                  \
+  if (!have_mpi) GTEST_SKIP() << "built without MPI (install libopenmpi-dev openmpi-bin, scripts/install-deps.sh, " \
+                                 "and reconfigure): the distributed runs are not tested"
+
+// mpirun with what Open MPI needs in a container: oversubscription (2 cores), running as root
+// (CI), and no cross-memory-attach single copy (ptrace is often not permitted there).
+std::string mpirun(int processes) {
+  // `timeout`: a deadlock fails the test instead of hanging CI.
+  std::string command = std::string("timeout 120 env OMPI_MCA_btl_vader_single_copy_mechanism=none ") + MLSR_MPIEXEC +
+                        " -np " +
+                        std::to_string(processes) + " --oversubscribe";
+  if (geteuid() == 0) command += " --allow-run-as-root";
+  return command;
+}
+
+struct Outcome {
+  int exit_code = -1;
+  std::string out, err;
+};
+
+Outcome shell(const std::string& command) {
+  const std::string dir = make_temp_dir("mpi-cmd");
+  const std::string out = dir + "/out", err = dir + "/err";
+  const int status = std::system((command + " >" + out + " 2>" + err + " </dev/null").c_str());
+  Outcome r;
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  r.out = read_file(out);
+  r.err = read_file(err);
+  std::filesystem::remove_all(dir);
+  return r;
+}
+
+// mlsr under mpirun with `processes` ranks (0: without mpirun). Two threads per run so that
+// the oversubscribed ranks do not fight over the cores more than needed.
+Outcome mlsr(int processes, const std::string& arguments) {
+  const std::string binary = std::string(MLSR_BINARY) + " " + arguments;
+  return shell("OMP_NUM_THREADS=1 " + (processes > 0 ? mpirun(processes) + " " + binary : binary));
+}
+
+// The 2-D car park (40 × 40 cells, 9 inputs, 2 layers) with the given abstraction method.
+std::string car_park(const std::string& dir, const std::string& method) {
+  std::string text = read_file(source_path("experiments/carpark2d.toml"));
+  const std::string section = "[abstraction]\n";
+  const auto at = text.find(section);
+  EXPECT_NE(at, std::string::npos) << "experiments/carpark2d.toml has no [abstraction] section";
+  text.insert(at + section.size(), "method = \"" + method + "\"\n");
+  const std::string path = dir + "/carpark2d_" + method + ".toml";
+  write_file(path, text);
+  return path;
+}
+
+void expect_same_policy(const std::string& one, const std::string& many) {
+  const mlsr::PolicyTable a = mlsr::read_policy_file(one), b = mlsr::read_policy_file(many);
+  ASSERT_FALSE(a.value.empty());
+  EXPECT_EQ(a.value, b.value) << "values differ from the single-process run";
+  EXPECT_EQ(a.input, b.input) << "inputs differ from the single-process run";
+  EXPECT_EQ(a.next_layer, b.next_layer) << "next layers differ from the single-process run";
+  EXPECT_EQ(a.iterations, b.iterations);
+  EXPECT_EQ(a.evaluation_iterations, b.evaluation_iterations);
+  EXPECT_EQ(a.certified, b.certified);
+  EXPECT_EQ(a.extrapolations_accepted, b.extrapolations_accepted);
+  EXPECT_EQ(a.max_truncation_bound, b.max_truncation_bound);
+  EXPECT_EQ(a.max_truncated_mass, b.max_truncated_mass);
+  EXPECT_EQ(a.cover, b.cover);
+}
+
+void compare_synthesis(const std::string& method, int processes) {
+  const std::string dir = make_temp_dir("mpi-" + method);
+  const std::string problem = car_park(dir, method);
+  const Outcome one = mlsr(0, "synth " + problem + " -o " + dir + "/one.h5");
+  ASSERT_EQ(one.exit_code, 0) << one.err;
+  const Outcome many = mlsr(processes, "synth " + problem + " -o " + dir + "/many.h5 --json");
+  ASSERT_EQ(many.exit_code, 0) << many.err;
+  const nlohmann::json j = nlohmann::json::parse(many.out);
+  EXPECT_EQ(j["processes"].get<int>(), processes);
+  EXPECT_EQ(j["abstraction_method"].get<std::string>(), method) << many.out;
+  EXPECT_GT(j["halo_bytes_per_sweep"].get<std::int64_t>(), 0);
+  EXPECT_EQ(j["peak_memory_bytes_by_process"].size(), static_cast<size_t>(processes));
+  expect_same_policy(dir + "/one.h5", dir + "/many.h5");
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Distributed, ExactMatchesOneProcessWithTwoRanks) {
+  SKIP_WITHOUT_MPI();
+  compare_synthesis("exact", 2);
+}
+
+// 40 rows over 3 ranks: slabs of 13, 13 and 14 rows.
+TEST(Distributed, SnappedMatchesOneProcessWithThreeRanks) {
+  SKIP_WITHOUT_MPI();
+  compare_synthesis("snapped", 3);
+}
+
+TEST(Distributed, SnappedMatchesOneProcessWithTwoRanks) {
+  SKIP_WITHOUT_MPI();
+  compare_synthesis("snapped", 2);
+}
+
+// The JSON report without what measures the run (time, threads, the output path).
+nlohmann::json verify_counts(const std::string& out) {
+  nlohmann::json j = nlohmann::json::parse(out);
+  for (const char* key : {"seconds", "threads", "output"}) j.erase(key);
+  return j;
+}
+
+TEST(Distributed, VerifySplitMatchesOneProcess) {
+  SKIP_WITHOUT_MPI();
+  const std::string dir = make_temp_dir("mpi-verify");
+  const std::string problem = car_park(dir, "snapped");
+  ASSERT_EQ(mlsr(0, "synth " + problem + " -o " + dir + "/p.h5").exit_code, 0);
+  const std::string args = "verify " + dir + "/p.h5 --samples 50 --every 97 --json";
+  const Outcome one = mlsr(0, args + " -o " + dir + "/one.verify.h5");
+  ASSERT_EQ(one.exit_code, 0) << one.err;
+  const Outcome many = mlsr(2, args + " -o " + dir + "/many.verify.h5");
+  ASSERT_EQ(many.exit_code, 0) << many.err;
+  const nlohmann::json a = verify_counts(one.out), b = verify_counts(many.out);
+  EXPECT_GT(a["total_steps"].get<std::int64_t>(), 0);
+  EXPECT_GT(a["initial_states"].size(), 1u) << "the split needs several initial states";
+  EXPECT_EQ(a, b) << "one process:\n" << a.dump(1) << "\ntwo:\n" << b.dump(1);
+  EXPECT_TRUE(std::filesystem::exists(dir + "/many.verify.h5"));
+  std::filesystem::remove_all(dir);
+}
+
+// Rank 0 alone fails (its output directory does not exist) while the other rank waits for it
+// in a collective: every rank must end, with exit code 1, the message once and no file.
+TEST(Distributed, ErrorOnOneRankEndsAllRanks) {
+  SKIP_WITHOUT_MPI();
+  const std::string dir = make_temp_dir("mpi-error");
+  const std::string problem = car_park(dir, "snapped");
+  const std::string output = dir + "/missing/p.h5";
+  const Outcome r = mlsr(2, "synth " + problem + " -o " + output);
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  const std::string needle = "mlsr (process 0 of 2): ";
+  const auto first = r.err.find(needle);
+  ASSERT_NE(first, std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find(needle, first + 1), std::string::npos) << "the message is printed more than once:\n" << r.err;
+  EXPECT_EQ(r.err.find("mlsr (process 1 of 2)"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(output));
+  std::filesystem::remove_all(dir);
+}
+
+// An input error that every rank sees (a grid with fewer axis-0 rows than ranks) is reported
+// once, with exit code 1.
+TEST(Distributed, TooManyRanksForTheGridIsOneError) {
+  SKIP_WITHOUT_MPI();
+  const std::string dir = make_temp_dir("mpi-rows");
+  std::string text = read_file(car_park(dir, "exact"));
+  const std::string cells = "cells = [40, 40]";
+  ASSERT_NE(text.find(cells), std::string::npos);
+  text.replace(text.find(cells), cells.size(), "cells = [2, 40]");
+  write_file(dir + "/thin.toml", text);
+  const Outcome r = mlsr(3, "synth " + dir + "/thin.toml -o " + dir + "/p.h5");
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  const std::string needle = "fewer than the 3 processes";
+  const auto first = r.err.find(needle);
+  ASSERT_NE(first, std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find(needle, first + 1), std::string::npos) << "the message is printed more than once:\n" << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/p.h5"));
+  std::filesystem::remove_all(dir);
+}
+
+// DpCommunication::sum_rows over 3 ranks (uneven slabs) equals the serial sum of the rows in
+// ascending order exactly; the program (tests/mpi/worker) exits 0 only then.
+TEST(Distributed, RowSumsEqualTheSerialSum) {
+  SKIP_WITHOUT_MPI();
+  const Outcome r = shell(mpirun(3) + " " + MLSR_ROW_SUM_PROGRAM);
+  EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+  EXPECT_NE(r.out.find("row sums equal"), std::string::npos) << r.out << r.err;
+}
+
+}  // namespace
