@@ -191,8 +191,9 @@ Synthesis prepare_synthesis(const Problem& problem, const SynthesisOptions& opti
     switch (s.choice.method) {
       case AbstractionMethod::separable:
         if (s.slab)
-          throw Error("the separable abstraction is not distributed yet; use abstraction.method = \"exact\" or "
-                      "\"snapped\" with mpirun, or run one process");
+          throw Error(std::string(gp.abstraction_method == AbstractionMethod::automatic ? "(chosen by auto) " : "") +
+                      "the separable abstraction is not distributed; under mpirun give abstraction.method = "
+                      "\"exact\" (the same kernel, stored per slab) or \"snapped\", or run one process");
         s.separable = build_separable_abstraction(s.model, s.grid, s.inputs, tolerance, limit);
         s.stored_entries = s.separable.factor_entries();
         s.max_truncated_mass = s.separable.max_truncated_mass;

@@ -195,6 +195,44 @@ TEST(Distributed, TooManyRanksForTheGridIsOneError) {
   std::filesystem::remove_all(dir);
 }
 
+// --memory-limit is per process: the exact abstraction of the car park (≈ 73 MiB bound) is
+// refused by one process under 40 MiB and runs over 4 processes (≈ 18 MiB per slab) under
+// the same limit, with the values and policy of the unlimited single-process run.
+TEST(Distributed, MemoryLimitIsPerProcess) {
+  SKIP_WITHOUT_MPI();
+  const std::string dir = make_temp_dir("mpi-memory");
+  const std::string problem = car_park(dir, "exact");
+  const std::string limit = " --memory-limit " + std::to_string(40.0 / 1024.0);
+  const Outcome refused = mlsr(0, "synth " + problem + " -o " + dir + "/refused.h5" + limit);
+  EXPECT_EQ(refused.exit_code, 1) << refused.err;
+  EXPECT_NE(refused.err.find("does not fit"), std::string::npos) << refused.err;
+  const Outcome many = mlsr(4, "synth " + problem + " -o " + dir + "/many.h5" + limit);
+  ASSERT_EQ(many.exit_code, 0) << many.err;
+  ASSERT_EQ(mlsr(0, "synth " + problem + " -o " + dir + "/one.h5").exit_code, 0);
+  expect_same_policy(dir + "/one.h5", dir + "/many.h5");
+  // `mlsr info` under mpirun reports the per-process bound (of the largest slab), once.
+  const Outcome info_one = mlsr(0, "info " + problem + " --json"), info_many = mlsr(4, "info " + problem + " --json");
+  ASSERT_EQ(info_one.exit_code, 0) << info_one.err;
+  ASSERT_EQ(info_many.exit_code, 0) << info_many.err;
+  const nlohmann::json a = nlohmann::json::parse(info_one.out), b = nlohmann::json::parse(info_many.out);
+  EXPECT_EQ(b["processes"].get<int>(), 4);
+  EXPECT_LE(4 * b["memory_bytes_bound"].get<std::int64_t>(), a["memory_bytes_bound"].get<std::int64_t>() * 11 / 10)
+      << info_many.out;
+  std::filesystem::remove_all(dir);
+}
+
+// The separable abstraction is not distributed: refused with what works instead.
+TEST(Distributed, SeparableIsRefusedNamingWhatWorks) {
+  SKIP_WITHOUT_MPI();
+  const std::string dir = make_temp_dir("mpi-separable");
+  const Outcome r = mlsr(2, "synth " + car_park(dir, "separable") + " -o " + dir + "/p.h5");
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_NE(r.err.find("separable abstraction is not distributed"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("\"exact\""), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/p.h5"));
+  std::filesystem::remove_all(dir);
+}
+
 // DpCommunication::sum_rows over 3 ranks (uneven slabs) equals the serial sum of the rows in
 // ascending order exactly; the program (tests/mpi/worker) exits 0 only then.
 TEST(Distributed, RowSumsEqualTheSerialSum) {
