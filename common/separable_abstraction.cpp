@@ -45,7 +45,7 @@ std::int64_t estimate_separable_bytes(const Grid& grid, const LinearModel& model
 
 SeparableAbstraction build_separable_abstraction(const LinearModel& model, const Grid& grid,
                                                  const Eigen::MatrixXd& inputs, double tolerance,
-                                                 std::int64_t memory_limit_bytes) {
+                                                 std::int64_t memory_limit_bytes, std::optional<CellRange> rows) {
   if (!is_separable(model)) {
     double largest = 0.0;
     for (Eigen::Index r = 0; r < model.A.rows(); ++r)
@@ -63,15 +63,22 @@ SeparableAbstraction build_separable_abstraction(const LinearModel& model, const
 
   const int n = grid.dim();
   const auto M = static_cast<int>(inputs.rows());
+  const CellRange range = rows.value_or(CellRange{0, grid.num_cells});
+  const std::int64_t row_cells = slab_row_cells(grid.cells);
+  ensure(range.first >= 0 && range.first <= range.end && range.end <= grid.num_cells &&
+             range.first % row_cells == 0 && range.end % row_cells == 0,
+         "a separable slab is whole axis-0 rows of the grid");
   SeparableAbstraction s;
   s.inputs = inputs;
   s.tolerance = tolerance;
   s.state_dim = n;
-  s.num_cells = grid.num_cells;
+  s.num_cells = range.size();
   s.cells = grid.cells;
   s.strides = grid.strides;
-  s.inside = grid.inside;
-  s.all_inside = std::all_of(grid.inside.begin(), grid.inside.end(), [](std::uint8_t b) { return b != 0; });
+  s.inside.assign(grid.inside.begin() + range.first, grid.inside.begin() + range.end);
+  s.all_inside = std::all_of(s.inside.begin(), s.inside.end(), [](std::uint8_t b) { return b != 0; });
+  s.first_row = range.first / row_cells;
+  s.slab_rows = range.size() / row_cells;
 
   // Per (u, d, k): kept range, in-box mass and dropped mass of the 1-D factor.
   std::vector<double> in_box, dropped;
@@ -97,12 +104,30 @@ SeparableAbstraction build_separable_abstraction(const LinearModel& model, const
     }
   }
   s.slack = contraction_rounding_slack(std::vector<std::int64_t>(max_count.begin(), max_count.end()));
+  // The axis-0 rows the slab's factors reach (all rows for the whole grid).
+  s.read_first_row = 0;
+  s.read_rows = grid.cells[0];
+  if (rows) {
+    std::int64_t lo = s.first_row, hi = s.first_row;
+    bool any = false;
+    for (int u = 0; u < M; ++u)
+      for (std::int64_t k = s.first_row; k < s.first_row + s.slab_rows; ++k) {
+        const auto r = static_cast<size_t>(s.row_base[static_cast<size_t>(u * n)] + k);
+        if (s.count[r] == 0) continue;
+        lo = any ? std::min<std::int64_t>(lo, s.first[r]) : s.first[r];
+        hi = any ? std::max<std::int64_t>(hi, s.first[r] + s.count[r]) : s.first[r] + s.count[r];
+        any = true;
+      }
+    s.read_first_row = lo;
+    s.read_rows = hi - lo;
+  }
+  s.workspace_cells = std::max(s.num_cells, s.read_rows * row_cells);
 
   // Truncation per row (cell, u): in_box − kept = Π in_box_d − Π kept_d ≤ Σ_d dropped_d.
   double worst_mass = 0.0, worst_bound = 0.0;
-#pragma omp parallel for reduction(max : worst_mass, worst_bound) schedule(static) if (grid.num_cells * M > 100000)
-  for (std::int64_t row = 0; row < grid.num_cells * M; ++row) {
-    const std::int64_t cell = row / M;
+#pragma omp parallel for reduction(max : worst_mass, worst_bound) schedule(static) if (range.size() * M > 100000)
+  for (std::int64_t row = 0; row < range.size() * M; ++row) {
+    const std::int64_t cell = range.first + row / M;
     const int u = static_cast<int>(row % M);
     if (!grid.inside[static_cast<size_t>(cell)]) continue;
     double box = 1.0, kept = 1.0, bound = 0.0;
@@ -126,6 +151,10 @@ SeparableAbstraction build_separable_abstraction(const LinearModel& model, const
 void SeparableAbstraction::expectation(int input, const double* values, int K, double* out, double* scratch) const {
   const int n = state_dim;
   const std::int64_t N = num_cells;
+  // The whole grid's cells: the tiles are those of the whole grid's contraction.
+  std::int64_t grid_cells = 1;
+  for (int c : cells) grid_cells *= c;
+  const std::int64_t row_cells = grid_cells / cells[0];
   const double* source = values;
   for (int stage = 0; stage < n; ++stage) {
     const int d = n - 1 - stage;  // contract the last dimension first
@@ -133,18 +162,24 @@ void SeparableAbstraction::expectation(int input, const double* values, int K, d
     double* target = (d % 2 == 0) ? out : scratch;
     const std::int64_t inner = strides[static_cast<size_t>(d)] * K;  // contiguous block per axis index
     const int length = cells[static_cast<size_t>(d)];
-    const std::int64_t outer = N / (static_cast<std::int64_t>(length) * strides[static_cast<size_t>(d)]);
+    const std::int64_t per_row = static_cast<std::int64_t>(length) * strides[static_cast<size_t>(d)];
+    // Stages d > 0 run over the read rows; the last one (axis 0) writes the slab's rows,
+    // reading the read rows (an axis-0 index x is row x − read_first_row of `source`).
+    const std::int64_t outer = d > 0 ? read_rows * row_cells / per_row : 1;
+    const std::int64_t outputs = d > 0 ? length : slab_rows;
+    const std::int64_t output_first = d > 0 ? 0 : first_row, source_first = d > 0 ? 0 : read_first_row;
     const std::int64_t base = row_base[static_cast<size_t>(input * n + d)];
-    const std::int64_t tile = weighted_rows_tile_for(inner, outer);
+    const std::int64_t tile = weighted_rows_tile_for(inner, grid_cells / per_row);
     const std::int64_t tiles = (inner + tile - 1) / tile;
 #pragma omp parallel for schedule(static) if (N * K >= parallel_threshold)
     for (std::int64_t b = 0; b < outer * tiles; ++b) {
       const std::int64_t o = b / tiles, start = (b % tiles) * tile;
       const std::int64_t length_here = std::min(tile, inner - start);
-      for (int k = 0; k < length; ++k) {
-        const auto r = static_cast<size_t>(base + k);
-        weighted_rows(masses.data() + offset[r], count[r], source + (o * length + first[r]) * inner + start, inner,
-                      length_here, target + (o * length + k) * inner + start);
+      for (std::int64_t k = 0; k < outputs; ++k) {
+        const auto r = static_cast<size_t>(base + output_first + k);
+        weighted_rows(masses.data() + offset[r], count[r],
+                      source + (o * length + (first[r] - source_first)) * inner + start, inner, length_here,
+                      target + (o * outputs + k) * inner + start);
       }
     }
     source = target;

@@ -15,18 +15,20 @@
 //   values: N × K (cell-major, K value vectors interleaved), entries in [0, 1],
 //   0 at cells that are not inside X (the caller's duty: such mass leaves X);
 //   out: N × K, E[v](x̂, û_u) for every cell, 0 at source cells not inside X;
-//   scratch: N × K doubles. |out − exact expectation| ≤ slack for each entry,
+//   scratch: N × K doubles (a slab: see first_row below). |out − exact expectation| ≤ slack for each entry,
 //   and truncation only removes mass (≤ max_truncation_bound per row).
 // No allocation; OpenMP over lines when the array is large.
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include <Eigen/Dense>
 
 #include "common/grid.hpp"
 #include "common/model.hpp"
+#include "common/slab_partition.hpp"
 
 namespace mlsr {
 
@@ -48,6 +50,13 @@ struct SeparableAbstraction {
   double max_truncation_bound = 0.0;  // max over rows of Σ_d dropped_d (union bound)
   double slack = 0.0;                 // rounding bound per expectation entry
   std::int64_t parallel_threshold = 1 << 14;  // N·K below which the contraction runs serially
+  // A slab (docs/distributed.md): num_cells and inside cover the grid's axis-0 rows
+  // [first_row, first_row + slab_rows); `values` covers the read_rows rows from
+  // read_first_row (all that the slab's axis-0 factors reach) and out and scratch hold
+  // workspace_cells × K. Each entry of out is bitwise that of the whole grid's contraction
+  // (the same factors, the same order, the tiles of the whole grid). One process: 0, all
+  // rows, 0, all rows, num_cells.
+  std::int64_t first_row = 0, slab_rows = 0, read_first_row = 0, read_rows = 0, workspace_cells = 0;
 
   int num_inputs() const { return static_cast<int>(inputs.rows()); }
   std::int64_t factor_entries() const { return static_cast<std::int64_t>(masses.size()); }
@@ -64,8 +73,10 @@ std::int64_t estimate_separable_bytes(const Grid& grid, const LinearModel& model
 
 // Throws Error (bad input) when A is not diagonal, naming the largest
 // off-diagonal entry, or when the tables exceed memory_limit_bytes.
+// rows: a slab of whole axis-0 rows (all cells when absent).
 SeparableAbstraction build_separable_abstraction(const LinearModel& model, const Grid& grid,
                                                  const Eigen::MatrixXd& inputs, double tolerance,
-                                                 std::int64_t memory_limit_bytes);
+                                                 std::int64_t memory_limit_bytes,
+                                                 std::optional<CellRange> rows = std::nullopt);
 
 }  // namespace mlsr

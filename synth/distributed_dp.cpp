@@ -132,8 +132,13 @@ void run_distributed_dp(Synthesis& s, const RobustDpSettings& settings, Communic
     case AbstractionMethod::exact:
       read = {s.abstraction.column_offset, s.abstraction.column_offset + s.abstraction.read_cells};
       break;
+    case AbstractionMethod::separable: {
+      const std::int64_t row_cells = slab_row_cells(s.grid.cells);
+      read = {s.separable.read_first_row * row_cells, (s.separable.read_first_row + s.separable.read_rows) * row_cells};
+      break;
+    }
     default:
-      throw Error("the separable abstraction is not distributed yet");
+      ensure(false, "distributed DP: an abstraction method was chosen");
   }
   const SlabExchange x = plan_slab_exchange(comm, slab, read);
   const int K = s.layers.num_layers * std::max(s.dfa.num_active(), 0);
@@ -155,15 +160,24 @@ void run_distributed_dp(Synthesis& s, const RobustDpSettings& settings, Communic
   local_settings.communication = &communication;
   if (comm.rank() != 0) local_settings.progress = false;
   const LayerStructure layers = slab_layers(s.layers, slab);
-  RobustDpResult r = s.choice.method == AbstractionMethod::snapped
-                         ? robust_dynamic_program(s.snapped, s.dfa, s.successors, s.delta, layers, local_settings)
-                         : robust_dynamic_program(s.abstraction, s.dfa, s.successors, s.delta, layers, local_settings);
+  RobustDpResult r;
+  switch (s.choice.method) {
+    case AbstractionMethod::snapped:
+      r = robust_dynamic_program(s.snapped, s.dfa, s.successors, s.delta, layers, local_settings);
+      break;
+    case AbstractionMethod::separable:
+      r = robust_dynamic_program(s.separable, s.dfa, s.successors, s.delta, layers, local_settings);
+      break;
+    default:
+      r = robust_dynamic_program(s.abstraction, s.dfa, s.successors, s.delta, layers, local_settings);
+  }
 
   // A distributed synthesis solves once (under mpirun only `synth` runs, without a layer
   // search): the slab's abstraction and ε-successors are freed before rank 0 gathers the
   // whole grid's arrays, so that its peak stays that of the DP.
   s.abstraction = Abstraction{};
   s.snapped = SnappedAbstraction{};
+  s.separable = SeparableAbstraction{};
   std::vector<EpsilonSuccessors>().swap(s.successors);
 
   std::vector<std::int64_t> slabs(static_cast<size_t>(2 * comm.size()));

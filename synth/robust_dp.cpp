@@ -487,6 +487,7 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
     if constexpr (std::is_same_v<Kernel, SeparableAbstraction>) w.best.assign(size, -1.0);
     std::int64_t rows = w.N;
     if constexpr (std::is_same_v<Kernel, SnappedAbstraction>) rows = kernel.workspace_cells;
+    if constexpr (std::is_same_v<Kernel, SeparableAbstraction>) rows = std::max(rows, kernel.workspace_cells);  // a slab's read rows
     buffers.expectation.assign(static_cast<size_t>(rows * w.L * w.A), 0.0);
     buffers.scratch.assign(static_cast<size_t>(rows * w.L * w.A), 0.0);
   }

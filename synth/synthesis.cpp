@@ -190,11 +190,7 @@ Synthesis prepare_synthesis(const Problem& problem, const SynthesisOptions& opti
   try {
     switch (s.choice.method) {
       case AbstractionMethod::separable:
-        if (s.slab)
-          throw Error(std::string(gp.abstraction_method == AbstractionMethod::automatic ? "(chosen by auto) " : "") +
-                      "the separable abstraction is not distributed; under mpirun give abstraction.method = "
-                      "\"exact\" (the same kernel, stored per slab) or \"snapped\", or run one process");
-        s.separable = build_separable_abstraction(s.model, s.grid, s.inputs, tolerance, limit);
+        s.separable = build_separable_abstraction(s.model, s.grid, s.inputs, tolerance, limit, s.slab);
         s.stored_entries = s.separable.factor_entries();
         s.max_truncated_mass = s.separable.max_truncated_mass;
         s.max_truncation_bound = s.separable.max_truncation_bound;
@@ -223,7 +219,8 @@ Synthesis prepare_synthesis(const Problem& problem, const SynthesisOptions& opti
     comm->max(maxima, 2);
     s.max_truncated_mass = maxima[0];
     s.max_truncation_bound = maxima[1];
-    comm->sum(&s.stored_entries, 1);
+    // Each rank stores its slab's rows (exact, snapped); the separable factors are whole on every rank.
+    if (s.choice.method != AbstractionMethod::separable) comm->sum(&s.stored_entries, 1);
   }
   s.seconds.abstraction = since(t);
   if (options.progress)

@@ -1,6 +1,6 @@
 // The distributed runs (docs/distributed.md) against one process: `mpirun -np N mlsr synth`
 // must write the values and policy of the single-process run bit for bit (exact and snapped
-// abstractions, even and uneven slabs), `mpirun mlsr verify` must report the same counts,
+// and separable abstractions, even and uneven slabs), `mpirun mlsr verify` must report the same counts,
 // an error on one rank must end every rank with exit code 1, one message and no file, and
 // the row sums of DpCommunication must equal the serial sum exactly.
 //
@@ -221,16 +221,10 @@ TEST(Distributed, MemoryLimitIsPerProcess) {
   std::filesystem::remove_all(dir);
 }
 
-// The separable abstraction is not distributed: refused with what works instead.
-TEST(Distributed, SeparableIsRefusedNamingWhatWorks) {
+// The separable factors are whole on every rank; the last contraction writes the slab's rows.
+TEST(Distributed, SeparableMatchesOneProcessWithThreeRanks) {
   SKIP_WITHOUT_MPI();
-  const std::string dir = make_temp_dir("mpi-separable");
-  const Outcome r = mlsr(2, "synth " + car_park(dir, "separable") + " -o " + dir + "/p.h5");
-  EXPECT_EQ(r.exit_code, 1) << r.err;
-  EXPECT_NE(r.err.find("separable abstraction is not distributed"), std::string::npos) << r.err;
-  EXPECT_NE(r.err.find("\"exact\""), std::string::npos) << r.err;
-  EXPECT_FALSE(std::filesystem::exists(dir + "/p.h5"));
-  std::filesystem::remove_all(dir);
+  compare_synthesis("separable", 3);
 }
 
 // DpCommunication::sum_rows over 3 ranks (uneven slabs) equals the serial sum of the rows in
