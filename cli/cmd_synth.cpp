@@ -49,7 +49,7 @@ void add_synth_command(CLI::App& app, int& exit_code) {
       throw mlsr::Error(problem.source_path + ": [layers_auto] runs in one process (the layer search is not distributed); "
                   "run `mlsr tune` first or give [[layers]]");
     if (options.communicator && options.progress)
-      std::fprintf(stderr, "mlsr: distributed over %d processes (slabs along axis 1)\n", options.communicator->size());
+      std::fprintf(stderr, "mlsr: distributed over %d processes (slabs of the first grid axis)\n", options.communicator->size());
     Synthesis s = synthesize_problem(problem, options, o->report);
     // Per-process peaks, collected on rank 0 after it wrote the file (its peak includes that).
     auto process_peaks = [&options] {

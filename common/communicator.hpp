@@ -3,8 +3,8 @@
 // without one (nullptr where a Communicator* is taken) is the single-process run.
 //
 // Every call is collective: all ranks call it in the same order with matching sizes.
-// Counts are elements (doubles or bytes as named); a piece above 2^31 − 1 elements is
-// refused by the implementation (Error).
+// Counts are elements (doubles or bytes as named); the MPI implementation sends pieces
+// above 2^30 elements as several messages.
 #pragma once
 
 #include <cstdint>

@@ -16,7 +16,7 @@ CellRange slab_of(const std::vector<int>& cells, int rank, int ranks) {
   ensure(!cells.empty() && ranks >= 1 && rank >= 0 && rank < ranks, "slab_of: rank within [0, ranks)");
   const std::int64_t rows = cells[0];
   if (rows < ranks)
-    throw Error("the grid has " + std::to_string(rows) + " cells along axis 1, fewer than the " +
+    throw Error("the grid has " + std::to_string(rows) + " cells along its first axis, fewer than the " +
                 std::to_string(ranks) + " processes (each needs one slab of at least one row); use fewer processes");
   const std::int64_t row = slab_row_cells(cells);
   return {rows * rank / ranks * row, rows * (rank + 1) / ranks * row};

@@ -32,8 +32,9 @@ void run_distributed_dp(Synthesis& s, const RobustDpSettings& settings, Communic
 std::function<void(const double*, std::int64_t, int, double*)> make_row_sum(Communicator& comm, CellRange slab,
                                                                             std::int64_t row_cells);
 
-// The halo exchange for this rank: its W covers `slab`, its kernel reads `read`.
-// halo_bytes_per_value: bytes received by all ranks per exchange per value vector (×K·8 for doubles).
+// The halo exchange for this rank: its W covers `slab`, its kernel reads `read` (collective:
+// the ranks' ranges are gathered). Counts and offsets in cells, into this rank's W (send)
+// and W_read (receive).
 struct SlabExchange {
   std::vector<std::int64_t> send_counts, send_offsets, recv_counts, recv_offsets;  // in cells
   std::int64_t halo_cells = 0;  // over all ranks: cells received from another rank per exchange

@@ -139,8 +139,8 @@ Synthesis prepare_synthesis(const Problem& problem, const SynthesisOptions& opti
   Communicator* comm = options.communicator;
   if (comm) {
     if (gp.gauss_seidel)
-      throw Error(gp.source_path + ": key 'synthesis.solver': Gauss–Seidel sweeps are serial; a distributed run "
-                  "(mpirun) needs Jacobi (the default)");
+      throw Error(gp.source_path + ": key 'synthesis.sweep': \"gauss-seidel\" is serial; a distributed run "
+                  "(mpirun) needs \"jacobi\" (the default)");
     s.slab = slab_of(s.grid.cells, comm->rank(), comm->size());
   }
   // auto sees the memory of all ranks together (the choice is the same on every rank).
