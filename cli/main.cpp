@@ -74,7 +74,12 @@ int run(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  mlsr::cli::start_mpi(argc, argv);
+  try {
+    mlsr::cli::start_mpi(argc, argv);
+  } catch (const mlsr::Error& e) {
+    std::cerr << "mlsr: " << e.what() << "\n";
+    return 1;
+  }
   const int code = run(argc, argv);
   mlsr::cli::finish_mpi();
   return code;

@@ -12,12 +12,13 @@
 namespace mlsr::cli {
 namespace {
 
-#ifdef MLSR_HAVE_MPI
 bool launched_by_mpirun() {
   for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMIX_RANK", "PMI_RANK", "PMI_SIZE"})
     if (std::getenv(v)) return true;
   return false;
 }
+
+#ifdef MLSR_HAVE_MPI
 
 // MPI counts are int: pieces above 2^30 elements go in several messages.
 constexpr std::int64_t chunk = std::int64_t{1} << 30;
@@ -94,6 +95,13 @@ void start_mpi(int& argc, char**& argv) {
 #else
   (void)argc;
   (void)argv;
+  // Without MPI every process of `mpirun -np N` would solve the whole problem alone and
+  // write the same file: refuse instead (Open MPI's size; other launchers cannot be told).
+  const char* size = std::getenv("OMPI_COMM_WORLD_SIZE");
+  if (launched_by_mpirun() && size && std::atoi(size) > 1)
+    throw Error("this mlsr was built without MPI (-DMLSR_MPI=OFF, or libopenmpi-dev missing at configure time); "
+                "under mpirun every process would run the whole problem alone: run it without mpirun, or rebuild "
+                "with MPI (docs/distributed.md)");
 #endif
 }
 

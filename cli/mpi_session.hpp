@@ -14,7 +14,8 @@
 
 namespace mlsr::cli {
 
-// Called by main before parsing and after the command (finalize).
+// Called by main before parsing and after the command (finalize). In a build without MPI,
+// start_mpi throws Error when started by mpirun with more than one process.
 void start_mpi(int& argc, char**& argv);
 void finish_mpi();
 // nullptr unless running under mpirun (with any number of ranks, 1 included).
