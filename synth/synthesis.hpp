@@ -13,6 +13,8 @@
 
 #include "common/abstraction.hpp"
 #include "common/abstraction_choice.hpp"
+#include "common/communicator.hpp"
+#include "common/slab_partition.hpp"
 #include "common/dfa.hpp"
 #include "common/epsilon_labels.hpp"
 #include "common/grid.hpp"
@@ -38,6 +40,10 @@ struct SynthesisOptions {
   // The interval check (a certified upper bound and the gap, docs/solver.md). The layer
   // search turns it off for its candidates and on for the winner's final synthesis.
   bool upper_bound = true;
+  // A distributed run (docs/distributed.md; not owned): this rank builds and solves its slab
+  // only; memory_limit_bytes is then per rank. After synthesize only rank 0 holds the whole
+  // value and policy arrays (dp); the other ranks' dp arrays are empty.
+  Communicator* communicator = nullptr;
 };
 
 struct SynthesisTimings {
@@ -68,6 +74,8 @@ struct Synthesis {
   bool delta_overridden = false;
   LayerStructure layers;
   RobustDpResult dp;
+  std::optional<CellRange> slab;  // distributed: this rank's cells (abstraction and successors are the slab's)
+  std::int64_t halo_bytes = 0;    // distributed: bytes received by all ranks per halo exchange (one per sweep)
   SynthesisTimings seconds;
   std::vector<std::string> warnings;
 };
