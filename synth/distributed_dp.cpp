@@ -160,17 +160,7 @@ void run_distributed_dp(Synthesis& s, const RobustDpSettings& settings, Communic
   local_settings.communication = &communication;
   if (comm.rank() != 0) local_settings.progress = false;
   const LayerStructure layers = slab_layers(s.layers, slab);
-  RobustDpResult r;
-  switch (s.choice.method) {
-    case AbstractionMethod::snapped:
-      r = robust_dynamic_program(s.snapped, s.dfa, s.successors, s.delta, layers, local_settings);
-      break;
-    case AbstractionMethod::separable:
-      r = robust_dynamic_program(s.separable, s.dfa, s.successors, s.delta, layers, local_settings);
-      break;
-    default:
-      r = robust_dynamic_program(s.abstraction, s.dfa, s.successors, s.delta, layers, local_settings);
-  }
+  RobustDpResult r = solve_robust_dp(s, layers, local_settings);
 
   // A distributed synthesis solves once (under mpirun only `synth` runs, without a layer
   // search): the slab's abstraction and ε-successors are freed before rank 0 gathers the

@@ -485,6 +485,21 @@ class Search {
     return out;
   }
 
+  // Layer k of `best` moved to `epsilon`, evaluated when it keeps ε_1 > … > ε_N and
+  // ε_low ≤ ε ≤ ε_high; kept (true) when it improves the objective.
+  bool try_refined_layer(Candidate& best, double& best_objective, size_t k, double epsilon) {
+    if (epsilon < result_.epsilon_low || epsilon > result_.epsilon_high) return false;
+    if (k > 0 && !(epsilon < best.epsilon[k - 1])) return false;
+    if (k + 1 < best.epsilon.size() && !(epsilon > best.epsilon[k + 1])) return false;
+    Candidate c = best;
+    c.epsilon[k] = epsilon;
+    const auto o = evaluate(c, "refine");
+    if (!(o && *o > best_objective + 1e-12)) return false;
+    best_objective = *o;
+    best = c;
+    return true;
+  }
+
   // Coordinate search on log ε: try ε_k·(1 ± h), keep improvements, halve h.
   void refine(Candidate& best, double& best_objective) {
     const int points = std::max(2, options_.sweep_points);
@@ -501,15 +516,7 @@ class Search {
         if (above != breakpoints_.rend()) tries.push_back(*above);
         for (double epsilon : tries) {
           if (budget_left_for_one() <= 0) return;
-          Candidate c = best;
-          c.epsilon[k] = epsilon;
-          if (k > 0 && !(c.epsilon[k] < c.epsilon[k - 1])) continue;
-          if (k + 1 < c.epsilon.size() && !(c.epsilon[k] > c.epsilon[k + 1])) continue;
-          if (c.epsilon[k] > result_.epsilon_high || c.epsilon[k] < result_.epsilon_low) continue;
-          const auto o = evaluate(c, "refine");
-          if (o && *o > best_objective + 1e-12) {
-            best_objective = *o;
-            best = c;
+          if (try_refined_layer(best, best_objective, k, epsilon)) {
             moved = true;
             break;
           }
@@ -521,15 +528,7 @@ class Search {
       for (size_t k = 0; k < best.epsilon.size(); ++k) {
         for (double sign : {+1.0, -1.0}) {
           if (budget_left_for_one() <= 0) return;
-          Candidate c = best;
-          c.epsilon[k] = best.epsilon[k] * (1.0 + sign * h);
-          if (c.epsilon[k] < result_.epsilon_low || c.epsilon[k] > result_.epsilon_high) continue;
-          if (k > 0 && !(c.epsilon[k] < c.epsilon[k - 1])) continue;
-          if (k + 1 < c.epsilon.size() && !(c.epsilon[k] > c.epsilon[k + 1])) continue;
-          const auto o = evaluate(c, "refine");
-          if (o && *o > best_objective + 1e-12) {
-            best_objective = *o;
-            best = c;
+          if (try_refined_layer(best, best_objective, k, best.epsilon[k] * (1.0 + sign * h))) {
             improved = true;
             break;
           }

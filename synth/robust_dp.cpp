@@ -6,7 +6,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <limits>
 #include <type_traits>
 
@@ -511,8 +510,6 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
   w.M = num_inputs;
   w.min_parallel_cells = settings.min_parallel_cells;
   w.communication = settings.communication;
-  ensure(settings.row_cells >= 0 && (settings.row_cells == 0 || num_cells % settings.row_cells == 0),
-         "row_cells divides the number of cells");
   ensure(static_cast<int>(successors.size()) == w.L, "one Q⁺ table per layer");
   ensure(delta.rows() == w.L && delta.cols() == w.L, "δ is L × L");
   w.active_index.assign(static_cast<size_t>(w.Q), -1);
@@ -692,7 +689,6 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
   // not yet proportional to the slowest mode) until the check passes, up to `upper_rounds`
   // sweeps; without a passing check no upper bound is reported. The lower values and the
   // policy are restored afterwards.
-  bool upper_computed = false;
   auto upper_check = [&]() {
     save();
     // U_0 = min(1, V + c·d⁺ + τ·(1 + depth)), d the last phase-1 change; U_{r+1} = T̂U_r.
@@ -723,7 +719,6 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
       global_max(w, &gap, 1);
       result.gap = gap;
       result.upper_value = w.V;  // U′ by workspace slot until the result is written
-      upper_computed = true;
     }
     restore();
     std::fill(w.V_next.begin(), w.V_next.end(), 0.0);
@@ -768,7 +763,7 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
   result.input.assign(total, -1);
   result.next_layer.assign(total, -1);
   std::vector<double> upper_slots;  // U′ by workspace slot
-  if (upper_computed) {
+  if (result.upper_certified) {
     upper_slots.swap(result.upper_value);
     result.upper_value.assign(total, 0.0);
   }
@@ -779,13 +774,13 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
         const auto out = static_cast<size_t>(result.index(i, q, cell));
         if (dfa.accepting[static_cast<size_t>(q)]) {
           result.value[out] = 1.0;
-          if (upper_computed) result.upper_value[out] = 1.0;
+          if (result.upper_certified) result.upper_value[out] = 1.0;
         } else if (a >= 0 && w.present[static_cast<size_t>(w.at(cell, i, a))]) {
           const auto slot = static_cast<size_t>(w.at(cell, i, a));
           result.value[out] = w.V[slot];
           result.input[out] = w.choice_input[slot];
           result.next_layer[out] = w.choice_layer[slot];
-          if (upper_computed) result.upper_value[out] = upper_slots[slot];
+          if (result.upper_certified) result.upper_value[out] = upper_slots[slot];
         }
       }
     }

@@ -84,7 +84,6 @@ struct RobustDpSettings {
   // Run the policy evaluation (phase 2) even when phase 1 ends certified (tests).
   bool force_policy_evaluation = false;
   const DpCommunication* communication = nullptr;  // distributed run (not owned)
-  std::int64_t row_cells = 0;  // cells per axis-0 row of the grid (0: all cells are one row)
 };
 
 struct RobustDpResult {

@@ -233,6 +233,17 @@ Synthesis prepare_synthesis(const Problem& problem, const SynthesisOptions& opti
   return s;
 }
 
+RobustDpResult solve_robust_dp(const Synthesis& s, const LayerStructure& layers, const RobustDpSettings& settings) {
+  switch (s.choice.method) {
+    case AbstractionMethod::separable:
+      return robust_dynamic_program(s.separable, s.dfa, s.successors, s.delta, layers, settings);
+    case AbstractionMethod::snapped:
+      return robust_dynamic_program(s.snapped, s.dfa, s.successors, s.delta, layers, settings);
+    default:
+      return robust_dynamic_program(s.abstraction, s.dfa, s.successors, s.delta, layers, settings);
+  }
+}
+
 void synthesize_layers(Synthesis& s, const std::vector<LayerSpec>& layers, const SynthesisOptions& options,
                        const LayerSimilarity* similarity) {
   const auto start = Clock::now();
@@ -302,21 +313,11 @@ void synthesize_layers(Synthesis& s, const std::vector<LayerSpec>& layers, const
   dp.gauss_seidel = gp.gauss_seidel;
   dp.extrapolate = options.extrapolate;
   dp.force_policy_evaluation = options.force_policy_evaluation;
-  dp.row_cells = s.grid.num_cells / s.grid.cells[0];
   dp.upper_bound = options.upper_bound;
   if (s.slab) {
     run_distributed_dp(s, dp, *options.communicator);
   } else {
-    switch (s.choice.method) {
-      case AbstractionMethod::separable:
-        s.dp = robust_dynamic_program(s.separable, s.dfa, s.successors, s.delta, s.layers, dp);
-        break;
-      case AbstractionMethod::snapped:
-        s.dp = robust_dynamic_program(s.snapped, s.dfa, s.successors, s.delta, s.layers, dp);
-        break;
-      default:
-        s.dp = robust_dynamic_program(s.abstraction, s.dfa, s.successors, s.delta, s.layers, dp);
-    }
+    s.dp = solve_robust_dp(s, s.layers, dp);
   }
   s.seconds.dp = since(t);
   if (!s.dp.converged)

@@ -127,6 +127,10 @@ Synthesis prepare_synthesis(const Problem& problem, const SynthesisOptions& opti
 void synthesize_layers(Synthesis& s, const std::vector<LayerSpec>& layers, const SynthesisOptions& options = {},
                        const LayerSimilarity* similarity = nullptr);
 
+// The robust DP (SPEC §6) on the abstraction of s's method with s's DFA, ε-successors and δ,
+// for `layers` (s.layers, or a slab's cut of them in a distributed run).
+RobustDpResult solve_robust_dp(const Synthesis& s, const LayerStructure& layers, const RobustDpSettings& settings);
+
 // The ε–δ trade-off of `mlsr run`: the self-pair δ(ε) (sweep_self_pair) of the
 // synthesis's own similarity_input — as `mlsr quantify --sweep` builds it, so with
 // the deviation set of the abstraction method used (snapped: box[−g, g]) and the
