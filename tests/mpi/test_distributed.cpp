@@ -5,10 +5,8 @@
 // the row sums of DpCommunication must equal the serial sum exactly.
 //
 // Skipped (GTEST_SKIP, with the reason) only in a build without MPI.
-#include <sys/wait.h>
 #include <unistd.h>
 
-#include <cstdlib>
 
 #include <filesystem>
 #include <string>
@@ -49,28 +47,13 @@ std::string mpirun(int processes) {
   return command;
 }
 
-struct Outcome {
-  int exit_code = -1;
-  std::string out, err;
-};
-
-Outcome shell(const std::string& command) {
-  const std::string dir = make_temp_dir("mpi-cmd");
-  const std::string out = dir + "/out", err = dir + "/err";
-  const int status = std::system((command + " >" + out + " 2>" + err + " </dev/null").c_str());
-  Outcome r;
-  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  r.out = read_file(out);
-  r.err = read_file(err);
-  std::filesystem::remove_all(dir);
-  return r;
-}
+using Outcome = mlsr::test::CommandResult;
 
 // mlsr under mpirun with `processes` ranks (0: without mpirun). Two threads per run so that
 // the oversubscribed ranks do not fight over the cores more than needed.
 Outcome mlsr(int processes, const std::string& arguments) {
   const std::string binary = std::string(MLSR_BINARY) + " " + arguments;
-  return shell("OMP_NUM_THREADS=1 " + (processes > 0 ? mpirun(processes) + " " + binary : binary));
+  return mlsr::test::run_command("OMP_NUM_THREADS=1 " + (processes > 0 ? mpirun(processes) + " " + binary : binary));
 }
 
 // The 2-D car park (40 × 40 cells, 9 inputs, 2 layers) with the given abstraction method.
@@ -231,7 +214,7 @@ TEST(Distributed, SeparableMatchesOneProcessWithThreeRanks) {
 // ascending order exactly; the program (tests/mpi/worker) exits 0 only then.
 TEST(Distributed, RowSumsEqualTheSerialSum) {
   SKIP_WITHOUT_MPI();
-  const Outcome r = shell(mpirun(3) + " " + MLSR_ROW_SUM_PROGRAM);
+  const Outcome r = mlsr::test::run_command(mpirun(3) + " " + MLSR_ROW_SUM_PROGRAM);
   EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
   EXPECT_NE(r.out.find("row sums equal"), std::string::npos) << r.out << r.err;
 }

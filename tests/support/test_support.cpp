@@ -38,12 +38,10 @@ std::string read_file(const std::string& path) {
   return s.str();
 }
 
-CommandResult run_mlsr(const std::string& arguments) {
+CommandResult run_command(const std::string& command) {
   const std::string dir = make_temp_dir("cmd");
   const std::string out = dir + "/out", err = dir + "/err";
-  const std::string command =
-      std::string(MLSR_BINARY) + " " + arguments + " >" + out + " 2>" + err + " </dev/null";
-  const int status = std::system(command.c_str());
+  const int status = std::system((command + " >" + out + " 2>" + err + " </dev/null").c_str());
   CommandResult r;
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   r.out = read_file(out);
@@ -51,5 +49,7 @@ CommandResult run_mlsr(const std::string& arguments) {
   std::filesystem::remove_all(dir);
   return r;
 }
+
+CommandResult run_mlsr(const std::string& arguments) { return run_command(std::string(MLSR_BINARY) + " " + arguments); }
 
 }  // namespace mlsr::test

@@ -15,6 +15,9 @@ struct CommandResult {
   std::string err;  // stderr
 };
 
+// Runs a shell command (quoted by the caller) with stdin from /dev/null, capturing both streams.
+CommandResult run_command(const std::string& command);
+
 // Runs the built `mlsr` with the given argument string (shell-quoted by the caller).
 CommandResult run_mlsr(const std::string& arguments);
 
