@@ -473,6 +473,32 @@ TEST(Solver, UpperBoundFarFromTheFixedPointIsStillAbove) {
   std::printf("one-round interval check at tolerance 1e-3 refused in %d of 12 problems\n", refused);
 }
 
+// Value iteration cut after two sweeps: the start of the interval check (V plus a margin
+// from two change ratios) lies below the fixed point on some problems, and then only the
+// check T̂U ≤ U stands between the solver and a reported "upper bound" below the truth. So
+// the check must refuse somewhere here, and every bound it passes must be above the truth.
+TEST(Solver, UpperBoundFromAStartBelowTheTruthIsRefused) {
+  int refused = 0, passed = 0;
+  for (const SolverCase& c : solver_cases()) {
+    const Pieces& p = c.pieces;
+    RobustDpSettings s;
+    s.tolerance = 1e-12;
+    s.max_iterations = 2;
+    s.extrapolate = false;
+    s.upper_rounds = 1;
+    const RobustDpResult r = robust_dynamic_program(p.abs, p.dfa, c.successors, c.delta, p.layers, s);
+    if (!r.upper_certified) {
+      ++refused;
+      continue;
+    }
+    ++passed;
+    const RobustDpResult reference = robust_dynamic_program(p.abs, p.dfa, c.successors, c.delta, p.layers, old_jacobi());
+    for (size_t k = 0; k < r.value.size(); ++k) ASSERT_GE(r.upper_value[k], reference.value[k]) << k;
+  }
+  EXPECT_GT(refused, 0) << "no start below the truth: this test would not see a missing check";
+  std::printf("interval check after two sweeps: %d refused, %d passed (above the truth)\n", refused, passed);
+}
+
 TEST(Solver, StoredPolicyHasTheReportedValue) {
   int trial = 0;
   for (const SolverCase& c : solver_cases()) {
