@@ -32,7 +32,8 @@ bool same_box(const std::optional<Box>& a, const std::optional<Box>& b) {
 void check_round_trip(const std::string& text, const std::string& path, const LayerSearchResult& r) {
   const Problem back = parse_problem(text, path);
   bool same = back.layers.size() == r.problem.layers.size() && back.D && *back.D == r.D &&
-              back.abstraction_method == r.problem.abstraction_method && !back.layers_auto;
+              back.abstraction_method == r.problem.abstraction_method && !back.layers_auto &&
+              back.max_iterations == r.problem.max_iterations;
   for (size_t i = 0; same && i < back.layers.size(); ++i)
     same = back.layers[i].epsilon == r.problem.layers[i].epsilon && same_box(back.layers[i].cover, r.problem.layers[i].cover);
   if (!same) throw Error("mlsr tune: the written problem does not read back as the chosen layers", ErrorKind::internal);

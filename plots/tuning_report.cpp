@@ -81,6 +81,8 @@ nlohmann::json tuning_json(const LayerSearchResult& s) {
     e["max_iterations"] = c.max_iterations;
     e["iterations"] = c.iterations;
     e["converged"] = c.converged;
+    e["capped"] = c.capped;
+    e["reused"] = c.reused >= 0 ? nlohmann::json(c.reused) : nlohmann::json(nullptr);
     e["objective"] = c.objective;
     e["bound_at_initial_state"] = std::isnan(c.bound_at_initial_state) ? nlohmann::json(nullptr)
                                                                         : nlohmann::json(c.bound_at_initial_state);
@@ -97,7 +99,11 @@ std::string tuning_markdown(const LayerSearchResult& s, const std::string& probl
   m << "# Layer search: " << problem_path << "\n\n";
   if (s.winner >= 0) {
     const auto& w = s.configurations[static_cast<size_t>(s.winner)];
-    m << "Winner (configuration " << s.winner << ", re-synthesised with the full settings): ε = (";
+    m << "Winner (configuration " << s.winner
+      << (w.reused >= 0 ? ", the DP of configuration " + std::to_string(w.reused) + ", which ran with the full settings"
+                        : std::string(", re-synthesised with the full settings"))
+      << (w.capped && !w.converged ? " and a sweep cap of " + std::to_string(w.max_iterations) + " from the budget" : std::string())
+      << "): ε = (";
     for (size_t i = 0; i < w.epsilon.size(); ++i) m << (i ? ", " : "") << number(w.epsilon[i]);
     m << "), objective (" << s.objective_name << ") **" << number(w.objective) << "**";
     if (!std::isnan(w.bound_at_initial_state)) m << ", bound at the initial state " << number(w.bound_at_initial_state);
@@ -125,7 +131,11 @@ std::string tuning_markdown(const LayerSearchResult& s, const std::string& probl
     m << " | " << (c.evaluated ? number(c.bound_at_initial_state) : "–") << " | "
       << (c.evaluated ? number(c.mean_bound) : "–") << " | "
       << (c.evaluated ? std::to_string(c.iterations) + (c.ranking ? " (≤ " + std::to_string(c.max_iterations) + ", ranking)" : "") : "–")
-      << " | " << number(c.seconds, 3) << " | " << c.failure << " |\n";
+      << " | " << number(c.seconds, 3) << " | " << c.failure
+      << (c.reused >= 0 ? (c.failure.empty() ? "" : "; ") + std::string("the DP of configuration ") + std::to_string(c.reused) +
+                              " (same settings; the budget was spent, so no re-run and no gap)"
+                        : "")
+      << " |\n";
   }
   return m.str();
 }

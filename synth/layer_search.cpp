@@ -11,6 +11,12 @@
 //    than cover_tolerance of the objective.
 //  * The abstraction does not depend on the layers: it is built once and
 //    every candidate reuses it; pairs (ε_i, ε_j) are quantified once each.
+//  * The budget holds because no DP can run away with it: each candidate's
+//    sweeps are capped by its share of the time left (seconds per sweep are
+//    measured on the DPs run so far), and every capped iterate is still a
+//    certified lower bound (SPEC §6, docs/solver.md). The final re-synthesis
+//    is skipped when the budget is spent and the winner's own evaluation ran
+//    with the final's settings (its DP is the one the final would compute).
 #include "synth/layer_search.hpp"
 
 #include <algorithm>
@@ -46,6 +52,13 @@ constexpr double ranking_tolerance = 1e-3;
 // The add stage first tries, next to each present layer, the candidates nearest to these
 // ratios ε_new / ε_k (a finer layer close to a coarse one switches at a small δ_12).
 constexpr double add_ratios[] = {0.8, 0.6, 1.25, 0.45, 0.9, 0.3};
+// One candidate's DP may take at most this share of the budget (its sweeps are capped by it).
+constexpr double candidate_budget_share = 0.2;
+// A capped DP gets at least this many sweeps.
+constexpr std::int64_t min_capped_sweeps = 10;
+// The final is re-run (for the interval check's gap) only when the time left covers this
+// multiple of the winner's own evaluation; else that evaluation's DP is taken as it is.
+constexpr double final_rerun_margin = 1.2;
 
 std::string format(double v) {
   std::ostringstream s;
@@ -64,6 +77,55 @@ struct Candidate {
   std::vector<double> epsilon;            // decreasing
   std::vector<std::optional<Box>> cover;  // per layer
 };
+
+// What synthesize_layers changes in a Synthesis: a full evaluation kept so that the
+// final can take it instead of computing the same DP again.
+struct Outcome {
+  std::string key;          // candidate_key of the configuration (full settings)
+  int configuration = -1;   // its row in the report
+  std::vector<LayerSpec> problem_layers, grid_layers;
+  std::vector<EpsilonSuccessors> successors;
+  LayerStructure layers;
+  LayerSimilarity similarity;
+  Eigen::MatrixXd delta;
+  bool delta_overridden = false;
+  std::optional<Eigen::MatrixXd> grid_delta;  // reduction: the grid layers' own δ
+  RobustDpResult dp;
+  SynthesisTimings seconds;
+  std::vector<std::string> warnings;
+};
+
+Outcome keep_outcome(const Synthesis& s, std::string key, int configuration) {
+  Outcome o;
+  o.key = std::move(key);
+  o.configuration = configuration;
+  o.problem_layers = s.problem.layers;
+  o.grid_layers = s.grid_problem.layers;
+  o.successors = s.successors;
+  o.layers = s.layers;
+  o.similarity = s.similarity;
+  o.delta = s.delta;
+  o.delta_overridden = s.delta_overridden;
+  if (s.reduction) o.grid_delta = s.reduction->grid_delta;
+  o.dp = s.dp;
+  o.seconds = s.seconds;
+  o.warnings = s.warnings;
+  return o;
+}
+
+void restore_outcome(Synthesis& s, Outcome&& o) {
+  s.problem.layers = std::move(o.problem_layers);
+  s.grid_problem.layers = std::move(o.grid_layers);
+  s.successors = std::move(o.successors);
+  s.layers = std::move(o.layers);
+  s.similarity = std::move(o.similarity);
+  s.delta = std::move(o.delta);
+  s.delta_overridden = o.delta_overridden;
+  if (s.reduction && o.grid_delta) s.reduction->grid_delta = std::move(*o.grid_delta);
+  s.dp = std::move(o.dp);
+  s.seconds = o.seconds;
+  s.warnings = std::move(o.warnings);
+}
 
 class Search {
  public:
@@ -413,7 +475,13 @@ class Search {
     e.ranking = !full && ranking_iterations_ > 0;
     base_.grid_problem.synthesis_tolerance =
         e.ranking ? std::max(problem_.synthesis_tolerance, ranking_tolerance) : problem_.synthesis_tolerance;
-    e.max_iterations = so.max_iterations > 0 ? so.max_iterations : base_.problem.max_iterations;
+    e.max_iterations = problem_sweep_limit();
+    const std::int64_t cap = stage == "final" ? final_cap_ : candidate_cap(static_cast<int>(c.epsilon.size()));
+    if (cap > 0 && cap < e.max_iterations) {
+      e.max_iterations = cap;
+      e.capped = true;
+    }
+    so.max_iterations = e.max_iterations;
     try {
       synthesize_layers(base_, specs(c), so, &similarity);
     } catch (const Error& error) {
@@ -427,8 +495,13 @@ class Search {
     e.evaluated = true;
     e.iterations = base_.dp.iterations;
     e.converged = base_.dp.converged;
+    if (e.capped && !e.converged && e.failure.empty())
+      e.failure = "DP capped at " + std::to_string(e.max_iterations) + " sweeps by the budget (a valid, lower bound)";
+    dp_seconds_ += base_.seconds.dp;
+    dp_sweep_layers_ += static_cast<double>(std::max<std::int64_t>(1, base_.dp.sweeps())) * static_cast<double>(c.epsilon.size());
     e.objective = objective_of(table, e.bound_at_initial_state, e.mean_bound);
     if (!(e.objective > 0.0)) e.failure = "DP bound 0";
+    sweeps_done_[candidate_key(c, e.ranking)] = e.iterations;
     e.seconds = std::chrono::duration<double>(Clock::now() - t).count();
     if (!e.ranking) full_evaluation_ = std::max(full_evaluation_, e.seconds);
     if (!e.ranking && !full) {
@@ -449,7 +522,27 @@ class Search {
                   " s is too small to evaluate one configuration: preparing and evaluating the first took " +
                   format(elapsed()) + " s; expected a budget of at least a few times that");
     result_.configurations.push_back(e);
+    // A full evaluation better than every earlier one is kept for the final (ties keep the first).
+    if (!e.ranking && stage != "final" && e.objective > 0.0 && e.objective > kept_objective_) {
+      kept_objective_ = e.objective;
+      kept_ = keep_outcome(base_, candidate_key(c, false), e.index);
+    }
     return e.objective;
+  }
+
+  std::int64_t problem_sweep_limit() const {
+    return options_.synthesis.max_iterations > 0 ? options_.synthesis.max_iterations : base_.problem.max_iterations;
+  }
+
+  // The sweeps a candidate with `layers` layers may run: its share of the time left after the
+  // final's reserve, at the measured seconds per sweep and layer (0: no DP measured yet, no cap).
+  std::int64_t candidate_cap(int layers) const {
+    if (options_.candidate_sweep_cap > 0) return options_.candidate_sweep_cap;
+    if (!(dp_sweep_layers_ > 0.0) || !(dp_seconds_ > 0.0)) return 0;
+    const double seconds_per_sweep = dp_seconds_ / dp_sweep_layers_ * layers;
+    const double left = std::min(budget_, stage_budget_) - elapsed() - std::max(typical_evaluation_, full_evaluation_);
+    const double allowed = std::min(candidate_budget_share * budget_, left);
+    return std::max(min_capped_sweeps, static_cast<std::int64_t>(std::floor(allowed / seconds_per_sweep)));
   }
 
   // The candidates for a further layer: first, for each ratio of add_ratios and each present
@@ -591,13 +684,52 @@ class Search {
 
   // The winner, re-synthesised with the problem's full settings: the
   // synthesis `mlsr synth` reproduces from the written problem.
+  // With the budget spent, a winner evaluated with the final's settings is taken as it was
+  // (the same deterministic DP; only the interval check's gap is missing). Otherwise the final
+  // runs with the winner's own sweep cap (at least the sweeps its evaluation ran, so that it
+  // reaches the objective that won), raised to what the time left affords.
   void finish(const Candidate& best) {
-    const auto o = evaluate(best, "final", true);
-    if (!o) no_feasible_configuration();
+    const std::string key = candidate_key(best, false);
+    base_.grid_problem.synthesis_tolerance = problem_.synthesis_tolerance;
+    std::int64_t sweep_limit = problem_sweep_limit();
+    if (kept_ && kept_->key == key &&
+        (options_.always_reuse_final || budget_ - elapsed() < final_rerun_margin * configurations()[static_cast<size_t>(kept_->configuration)].seconds)) {
+      EvaluatedConfiguration e = configurations()[static_cast<size_t>(kept_->configuration)];
+      e.reused = e.index;
+      e.index = static_cast<int>(configurations().size());
+      e.stage = "final";
+      e.seconds = 0.0;
+      restore_outcome(base_, std::move(*kept_));
+      kept_.reset();
+      result_.configurations.push_back(e);
+      if (e.capped && !e.converged) sweep_limit = e.max_iterations;
+      if (options_.synthesis.progress)
+        std::fprintf(stderr, "mlsr tune: [%d] final: evaluation [%d] ran with the final's settings and is taken as it is (no re-run: no gap)\n",
+                     e.index, e.reused);
+    } else {
+      final_cap_ = 0;
+      if (options_.candidate_sweep_cap > 0) {
+        final_cap_ = options_.candidate_sweep_cap;
+      } else if (dp_seconds_ > 0.0 && dp_sweep_layers_ > 0.0) {
+        const double seconds_per_sweep = dp_seconds_ / dp_sweep_layers_ * static_cast<double>(best.epsilon.size());
+        const auto affordable = static_cast<std::int64_t>(std::floor((budget_ - elapsed()) / seconds_per_sweep));
+        std::int64_t floor_sweeps = min_capped_sweeps;
+        for (bool ranked : {false, true})
+          if (auto it = sweeps_done_.find(candidate_key(best, ranked)); it != sweeps_done_.end())
+            floor_sweeps = std::max(floor_sweeps, it->second);
+        final_cap_ = std::max(affordable, floor_sweeps);
+      }
+      const auto o = evaluate(best, "final", true);
+      if (!o) no_feasible_configuration();
+      const auto& e = configurations().back();
+      if (e.capped && !e.converged) sweep_limit = e.max_iterations;
+    }
     result_.winner = static_cast<int>(configurations().size()) - 1;
     result_.problem = base_.problem;
     result_.problem.layers = specs(best);
     result_.problem.layers_auto.reset();
+    // A capped final is reproduced by `mlsr synth` only with the same cap: it is written.
+    result_.problem.max_iterations = sweep_limit;
     base_.problem = result_.problem;
     result_.synthesis = std::move(base_);
     result_.seconds = elapsed();
@@ -631,6 +763,11 @@ class Search {
   std::map<std::pair<double, double>, PairSimilarity> pairs_;
   double typical_evaluation_ = 0.0;  // the latest ranking evaluation, or the slowest full one
   double full_evaluation_ = 0.0;     // the slowest full evaluation (what the final re-synthesis costs)
+  double dp_seconds_ = 0.0, dp_sweep_layers_ = 0.0;  // all DPs so far: seconds, and sweeps × layers
+  std::int64_t final_cap_ = 0;       // the final's sweep cap (0: the problem's limit)
+  std::optional<Outcome> kept_;      // the best full evaluation's DP
+  double kept_objective_ = 0.0;
+  std::map<std::string, std::int64_t> sweeps_done_;  // phase-1 sweeps per candidate_key
   std::int64_t ranking_iterations_ = 0;
   int dp_evaluations_ = 0;
   bool ranking_disabled_ = false;
@@ -680,6 +817,10 @@ std::string tuned_problem_text(const Problem& input, const LayerSearchResult& re
   root["similarity"].as_table()->insert_or_assign("D", to_toml(result.D));
   if (!root.contains("abstraction")) root.insert("abstraction", toml::table{});
   root["abstraction"].as_table()->insert_or_assign("method", std::string(abstraction_method_name(result.problem.abstraction_method)));
+  if (result.problem.max_iterations != input.max_iterations) {
+    if (!root.contains("synthesis")) root.insert("synthesis", toml::table{});
+    root["synthesis"].as_table()->insert_or_assign("max_iterations", result.problem.max_iterations);
+  }
   if (result.problem.reduction && result.problem.reduction->cover_epsilon)
     root["reduction"].as_table()->insert_or_assign("cover_epsilon", *result.problem.reduction->cover_epsilon);
   std::ostringstream out;

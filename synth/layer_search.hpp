@@ -9,9 +9,12 @@
 // Guarantee: every number the search reports as a bound is the bound of a real
 // configuration: its δ come from quantify_pair (the same as quantify_layers)
 // and its values from the robust DP on the problem's own abstraction. A
-// configuration ranked with fewer DP sweeps reports the (valid, lower) bound of
-// that truncated DP and says so; the winner is always re-run with the
-// problem's full synthesis settings. D is fixed once for the whole search (the
+// configuration ranked with fewer DP sweeps, or whose DP was capped by the
+// remaining budget, reports the (valid, lower) bound of that truncated DP and
+// says so. The winner's synthesis is that of the problem's full settings (plus
+// the cap, written into the problem when the cap was reached): re-run, or,
+// when the budget is spent and the winner was evaluated exactly so, that
+// evaluation's own DP (then without the interval check's gap). D is fixed once for the whole search (the
 // problem's, or computed from one layer-1 self-pair, SPEC §5) and written into
 // the result, so the written problem needs no search to reproduce the bound.
 #pragma once
@@ -32,6 +35,13 @@ namespace mlsr {
 struct LayerSearchOptions {
   SynthesisOptions synthesis;  // memory limit; progress also reports each evaluation
   int sweep_points = 10;       // ε–δ curve points on [ε_low, ε_high]
+  // > 0: every candidate's DP stops after this many sweeps (0: the cap comes from the
+  // budget); the final then runs with at least the winner's own sweeps. For tests and
+  // reproducible searches.
+  std::int64_t candidate_sweep_cap = 0;
+  // true: a winner evaluated with the final's settings is taken as it is even with budget
+  // left (no re-run, no gap). false: only when the budget is spent.
+  bool always_reuse_final = false;
 };
 
 struct EvaluatedConfiguration {
@@ -42,7 +52,9 @@ struct EvaluatedConfiguration {
   Eigen::MatrixXd delta;                  // L × L (row = from-layer); 1 = infeasible pair
   bool evaluated = false;                 // a DP was run (false: refused before the DP)
   bool ranking = false;                   // DP with fewer sweeps (ranking only)
-  std::int64_t max_iterations = 0;        // the DP's sweep limit
+  std::int64_t max_iterations = 0;        // the DP's sweep limit (the problem's, or less: the budget's cap)
+  bool capped = false;                    // max_iterations came from the remaining budget
+  int reused = -1;                        // final only: the evaluation whose DP it took (no DP run again)
   std::int64_t iterations = 0;            // phase-1 sweeps done
   bool converged = false;
   double objective = 0.0;                 // what the search maximises

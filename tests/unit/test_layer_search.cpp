@@ -137,6 +137,61 @@ TEST(LayerSearch, MeanObjectiveAndOneLayer) {
   EXPECT_GT(w.mean_bound, 0.3);
 }
 
+// A budget-capped candidate reports the bound of its truncated DP: never above the same
+// configuration synthesised in full. The final that takes the winner's own evaluation (no
+// re-run) equals the re-run bitwise, and the written problem carries the cap, so that
+// `synthesize` on it reproduces the capped values.
+TEST(LayerSearch, CappedCandidatesAreLowerBoundsAndTheFinalReproducesThem) {
+  const Problem p = parse_problem(carpark_auto("[layers_auto]\ncount = 1\nbudget_seconds = 60\n"));
+  LayerSearchOptions reuse;
+  reuse.candidate_sweep_cap = 25;  // the car park needs ~170 sweeps to 1e-6
+  reuse.always_reuse_final = true;
+  const LayerSearchResult r = search_layers(p, reuse);
+  LayerSearchOptions rerun = reuse;
+  rerun.always_reuse_final = false;
+  const LayerSearchResult again = search_layers(p, rerun);
+
+  int capped = 0, compared = 0;
+  for (const auto& c : r.configurations) {
+    if (!c.evaluated) continue;
+    EXPECT_LE(c.max_iterations, 25) << c.index;
+    EXPECT_LE(c.iterations, 25) << c.index;
+    if (!c.capped || c.converged || c.stage == "final" || compared >= 3) continue;
+    ++capped;
+    Problem full = r.problem;
+    full.layers = {{c.epsilon[0], std::nullopt, LayerDfaStates::all}};
+    full.max_iterations = 10000;
+    const Synthesis s = synthesize(full);
+    ASSERT_TRUE(s.dp.converged);
+    const double exact = initial_decision(make_policy_table(s), *p.initial_state).lower_bound;
+    EXPECT_LE(c.bound_at_initial_state, exact) << "ε = " << c.epsilon[0];
+    EXPECT_GT(exact - c.bound_at_initial_state, 1e-6) << "the cap did not truncate ε = " << c.epsilon[0];
+    ++compared;
+  }
+  EXPECT_GT(capped, 0);
+
+  const auto& w = r.configurations[static_cast<size_t>(r.winner)];
+  const auto& w2 = again.configurations[static_cast<size_t>(again.winner)];
+  EXPECT_EQ(w.stage, "final");
+  ASSERT_GE(w.reused, 0) << "count 1: the winner is the best single layer, evaluated with the final's settings";
+  EXPECT_EQ(r.configurations[static_cast<size_t>(w.reused)].epsilon, w.epsilon);
+  EXPECT_EQ(w2.reused, -1);
+  EXPECT_EQ(w.epsilon, w2.epsilon);
+  EXPECT_EQ(r.synthesis.dp.value, again.synthesis.dp.value);
+  EXPECT_EQ(r.synthesis.dp.input, again.synthesis.dp.input);
+  EXPECT_EQ(r.synthesis.dp.gap, -1.0);    // the taken evaluation had no interval check
+  EXPECT_GE(again.synthesis.dp.gap, 0.0);  // the re-run has one
+  // The cap was reached (not converged): the written problem states it and reproduces the values.
+  ASSERT_FALSE(w.converged);
+  EXPECT_EQ(r.problem.max_iterations, 25);
+  const Problem written = parse_problem(r.problem.source_text, "tuned.toml");
+  EXPECT_EQ(written.max_iterations, 25);
+  const Synthesis s = synthesize(written);
+  EXPECT_EQ(s.dp.value, r.synthesis.dp.value);
+  EXPECT_EQ(s.dp.input, r.synthesis.dp.input);
+  EXPECT_EQ(initial_decision(make_policy_table(s), *p.initial_state).lower_bound, w.bound_at_initial_state);
+}
+
 TEST(LayerSearch, RefusesATooSmallBudget) {
   const Problem p = parse_problem(carpark_auto("[layers_auto]\ncount = 2\nbudget_seconds = 1e-7\n"));
   try {
