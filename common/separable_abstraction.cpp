@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <sstream>
 
 #include "common/abstraction.hpp"
@@ -22,6 +23,12 @@ bool is_separable(const LinearModel& model) {
     for (Eigen::Index c = 0; c < A.cols(); ++c)
       if (r != c && A(r, c) != 0.0) return false;
   return true;
+}
+
+std::int64_t SeparableStageCache::bytes() const {
+  std::int64_t b = static_cast<std::int64_t>(values.size() * sizeof(double));
+  for (const auto& p : partial) b += static_cast<std::int64_t>(p.size() * sizeof(double));
+  return b;
 }
 
 std::int64_t SeparableAbstraction::bytes() const {
@@ -45,7 +52,8 @@ std::int64_t estimate_separable_bytes(const Grid& grid, const LinearModel& model
 
 SeparableAbstraction build_separable_abstraction(const LinearModel& model, const Grid& grid,
                                                  const Eigen::MatrixXd& inputs, double tolerance,
-                                                 std::int64_t memory_limit_bytes, std::optional<CellRange> rows) {
+                                                 std::int64_t memory_limit_bytes, std::optional<CellRange> rows,
+                                                 SeparableOptions options) {
   if (!is_separable(model)) {
     double largest = 0.0;
     for (Eigen::Index r = 0; r < model.A.rows(); ++r)
@@ -80,19 +88,43 @@ SeparableAbstraction build_separable_abstraction(const LinearModel& model, const
   s.first_row = range.first / row_cells;
   s.slab_rows = range.size() / row_cells;
 
-  // Per (u, d, k): kept range, in-box mass and dropped mass of the 1-D factor.
+  // The threshold per axis: tolerance / Π_{e≠d} peak_e, where peak_e, the mass of a cell
+  // centred on the mean (rounded up), bounds every 1-D mass on axis e.
+  s.axis_tolerance.assign(static_cast<size_t>(n), tolerance);
+  if (options.scaled_axis_tolerance && tolerance > 0.0)
+    for (int d = 0; d < n; ++d) {
+      double others = 1.0;
+      for (int e = 0; e < n; ++e) {
+        if (e == d) continue;
+        const double h = 0.5 * grid.widths(e) / model.noise_std(e);
+        others *= std::min(1.0, normal_interval_mass(-h, h) * (1.0 + 1e-12));
+      }
+      s.axis_tolerance[static_cast<size_t>(d)] = tolerance / others;
+    }
+
+  // Per (u, d, k): kept range, in-box mass and dropped mass of the 1-D factor. The rows of
+  // (u, d) depend on u only through drive(d): inputs with the same drive bitwise share them.
   std::vector<double> in_box, dropped;
   AxisFactors axis;
   std::vector<int> max_count(static_cast<size_t>(n), 0);
+  std::vector<double> drives;  // (u, d) → drive(d), for the sharing
   for (int u = 0; u < M; ++u) {
     const Eigen::VectorXd drive = model.B * inputs.row(u).transpose() + model.offset;
     for (int d = 0; d < n; ++d) {
+      drives.push_back(drive(d));
+      std::int64_t shared = -1;
+      for (int v = 0; v < u && shared < 0; ++v)
+        if (drives[static_cast<size_t>(v * n + d)] == drive(d)) shared = s.row_base[static_cast<size_t>(v * n + d)];
+      if (shared >= 0) {
+        s.row_base.push_back(shared);
+        continue;
+      }
       s.row_base.push_back(static_cast<std::int64_t>(s.first.size()));
       for (int k = 0; k < grid.cells[static_cast<size_t>(d)]; ++k) {
         const double centre = grid.lower(d) + (static_cast<double>(k) + 0.5) * grid.widths(d);
         const double mean = model.A(d, d) * centre + drive(d);
         axis_factors(mean, model.noise_std(d), grid.lower(d), grid.widths(d), grid.cells[static_cast<size_t>(d)],
-                     tolerance, axis);
+                     s.axis_tolerance[static_cast<size_t>(d)], axis);
         s.first.push_back(axis.first);
         s.count.push_back(static_cast<std::int32_t>(axis.mass.size()));
         s.offset.push_back(static_cast<std::int64_t>(s.masses.size()));
@@ -102,6 +134,18 @@ SeparableAbstraction build_separable_abstraction(const LinearModel& model, const
         max_count[static_cast<size_t>(d)] = std::max(max_count[static_cast<size_t>(d)], static_cast<int>(axis.mass.size()));
       }
     }
+  }
+  // Stage groups: the same rows on every axis ≥ 1.
+  s.share_stages = options.share_stages && n > 1;
+  s.stage_group.assign(static_cast<size_t>(M), -1);
+  for (int u = 0; u < M; ++u) {
+    for (int v = 0; v < u && s.stage_group[static_cast<size_t>(u)] < 0; ++v) {
+      bool same = true;
+      for (int d = 1; d < n; ++d)
+        same = same && s.row_base[static_cast<size_t>(u * n + d)] == s.row_base[static_cast<size_t>(v * n + d)];
+      if (same) s.stage_group[static_cast<size_t>(u)] = s.stage_group[static_cast<size_t>(v)];
+    }
+    if (s.stage_group[static_cast<size_t>(u)] < 0) s.stage_group[static_cast<size_t>(u)] = s.num_stage_groups++;
   }
   s.slack = contraction_rounding_slack(std::vector<std::int64_t>(max_count.begin(), max_count.end()));
   // The axis-0 rows the slab's factors reach (all rows for the whole grid).
@@ -148,45 +192,106 @@ SeparableAbstraction build_separable_abstraction(const LinearModel& model, const
   return s;
 }
 
-void SeparableAbstraction::expectation(int input, const double* values, int K, double* out, double* scratch) const {
+void SeparableAbstraction::contract(int d, int input, const double* source, int K, double* target) const {
   const int n = state_dim;
-  const std::int64_t N = num_cells;
   // The whole grid's cells: the tiles are those of the whole grid's contraction.
   std::int64_t grid_cells = 1;
   for (int c : cells) grid_cells *= c;
   const std::int64_t row_cells = grid_cells / cells[0];
-  const double* source = values;
-  for (int stage = 0; stage < n; ++stage) {
-    const int d = n - 1 - stage;  // contract the last dimension first
-    // The last stage (d = 0) writes to out; earlier stages alternate so that it does.
-    double* target = (d % 2 == 0) ? out : scratch;
-    const std::int64_t inner = strides[static_cast<size_t>(d)] * K;  // contiguous block per axis index
-    const int length = cells[static_cast<size_t>(d)];
-    const std::int64_t per_row = static_cast<std::int64_t>(length) * strides[static_cast<size_t>(d)];
-    // Stages d > 0 run over the read rows; the last one (axis 0) writes the slab's rows,
-    // reading the read rows (an axis-0 index x is row x − read_first_row of `source`).
-    const std::int64_t outer = d > 0 ? read_rows * row_cells / per_row : 1;
-    const std::int64_t outputs = d > 0 ? length : slab_rows;
-    const std::int64_t output_first = d > 0 ? 0 : first_row, source_first = d > 0 ? 0 : read_first_row;
-    const std::int64_t base = row_base[static_cast<size_t>(input * n + d)];
-    const std::int64_t tile = weighted_rows_tile_for(inner, grid_cells / per_row);
-    const std::int64_t tiles = (inner + tile - 1) / tile;
-#pragma omp parallel for schedule(static) if (N * K >= parallel_threshold)
-    for (std::int64_t b = 0; b < outer * tiles; ++b) {
-      const std::int64_t o = b / tiles, start = (b % tiles) * tile;
-      const std::int64_t length_here = std::min(tile, inner - start);
-      for (std::int64_t k = 0; k < outputs; ++k) {
-        const auto r = static_cast<size_t>(base + output_first + k);
-        weighted_rows(masses.data() + offset[r], count[r],
-                      source + (o * length + (first[r] - source_first)) * inner + start, inner, length_here,
-                      target + (o * outputs + k) * inner + start);
-      }
+  const std::int64_t inner = strides[static_cast<size_t>(d)] * K;  // contiguous block per axis index
+  const int length = cells[static_cast<size_t>(d)];
+  const std::int64_t per_row = static_cast<std::int64_t>(length) * strides[static_cast<size_t>(d)];
+  // Stages d > 0 run over the read rows; the last one (axis 0) writes the slab's rows,
+  // reading the read rows (an axis-0 index x is row x − read_first_row of `source`).
+  const std::int64_t outer = d > 0 ? read_rows * row_cells / per_row : 1;
+  const std::int64_t outputs = d > 0 ? length : slab_rows;
+  const std::int64_t output_first = d > 0 ? 0 : first_row, source_first = d > 0 ? 0 : read_first_row;
+  const std::int64_t base = row_base[static_cast<size_t>(input * n + d)];
+  const std::int64_t tile = weighted_rows_tile_for(inner, grid_cells / per_row);
+  const std::int64_t tiles = (inner + tile - 1) / tile;
+#pragma omp parallel for schedule(static) if (num_cells * K >= parallel_threshold)
+  for (std::int64_t b = 0; b < outer * tiles; ++b) {
+    const std::int64_t o = b / tiles, start = (b % tiles) * tile;
+    const std::int64_t length_here = std::min(tile, inner - start);
+    for (std::int64_t k = 0; k < outputs; ++k) {
+      const auto r = static_cast<size_t>(base + output_first + k);
+      weighted_rows(masses.data() + offset[r], count[r],
+                    source + (o * length + (first[r] - source_first)) * inner + start, inner, length_here,
+                    target + (o * outputs + k) * inner + start);
     }
-    source = target;
+  }
+}
+
+void SeparableAbstraction::expectation(int input, const double* values, int K, double* out, double* scratch) const {
+  const int n = state_dim;
+  const std::int64_t N = num_cells;
+  if (!share_stages) {
+    const double* source = values;
+    for (int d = n - 1; d >= 0; --d) {  // contract the last dimension first
+      // The last stage (d = 0) writes to out; earlier stages alternate so that it does.
+      double* target = (d % 2 == 0) ? out : scratch;
+      contract(d, input, source, K, target);
+      source = target;
+    }
+  } else {
+    const std::int64_t read_entries = read_rows * (strides[0] * K);
+    const auto g = static_cast<size_t>(stage_group[static_cast<size_t>(input)]);
+    std::lock_guard<std::mutex> lock(cache_.mutex);
+    // A different value array (by content) or K: every group's result is stale.
+    const bool same_values = cache_.K == K && cache_.values.size() == static_cast<size_t>(read_entries) &&
+                             std::memcmp(cache_.values.data(), values, static_cast<size_t>(read_entries) * sizeof(double)) == 0;
+    if (!same_values) {
+      if (cache_.K != K) {
+        cache_.partial.assign(static_cast<size_t>(num_stage_groups), {});
+        cache_.values.assign(static_cast<size_t>(read_entries), 0.0);
+        cache_.K = K;
+      }
+      std::copy(values, values + read_entries, cache_.values.begin());
+      cache_.valid.assign(static_cast<size_t>(num_stage_groups), 0);
+    }
+    std::vector<double>& partial = cache_.partial[g];
+    if (!cache_.valid[g]) {
+      if (partial.size() != static_cast<size_t>(read_entries)) partial.assign(static_cast<size_t>(read_entries), 0.0);
+      // Stages n−1 … 2 alternate between out and scratch; stage 1 writes the group's result.
+      const double* source = values;
+      for (int d = n - 1; d >= 1; --d) {
+        double* target = d == 1 ? partial.data() : (d % 2 == 0 ? scratch : out);
+        contract(d, input, source, K, target);
+        source = target;
+      }
+      cache_.valid[g] = 1;
+    }
+    contract(0, input, partial.data(), K, out);
   }
   if (!all_inside)
     for (std::int64_t cell = 0; cell < N; ++cell)
       if (!inside[static_cast<size_t>(cell)]) std::fill(out + cell * K, out + (cell + 1) * K, 0.0);
+}
+
+double SeparableAbstraction::sweep_multiply_adds(int K) const {
+  const int n = state_dim;
+  std::int64_t grid_cells = 1;
+  for (int c : cells) grid_cells *= c;
+  const std::int64_t row_cells = grid_cells / cells[0];
+  auto stage = [&](int u, int d) {
+    // Stage d > 0 runs over the read rows, stage 0 writes the slab's rows.
+    const std::int64_t first_k = d > 0 ? 0 : first_row, end_k = d > 0 ? cells[static_cast<size_t>(d)] : first_row + slab_rows;
+    const std::int64_t lines = d > 0 ? read_rows * row_cells / cells[static_cast<size_t>(d)] : row_cells;
+    double terms = 0.0;
+    for (std::int64_t k = first_k; k < end_k; ++k)
+      terms += count[static_cast<size_t>(row_base[static_cast<size_t>(u * n + d)] + k)];
+    return terms * static_cast<double>(lines) * K;
+  };
+  double total = 0.0;
+  std::vector<std::uint8_t> counted(static_cast<size_t>(num_stage_groups), 0);
+  for (int u = 0; u < num_inputs(); ++u) {
+    total += stage(u, 0);
+    const auto g = static_cast<size_t>(stage_group[static_cast<size_t>(u)]);
+    if (share_stages && counted[g]) continue;
+    counted[g] = 1;
+    for (int d = 1; d < n; ++d) total += stage(u, d);
+  }
+  return total;
 }
 
 }  // namespace mlsr

@@ -8,8 +8,22 @@
 // dimension (last first):
 //     E[v](x̂, û) = Σ_{x'_1} p_1(x'_1 | x̂_1, û) … Σ_{x'_n} p_n(x'_n | x̂_n, û) v(x'),
 // cost N·Σ_d w_d per input instead of N·Π_d w_d (w_d = kept factors per axis).
-// The factors are the exact mode's 1-D masses (axis_factors); unlike the exact
-// mode no product entry is dropped, so values are ≥ the exact mode's up to rounding.
+// The factors are the exact mode's 1-D masses (axis_factors). The exact mode keeps
+// the product entries ≥ tolerance; a product p_d · Π_{e≠d} p_e ≥ tolerance needs
+// p_d ≥ tolerance / Π_{e≠d} peak_e (peak_e ≥ every mass on axis e: the mass of a cell
+// centred on the mean), so axis d keeps the factors above that scaled threshold
+// (SeparableOptions::scaled_axis_tolerance): every entry the exact mode keeps is still
+// kept, so values are ≥ the exact mode's up to rounding, and the dropped 1-D mass is
+// counted in max_truncation_bound as before.
+//
+// Shared stages (SeparableOptions::share_stages): inputs whose drive (B û + a)_d agrees
+// bitwise on an axis share that axis' factor rows (stored once); inputs whose rows agree
+// on every axis ≥ 1 ("stage group") share the stages n−1 … 1, whose result depends on
+// those rows and the values only. expectation() keeps each group's result for the value
+// array it last saw (compared by content, never by address) and then runs the axis-0
+// stage alone: with B = I and a 3 × 3 input grid, 3 + 9 stages per sweep instead of 9 + 9.
+// The shared result is computed by the same code in the same order, so out is bitwise
+// what the unshared path gives.
 //
 // Contract of expectation(u, values, K, out, scratch):
 //   values: N × K (cell-major, K value vectors interleaved), entries in [0, 1],
@@ -17,10 +31,13 @@
 //   out: N × K, E[v](x̂, û_u) for every cell, 0 at source cells not inside X;
 //   scratch: N × K doubles (a slab: see first_row below). |out − exact expectation| ≤ slack for each entry,
 //   and truncation only removes mass (≤ max_truncation_bound per row).
-// No allocation; OpenMP over lines when the array is large.
+// No allocation except the stage cache's first use for a value count K (stage groups ×
+// read cells × K doubles, plus one copy of the values); OpenMP over lines when the array
+// is large. Calls on one object are serialised (a mutex guards the cache).
 #pragma once
 
 #include <cstdint>
+#include <mutex>
 #include <optional>
 #include <vector>
 
@@ -31,6 +48,36 @@
 #include "common/slab_partition.hpp"
 
 namespace mlsr {
+
+struct SeparableOptions {
+  bool scaled_axis_tolerance = true;  // keep factors ≥ tolerance / Π_{e≠d} peak_e (else ≥ tolerance)
+  bool share_stages = true;           // reuse the stages n−1 … 1 across a stage group
+};
+
+// The results of the stages n−1 … 1 per stage group for the last value array seen.
+// A copy starts empty (the cache belongs to one object).
+class SeparableStageCache {
+ public:
+  SeparableStageCache() = default;
+  SeparableStageCache(const SeparableStageCache&) {}
+  SeparableStageCache& operator=(const SeparableStageCache&) {
+    clear();
+    return *this;
+  }
+  void clear() {
+    K = 0;
+    values.clear();
+    partial.clear();
+    valid.clear();
+  }
+  std::int64_t bytes() const;
+
+  std::mutex mutex;
+  int K = 0;
+  std::vector<double> values;                // the value array the partial results belong to
+  std::vector<std::vector<double>> partial;  // per stage group: read cells × K
+  std::vector<std::uint8_t> valid;           // per stage group
+};
 
 struct SeparableAbstraction {
   Eigen::MatrixXd inputs;  // Û: inputs × m
@@ -46,6 +93,11 @@ struct SeparableAbstraction {
   std::vector<std::int32_t> first, count;
   std::vector<std::int64_t> offset;  // into masses
   std::vector<double> masses;
+  std::vector<double> axis_tolerance;  // per dimension: the kept factors are ≥ this
+  // Inputs with the same stage group share the stages n−1 … 1 (the same factor rows there).
+  std::vector<std::int32_t> stage_group;  // per input
+  int num_stage_groups = 0;
+  bool share_stages = true;
   double max_truncated_mass = 0.0;    // max over rows of in_box − kept
   double max_truncation_bound = 0.0;  // max over rows of Σ_d dropped_d (union bound)
   double slack = 0.0;                 // rounding bound per expectation entry
@@ -62,6 +114,13 @@ struct SeparableAbstraction {
   std::int64_t factor_entries() const { return static_cast<std::int64_t>(masses.size()); }
   std::int64_t bytes() const;
   void expectation(int input, const double* values, int K, double* out, double* scratch) const;
+  // Multiply-adds of one sweep (every input once) with K value vectors, stages shared or not.
+  double sweep_multiply_adds(int K) const;
+
+ private:
+  // One 1-D contraction on axis d with the factor rows of `input`.
+  void contract(int d, int input, const double* source, int K, double* target) const;
+  mutable SeparableStageCache cache_;
 };
 
 // True when the grid-frame A is diagonal (off-diagonal entries exactly 0).
@@ -77,6 +136,7 @@ std::int64_t estimate_separable_bytes(const Grid& grid, const LinearModel& model
 SeparableAbstraction build_separable_abstraction(const LinearModel& model, const Grid& grid,
                                                  const Eigen::MatrixXd& inputs, double tolerance,
                                                  std::int64_t memory_limit_bytes,
-                                                 std::optional<CellRange> rows = std::nullopt);
+                                                 std::optional<CellRange> rows = std::nullopt,
+                                                 SeparableOptions options = {});
 
 }  // namespace mlsr
