@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <sstream>
 
 #include "common/abstraction.hpp"
@@ -13,7 +14,6 @@
 #include "common/gaussian.hpp"
 #include "common/memory.hpp"
 #include "common/rounding_slack.hpp"
-#include "common/weighted_rows.hpp"
 
 namespace mlsr {
 
@@ -33,7 +33,9 @@ std::int64_t SeparableStageCache::bytes() const {
 
 std::int64_t SeparableAbstraction::bytes() const {
   return static_cast<std::int64_t>(masses.size() * sizeof(double) +
-                                   first.size() * (2 * sizeof(std::int32_t) + sizeof(std::int64_t)) + inside.size());
+                                   first.size() * (2 * sizeof(std::int32_t) + sizeof(std::int64_t)) + inside.size() +
+                                   block_weights.size() * sizeof(double) +
+                                   block_first.size() * (2 * sizeof(std::int32_t) + sizeof(std::int64_t)));
 }
 
 std::int64_t estimate_separable_bytes(const Grid& grid, const LinearModel& model, std::int64_t num_inputs,
@@ -45,7 +47,10 @@ std::int64_t estimate_separable_bytes(const Grid& grid, const LinearModel& model
     entries += w * grid.cells[d];
     rows += grid.cells[d];
   }
+  // The factor rows, and the same in blocks of band_block_rows (windows ≤ w + block − 1).
+  const double B = SeparableAbstraction::band_block_rows;
   const double bytes = static_cast<double>(num_inputs) * (entries * sizeof(double) + rows * 16.0) +
+                       static_cast<double>(num_inputs) * ((entries + rows * B) * sizeof(double) + rows * 16.0) +
                        static_cast<double>(grid.num_cells);
   return static_cast<std::int64_t>(std::min(bytes, 4.0e18));
 }
@@ -135,6 +140,41 @@ SeparableAbstraction build_separable_abstraction(const LinearModel& model, const
       }
     }
   }
+  // The blocks of band_block_rows outputs, once per distinct row set.
+  constexpr int R = SeparableAbstraction::band_block_rows;
+  for (int u = 0; u < M; ++u)
+    for (int d = 0; d < n; ++d) {
+      const std::int64_t rb = s.row_base[static_cast<size_t>(u * n + d)];
+      std::int64_t shared = -1;
+      for (int v = 0; v < u * n + d && shared < 0; ++v)
+        if (s.row_base[static_cast<size_t>(v)] == rb && v % n == d) shared = s.block_base[static_cast<size_t>(v)];
+      if (shared >= 0) {
+        s.block_base.push_back(shared);
+        continue;
+      }
+      s.block_base.push_back(static_cast<std::int64_t>(s.block_first.size()));
+      const int length = grid.cells[static_cast<size_t>(d)];
+      for (int k0 = 0; k0 < length; k0 += R) {
+        std::int32_t lo = std::numeric_limits<std::int32_t>::max(), hi = 0;
+        for (int k = k0; k < std::min(k0 + R, length); ++k) {
+          const auto r = static_cast<size_t>(rb + k);
+          lo = std::min(lo, s.first[r]);
+          hi = std::max(hi, s.first[r] + s.count[r]);
+        }
+        hi = std::max(hi, lo);
+        s.block_first.push_back(lo);
+        s.block_window.push_back(hi - lo);
+        s.block_offset.push_back(static_cast<std::int64_t>(s.block_weights.size()));
+        const size_t at = s.block_weights.size();
+        s.block_weights.resize(at + static_cast<size_t>(hi - lo) * R, 0.0);
+        for (int k = k0; k < std::min(k0 + R, length); ++k) {
+          const auto r = static_cast<size_t>(rb + k);
+          for (std::int32_t t = 0; t < s.count[r]; ++t)
+            s.block_weights[at + static_cast<size_t>(s.first[r] + t - lo) * R + static_cast<size_t>(k - k0)] =
+                s.masses[static_cast<size_t>(s.offset[r] + t)];
+        }
+      }
+    }
   // Stage groups: the same rows on every axis ≥ 1.
   s.share_stages = options.share_stages && n > 1;
   s.stage_group.assign(static_cast<size_t>(M), -1);
@@ -192,34 +232,109 @@ SeparableAbstraction build_separable_abstraction(const LinearModel& model, const
   return s;
 }
 
+namespace {
+
+constexpr int kBlockRows = SeparableAbstraction::band_block_rows;
+constexpr int kVectors = 3;  // column vectors per block: 4 × 3 accumulators
+
+using Lanes4 = double __attribute__((vector_size(32)));
+
+// kBlockRows outputs × kVectors columns (Vec: 4 lanes, or one), each entry the chain
+// acc ← acc + w_j·x_j over the window rows j in ascending order. Outputs [r_lo, r_hi) are
+// stored: output r of column v at dst[v] + r·out_stride. Always inlined, so that each
+// instruction-set clone of band_stage compiles it for its own target.
+template <class Vec>
+__attribute__((always_inline)) inline void band_block(const double* w, std::int64_t window, const double* const* src, std::int64_t row_stride,
+                       double* const* dst, std::int64_t out_stride, int r_lo, int r_hi) {
+  Vec acc[kBlockRows][kVectors] = {};
+  for (std::int64_t j = 0; j < window; ++j) {
+    Vec x[kVectors];
+    for (int v = 0; v < kVectors; ++v) std::memcpy(&x[v], src[v] + j * row_stride, sizeof(Vec));
+    const double* wj = w + j * kBlockRows;
+    for (int r = 0; r < kBlockRows; ++r)
+      for (int v = 0; v < kVectors; ++v) acc[r][v] += wj[r] * x[v];
+  }
+  for (int r = r_lo; r < r_hi; ++r)
+    for (int v = 0; v < kVectors; ++v) std::memcpy(dst[v] + r * out_stride, &acc[r][v], sizeof(Vec));
+}
+
+// Out of line and compiled per instruction set (as weighted_rows): FMA where the CPU has it.
+// Columns are (line o, entry i): `columns` of them, each `lanes` wide, column c at
+// line c / per_line, entry (c % per_line)·lanes + lane_first.
+struct StageShape {
+  std::int64_t inner, length, outputs, output_first, source_first, lines;
+};
+
+#if defined(__x86_64__) && defined(__GNUC__)
+__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#endif
+void band_stage(const SeparableAbstraction& s, std::int64_t row_base, std::int64_t block_base, const StageShape& g,
+                const double* source, double* target, bool parallel) {
+  const std::int64_t per_line4 = g.inner / 4, scalar_first = per_line4 * 4, per_line1 = g.inner - scalar_first;
+  const std::int64_t vector_columns = g.lines * per_line4, scalar_columns = g.lines * per_line1;
+  const std::int64_t vector_groups = (vector_columns + kVectors - 1) / kVectors;
+  const std::int64_t groups = vector_groups + (scalar_columns + kVectors - 1) / kVectors;
+  const std::int64_t block_lo = g.output_first / kBlockRows;
+  const std::int64_t block_hi = (g.output_first + g.outputs + kBlockRows - 1) / kBlockRows;
+#pragma omp parallel for schedule(static) if (parallel)
+  for (std::int64_t group = 0; group < groups; ++group) {
+    const bool vec = group < vector_groups;
+    const std::int64_t c0 = vec ? group * kVectors : (group - vector_groups) * kVectors;
+    const std::int64_t columns = vec ? vector_columns : scalar_columns;
+    // Column v's line and entry (a partial group repeats its last column: same value, same place).
+    std::int64_t line[kVectors], entry[kVectors];
+    for (int v = 0; v < kVectors; ++v) {
+      const std::int64_t c = std::min(c0 + v, columns - 1);
+      line[v] = vec ? c / per_line4 : c / per_line1;
+      entry[v] = vec ? (c % per_line4) * 4 : scalar_first + c % per_line1;
+    }
+    for (std::int64_t b = block_lo; b < block_hi; ++b) {
+      const std::int64_t k0 = b * kBlockRows;
+      const int r_lo = static_cast<int>(std::max<std::int64_t>(0, g.output_first - k0));
+      const int r_hi = static_cast<int>(std::min<std::int64_t>({kBlockRows, g.output_first + g.outputs - k0, g.length - k0}));
+      // The window of the stored outputs only (a slab's read rows cover those).
+      std::int64_t lo = std::numeric_limits<std::int64_t>::max(), hi = 0;
+      for (int r = r_lo; r < r_hi; ++r) {
+        const auto row = static_cast<size_t>(row_base + k0 + r);
+        lo = std::min<std::int64_t>(lo, s.first[row]);
+        hi = std::max<std::int64_t>(hi, s.first[row] + s.count[row]);
+      }
+      const auto blk = static_cast<size_t>(block_base + b);
+      const double* w = s.block_weights.data() + s.block_offset[blk] + (lo - s.block_first[blk]) * kBlockRows;
+      const double* src[kVectors];
+      double* dst[kVectors];
+      for (int v = 0; v < kVectors; ++v) {
+        src[v] = source + (line[v] * g.length + (lo - g.source_first)) * g.inner + entry[v];
+        dst[v] = target + (line[v] * g.outputs + (k0 - g.output_first)) * g.inner + entry[v];
+      }
+      const std::int64_t window = std::max<std::int64_t>(0, hi - lo);
+      if (vec)
+        band_block<Lanes4>(w, window, src, g.inner, dst, g.inner, r_lo, r_hi);
+      else
+        band_block<double>(w, window, src, g.inner, dst, g.inner, r_lo, r_hi);
+    }
+  }
+}
+
+}  // namespace
+
 void SeparableAbstraction::contract(int d, int input, const double* source, int K, double* target) const {
   const int n = state_dim;
-  // The whole grid's cells: the tiles are those of the whole grid's contraction.
   std::int64_t grid_cells = 1;
   for (int c : cells) grid_cells *= c;
   const std::int64_t row_cells = grid_cells / cells[0];
-  const std::int64_t inner = strides[static_cast<size_t>(d)] * K;  // contiguous block per axis index
-  const int length = cells[static_cast<size_t>(d)];
-  const std::int64_t per_row = static_cast<std::int64_t>(length) * strides[static_cast<size_t>(d)];
+  StageShape g;
+  g.inner = strides[static_cast<size_t>(d)] * K;  // contiguous block per axis index
+  g.length = cells[static_cast<size_t>(d)];
+  const std::int64_t per_row = g.length * strides[static_cast<size_t>(d)];
   // Stages d > 0 run over the read rows; the last one (axis 0) writes the slab's rows,
   // reading the read rows (an axis-0 index x is row x − read_first_row of `source`).
-  const std::int64_t outer = d > 0 ? read_rows * row_cells / per_row : 1;
-  const std::int64_t outputs = d > 0 ? length : slab_rows;
-  const std::int64_t output_first = d > 0 ? 0 : first_row, source_first = d > 0 ? 0 : read_first_row;
-  const std::int64_t base = row_base[static_cast<size_t>(input * n + d)];
-  const std::int64_t tile = weighted_rows_tile_for(inner, grid_cells / per_row);
-  const std::int64_t tiles = (inner + tile - 1) / tile;
-#pragma omp parallel for schedule(static) if (num_cells * K >= parallel_threshold)
-  for (std::int64_t b = 0; b < outer * tiles; ++b) {
-    const std::int64_t o = b / tiles, start = (b % tiles) * tile;
-    const std::int64_t length_here = std::min(tile, inner - start);
-    for (std::int64_t k = 0; k < outputs; ++k) {
-      const auto r = static_cast<size_t>(base + output_first + k);
-      weighted_rows(masses.data() + offset[r], count[r],
-                    source + (o * length + (first[r] - source_first)) * inner + start, inner, length_here,
-                    target + (o * outputs + k) * inner + start);
-    }
-  }
+  g.lines = d > 0 ? read_rows * row_cells / per_row : 1;
+  g.outputs = d > 0 ? g.length : slab_rows;
+  g.output_first = d > 0 ? 0 : first_row;
+  g.source_first = d > 0 ? 0 : read_first_row;
+  band_stage(*this, row_base[static_cast<size_t>(input * n + d)], block_base[static_cast<size_t>(input * n + d)], g,
+             source, target, num_cells * K >= parallel_threshold);
 }
 
 void SeparableAbstraction::expectation(int input, const double* values, int K, double* out, double* scratch) const {

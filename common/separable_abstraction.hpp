@@ -31,6 +31,10 @@
 //   out: N × K, E[v](x̂, û_u) for every cell, 0 at source cells not inside X;
 //   scratch: N × K doubles (a slab: see first_row below). |out − exact expectation| ≤ slack for each entry,
 //   and truncation only removes mass (≤ max_truncation_bound per row).
+// Kernel: each entry is one sequential multiply-add chain over its kept factors in
+// ascending order (zeros padded around them add exactly 0), computed band_block_rows outputs
+// × 3 vectors of 4 lanes at a time so that every loaded value serves several outputs; the
+// grouping does not change any entry, so threads and slabs give the same bits.
 // No allocation except the stage cache's first use for a value count K (stage groups ×
 // read cells × K doubles, plus one copy of the values); OpenMP over lines when the array
 // is large. Calls on one object are serialised (a mutex guards the cache).
@@ -93,6 +97,16 @@ struct SeparableAbstraction {
   std::vector<std::int32_t> first, count;
   std::vector<std::int64_t> offset;  // into masses
   std::vector<double> masses;
+  // The same rows in blocks of band_block_rows consecutive outputs k, for the kernel:
+  // block b of (u, d) is index block_base[u·n + d] + b; its window starts at source row
+  // block_first and holds block_window rows of band_block_rows interleaved weights
+  // (weight of output k0 + r on row block_first + j at block_offset + j·band_block_rows + r;
+  // 0 outside that output's own range).
+  static constexpr int band_block_rows = 4;
+  std::vector<std::int64_t> block_base;
+  std::vector<std::int32_t> block_first, block_window;
+  std::vector<std::int64_t> block_offset;
+  std::vector<double> block_weights;
   std::vector<double> axis_tolerance;  // per dimension: the kept factors are ≥ this
   // Inputs with the same stage group share the stages n−1 … 1 (the same factor rows there).
   std::vector<std::int32_t> stage_group;  // per input
