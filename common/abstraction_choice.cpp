@@ -24,15 +24,14 @@ const char* abstraction_method_name(AbstractionMethod method) {
 
 AbstractionChoice choose_abstraction_method(AbstractionMethod requested, const LinearModel& model, const Grid& grid,
                                             std::int64_t num_inputs, double tolerance, int value_vectors,
-                                            std::int64_t memory_limit_bytes) {
+                                            std::int64_t memory_limit_bytes, int stage_groups) {
   AbstractionChoice c;
   const double K = std::max(1, value_vectors);
   const AbstractionSize exact = estimate_abstraction_size(grid, model, num_inputs, tolerance);
   c.exact_work = static_cast<double>(exact.nonzeros_bound) * K;
-  double sum_factors = 0.0;
-  for (std::int64_t f : exact.max_factors) sum_factors += static_cast<double>(f);
-  const bool separable = is_separable(model);
-  if (separable) c.separable_work = static_cast<double>(num_inputs) * static_cast<double>(grid.num_cells) * sum_factors * K;
+  const bool separable = is_separable(model) && grid.dim() >= 2;
+  const int groups = stage_groups > 0 ? stage_groups : static_cast<int>(num_inputs);
+  if (separable) c.separable_work = estimate_separable_work(grid, model, num_inputs, groups, tolerance, value_vectors);
   // Snapped: the extended grid and kernel lengths follow from the same tail quantile.
   const double t = normal_tail_quantile(std::max(tolerance, 1e-300));
   double extended = 1.0, kernel_terms = 0.0;
@@ -42,32 +41,46 @@ AbstractionChoice choose_abstraction_method(AbstractionMethod requested, const L
     kernel_terms += 2 * h + 1;
   }
   c.snapped_work = extended * kernel_terms * K + static_cast<double>(grid.num_cells) * static_cast<double>(num_inputs) * K;
+  c.exact_seconds = c.exact_work * exact_seconds_per_multiply_add;
+  c.separable_seconds = c.separable_work * separable_seconds_per_multiply_add;
+  c.snapped_seconds = c.snapped_work * snapped_seconds_per_multiply_add;
+  c.exact_fits = exact.bytes_bound <= memory_limit_bytes;
 
-  char line[256];
+  char line[320];
   if (requested != AbstractionMethod::automatic) {
     c.method = requested;
     c.reason = std::string("requested in the problem file");
     return c;
   }
-  const bool exact_fits = exact.bytes_bound <= memory_limit_bytes;
-  // Separable runs by whole-array passes (less cache-friendly per entry): it must halve the work.
-  const bool use_separable = separable && (!exact_fits || 2.0 * c.separable_work <= c.exact_work);
-  const double best_work = use_separable ? c.separable_work : (exact_fits ? c.exact_work : INFINITY);
-  if (best_work <= auto_work_limit) {
+  // The tight modes (deviation box [−g/2, g/2]): the cheaper one that applies.
+  const bool separable_fits = separable && estimate_separable_bytes(grid, model, num_inputs, tolerance) <= memory_limit_bytes;
+  const bool use_separable = separable_fits && (!c.exact_fits || c.separable_seconds < c.exact_seconds);
+  const bool any_tight = use_separable || c.exact_fits;
+  const double tight_seconds = use_separable ? c.separable_seconds : c.exact_seconds;
+  char separable_text[32] = "n/a";
+  if (separable) std::snprintf(separable_text, sizeof separable_text, "%.3g s", c.separable_seconds);
+  if (any_tight && tight_seconds <= auto_sweep_seconds) {
     c.method = use_separable ? AbstractionMethod::separable : AbstractionMethod::exact;
-    std::snprintf(line, sizeof line, "auto: %s, %.3g multiply-adds per sweep (exact %.3g%s, snapped %.3g)",
-                  abstraction_method_name(c.method), best_work, c.exact_work, exact_fits ? "" : " does not fit",
-                  c.snapped_work);
+    std::snprintf(line, sizeof line,
+                  "auto: %s, %.3g multiply-adds, ~%.3g s per sweep (exact %.3g s%s, separable %s, snapped %.3g s)",
+                  abstraction_method_name(c.method), use_separable ? c.separable_work : c.exact_work, tight_seconds,
+                  c.exact_seconds, c.exact_fits ? "" : " does not fit", separable_text, c.snapped_seconds);
   } else {
     c.method = AbstractionMethod::snapped;
-    char separable_text[32] = "n/a";
-    if (separable) std::snprintf(separable_text, sizeof separable_text, "%.3g", c.separable_work);
     std::snprintf(line, sizeof line,
-                  "auto: snapped, %.3g multiply-adds per sweep (exact %.3g%s, separable %s; limit %.3g)",
-                  c.snapped_work, c.exact_work, exact_fits ? "" : " does not fit", separable_text, auto_work_limit);
+                  "auto: snapped, %.3g multiply-adds, ~%.3g s per sweep (exact %.3g s%s, separable %s; limit %.3g s)",
+                  c.snapped_work, c.snapped_seconds, c.exact_seconds, c.exact_fits ? "" : " does not fit",
+                  separable_text, auto_sweep_seconds);
   }
   c.reason = line;
   return c;
+}
+
+AbstractionChoice choose_abstraction_method(AbstractionMethod requested, const LinearModel& model, const Grid& grid,
+                                            const Eigen::MatrixXd& inputs, double tolerance, int value_vectors,
+                                            std::int64_t memory_limit_bytes) {
+  return choose_abstraction_method(requested, model, grid, inputs.rows(), tolerance, value_vectors, memory_limit_bytes,
+                                   is_separable(model) ? separable_stage_groups(model, inputs) : 0);
 }
 
 }  // namespace mlsr

@@ -5,16 +5,23 @@
 //            (separable_abstraction.hpp) — same values, no N·Π w_d storage;
 // snapped:   Π(Π(nominal) + noise), one convolution per sweep, any A, deviation
 //            box [−g, g] (snapped_abstraction.hpp) — cheaper, looser.
-// auto (the default) picks, by structure and estimated cost: exact, or separable
-// when A is diagonal and it needs at most half the work or exact does not fit
-// in memory, as long as that
-// work per DP sweep is at most auto_work_limit multiply-adds, else snapped.
-// Work per sweep, K = L × (active DFA states) value vectors:
-//   exact N_inside·M·Π w_d·K, separable M·N·Σ w_d·K, snapped N_ext·Σ(2h_d+1)·K + N·M·K.
+//
+// Work per DP sweep, K = L × (active DFA states) value vectors (multiply-adds):
+//   exact     N_inside·M·Π w_d·K                     (w_d: factors ≥ tolerance)
+//   separable N·K·(M·w'_0 + G·Σ_{d≥1} w'_d)           (w'_d: factors ≥ the scaled axis
+//             threshold, G stage groups; estimate_separable_work)
+//   snapped   N_ext·Σ(2h_d+1)·K + N·M·K.
+// Seconds per sweep = work × the mode's measured seconds per multiply-add (one thread,
+// whole DP sweeps including the candidate fold; docs/abstraction-modes.md, "auto").
+// auto (the default) takes the cheaper tight mode (exact when it fits in memory;
+// separable when A is diagonal and n ≥ 2 — in 1-D it is the exact rows in another layout),
+// when that costs at most auto_sweep_seconds per sweep; else snapped.
 #pragma once
 
 #include <cstdint>
 #include <string>
+
+#include <Eigen/Dense>
 
 #include "common/grid.hpp"
 #include "common/model.hpp"
@@ -22,18 +29,34 @@
 
 namespace mlsr {
 
-inline constexpr double auto_work_limit = 1e8;
+// Measured seconds per multiply-add of a whole DP sweep, one thread (AMD EPYC, AVX-512):
+// exact on package delivery 100² (79.5 ms for 4.93e8), separable and snapped on
+// package_delivery_400 (94 ms for 7.9e8; 58 ms for 3.42e8).
+inline constexpr double exact_seconds_per_multiply_add = 1.6e-10;
+inline constexpr double separable_seconds_per_multiply_add = 1.2e-10;
+inline constexpr double snapped_seconds_per_multiply_add = 1.7e-10;
+// The most a sweep of the tight abstraction may cost before auto falls back to snapped
+// (≈ 100 s of DP for 400 sweeps).
+inline constexpr double auto_sweep_seconds = 0.25;
 
 struct AbstractionChoice {
   AbstractionMethod method = AbstractionMethod::exact;  // never automatic
   std::string reason;                                   // one line, for logs and reports
   double exact_work = 0, separable_work = 0, snapped_work = 0;  // per sweep (separable: 0 if not applicable)
+  double exact_seconds = 0, separable_seconds = 0, snapped_seconds = 0;  // work × seconds per multiply-add
+  bool exact_fits = true;
 };
 
 const char* abstraction_method_name(AbstractionMethod method);
 
+// stage_groups: the separable stage groups of the inputs (separable_stage_groups), or 0
+// when unknown (then every input is its own group: an upper estimate).
 AbstractionChoice choose_abstraction_method(AbstractionMethod requested, const LinearModel& model, const Grid& grid,
                                             std::int64_t num_inputs, double tolerance, int value_vectors,
+                                            std::int64_t memory_limit_bytes, int stage_groups = 0);
+// The same with the input points themselves (the stage groups counted exactly).
+AbstractionChoice choose_abstraction_method(AbstractionMethod requested, const LinearModel& model, const Grid& grid,
+                                            const Eigen::MatrixXd& inputs, double tolerance, int value_vectors,
                                             std::int64_t memory_limit_bytes);
 
 }  // namespace mlsr

@@ -38,6 +38,44 @@ std::int64_t SeparableAbstraction::bytes() const {
                                    block_first.size() * (2 * sizeof(std::int32_t) + sizeof(std::int64_t)));
 }
 
+double separable_axis_tolerance(const Grid& grid, const LinearModel& model, double tolerance, int d) {
+  if (tolerance <= 0.0) return tolerance;
+  // peak_e, the mass of a cell centred on the mean (rounded up), bounds every 1-D mass on axis e.
+  double others = 1.0;
+  for (int e = 0; e < grid.dim(); ++e) {
+    if (e == d) continue;
+    const double h = 0.5 * grid.widths(e) / model.noise_std(e);
+    others *= std::min(1.0, normal_interval_mass(-h, h) * (1.0 + 1e-12));
+  }
+  return tolerance / others;
+}
+
+int separable_stage_groups(const LinearModel& model, const Eigen::MatrixXd& inputs) {
+  const auto n = static_cast<int>(model.A.rows());
+  std::vector<Eigen::VectorXd> seen;
+  for (Eigen::Index u = 0; u < inputs.rows(); ++u) {
+    const Eigen::VectorXd drive = model.B * inputs.row(u).transpose() + model.offset;
+    const Eigen::VectorXd tail = drive.tail(n - 1);
+    bool found = false;
+    for (const auto& t : seen) found = found || (t.array() == tail.array()).all();
+    if (!found) seen.push_back(tail);
+  }
+  return static_cast<int>(seen.size());
+}
+
+double estimate_separable_work(const Grid& grid, const LinearModel& model, std::int64_t num_inputs, int stage_groups,
+                               double tolerance, int value_vectors) {
+  double work = 0.0;
+  for (int d = 0; d < grid.dim(); ++d) {
+    const double t = normal_tail_quantile(std::max(separable_axis_tolerance(grid, model, tolerance, d), 1e-300));
+    const double w = std::min<double>(std::ceil(2.0 * t * model.noise_std(d) / grid.widths(d)) + 1.0, grid.cells[d]);
+    // Stage 0 runs for every input, stages d ≥ 1 once per stage group (every input in 1-D).
+    const double runs = d == 0 || grid.dim() == 1 ? static_cast<double>(num_inputs) : static_cast<double>(stage_groups);
+    work += runs * w;
+  }
+  return work * static_cast<double>(grid.num_cells) * std::max(1, value_vectors);
+}
+
 std::int64_t estimate_separable_bytes(const Grid& grid, const LinearModel& model, std::int64_t num_inputs,
                                       double tolerance) {
   const double t = normal_tail_quantile(std::max(tolerance, 1e-300));
@@ -93,19 +131,9 @@ SeparableAbstraction build_separable_abstraction(const LinearModel& model, const
   s.first_row = range.first / row_cells;
   s.slab_rows = range.size() / row_cells;
 
-  // The threshold per axis: tolerance / Π_{e≠d} peak_e, where peak_e, the mass of a cell
-  // centred on the mean (rounded up), bounds every 1-D mass on axis e.
   s.axis_tolerance.assign(static_cast<size_t>(n), tolerance);
-  if (options.scaled_axis_tolerance && tolerance > 0.0)
-    for (int d = 0; d < n; ++d) {
-      double others = 1.0;
-      for (int e = 0; e < n; ++e) {
-        if (e == d) continue;
-        const double h = 0.5 * grid.widths(e) / model.noise_std(e);
-        others *= std::min(1.0, normal_interval_mass(-h, h) * (1.0 + 1e-12));
-      }
-      s.axis_tolerance[static_cast<size_t>(d)] = tolerance / others;
-    }
+  if (options.scaled_axis_tolerance)
+    for (int d = 0; d < n; ++d) s.axis_tolerance[static_cast<size_t>(d)] = separable_axis_tolerance(grid, model, tolerance, d);
 
   // Per (u, d, k): kept range, in-box mass and dropped mass of the 1-D factor. The rows of
   // (u, d) depend on u only through drive(d): inputs with the same drive bitwise share them.

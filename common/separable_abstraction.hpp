@@ -140,6 +140,18 @@ struct SeparableAbstraction {
 // True when the grid-frame A is diagonal (off-diagonal entries exactly 0).
 bool is_separable(const LinearModel& model);
 
+// The factor threshold of axis d: tolerance / Π_{e≠d} peak_e (scaled_axis_tolerance).
+double separable_axis_tolerance(const Grid& grid, const LinearModel& model, double tolerance, int d);
+
+// The number of stage groups of these inputs: distinct drives (B û + a)_d, bitwise, on the axes d ≥ 1.
+int separable_stage_groups(const LinearModel& model, const Eigen::MatrixXd& inputs);
+
+// Multiply-adds of one sweep (every input once, K value vectors) before building, at
+// most: per axis w_d = min(N_d, ⌈2 t_d σ_d / g_d⌉ + 1) kept factors with Q(t_d) the axis
+// threshold, and N·K·(M·w_0 + G·Σ_{d≥1} w_d) with G stage groups (M when not known).
+double estimate_separable_work(const Grid& grid, const LinearModel& model, std::int64_t num_inputs, int stage_groups,
+                               double tolerance, int value_vectors);
+
 // Memory of the factor tables, at most (computed before building).
 std::int64_t estimate_separable_bytes(const Grid& grid, const LinearModel& model, std::int64_t num_inputs,
                                       double tolerance);

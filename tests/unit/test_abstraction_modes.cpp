@@ -394,33 +394,105 @@ TEST(SnappedAbstraction, ExactModeGainIsNotInvariantForTheSnappedDeviation) {
   EXPECT_LE(with_snapped_gain, epsilon * (1 + 1e-6));
 }
 
-TEST(AbstractionChoice, AutoPicksByStructureAndCost) {
-  // The 1-D car park: exact (separable would not halve the work).
-  const Synthesis carpark = synthesize(load_problem(test::source_path("experiments/carpark1d.toml")));
-  EXPECT_EQ(carpark.choice.method, AbstractionMethod::exact) << carpark.choice.reason;
-  // The 2-D car park at 200 × 200 × 49: exact does not fit, separable too slow: snapped.
-  {
-    const Problem p = load_problem(test::source_path("experiments/carpark2d_200.toml"));
+// The rule of common/abstraction_choice.hpp, restated from the fields of the choice.
+AbstractionMethod documented_rule(const AbstractionChoice& c, bool separable_applies, bool separable_fits) {
+  const bool use_separable = separable_applies && separable_fits && (!c.exact_fits || c.separable_seconds < c.exact_seconds);
+  if (!use_separable && !c.exact_fits) return AbstractionMethod::snapped;
+  const double tight = use_separable ? c.separable_seconds : c.exact_seconds;
+  if (tight > auto_sweep_seconds) return AbstractionMethod::snapped;
+  return use_separable ? AbstractionMethod::separable : AbstractionMethod::exact;
+}
+
+TEST(AbstractionChoice, AutoFollowsTheDocumentedRuleOnMeasuredCosts) {
+  // Grids from tiny to large, diagonal and coupled A, 1-D to 3-D, two memory limits:
+  // every branch of the rule is reached, and the choice is the rule's.
+  int picked[3] = {0, 0, 0};
+  for (int n : {1, 2, 3})
+    for (bool coupled : {false, true})
+      for (int cells : {8, 40, 200, 1000})
+        for (std::int64_t limit : {std::int64_t{1} << 30, std::int64_t{16} << 30}) {
+          if (n == 1 && coupled) continue;
+          if (n == 3 && cells > 200) continue;
+          LinearModel model;
+          model.A = 0.9 * Eigen::MatrixXd::Identity(n, n);
+          if (coupled) model.A(0, n - 1) = 0.1;
+          model.B = Eigen::MatrixXd::Identity(n, n);
+          model.C = Eigen::MatrixXd::Identity(n, n);
+          model.offset = Eigen::VectorXd::Zero(n);
+          model.noise_std = Eigen::VectorXd::Constant(n, 0.45);
+          model.Bw = model.noise_std.asDiagonal();
+          model.frame = Eigen::MatrixXd::Identity(n, n);
+          Problem p;
+          p.state_space = {Eigen::VectorXd::Constant(n, -6.0), Eigen::VectorXd::Constant(n, 6.0)};
+          p.cells.assign(static_cast<size_t>(n), cells);
+          p.model.A = model.A;
+          const Grid grid = make_grid(p, model);
+          const Eigen::MatrixXd inputs = make_input_points({Eigen::VectorXd::Constant(n, -1.0), Eigen::VectorXd::Constant(n, 1.0)},
+                                                           std::vector<int>(static_cast<size_t>(n), 3));
+          const AbstractionChoice c =
+              choose_abstraction_method(AbstractionMethod::automatic, model, grid, inputs, 1e-6, 4, limit);
+          const bool applies = !coupled && n >= 2;
+          const bool fits = estimate_separable_bytes(grid, model, inputs.rows(), 1e-6) <= limit;
+          EXPECT_EQ(c.method, documented_rule(c, applies, fits)) << c.reason;
+          EXPECT_DOUBLE_EQ(c.exact_seconds, c.exact_work * exact_seconds_per_multiply_add);
+          EXPECT_DOUBLE_EQ(c.separable_seconds, c.separable_work * separable_seconds_per_multiply_add);
+          EXPECT_DOUBLE_EQ(c.snapped_seconds, c.snapped_work * snapped_seconds_per_multiply_add);
+          EXPECT_EQ(c.separable_work > 0, applies) << c.reason;
+          ++picked[static_cast<int>(c.method == AbstractionMethod::exact ? 0 : c.method == AbstractionMethod::separable ? 1 : 2)];
+          EXPECT_NE(c.reason.find(abstraction_method_name(c.method)), std::string::npos) << c.reason;
+        }
+  EXPECT_GT(picked[0], 0) << "exact never picked";
+  EXPECT_GT(picked[1], 0) << "separable never picked";
+  EXPECT_GT(picked[2], 0) << "snapped never picked";
+}
+
+TEST(AbstractionChoice, SeparableEstimateBoundsTheKernelsWork) {
+  // The estimate is what the kernel really does (SeparableAbstraction::sweep_multiply_adds,
+  // counted from its factor rows): never below, at most 35% above.
+  for (const bool shared : {true, false})
+    for (int cells : {30, 90}) {
+      Problem p = diagonal_2d("separable", 1e-6);
+      p.cells = {cells, cells + 7};
+      const LinearModel model = make_linear_model(p.model);
+      const Grid grid = make_grid(p, model);
+      Eigen::MatrixXd inputs = make_input_points(p.input_space, p.input_points);
+      LinearModel m = model;
+      if (shared) m.B = Eigen::MatrixXd(m.B.diagonal().asDiagonal());
+      const SeparableAbstraction s = build_separable_abstraction(m, grid, inputs, 1e-6, std::int64_t{1} << 32);
+      EXPECT_EQ(separable_stage_groups(m, inputs), s.num_stage_groups);
+      EXPECT_EQ(s.num_stage_groups < s.num_inputs(), shared);
+      const int K = 3;
+      const double estimate = estimate_separable_work(grid, m, inputs.rows(), s.num_stage_groups, 1e-6, K);
+      const double actual = s.sweep_multiply_adds(K);
+      EXPECT_GE(estimate, actual) << cells;
+      EXPECT_LE(estimate, 1.35 * actual) << cells;
+      const AbstractionChoice c = choose_abstraction_method(AbstractionMethod::automatic, m, grid, inputs, 1e-6, K,
+                                                            std::int64_t{1} << 32);
+      EXPECT_DOUBLE_EQ(c.separable_work, estimate);
+    }
+}
+
+TEST(AbstractionChoice, AutoPicksForTheExperiments) {
+  auto choice = [](const std::string& file) {
+    const Problem p = load_problem(test::source_path("experiments/" + file));
     const LinearModel model = make_linear_model(p.model);
-    const AbstractionChoice c = problem_abstraction_choice(p, model, make_grid(p, model), problem_dfa(p), std::int64_t{16} << 30);
-    EXPECT_EQ(c.method, AbstractionMethod::snapped) << c.reason;
+    return problem_abstraction_choice(p, model, make_grid(p, model), problem_dfa(p), std::int64_t{16} << 30);
+  };
+  // The 1-D car park: exact (separable is the same rows in another layout).
+  EXPECT_EQ(choice("carpark1d.toml").method, AbstractionMethod::exact);
+  // 200 × 200 × 49 and 400 × 400 × 9 with A = 0.9 I: exact does not fit, separable costs
+  // below the limit per sweep.
+  for (const char* file : {"carpark2d_200.toml", "package_delivery_400.toml"}) {
+    const AbstractionChoice c = choice(file);
+    EXPECT_EQ(c.method, AbstractionMethod::separable) << file << ": " << c.reason;
+    EXPECT_FALSE(c.exact_fits) << c.reason;
     EXPECT_NE(c.reason.find("does not fit"), std::string::npos) << c.reason;
   }
-  // Diagonal A where the exact rows are long: separable.
-  {
-    Problem p = diagonal_2d("auto");
-    p.cells = {60, 60};
-    const LinearModel model = make_linear_model(p.model);
-    const AbstractionChoice c = problem_abstraction_choice(p, model, make_grid(p, model), problem_dfa(p));
-    EXPECT_EQ(c.method, AbstractionMethod::separable) << c.reason;
-  }
-  // Coupled A, small: exact.
-  {
-    const Problem p = coupled_2d("auto");
-    const LinearModel model = make_linear_model(p.model);
-    const AbstractionChoice c = problem_abstraction_choice(p, model, make_grid(p, model), problem_dfa(p));
-    EXPECT_EQ(c.method, AbstractionMethod::exact) << c.reason;
-  }
+  // Coupled A: snapped for the 3-D box (exact far too large), exact for a small coupled model.
+  EXPECT_EQ(choice("box3d_100.toml").method, AbstractionMethod::snapped);
+  const Problem p = coupled_2d("auto");
+  const LinearModel model = make_linear_model(p.model);
+  EXPECT_EQ(problem_abstraction_choice(p, model, make_grid(p, model), problem_dfa(p)).method, AbstractionMethod::exact);
 }
 
 TEST(GaussSeidel, StaysBelowTheLeastFixedPointAndConvergesFaster) {
@@ -468,7 +540,7 @@ namespace {
 TEST(AbstractionModesCli, InfoReportsTheChoiceAndPerModeMemory) {
   // A fixed memory limit (16 GiB), so that the answer does not depend on the host's memory.
   const test::CommandResult r =
-      test::run_mlsr("info " + test::source_path("experiments/carpark2d_200.toml") + " --memory-limit 16 --json");
+      test::run_mlsr("info " + test::source_path("experiments/box3d_100.toml") + " --memory-limit 16 --json");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("\"abstraction_method\": \"snapped\""), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("\"fits_in_memory\": false"), std::string::npos) << r.out;
