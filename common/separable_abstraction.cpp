@@ -35,7 +35,7 @@ std::int64_t SeparableAbstraction::bytes() const {
   return static_cast<std::int64_t>(masses.size() * sizeof(double) +
                                    first.size() * (2 * sizeof(std::int32_t) + sizeof(std::int64_t)) + inside.size() +
                                    block_weights.size() * sizeof(double) +
-                                   block_first.size() * (2 * sizeof(std::int32_t) + sizeof(std::int64_t)));
+                                   block_first.size() * (sizeof(std::int32_t) + sizeof(std::int64_t)));
 }
 
 double separable_axis_tolerance(const Grid& grid, const LinearModel& model, double tolerance, int d) {
@@ -191,7 +191,6 @@ SeparableAbstraction build_separable_abstraction(const LinearModel& model, const
         }
         hi = std::max(hi, lo);
         s.block_first.push_back(lo);
-        s.block_window.push_back(hi - lo);
         s.block_offset.push_back(static_cast<std::int64_t>(s.block_weights.size()));
         const size_t at = s.block_weights.size();
         s.block_weights.resize(at + static_cast<size_t>(hi - lo) * R, 0.0);

@@ -98,13 +98,13 @@ struct SeparableAbstraction {
   std::vector<std::int64_t> offset;  // into masses
   std::vector<double> masses;
   // The same rows in blocks of band_block_rows consecutive outputs k, for the kernel:
-  // block b of (u, d) is index block_base[u·n + d] + b; its window starts at source row
-  // block_first and holds block_window rows of band_block_rows interleaved weights
-  // (weight of output k0 + r on row block_first + j at block_offset + j·band_block_rows + r;
-  // 0 outside that output's own range).
+  // block b of (u, d) is index block_base[u·n + d] + b; its window (the union of its
+  // outputs' kept ranges) starts at source row block_first and holds band_block_rows
+  // interleaved weights per row (weight of output k0 + r on row block_first + j at
+  // block_offset + j·band_block_rows + r; 0 outside that output's own range).
   static constexpr int band_block_rows = 4;
   std::vector<std::int64_t> block_base;
-  std::vector<std::int32_t> block_first, block_window;
+  std::vector<std::int32_t> block_first;
   std::vector<std::int64_t> block_offset;
   std::vector<double> block_weights;
   std::vector<double> axis_tolerance;  // per dimension: the kept factors are ≥ this
