@@ -1,0 +1,72 @@
+// Soundness of the separable mode in 2-D, where its scaled axis threshold and shared
+// stages apply (in 1-D, test_mode_soundness.cpp's carpark1d case, neither does): the
+// policy is synthesised in-process with method = "separable" and verified by Monte Carlo
+// on the real system with the maximal coupling (2,000 samples per initial state): every
+// bound lies below the Clopper–Pearson upper limit, exit rates are not significantly above
+// δ_ij, and no exit happens under a holding coupling.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <string>
+
+#include "common/problem.hpp"
+#include "support/test_support.hpp"
+#include "support/verify_checks.hpp"
+#include "synth/synthesis.hpp"
+#include "verify/verifier.hpp"
+
+namespace mlsr {
+namespace {
+
+struct SeparableCase {
+  const char* name;
+  const char* file;  // under experiments/
+  int cells;         // per axis, 0: the file's grid
+  int every;         // every k-th cell centre
+};
+
+class SeparableSoundness : public ::testing::TestWithParam<SeparableCase> {};
+
+TEST_P(SeparableSoundness, BoundsAndExitRatesHoldOnTheRealSystem) {
+  const SeparableCase& c = GetParam();
+  Problem p = load_problem(test::source_path(std::string("experiments/") + c.file));
+  p.abstraction_method = AbstractionMethod::separable;
+  if (c.cells > 0) p.cells.assign(p.cells.size(), c.cells);
+  const Synthesis s = synthesize(p);
+  ASSERT_EQ(s.choice.method, AbstractionMethod::separable);
+  // The 2-D structure is really used: a scaled threshold above the tolerance, shared stages.
+  ASSERT_GT(s.separable.axis_tolerance[0], p.truncation_tolerance);
+  ASSERT_LT(s.separable.num_stage_groups, s.separable.num_inputs());
+  const PolicyTable t = make_policy_table(s);
+  VerifyOptions o;
+  o.samples = 2000;
+  o.every = c.every;
+  o.seed = 20261218;
+  o.horizon = 1000;
+  o.confidence = 0.99;
+  o.threads = 2;
+  const VerifyResult r = verify_policy(t, o);
+  int informative = 0;  // bounds strictly between 0 and 1: the check has something to refute
+  double max_informative = 0.0;
+  for (const auto& st : r.states) {
+    EXPECT_TRUE(st.pass) << c.name << ": bound " << st.lower_bound << " > upper confidence limit " << st.interval.high
+                         << " (empirical " << st.empirical << ")";
+    if (st.lower_bound > 0.0 && st.lower_bound < 1.0) {
+      ++informative;
+      max_informative = std::max(max_informative, st.lower_bound);
+    }
+  }
+  std::printf("%s: %zu states, %d informative (max bound %.4f), %.2f s verification: %s\n", c.name, r.states.size(),
+              informative, max_informative, r.seconds, r.pass ? "PASS" : "FAIL");
+  EXPECT_GE(informative, 5) << "the check must not be vacuous";
+  EXPECT_GT(max_informative, 0.2);
+  test::expect_sound_verification(t, r, c.name);
+}
+
+INSTANTIATE_TEST_SUITE_P(Separable2D, SeparableSoundness,
+                         ::testing::Values(SeparableCase{"package_delivery_200", "package_delivery_400.toml", 200, 800},
+                                           SeparableCase{"carpark2d", "carpark2d.toml", 0, 36}),
+                         [](const ::testing::TestParamInfo<SeparableCase>& test) { return std::string(test.param.name); });
+
+}  // namespace
+}  // namespace mlsr
