@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <limits>
 #include <sstream>
 
 #include "common/abstraction.hpp"
@@ -12,7 +14,6 @@
 #include "common/gaussian.hpp"
 #include "common/memory.hpp"
 #include "common/rounding_slack.hpp"
-#include "common/weighted_rows.hpp"
 
 namespace mlsr {
 
@@ -24,9 +25,55 @@ bool is_separable(const LinearModel& model) {
   return true;
 }
 
+std::int64_t SeparableStageCache::bytes() const {
+  std::int64_t b = static_cast<std::int64_t>(values.size() * sizeof(double));
+  for (const auto& p : partial) b += static_cast<std::int64_t>(p.size() * sizeof(double));
+  return b;
+}
+
 std::int64_t SeparableAbstraction::bytes() const {
   return static_cast<std::int64_t>(masses.size() * sizeof(double) +
-                                   first.size() * (2 * sizeof(std::int32_t) + sizeof(std::int64_t)) + inside.size());
+                                   first.size() * (2 * sizeof(std::int32_t) + sizeof(std::int64_t)) + inside.size() +
+                                   block_weights.size() * sizeof(double) +
+                                   block_first.size() * (sizeof(std::int32_t) + sizeof(std::int64_t)));
+}
+
+double separable_axis_tolerance(const Grid& grid, const LinearModel& model, double tolerance, int d) {
+  if (tolerance <= 0.0) return tolerance;
+  // peak_e, the mass of a cell centred on the mean (rounded up), bounds every 1-D mass on axis e.
+  double others = 1.0;
+  for (int e = 0; e < grid.dim(); ++e) {
+    if (e == d) continue;
+    const double h = 0.5 * grid.widths(e) / model.noise_std(e);
+    others *= std::min(1.0, normal_interval_mass(-h, h) * (1.0 + 1e-12));
+  }
+  return tolerance / others;
+}
+
+int separable_stage_groups(const LinearModel& model, const Eigen::MatrixXd& inputs) {
+  const auto n = static_cast<int>(model.A.rows());
+  std::vector<Eigen::VectorXd> seen;
+  for (Eigen::Index u = 0; u < inputs.rows(); ++u) {
+    const Eigen::VectorXd drive = model.B * inputs.row(u).transpose() + model.offset;
+    const Eigen::VectorXd tail = drive.tail(n - 1);
+    bool found = false;
+    for (const auto& t : seen) found = found || (t.array() == tail.array()).all();
+    if (!found) seen.push_back(tail);
+  }
+  return static_cast<int>(seen.size());
+}
+
+double estimate_separable_work(const Grid& grid, const LinearModel& model, std::int64_t num_inputs, int stage_groups,
+                               double tolerance, int value_vectors) {
+  double work = 0.0;
+  for (int d = 0; d < grid.dim(); ++d) {
+    const double t = normal_tail_quantile(std::max(separable_axis_tolerance(grid, model, tolerance, d), 1e-300));
+    const double w = std::min<double>(std::ceil(2.0 * t * model.noise_std(d) / grid.widths(d)) + 1.0, grid.cells[d]);
+    // Stage 0 runs for every input, stages d ≥ 1 once per stage group (every input in 1-D).
+    const double runs = d == 0 || grid.dim() == 1 ? static_cast<double>(num_inputs) : static_cast<double>(stage_groups);
+    work += runs * w;
+  }
+  return work * static_cast<double>(grid.num_cells) * std::max(1, value_vectors);
 }
 
 std::int64_t estimate_separable_bytes(const Grid& grid, const LinearModel& model, std::int64_t num_inputs,
@@ -38,14 +85,18 @@ std::int64_t estimate_separable_bytes(const Grid& grid, const LinearModel& model
     entries += w * grid.cells[d];
     rows += grid.cells[d];
   }
+  // The factor rows, and the same in blocks of band_block_rows (windows ≤ w + block − 1).
+  const double B = SeparableAbstraction::band_block_rows;
   const double bytes = static_cast<double>(num_inputs) * (entries * sizeof(double) + rows * 16.0) +
+                       static_cast<double>(num_inputs) * ((entries + rows * B) * sizeof(double) + rows * 16.0) +
                        static_cast<double>(grid.num_cells);
   return static_cast<std::int64_t>(std::min(bytes, 4.0e18));
 }
 
 SeparableAbstraction build_separable_abstraction(const LinearModel& model, const Grid& grid,
                                                  const Eigen::MatrixXd& inputs, double tolerance,
-                                                 std::int64_t memory_limit_bytes, std::optional<CellRange> rows) {
+                                                 std::int64_t memory_limit_bytes, std::optional<CellRange> rows,
+                                                 SeparableOptions options) {
   if (!is_separable(model)) {
     double largest = 0.0;
     for (Eigen::Index r = 0; r < model.A.rows(); ++r)
@@ -80,19 +131,33 @@ SeparableAbstraction build_separable_abstraction(const LinearModel& model, const
   s.first_row = range.first / row_cells;
   s.slab_rows = range.size() / row_cells;
 
-  // Per (u, d, k): kept range, in-box mass and dropped mass of the 1-D factor.
+  s.axis_tolerance.assign(static_cast<size_t>(n), tolerance);
+  if (options.scaled_axis_tolerance)
+    for (int d = 0; d < n; ++d) s.axis_tolerance[static_cast<size_t>(d)] = separable_axis_tolerance(grid, model, tolerance, d);
+
+  // Per (u, d, k): kept range, in-box mass and dropped mass of the 1-D factor. The rows of
+  // (u, d) depend on u only through drive(d): inputs with the same drive bitwise share them.
   std::vector<double> in_box, dropped;
   AxisFactors axis;
   std::vector<int> max_count(static_cast<size_t>(n), 0);
+  std::vector<double> drives;  // (u, d) → drive(d), for the sharing
   for (int u = 0; u < M; ++u) {
     const Eigen::VectorXd drive = model.B * inputs.row(u).transpose() + model.offset;
     for (int d = 0; d < n; ++d) {
+      drives.push_back(drive(d));
+      std::int64_t shared = -1;
+      for (int v = 0; v < u && shared < 0; ++v)
+        if (drives[static_cast<size_t>(v * n + d)] == drive(d)) shared = s.row_base[static_cast<size_t>(v * n + d)];
+      if (shared >= 0) {
+        s.row_base.push_back(shared);
+        continue;
+      }
       s.row_base.push_back(static_cast<std::int64_t>(s.first.size()));
       for (int k = 0; k < grid.cells[static_cast<size_t>(d)]; ++k) {
         const double centre = grid.lower(d) + (static_cast<double>(k) + 0.5) * grid.widths(d);
         const double mean = model.A(d, d) * centre + drive(d);
         axis_factors(mean, model.noise_std(d), grid.lower(d), grid.widths(d), grid.cells[static_cast<size_t>(d)],
-                     tolerance, axis);
+                     s.axis_tolerance[static_cast<size_t>(d)], axis);
         s.first.push_back(axis.first);
         s.count.push_back(static_cast<std::int32_t>(axis.mass.size()));
         s.offset.push_back(static_cast<std::int64_t>(s.masses.size()));
@@ -102,6 +167,52 @@ SeparableAbstraction build_separable_abstraction(const LinearModel& model, const
         max_count[static_cast<size_t>(d)] = std::max(max_count[static_cast<size_t>(d)], static_cast<int>(axis.mass.size()));
       }
     }
+  }
+  // The blocks of band_block_rows outputs, once per distinct row set.
+  constexpr int R = SeparableAbstraction::band_block_rows;
+  for (int u = 0; u < M; ++u)
+    for (int d = 0; d < n; ++d) {
+      const std::int64_t rb = s.row_base[static_cast<size_t>(u * n + d)];
+      std::int64_t shared = -1;
+      for (int v = 0; v < u * n + d && shared < 0; ++v)
+        if (s.row_base[static_cast<size_t>(v)] == rb && v % n == d) shared = s.block_base[static_cast<size_t>(v)];
+      if (shared >= 0) {
+        s.block_base.push_back(shared);
+        continue;
+      }
+      s.block_base.push_back(static_cast<std::int64_t>(s.block_first.size()));
+      const int length = grid.cells[static_cast<size_t>(d)];
+      for (int k0 = 0; k0 < length; k0 += R) {
+        std::int32_t lo = std::numeric_limits<std::int32_t>::max(), hi = 0;
+        for (int k = k0; k < std::min(k0 + R, length); ++k) {
+          const auto r = static_cast<size_t>(rb + k);
+          lo = std::min(lo, s.first[r]);
+          hi = std::max(hi, s.first[r] + s.count[r]);
+        }
+        hi = std::max(hi, lo);
+        s.block_first.push_back(lo);
+        s.block_offset.push_back(static_cast<std::int64_t>(s.block_weights.size()));
+        const size_t at = s.block_weights.size();
+        s.block_weights.resize(at + static_cast<size_t>(hi - lo) * R, 0.0);
+        for (int k = k0; k < std::min(k0 + R, length); ++k) {
+          const auto r = static_cast<size_t>(rb + k);
+          for (std::int32_t t = 0; t < s.count[r]; ++t)
+            s.block_weights[at + static_cast<size_t>(s.first[r] + t - lo) * R + static_cast<size_t>(k - k0)] =
+                s.masses[static_cast<size_t>(s.offset[r] + t)];
+        }
+      }
+    }
+  // Stage groups: the same rows on every axis ≥ 1.
+  s.share_stages = options.share_stages && n > 1;
+  s.stage_group.assign(static_cast<size_t>(M), -1);
+  for (int u = 0; u < M; ++u) {
+    for (int v = 0; v < u && s.stage_group[static_cast<size_t>(u)] < 0; ++v) {
+      bool same = true;
+      for (int d = 1; d < n; ++d)
+        same = same && s.row_base[static_cast<size_t>(u * n + d)] == s.row_base[static_cast<size_t>(v * n + d)];
+      if (same) s.stage_group[static_cast<size_t>(u)] = s.stage_group[static_cast<size_t>(v)];
+    }
+    if (s.stage_group[static_cast<size_t>(u)] < 0) s.stage_group[static_cast<size_t>(u)] = s.num_stage_groups++;
   }
   s.slack = contraction_rounding_slack(std::vector<std::int64_t>(max_count.begin(), max_count.end()));
   // The axis-0 rows the slab's factors reach (all rows for the whole grid).
@@ -148,45 +259,181 @@ SeparableAbstraction build_separable_abstraction(const LinearModel& model, const
   return s;
 }
 
-void SeparableAbstraction::expectation(int input, const double* values, int K, double* out, double* scratch) const {
+namespace {
+
+constexpr int kBlockRows = SeparableAbstraction::band_block_rows;
+constexpr int kVectors = 3;  // column vectors per block: 4 × 3 accumulators
+
+using Lanes4 = double __attribute__((vector_size(32)));
+
+// kBlockRows outputs × kVectors columns (Vec: 4 lanes, or one), each entry the chain
+// acc ← acc + w_j·x_j over the window rows j in ascending order. Outputs [r_lo, r_hi) are
+// stored: output r of column v at dst[v] + r·out_stride. Always inlined, so that each
+// instruction-set clone of band_stage compiles it for its own target.
+template <class Vec>
+__attribute__((always_inline)) inline void band_block(const double* w, std::int64_t window, const double* const* src, std::int64_t row_stride,
+                       double* const* dst, std::int64_t out_stride, int r_lo, int r_hi) {
+  Vec acc[kBlockRows][kVectors] = {};
+  for (std::int64_t j = 0; j < window; ++j) {
+    Vec x[kVectors];
+    for (int v = 0; v < kVectors; ++v) std::memcpy(&x[v], src[v] + j * row_stride, sizeof(Vec));
+    const double* wj = w + j * kBlockRows;
+    for (int r = 0; r < kBlockRows; ++r)
+      for (int v = 0; v < kVectors; ++v) acc[r][v] += wj[r] * x[v];
+  }
+  for (int r = r_lo; r < r_hi; ++r)
+    for (int v = 0; v < kVectors; ++v) std::memcpy(dst[v] + r * out_stride, &acc[r][v], sizeof(Vec));
+}
+
+// Out of line and compiled per instruction set (as weighted_rows): FMA where the CPU has it.
+// Columns are (line o, entry i): `columns` of them, each `lanes` wide, column c at
+// line c / per_line, entry (c % per_line)·lanes + lane_first.
+struct StageShape {
+  std::int64_t inner, length, outputs, output_first, source_first, lines;
+};
+
+#if defined(__x86_64__) && defined(__GNUC__)
+__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
+#endif
+void band_stage(const SeparableAbstraction& s, std::int64_t row_base, std::int64_t block_base, const StageShape& g,
+                const double* source, double* target, bool parallel) {
+  const std::int64_t per_line4 = g.inner / 4, scalar_first = per_line4 * 4, per_line1 = g.inner - scalar_first;
+  const std::int64_t vector_columns = g.lines * per_line4, scalar_columns = g.lines * per_line1;
+  const std::int64_t vector_groups = (vector_columns + kVectors - 1) / kVectors;
+  const std::int64_t groups = vector_groups + (scalar_columns + kVectors - 1) / kVectors;
+  const std::int64_t block_lo = g.output_first / kBlockRows;
+  const std::int64_t block_hi = (g.output_first + g.outputs + kBlockRows - 1) / kBlockRows;
+#pragma omp parallel for schedule(static) if (parallel)
+  for (std::int64_t group = 0; group < groups; ++group) {
+    const bool vec = group < vector_groups;
+    const std::int64_t c0 = vec ? group * kVectors : (group - vector_groups) * kVectors;
+    const std::int64_t columns = vec ? vector_columns : scalar_columns;
+    // Column v's line and entry (a partial group repeats its last column: same value, same place).
+    std::int64_t line[kVectors], entry[kVectors];
+    for (int v = 0; v < kVectors; ++v) {
+      const std::int64_t c = std::min(c0 + v, columns - 1);
+      line[v] = vec ? c / per_line4 : c / per_line1;
+      entry[v] = vec ? (c % per_line4) * 4 : scalar_first + c % per_line1;
+    }
+    for (std::int64_t b = block_lo; b < block_hi; ++b) {
+      const std::int64_t k0 = b * kBlockRows;
+      const int r_lo = static_cast<int>(std::max<std::int64_t>(0, g.output_first - k0));
+      const int r_hi = static_cast<int>(std::min<std::int64_t>({kBlockRows, g.output_first + g.outputs - k0, g.length - k0}));
+      // The window of the stored outputs only (a slab's read rows cover those).
+      std::int64_t lo = std::numeric_limits<std::int64_t>::max(), hi = 0;
+      for (int r = r_lo; r < r_hi; ++r) {
+        const auto row = static_cast<size_t>(row_base + k0 + r);
+        lo = std::min<std::int64_t>(lo, s.first[row]);
+        hi = std::max<std::int64_t>(hi, s.first[row] + s.count[row]);
+      }
+      const auto blk = static_cast<size_t>(block_base + b);
+      const double* w = s.block_weights.data() + s.block_offset[blk] + (lo - s.block_first[blk]) * kBlockRows;
+      const double* src[kVectors];
+      double* dst[kVectors];
+      for (int v = 0; v < kVectors; ++v) {
+        src[v] = source + (line[v] * g.length + (lo - g.source_first)) * g.inner + entry[v];
+        dst[v] = target + (line[v] * g.outputs + (k0 - g.output_first)) * g.inner + entry[v];
+      }
+      const std::int64_t window = std::max<std::int64_t>(0, hi - lo);
+      if (vec)
+        band_block<Lanes4>(w, window, src, g.inner, dst, g.inner, r_lo, r_hi);
+      else
+        band_block<double>(w, window, src, g.inner, dst, g.inner, r_lo, r_hi);
+    }
+  }
+}
+
+}  // namespace
+
+void SeparableAbstraction::contract(int d, int input, const double* source, int K, double* target) const {
   const int n = state_dim;
-  const std::int64_t N = num_cells;
-  // The whole grid's cells: the tiles are those of the whole grid's contraction.
   std::int64_t grid_cells = 1;
   for (int c : cells) grid_cells *= c;
   const std::int64_t row_cells = grid_cells / cells[0];
-  const double* source = values;
-  for (int stage = 0; stage < n; ++stage) {
-    const int d = n - 1 - stage;  // contract the last dimension first
-    // The last stage (d = 0) writes to out; earlier stages alternate so that it does.
-    double* target = (d % 2 == 0) ? out : scratch;
-    const std::int64_t inner = strides[static_cast<size_t>(d)] * K;  // contiguous block per axis index
-    const int length = cells[static_cast<size_t>(d)];
-    const std::int64_t per_row = static_cast<std::int64_t>(length) * strides[static_cast<size_t>(d)];
-    // Stages d > 0 run over the read rows; the last one (axis 0) writes the slab's rows,
-    // reading the read rows (an axis-0 index x is row x − read_first_row of `source`).
-    const std::int64_t outer = d > 0 ? read_rows * row_cells / per_row : 1;
-    const std::int64_t outputs = d > 0 ? length : slab_rows;
-    const std::int64_t output_first = d > 0 ? 0 : first_row, source_first = d > 0 ? 0 : read_first_row;
-    const std::int64_t base = row_base[static_cast<size_t>(input * n + d)];
-    const std::int64_t tile = weighted_rows_tile_for(inner, grid_cells / per_row);
-    const std::int64_t tiles = (inner + tile - 1) / tile;
-#pragma omp parallel for schedule(static) if (N * K >= parallel_threshold)
-    for (std::int64_t b = 0; b < outer * tiles; ++b) {
-      const std::int64_t o = b / tiles, start = (b % tiles) * tile;
-      const std::int64_t length_here = std::min(tile, inner - start);
-      for (std::int64_t k = 0; k < outputs; ++k) {
-        const auto r = static_cast<size_t>(base + output_first + k);
-        weighted_rows(masses.data() + offset[r], count[r],
-                      source + (o * length + (first[r] - source_first)) * inner + start, inner, length_here,
-                      target + (o * outputs + k) * inner + start);
-      }
+  StageShape g;
+  g.inner = strides[static_cast<size_t>(d)] * K;  // contiguous block per axis index
+  g.length = cells[static_cast<size_t>(d)];
+  const std::int64_t per_row = g.length * strides[static_cast<size_t>(d)];
+  // Stages d > 0 run over the read rows; the last one (axis 0) writes the slab's rows,
+  // reading the read rows (an axis-0 index x is row x − read_first_row of `source`).
+  g.lines = d > 0 ? read_rows * row_cells / per_row : 1;
+  g.outputs = d > 0 ? g.length : slab_rows;
+  g.output_first = d > 0 ? 0 : first_row;
+  g.source_first = d > 0 ? 0 : read_first_row;
+  band_stage(*this, row_base[static_cast<size_t>(input * n + d)], block_base[static_cast<size_t>(input * n + d)], g,
+             source, target, num_cells * K >= parallel_threshold);
+}
+
+void SeparableAbstraction::expectation(int input, const double* values, int K, double* out, double* scratch) const {
+  const int n = state_dim;
+  const std::int64_t N = num_cells;
+  if (!share_stages) {
+    const double* source = values;
+    for (int d = n - 1; d >= 0; --d) {  // contract the last dimension first
+      // The last stage (d = 0) writes to out; earlier stages alternate so that it does.
+      double* target = (d % 2 == 0) ? out : scratch;
+      contract(d, input, source, K, target);
+      source = target;
     }
-    source = target;
+  } else {
+    const std::int64_t read_entries = read_rows * (strides[0] * K);
+    const auto g = static_cast<size_t>(stage_group[static_cast<size_t>(input)]);
+    std::lock_guard<std::mutex> lock(cache_.mutex);
+    // A different value array (by content) or K: every group's result is stale.
+    const bool same_values = cache_.K == K && cache_.values.size() == static_cast<size_t>(read_entries) &&
+                             std::memcmp(cache_.values.data(), values, static_cast<size_t>(read_entries) * sizeof(double)) == 0;
+    if (!same_values) {
+      if (cache_.K != K) {
+        cache_.partial.assign(static_cast<size_t>(num_stage_groups), {});
+        cache_.values.assign(static_cast<size_t>(read_entries), 0.0);
+        cache_.K = K;
+      }
+      std::copy(values, values + read_entries, cache_.values.begin());
+      cache_.valid.assign(static_cast<size_t>(num_stage_groups), 0);
+    }
+    std::vector<double>& partial = cache_.partial[g];
+    if (!cache_.valid[g]) {
+      if (partial.size() != static_cast<size_t>(read_entries)) partial.assign(static_cast<size_t>(read_entries), 0.0);
+      // Stages n−1 … 2 alternate between out and scratch; stage 1 writes the group's result.
+      const double* source = values;
+      for (int d = n - 1; d >= 1; --d) {
+        double* target = d == 1 ? partial.data() : (d % 2 == 0 ? scratch : out);
+        contract(d, input, source, K, target);
+        source = target;
+      }
+      cache_.valid[g] = 1;
+    }
+    contract(0, input, partial.data(), K, out);
   }
   if (!all_inside)
     for (std::int64_t cell = 0; cell < N; ++cell)
       if (!inside[static_cast<size_t>(cell)]) std::fill(out + cell * K, out + (cell + 1) * K, 0.0);
+}
+
+double SeparableAbstraction::sweep_multiply_adds(int K) const {
+  const int n = state_dim;
+  std::int64_t grid_cells = 1;
+  for (int c : cells) grid_cells *= c;
+  const std::int64_t row_cells = grid_cells / cells[0];
+  auto stage = [&](int u, int d) {
+    // Stage d > 0 runs over the read rows, stage 0 writes the slab's rows.
+    const std::int64_t first_k = d > 0 ? 0 : first_row, end_k = d > 0 ? cells[static_cast<size_t>(d)] : first_row + slab_rows;
+    const std::int64_t lines = d > 0 ? read_rows * row_cells / cells[static_cast<size_t>(d)] : row_cells;
+    double terms = 0.0;
+    for (std::int64_t k = first_k; k < end_k; ++k)
+      terms += count[static_cast<size_t>(row_base[static_cast<size_t>(u * n + d)] + k)];
+    return terms * static_cast<double>(lines) * K;
+  };
+  double total = 0.0;
+  std::vector<std::uint8_t> counted(static_cast<size_t>(num_stage_groups), 0);
+  for (int u = 0; u < num_inputs(); ++u) {
+    total += stage(u, 0);
+    const auto g = static_cast<size_t>(stage_group[static_cast<size_t>(u)]);
+    if (share_stages && counted[g]) continue;
+    counted[g] = 1;
+    for (int d = 1; d < n; ++d) total += stage(u, d);
+  }
+  return total;
 }
 
 }  // namespace mlsr
