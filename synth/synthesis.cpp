@@ -28,7 +28,8 @@ Dfa problem_dfa(const Problem& problem) {
 AbstractionChoice problem_abstraction_choice(const Problem& problem, const LinearModel& model, const Grid& grid,
                                              const Dfa& dfa, std::int64_t memory_limit_bytes) {
   const int active = dfa.num_active();
-  const std::int64_t inputs = make_input_points(problem.input_space, problem.input_points).rows();
+  // The points themselves: the separable estimate counts the inputs that share stages.
+  const Eigen::MatrixXd inputs = make_input_points(problem.input_space, problem.input_points);
   return choose_abstraction_method(problem.abstraction_method, model, grid, inputs, problem.truncation_tolerance,
                                    problem.num_layers() * active,
                                    memory_limit_bytes > 0 ? memory_limit_bytes : default_memory_limit_bytes());
