@@ -11,6 +11,7 @@
 
 #include "common/error.hpp"
 #include "common/rounding_slack.hpp"
+#include "synth/gmres.hpp"
 
 namespace mlsr {
 namespace {
@@ -43,6 +44,16 @@ struct Workspace {
   // The upper operator T̂ (docs/solver.md, interval check): expectations rounded up
   // (cost δ_ij − slack − cost_floor) instead of down.
   bool upper = false;
+  // The linear evaluation of the current policy (policy steps, docs/solver.md): the
+  // kernels in `evaluate` mode write Σ P·W (linear) or Σ P·W − cost − margin (affine)
+  // without the clamp, and 0 at the frozen slots (clamped to 0 where linearised); W comes
+  // from a vector by `selector` (per W slot: a V slot, or −1 for the constant 0, −2 for
+  // the constant 1, which the linear part reads as 0).
+  bool linear = false, affine = false;
+  bool unit = false;  // linear part + 1 (the expected number of steps of the policy, for the interval check)
+  double margin = 0.0;
+  std::vector<std::int64_t> selector;
+  std::vector<std::uint8_t> frozen;
 
   const double* read() const { return W_read.empty() ? W.data() : W_read.data(); }
   std::int64_t at(std::int64_t cell, int layer, int a) const {
@@ -85,6 +96,31 @@ std::vector<int> component_depths(const Dfa& dfa, const std::vector<int>& active
   return depth;
 }
 
+// Below this tolerance the default margin κ = tolerance/1000 would be within the rounding of
+// one sweep (~1e-13 on values near 1), so a check could not pass: no policy steps.
+constexpr double min_policy_tolerance = 1e-9;
+
+// Whether some active DFA state can return to itself (one step or more). Without such a
+// cycle the values are exact after one sweep per state of the longest chain, and a
+// policy step would only cost sweeps.
+bool has_active_cycle(const Dfa& dfa, const std::vector<int>& active_states, const std::vector<int>& active_index) {
+  const auto A = active_states.size();
+  std::vector<std::uint8_t> reach(A * A, 0);
+  for (size_t a = 0; a < A; ++a)
+    for (int letter = 0; letter < dfa.num_letters(); ++letter) {
+      const int b = active_index[static_cast<size_t>(dfa.next(active_states[a], static_cast<std::uint32_t>(letter)))];
+      if (b >= 0) reach[a * A + static_cast<size_t>(b)] = 1;
+    }
+  for (size_t k = 0; k < A; ++k)
+    for (size_t a = 0; a < A; ++a)
+      if (reach[a * A + k])
+        for (size_t b = 0; b < A; ++b)
+          if (reach[k * A + b]) reach[a * A + b] = 1;
+  for (size_t a = 0; a < A; ++a)
+    if (reach[a * A + a]) return true;
+  return false;
+}
+
 // W(x̂', j, q) = min over q' ∈ Q⁺_εj(q, x̂') of v(x̂', q', j), at one cell.
 void successor_minimum_at(Workspace& w, const Dfa& dfa, const std::vector<EpsilonSuccessors>& successors,
                           std::int64_t cell) {
@@ -124,9 +160,81 @@ void build_successor_minimum(Workspace& w, const Dfa& dfa, const std::vector<Eps
   for (std::int64_t cell = 0; cell < w.N; ++cell) successor_minimum_at(w, dfa, successors, cell);
 }
 
+// The selectors of the linear evaluation at the current V (policy steps): per W slot
+// (x̂', j, q) the slot (x̂', k, q') that attains min over q' ∈ Q⁺ of max over k ≤ j in W
+// (first in the order of successor_minimum_at), or a constant: −1 (0: sink, empty Q⁺,
+// no layer present, outside X), −2 (1: accepting). frozen: present slots whose value is
+// 0 (their clamp is active; the linear evaluation keeps them at 0).
+void build_selectors(Workspace& w, const Dfa& dfa, const std::vector<EpsilonSuccessors>& successors) {
+#pragma omp parallel for schedule(static) if (w.N >= w.min_parallel_cells)
+  for (std::int64_t cell = 0; cell < w.N; ++cell) {
+    const std::int64_t base = w.at(cell, 0, 0);
+    for (int k = 0; k < w.L * w.A; ++k) w.frozen[static_cast<size_t>(base + k)] = w.present[static_cast<size_t>(base + k)] && w.V[static_cast<size_t>(base + k)] <= 0.0;
+    if (w.inside && !(*w.inside)[static_cast<size_t>(cell)]) {
+      std::fill(w.selector.begin() + base, w.selector.begin() + w.at(cell + 1, 0, 0), std::int64_t{-1});
+      continue;
+    }
+    for (int j = 0; j < w.L; ++j) {
+      const EpsilonSuccessors& succ = successors[static_cast<size_t>(j)];
+      for (int a = 0; a < w.A; ++a) {
+        const auto successors_here = succ.at(cell, w.active_states[static_cast<size_t>(a)]);
+        double minimum = successors_here.empty() ? 0.0 : 1.0;
+        std::int64_t chosen = successors_here.empty() ? -1 : -2;
+        for (std::int32_t next : successors_here) {
+          double v;
+          std::int64_t which;
+          if (dfa.accepting[static_cast<size_t>(next)]) {
+            v = 1.0;
+            which = -2;
+          } else if (dfa.sink[static_cast<size_t>(next)]) {
+            v = 0.0;
+            which = -1;
+          } else {
+            const int b = w.active_index[static_cast<size_t>(next)];
+            v = 0.0;
+            which = -1;
+            for (int k = 0; k <= j; ++k) {
+              const std::int64_t slot = w.at(cell, k, b);
+              if (w.present[static_cast<size_t>(slot)] && (which == -1 || w.V[static_cast<size_t>(slot)] > v)) {
+                v = w.V[static_cast<size_t>(slot)];
+                which = slot;
+              }
+            }
+          }
+          if (v < minimum) {
+            minimum = v;
+            chosen = which;
+          }
+        }
+        w.selector[static_cast<size_t>(w.at(cell, j, a))] = chosen;
+      }
+    }
+  }
+}
+
+// W from a vector x by the selectors (a linear sweep's W; constants 1 only when affine).
+void fill_selected(Workspace& w, const std::vector<double>& x) {
+  const double one = w.affine ? 1.0 : 0.0;
+  const auto n = static_cast<std::int64_t>(w.W.size());
+#pragma omp parallel for schedule(static) if (w.N >= w.min_parallel_cells)
+  for (std::int64_t k = 0; k < n; ++k) {
+    const std::int64_t sel = w.selector[static_cast<size_t>(k)];
+    w.W[static_cast<size_t>(k)] = sel >= 0 ? x[static_cast<size_t>(sel)] : (sel == -2 ? one : 0.0);
+  }
+}
+
 // The value of one candidate (û, j): clip01(expectation − cost), cost = δ_ij + rounding
 // slack + cost_floor (common/rounding_slack.hpp).
 inline double candidate_value(double expectation, double cost) { return std::clamp(expectation - cost, 0.0, 1.0); }
+
+// The value of a slot's stored choice in `evaluate` mode: candidate_value, or in a linear
+// sweep of a policy step the unclamped linear or affine part (Workspace::linear).
+inline double evaluated_value(const Workspace& w, size_t slot, double expectation, double cost) {
+  if (!w.linear) return candidate_value(expectation, cost);
+  if (w.frozen[slot]) return 0.0;
+  if (w.unit) return expectation + 1.0;
+  return w.affine ? expectation - cost - w.margin : expectation;
+}
 
 // The tie-break rule (SPEC §6), the only implementation: candidates are offered in
 // input-then-layer order; one replaces the running best when it is strictly better,
@@ -152,7 +260,10 @@ inline void fold_candidates(Workspace& w, std::int64_t cell, int u, const double
         return candidate_value(e, delta(i, j) + slack);
       };
       if (evaluate) {
-        if (w.choice_input[slot] == u) w.V_next[slot] = candidate(w.choice_layer[slot]);
+        if (w.choice_input[slot] == u) {
+          const int j = w.choice_layer[slot];
+          w.V_next[slot] = evaluated_value(w, slot, acc ? acc[j * w.A + a] : 0.0, delta(i, j) + slack);
+        }
         continue;
       }
       auto consider = [&](int j) {
@@ -372,7 +483,7 @@ SweepChange sweep_fast(Workspace& w, const Fast& fast, FastBuffers& buffers, con
             const std::int32_t t = targets[w.choice_input[slot]];
             const int j = w.choice_layer[slot];
             const double e = t < 0 ? 0.0 : G[static_cast<std::int64_t>(t) * LA + j * w.A + k % w.A];
-            w.V_next[slot] = candidate_value(e, cost[static_cast<size_t>((k / w.A) * w.L + j)]);
+            w.V_next[slot] = evaluated_value(w, slot, e, cost[static_cast<size_t>((k / w.A) * w.L + j)]);
           }
           continue;
         }
@@ -530,7 +641,18 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
   w.choice_layer.assign(size, -1);
   w.present.assign(size, 0);
   w.cell_any.assign(static_cast<size_t>(w.N), 0);
-  if (settings.extrapolate || settings.upper_bound) {
+  // Policy steps need reproducible sums over whole axis-0 rows (DpCommunication::sum_rows).
+  const std::int64_t row_cells = settings.row_cells > 0 ? settings.row_cells : std::max<std::int64_t>(w.N, 1);
+  const bool policy_steps = settings.policy_steps && w.A > 0 && w.N > 0 && w.N % row_cells == 0 &&
+                            (!settings.communication || settings.row_cells > 0) &&
+                            has_active_cycle(dfa, w.active_states, w.active_index) &&
+                            (settings.policy_margin != 0.0 || settings.tolerance >= min_policy_tolerance);
+  if (policy_steps) {
+    w.selector.assign(size, -1);
+    w.frozen.assign(size, 0);
+    w.input_used.assign(static_cast<size_t>(w.M), 0);
+  }
+  if (settings.extrapolate || settings.upper_bound || policy_steps) {
     w.saved_V.assign(size, 0.0);
     w.saved_input.assign(size, -1);
     w.saved_layer.assign(size, -1);
@@ -566,14 +688,14 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
   const int most_threads = omp_get_max_threads();
   ThreadChooser chooser(settings.adaptive_threads && w.N >= w.min_parallel_cells ? most_threads : 1);
   auto kernel_sweep = [&](bool evaluate) {
-    build_successor_minimum(w, dfa, successors);
+    if (!w.linear) build_successor_minimum(w, dfa, successors);
     if (comm) comm->exchange(w.W.data(), w.L * w.A, w.W_read.data());
     if (!evaluate) {
       w.previous_input = w.choice_input;  // same size: no allocation after the first sweep
       w.previous_layer = w.choice_layer;
     }
     if constexpr (exact)
-      return kernel.gauss_seidel
+      return kernel.gauss_seidel && !w.linear
                  ? sweep_exact_gauss_seidel(w, kernel.abstraction, dfa, successors, delta, layers, evaluate)
                  : sweep_exact_by_input(w, kernel.abstraction, delta, layers, evaluate);
     else
@@ -622,21 +744,130 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
     return r;
   };
 
-  // Phase 1: value iteration from V ≡ 0 with extrapolation steps that are kept only
-  // when the next sweep is monotone. `certified`: the current values and choices came
+  // Policy steps (docs/solver.md). At a certified point V with choices μ (greedy for the
+  // values before the last sweep), the policy's linear evaluation with the selectors of V
+  // fixed: x = A x + b, (A x)(s) = Σ_x̂' P(x̂'|x̂, û_s)·x(sel(x̂', j_s, q_s)) and
+  // b(s) = Σ P·[sel is the constant 1] − c(s) − κ, both 0 at the frozen slots. Restarted
+  // GMRES (synth/gmres.hpp) solves it from x = V, each product one policy-only sweep
+  // (counted); the candidate min(1, max(0, x)) replaces V, and the next full sweep is its
+  // check (kept if monotone, else the saved certified state comes back). Sums go per
+  // axis-0 row, rows ascending (sum_rows when distributed), so that every decision is
+  // the same for every thread and process count.
+  Gmres gmres;
+  std::vector<double> row_partials;
+  const std::int64_t rows = policy_steps ? w.N / row_cells : 0;
+  const double kappa = settings.policy_margin != 0.0 ? settings.policy_margin : 1e-3 * settings.tolerance;
+  double step_margin = kappa;  // κ of the current step
+  auto linear_sweep = [&](const std::vector<double>& x, std::vector<double>& y, bool affine) {
+    w.linear = true;
+    w.affine = affine;
+    w.margin = step_margin;
+    fill_selected(w, x);
+    sweep(true);  // V_next ← the linear part; then V ↔ V_next
+    std::swap(y, w.V);
+    w.linear = w.affine = false;
+  };
+  GmresOperator op;
+  op.min_parallel = w.min_parallel_cells * w.L * w.A;
+  op.apply = [&](const std::vector<double>& v, std::vector<double>& y) { linear_sweep(v, y, false); };
+  bool unit_rhs = false;  // the residual of φ = Aφ + 1 instead of x = A x + b
+  op.residual = [&](const std::vector<double>& x, std::vector<double>& r) {
+    w.unit = unit_rhs;
+    linear_sweep(x, r, !unit_rhs);
+    w.unit = false;
+    const auto n = static_cast<std::int64_t>(r.size());
+#pragma omp parallel for schedule(static) if (n >= op.min_parallel)
+    for (std::int64_t k = 0; k < n; ++k) r[static_cast<size_t>(k)] -= x[static_cast<size_t>(k)];
+  };
+  op.dots = [&](const std::vector<double>* const* vectors, int count, const std::vector<double>& v, double* out) {
+    if (row_partials.size() < static_cast<size_t>(rows * count)) row_partials.resize(static_cast<size_t>(rows * count));
+    const std::int64_t per_row = row_cells * w.L * w.A;
+#pragma omp parallel for schedule(static) if (w.N >= w.min_parallel_cells)
+    for (std::int64_t row = 0; row < rows; ++row) {
+      for (int i = 0; i < count; ++i) {
+        const std::vector<double>& a = *vectors[i];
+        double sum = 0.0;
+        for (std::int64_t k = row * per_row; k < (row + 1) * per_row; ++k) sum += a[static_cast<size_t>(k)] * v[static_cast<size_t>(k)];
+        row_partials[static_cast<size_t>(row * count + i)] = sum;
+      }
+    }
+    if (comm) {
+      comm->sum_rows(row_partials.data(), rows, count, out);
+      return;
+    }
+    for (int i = 0; i < count; ++i) out[i] = 0.0;
+    for (std::int64_t row = 0; row < rows; ++row)
+      for (int i = 0; i < count; ++i) out[i] += row_partials[static_cast<size_t>(row * count + i)];
+  };
+  op.sup_norm = [&](const std::vector<double>& v) {
+    double m = 0.0;
+    const auto n = static_cast<std::int64_t>(v.size());
+#pragma omp parallel for reduction(max : m) schedule(static) if (n >= op.min_parallel)
+    for (std::int64_t k = 0; k < n; ++k) m = std::max(m, std::abs(v[static_cast<size_t>(k)]));
+    global_max(w, &m, 1);
+    return m;
+  };
+  std::vector<double> candidate;
+  auto linearise_at_V = [&]() {
+    build_selectors(w, dfa, successors);
+    std::fill(w.input_used.begin(), w.input_used.end(), std::uint8_t{0});
+    for (size_t k = 0; k < w.present.size(); ++k)
+      if (w.present[k] && w.choice_input[k] >= 0) w.input_used[static_cast<size_t>(w.choice_input[k])] = 1;
+    if (w.communication) {  // input_used decides which inputs a sweep visits: the same on every rank
+      std::vector<double> used(w.input_used.begin(), w.input_used.end());
+      global_max(w, used.data(), w.M);
+      for (int u = 0; u < w.M; ++u) w.input_used[static_cast<size_t>(u)] = used[static_cast<size_t>(u)] > 0.0 ? 1 : 0;
+    }
+  };
+  // Replaces V by a candidate (the caller saved the certified state); false when the budget
+  // left no room for it (V is then the saved state again).
+  auto policy_step = [&](double last_change) {
+    const std::int64_t budget = std::min(settings.policy_max_sweeps, settings.max_iterations - result.iterations - 1);
+    if (budget < 2) return false;
+    linearise_at_V();
+    candidate = w.V;
+    GmresSettings gs;
+    gs.restart = settings.policy_restart;
+    gs.max_products = budget;
+    // Early steps need not be exact (an inexact Newton step): the margin, and with it the
+    // residual the solve must reach, is a fraction of the last sweep's change.
+    // Once that fraction is below the tolerance the step is solved to κ: a check sweep can then
+    // only stop the iteration (change < tolerance) after a step solved to κ, whose bias
+    // (≈ κ × the expected number of steps) is negligible.
+    const double inexact = settings.policy_forcing * last_change;
+    step_margin = kappa < 0.0 || inexact < settings.tolerance ? kappa : std::max(kappa, inexact);
+    gs.target = 0.5 * std::abs(step_margin);
+    const GmresResult solved = gmres.solve(op, gs, candidate);
+    result.iterations += solved.products;
+    result.policy_sweeps += solved.products;
+    const auto n = static_cast<std::int64_t>(candidate.size());
+#pragma omp parallel for schedule(static) if (n >= op.min_parallel)
+    for (std::int64_t k = 0; k < n; ++k)
+      w.V[static_cast<size_t>(k)] = w.present[static_cast<size_t>(k)] ? std::clamp(candidate[static_cast<size_t>(k)], 0.0, 1.0) : 0.0;
+    std::fill(w.V_next.begin(), w.V_next.end(), 0.0);
+    return true;
+  };
+
+  // Phase 1: value iteration from V ≡ 0 with extrapolation and policy steps that are kept
+  // only when the next sweep is monotone. `certified`: the current values and choices came
   // out of a monotone sweep (V ≤ T̃^μ(V) up to the certificate of docs/solver.md).
+  enum class Pending { none, extrapolation, policy };
+  bool ended_by_policy_step = false;  // the last phase-1 sweep was the check of a policy step
   auto value_iteration = [&]() {
     const auto phase_start = Clock::now();
     auto last_report = phase_start;
-    bool certified = true, checking = false;
+    bool certified = true;
+    Pending checking = Pending::none;
     double theta = settings.extrapolation_damping, previous_change = -1.0, previous_ratio = -1.0;
     int plain = 0;  // plain monotone sweeps since the last extrapolation check (or restore)
+    std::int64_t policy_wait = 0, policy_backoff = 8;  // sweeps until a policy step may be taken again
     while (result.iterations < settings.max_iterations) {
       const SweepChange change = sweep(false);
       ++result.iterations;
       report("value iteration", result.iterations, change.change, phase_start, last_report);
-      if (checking) {
-        checking = false;
+      if (policy_wait > 0) --policy_wait;
+      if (checking == Pending::extrapolation) {
+        checking = Pending::none;
         plain = 0;
         previous_change = previous_ratio = -1.0;
         if (!change.monotone) {
@@ -649,8 +880,25 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
         }
         ++result.extrapolations_accepted;
         theta = std::min(settings.extrapolation_damping, 2.0 * theta);
+      } else if (checking == Pending::policy) {
+        checking = Pending::none;
+        plain = 0;
+        previous_change = previous_ratio = -1.0;
+        if (!change.monotone) {
+          // The candidate is not below T̃ of itself somewhere (a selector flipped, the solve
+          // was not accurate enough, or the margin was too small): back to the certified state,
+          // and more value iteration before the next try.
+          ++result.policy_steps_rejected;
+          restore();
+          policy_wait = policy_backoff;
+          policy_backoff *= 2;
+          continue;
+        }
+        ++result.policy_steps_accepted;
+        ended_by_policy_step = true;
       } else {
         ++plain;
+        ended_by_policy_step = false;
       }
       certified = change.monotone;
       result.residual = change.change;
@@ -661,18 +909,28 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
       const double ratio = previous_change > 0.0 ? change.change / previous_change : -1.0;
       if (certified && ratio > 0.0) ratios[ratio_count++ % recent] = ratio;
       previous_change = change.change;
+      if (policy_steps && certified && policy_wait == 0 && change.change < settings.policy_start &&
+          result.iterations + 2 < settings.max_iterations) {
+        save();
+        if (policy_step(change.change)) {
+          checking = Pending::policy;
+          previous_ratio = -1.0;
+          continue;
+        }
+        restore();
+      }
       if (settings.extrapolate && certified && plain >= 2 && ratio > 0.0 && ratio < 1.0 && previous_ratio > 0.0 &&
           std::abs(ratio - previous_ratio) <= settings.extrapolation_ratio_spread * (1.0 - ratio) &&
           result.iterations < settings.max_iterations) {
         save();
         extrapolate(w, ratio, theta);
-        checking = true;
+        checking = Pending::extrapolation;
       }
       previous_ratio = ratio;
     }
     // A step is only taken with a sweep left for its check (the condition above), so this
     // guard does not fire today; it keeps the invariant local.
-    if (checking) restore();
+    if (checking != Pending::none) restore();
     return certified;
   };
 
@@ -699,6 +957,25 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
     for (size_t k = 0; k < w.V.size(); ++k)
       if (w.present[k])
         margin[k] = c * std::max(w.difference[k], 0.0) + settings.tolerance * (1.0 + depth[k % static_cast<size_t>(w.A)]);
+    if (ended_by_policy_step) {
+      // After a policy step the last change is tiny and has no shape: add η·φ, φ ≈ the expected
+      // number of steps of the policy (φ = Aφ + 1 of the last linearisation, solved roughly),
+      // so that T̂(V + ηφ) ≈ V + (T̃V − V) + η(φ − 1) + slack stays below V + ηφ wherever the
+      // policy's choice is the maximiser; the sweeps below smooth the rest.
+      linearise_at_V();
+      std::fill(candidate.begin(), candidate.end(), 0.0);
+      unit_rhs = true;
+      GmresSettings gs;
+      gs.restart = settings.policy_restart;
+      gs.max_products = settings.upper_rounds;
+      gs.target = 0.25;
+      result.upper_iterations += gmres.solve(op, gs, candidate).products;
+      unit_rhs = false;
+      const double eta = 4.0 * result.residual;
+      for (size_t k = 0; k < w.V.size(); ++k)
+        if (w.present[k]) margin[k] += eta * std::max(candidate[k], 0.0);
+      std::copy(w.saved_V.begin(), w.saved_V.end(), w.V.begin());
+    }
 #pragma omp parallel for schedule(static) if (w.N >= w.min_parallel_cells)
     for (size_t k = 0; k < w.V.size(); ++k) w.V[k] = std::min(1.0, w.saved_V[k] + margin[k]);
     w.upper = true;

@@ -81,6 +81,19 @@ struct RobustDpSettings {
   int upper_rounds = 32;
   // Choose 1 or all threads per sweep by measured sweep times (results do not depend on it).
   bool adaptive_threads = true;
+  // Policy steps (docs/solver.md): at a certified point, the linear evaluation of the current
+  // policy (its choices and min/max selectors fixed, cost raised by a margin κ) is solved by
+  // restarted GMRES, each product one policy-only sweep; the solution, clipped to [0, 1], is
+  // kept only if the next (full) sweep is monotone, like an extrapolation step.
+  bool policy_steps = true;
+  double policy_start = 0.1;              // the first step once a certified sweep changed less than this
+  double policy_margin = 0.0;             // κ; 0: tolerance/1000, and no steps below tolerance 1e-9 (tests: < 0 forces refusals)
+  double policy_forcing = 1e-4;           // a step's margin: max(κ, this × the last sweep's change)
+  int policy_restart = 20;                // GMRES vectors per cycle (memory: restart + 2 value arrays)
+  std::int64_t policy_max_sweeps = 400;   // products per step
+  // Cells per axis-0 row of the grid: the unit of the reproducible sums (DpCommunication::sum_rows);
+  // 0: all cells are one row (a single process only; a distributed run then takes no policy steps).
+  std::int64_t row_cells = 0;
   // Run the policy evaluation (phase 2) even when phase 1 ends certified (tests).
   bool force_policy_evaluation = false;
   const DpCommunication* communication = nullptr;  // distributed run (not owned)
@@ -95,11 +108,14 @@ struct RobustDpResult {
   std::vector<double> value;
   std::vector<std::int32_t> input;
   std::vector<std::int32_t> next_layer;
-  std::int64_t iterations = 0;             // phase 1 sweeps (including extrapolation checks)
+  std::int64_t iterations = 0;             // phase 1 sweeps (extrapolation and policy-step checks, policy sweeps)
   bool converged = false;                  // phase 1 reached the tolerance
   double residual = 0.0;                   // last phase-1 sup-norm change
   bool certified = false;                  // the last phase-1 sweep was monotone (no phase 2 needed)
   std::int64_t extrapolations_accepted = 0, extrapolations_rejected = 0;
+  // Policy steps: kept / refused by their check sweep; policy_sweeps counts their GMRES
+  // products (policy-only sweeps, part of iterations).
+  std::int64_t policy_steps_accepted = 0, policy_steps_rejected = 0, policy_sweeps = 0;
   // The interval check (docs/solver.md): when upper_certified, upper_value ≥ the least fixed
   // point of the paper's operator T_δ on this abstraction (the optimal robust value; same
   // layout as value, empty otherwise) and gap = max over active slots of upper_value − value.

@@ -519,6 +519,92 @@ TEST(Solver, StoredPolicyHasTheReportedValue) {
   }
 }
 
+// The solver cases and, every other one, the same problem with δ = 0 (only the cost floor
+// keeps the fixed point unique there).
+std::vector<SolverCase> policy_cases() {
+  std::vector<SolverCase> cases = solver_cases();
+  const size_t n = cases.size();
+  for (size_t k = 0; k < n; k += 2) {
+    SolverCase c = cases[k];
+    c.delta = Eigen::MatrixXd::Zero(c.delta.rows(), c.delta.cols());
+    cases.push_back(std::move(c));
+  }
+  return cases;
+}
+
+// Policy steps (a GMRES solve of the policy's linear evaluation, kept only if the next sweep
+// is monotone) against plain Jacobi run to 1e-13: never above, within the tolerance below,
+// and the stored policy's independent evaluation at or above every reported value.
+TEST(Solver, PolicyStepsNeverAboveJacobiAndWithinToleranceBelow) {
+  int trial = 0;
+  std::int64_t accepted = 0, rejected = 0, sweeps_with = 0, sweeps_without = 0;
+  for (const SolverCase& c : policy_cases()) {
+    const Pieces& p = c.pieces;
+    const RobustDpResult reference = robust_dynamic_program(p.abs, p.dfa, c.successors, c.delta, p.layers, old_jacobi());
+    ASSERT_TRUE(reference.converged && reference.evaluation_converged) << trial;
+    for (double tolerance : {1e-6, 1e-9}) {
+      for (bool gauss_seidel : {false, true}) {
+        RobustDpSettings s;
+        s.tolerance = tolerance;
+        s.gauss_seidel = gauss_seidel;
+        ASSERT_TRUE(s.policy_steps) << "policy steps are the default";
+        const RobustDpResult r = robust_dynamic_program(p.abs, p.dfa, c.successors, c.delta, p.layers, s);
+        ASSERT_TRUE(r.converged) << trial;
+        EXPECT_TRUE(r.certified) << trial;
+        EXPECT_EQ(r.evaluation_iterations, 0) << trial;
+        EXPECT_LE(r.policy_sweeps, r.iterations);
+        accepted += r.policy_steps_accepted;
+        rejected += r.policy_steps_rejected;
+        double above = 0.0, below = 0.0;
+        for (size_t k = 0; k < r.value.size(); ++k) {
+          above = std::max(above, r.value[k] - reference.value[k]);
+          below = std::max(below, reference.value[k] - r.value[k]);
+        }
+        EXPECT_LE(above, 1e-11) << "trial " << trial << " tolerance " << tolerance << " GS " << gauss_seidel;
+        EXPECT_LE(below, 300 * tolerance) << "trial " << trial << " tolerance " << tolerance << " GS " << gauss_seidel;
+        const std::vector<double> truth = evaluate_stored_policy(p, c.successors, c.delta, r);
+        for (size_t k = 0; k < r.value.size(); ++k)
+          ASSERT_LE(r.value[k], truth[k] + 1e-12) << "trial " << trial << " slot " << k << ": above the stored policy's value";
+        if (tolerance == 1e-6 && !gauss_seidel) {
+          sweeps_with += r.sweeps();
+          RobustDpSettings without = s;
+          without.policy_steps = false;
+          sweeps_without += robust_dynamic_program(p.abs, p.dfa, c.successors, c.delta, p.layers, without).sweeps();
+        }
+      }
+    }
+    ++trial;
+  }
+  std::printf("policy steps on %d problems: %lld kept, %lld refused; sweeps at 1e-6 %lld (without policy steps %lld)\n", trial,
+              static_cast<long long>(accepted), static_cast<long long>(rejected), static_cast<long long>(sweeps_with),
+              static_cast<long long>(sweeps_without));
+  EXPECT_GT(accepted, 0) << "no policy step was taken: this test would not see a wrong one";
+}
+
+// A margin κ < 0 makes every candidate solve x = A x + b + |κ|: above the policy's fixed point,
+// so T̃ of it falls below it somewhere and only the check sweep keeps it out. Without that check
+// the values would be above the Jacobi reference (or the run would end uncertified).
+TEST(Solver, PolicyStepAboveTheFixedPointIsRefusedByItsCheck) {
+  int trial = 0;
+  std::int64_t rejected = 0;
+  for (const SolverCase& c : policy_cases()) {
+    const Pieces& p = c.pieces;
+    const RobustDpResult reference = robust_dynamic_program(p.abs, p.dfa, c.successors, c.delta, p.layers, old_jacobi());
+    RobustDpSettings s;
+    s.tolerance = 1e-9;
+    s.extrapolate = false;
+    s.policy_margin = -1e-3;
+    const RobustDpResult r = robust_dynamic_program(p.abs, p.dfa, c.successors, c.delta, p.layers, s);
+    EXPECT_TRUE(r.certified) << trial;
+    EXPECT_EQ(r.evaluation_iterations, 0) << trial;
+    rejected += r.policy_steps_rejected;
+    for (size_t k = 0; k < r.value.size(); ++k)
+      ASSERT_LE(r.value[k], reference.value[k] + 1e-11) << "trial " << trial << " slot " << k;
+    ++trial;
+  }
+  EXPECT_GT(rejected, 0) << "no candidate was refused";
+}
+
 TEST(Solver, RejectedExtrapolationsKeepTheCertificate) {
   // θ = 40: every extrapolation overshoots the fixed point, so the sweep after it is
   // not monotone and the step is undone; the result must still be a certified lower bound.
@@ -529,6 +615,7 @@ TEST(Solver, RejectedExtrapolationsKeepTheCertificate) {
     RobustDpSettings s;
     s.tolerance = 1e-9;
     s.extrapolation_damping = 40.0;
+    s.policy_steps = false;  // extrapolation alone
     const RobustDpResult r = robust_dynamic_program(p.abs, p.dfa, c.successors, c.delta, p.layers, s);
     EXPECT_TRUE(r.certified);
     rejected += static_cast<int>(r.extrapolations_rejected);
@@ -637,9 +724,10 @@ TEST(Solver, IdenticalWithOneAndTwoThreadsInEveryMode) {
   SeparableAbstraction separable_parallel = separable;
   separable_parallel.parallel_threshold = 0;
   RobustDpSettings s;
-  s.tolerance = 1e-10;
+  s.tolerance = 1e-9;  // the smallest with policy steps
   s.min_parallel_cells = 0;
   s.adaptive_threads = false;  // really 2 threads in every sweep
+  s.row_cells = grid.cells[1];  // the policy steps' sums per axis-0 row, rows in parallel
   const int saved = omp_get_max_threads();
   auto both = [&](auto&& run, const char* mode) {
     omp_set_num_threads(1);
@@ -647,7 +735,11 @@ TEST(Solver, IdenticalWithOneAndTwoThreadsInEveryMode) {
     omp_set_num_threads(2);
     const RobustDpResult two = run();
     omp_set_num_threads(saved);
-    EXPECT_GT(one.extrapolations_accepted + one.extrapolations_rejected, 0) << mode;
+    EXPECT_GT(one.extrapolations_accepted + one.extrapolations_rejected + one.policy_steps_accepted, 0) << mode;
+    EXPECT_GT(one.policy_steps_accepted, 0) << mode;
+    EXPECT_EQ(one.policy_steps_accepted, two.policy_steps_accepted) << mode;
+    EXPECT_EQ(one.policy_steps_rejected, two.policy_steps_rejected) << mode;
+    EXPECT_EQ(one.policy_sweeps, two.policy_sweeps) << mode;
     EXPECT_EQ(one.value, two.value) << mode;
     EXPECT_EQ(one.input, two.input) << mode;
     EXPECT_EQ(one.next_layer, two.next_layer) << mode;
