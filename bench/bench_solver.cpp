@@ -4,7 +4,8 @@
 //   BM_Solver/<problem>/<solver>/threads:T   synthesize(problem) with
 //       old:       value iteration, then evaluation of the extracted policy from 0 (two phases);
 //       certified: value iteration alone, the last monotone sweep certifies (no phase 2);
-//       new:       certified + extrapolation steps (the default of mlsr synth).
+//       extrapolated: certified + extrapolation steps (the previous default);
+//       new:       extrapolated + policy steps (GMRES, the default of mlsr synth).
 //     Counters: sweeps (phase 1 + 2 + interval check), iterations, evaluation_iterations,
 //     upper_iterations, gap (−1: no certified upper bound), accepted / rejected
 //     extrapolations, s_dp, s_total, bound_x0 (lower bound at the problem's initial state),
@@ -59,7 +60,8 @@ void solver_run(benchmark::State& state, const std::string& name, const std::str
   const auto problem = solver_problem(state, name);
   if (!problem) return;
   mlsr::SynthesisOptions options;
-  options.extrapolate = solver == "new";
+  options.extrapolate = solver == "new" || solver == "extrapolated";
+  options.policy_steps = solver == "new";
   options.force_policy_evaluation = solver == "old";
   Threads team(threads);
   std::atomic<bool> stop{false};
@@ -99,6 +101,9 @@ void solver_run(benchmark::State& state, const std::string& name, const std::str
   state.counters["evaluation_iterations"] = static_cast<double>(last.dp.evaluation_iterations);
   state.counters["accepted"] = static_cast<double>(last.dp.extrapolations_accepted);
   state.counters["rejected"] = static_cast<double>(last.dp.extrapolations_rejected);
+  state.counters["policy_kept"] = static_cast<double>(last.dp.policy_steps_accepted);
+  state.counters["policy_refused"] = static_cast<double>(last.dp.policy_steps_rejected);
+  state.counters["policy_sweeps"] = static_cast<double>(last.dp.policy_sweeps);
   state.counters["certified"] = last.dp.certified ? 1 : 0;
   state.counters["upper_iterations"] = static_cast<double>(last.dp.upper_iterations);
   state.counters["gap"] = last.dp.upper_certified ? last.dp.gap : -1.0;
@@ -115,7 +120,7 @@ void solver_run(benchmark::State& state, const std::string& name, const std::str
   const std::vector<std::string> problems = {"carpark1d_1000", "package_delivery_400", "carpark2d_200",
                                              "package_delivery_400_separable"};
   for (const std::string& name : problems) {
-    for (const std::string solver : {"old", "certified", "new"})
+    for (const std::string solver : {"old", "certified", "extrapolated", "new"})
       for (int threads : {1, 2}) {
         if (name == "package_delivery_400_separable" && solver != "new") continue;  // minutes each
         const std::string id = "BM_Solver/" + name + "/" + solver + "/threads:" + std::to_string(threads);

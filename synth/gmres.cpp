@@ -8,11 +8,17 @@
 namespace mlsr {
 namespace {
 
-// y ← y + a·x, element-wise (the same bits for any thread count).
-void axpy(double a, const std::vector<double>& x, std::vector<double>& y, std::int64_t min_parallel) {
+// y ← y + Σ_i a_i·x_i (i ascending), in one pass: per element the same additions as
+// the axpys one after another, with one thread team instead of one per vector.
+void add_combination(const std::vector<std::vector<double>>& x, const double* a, int count, std::vector<double>& y,
+                     std::int64_t min_parallel) {
   const auto n = static_cast<std::int64_t>(y.size());
 #pragma omp parallel for schedule(static) if (n >= min_parallel)
-  for (std::int64_t k = 0; k < n; ++k) y[static_cast<size_t>(k)] += a * x[static_cast<size_t>(k)];
+  for (std::int64_t k = 0; k < n; ++k) {
+    double v = y[static_cast<size_t>(k)];
+    for (int i = 0; i < count; ++i) v += a[i] * x[static_cast<size_t>(i)][static_cast<size_t>(k)];
+    y[static_cast<size_t>(k)] = v;
+  }
 }
 
 void scaled_copy(double a, const std::vector<double>& x, std::vector<double>& y, std::int64_t min_parallel) {
@@ -71,12 +77,14 @@ GmresResult Gmres::solve(const GmresOperator& op, const GmresSettings& settings,
 #pragma omp parallel for schedule(static) if (size >= op.min_parallel)
       for (std::int64_t e = 0; e < size; ++e) w_[static_cast<size_t>(e)] = v[static_cast<size_t>(e)] - w_[static_cast<size_t>(e)];
       op.dots(pointers_.data(), j + 1, w_, h_.data());
-      for (int i = 0; i <= j; ++i) axpy(-h_[static_cast<size_t>(i)], basis_[static_cast<size_t>(i)], w_, op.min_parallel);
+      for (int i = 0; i <= j; ++i) y_[static_cast<size_t>(i)] = -h_[static_cast<size_t>(i)];
+      add_combination(basis_, y_.data(), j + 1, w_, op.min_parallel);
       op.dots(pointers_.data(), j + 1, w_, h2_.data());
       for (int i = 0; i <= j; ++i) {
-        axpy(-h2_[static_cast<size_t>(i)], basis_[static_cast<size_t>(i)], w_, op.min_parallel);
+        y_[static_cast<size_t>(i)] = -h2_[static_cast<size_t>(i)];
         H(i, j) = h_[static_cast<size_t>(i)] + h2_[static_cast<size_t>(i)];
       }
+      add_combination(basis_, y_.data(), j + 1, w_, op.min_parallel);
       double norm = 0.0;
       const std::vector<double>* wp = &w_;
       op.dots(&wp, 1, w_, &norm);
@@ -109,7 +117,7 @@ GmresResult Gmres::solve(const GmresOperator& op, const GmresSettings& settings,
       for (int l = i + 1; l < k; ++l) sum -= H(i, l) * y_[static_cast<size_t>(l)];
       y_[static_cast<size_t>(i)] = H(i, i) != 0.0 ? sum / H(i, i) : 0.0;
     }
-    for (int i = 0; i < k; ++i) axpy(y_[static_cast<size_t>(i)], basis_[static_cast<size_t>(i)], x, op.min_parallel);
+    add_combination(basis_, y_.data(), k, x, op.min_parallel);
     if (result.products >= settings.max_products) {
       // The budget is spent: the caller gets x without a fresh residual (not converged).
       break;

@@ -768,7 +768,8 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
     w.linear = w.affine = false;
   };
   GmresOperator op;
-  op.min_parallel = w.min_parallel_cells * w.L * w.A;
+  // Passes over the vectors are short next to a sweep: threaded only from 64 × the sweep's threshold.
+  op.min_parallel = 64 * w.min_parallel_cells * w.L * w.A;
   op.apply = [&](const std::vector<double>& v, std::vector<double>& y) { linear_sweep(v, y, false); };
   bool unit_rhs = false;  // the residual of φ = Aφ + 1 instead of x = A x + b
   op.residual = [&](const std::vector<double>& x, std::vector<double>& r) {
@@ -909,7 +910,15 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
       const double ratio = previous_change > 0.0 ? change.change / previous_change : -1.0;
       if (certified && ratio > 0.0) ratios[ratio_count++ % recent] = ratio;
       previous_change = change.change;
+      // A policy step costs tens of sweeps (and a longer interval check): it is taken when value
+      // iteration would still need more than policy_min_remaining sweeps at the recent rate ρ
+      // (log(τ/change)/log ρ), and again right after a kept one.
+      const double rho = rate_estimate();
+      const bool slow = ratio_count >= 4 && rho > 0.0 &&
+                        (rho >= 1.0 || std::log(settings.tolerance / change.change) / std::log(rho) >
+                                           static_cast<double>(settings.policy_min_remaining));
       if (policy_steps && certified && policy_wait == 0 && change.change < settings.policy_start &&
+          (ended_by_policy_step || slow) &&
           result.iterations + 2 < settings.max_iterations) {
         save();
         if (policy_step(change.change)) {
@@ -931,6 +940,10 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
     // A step is only taken with a sweep left for its check (the condition above), so this
     // guard does not fire today; it keeps the invariant local.
     if (checking != Pending::none) restore();
+    if (settings.progress && result.policy_steps_accepted + result.policy_steps_rejected > 0)
+      std::fprintf(stderr, "mlsr: policy steps: %lld kept, %lld refused, %lld of the %lld sweeps\n",
+                   static_cast<long long>(result.policy_steps_accepted), static_cast<long long>(result.policy_steps_rejected),
+                   static_cast<long long>(result.policy_sweeps), static_cast<long long>(result.iterations));
     return certified;
   };
 

@@ -20,6 +20,11 @@
 // unique (c_min > 0), so V ≤ that fixed point ≤ the robust value of the stored
 // policy μ — whatever the stopping point. An extrapolated point is kept only if
 // the sweep after it is monotone (else the last certified values are restored).
+// Policy steps (docs/solver.md): at a certified point the current policy's linear
+// evaluation (choices, min/max selectors and clamped slots fixed, cost raised by κ) is
+// solved by restarted GMRES (synth/gmres.hpp), each product a counted policy-only sweep;
+// the solution clipped to [0, 1] is a candidate like an extrapolated point: kept only if
+// the next full sweep is monotone, else the saved certified state is restored.
 // If the last sweep was not monotone (not expected: T̃ is monotone), the old second
 // phase runs: evaluation of the stored policy alone from V ≡ 0.
 // Interval check (upper_bound): from a start above V, sweeps of the upper operator T̂
@@ -88,6 +93,7 @@ struct RobustDpSettings {
   bool policy_steps = true;
   double policy_start = 0.1;              // the first step once a certified sweep changed less than this
   double policy_margin = 0.0;             // κ; 0: tolerance/1000, and no steps below tolerance 1e-9 (tests: < 0 forces refusals)
+  std::int64_t policy_min_remaining = 200;  // ... and value iteration would need more sweeps than this
   double policy_forcing = 1e-4;           // a step's margin: max(κ, this × the last sweep's change)
   int policy_restart = 20;                // GMRES vectors per cycle (memory: restart + 2 value arrays)
   std::int64_t policy_max_sweeps = 400;   // products per step

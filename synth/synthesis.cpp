@@ -314,6 +314,7 @@ void synthesize_layers(Synthesis& s, const std::vector<LayerSpec>& layers, const
   dp.extrapolate = options.extrapolate;
   dp.force_policy_evaluation = options.force_policy_evaluation;
   dp.upper_bound = options.upper_bound;
+  dp.policy_steps = options.policy_steps;
   dp.row_cells = slab_row_cells(s.grid.cells);  // the reproducible sums of policy steps (whole axis-0 rows)
   if (s.slab) {
     run_distributed_dp(s, dp, *options.communicator);

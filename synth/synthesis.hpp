@@ -36,6 +36,7 @@ struct SynthesisOptions {
   // extrapolation. Benchmarks and tests turn them off to compare with the old solver.
   bool extrapolate = true;
   bool force_policy_evaluation = false;
+  bool policy_steps = true;  // GMRES policy steps (RobustDpSettings::policy_steps)
   std::int64_t max_iterations = 0;      // 0: the problem's synthesis.max_iterations
   // The interval check (a certified upper bound and the gap, docs/solver.md). The layer
   // search turns it off for its candidates and on for the winner's final synthesis.

@@ -429,7 +429,10 @@ TEST(GaussSeidel, StaysBelowTheLeastFixedPointAndConvergesFaster) {
   Problem gs = load_problem(test::source_path("experiments/carpark1d.toml"));
   gs.gauss_seidel = true;
   const Synthesis a = synthesize(jacobi);
-  const Synthesis b = synthesize(gs);
+  // The sweep orderings alone: policy steps (Jacobi products) would blur the comparison.
+  SynthesisOptions orderings_only;
+  orderings_only.policy_steps = false;
+  const Synthesis b = synthesize(gs, orderings_only);
   ASSERT_TRUE(a.dp.converged);
   ASSERT_TRUE(b.dp.converged);
   double worst = 0.0, gap = 0.0;
@@ -443,7 +446,7 @@ TEST(GaussSeidel, StaysBelowTheLeastFixedPointAndConvergesFaster) {
   EXPECT_LE(gap, 1e-4);
   Problem loose = jacobi;
   loose.synthesis_tolerance = gs.synthesis_tolerance;
-  const Synthesis c = synthesize(loose);
+  const Synthesis c = synthesize(loose, orderings_only);
   EXPECT_LT(b.dp.iterations + b.dp.evaluation_iterations, c.dp.iterations + c.dp.evaluation_iterations);
   std::printf("car park sweeps: Jacobi %lld + %lld, Gauss–Seidel %lld + %lld\n",
               static_cast<long long>(c.dp.iterations), static_cast<long long>(c.dp.evaluation_iterations),
