@@ -862,6 +862,11 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
     double theta = settings.extrapolation_damping, previous_change = -1.0, previous_ratio = -1.0;
     int plain = 0;  // plain monotone sweeps since the last extrapolation check (or restore)
     std::int64_t policy_wait = 0, policy_backoff = 8;  // sweeps until a policy step may be taken again
+    // The changes of the last consecutive plain monotone sweeps (reset by every check): the rate
+    // of value iteration alone, (d_k / d_{k−4})^{1/4}, decides whether a policy step is worth it.
+    constexpr int run_window = 5;
+    double run[run_window] = {};
+    int run_count = 0;
     while (result.iterations < settings.max_iterations) {
       const SweepChange change = sweep(false);
       ++result.iterations;
@@ -875,11 +880,13 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
           // T̃(V_ext) fell below V_ext somewhere: V_ext is not certified; back to the
           // last certified values, with a smaller step next time.
           ++result.extrapolations_rejected;
+          run_count = 0;
           restore();
           theta *= 0.5;
           continue;
         }
         ++result.extrapolations_accepted;
+        run_count = 0;
         theta = std::min(settings.extrapolation_damping, 2.0 * theta);
       } else if (checking == Pending::policy) {
         checking = Pending::none;
@@ -890,16 +897,24 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
           // was not accurate enough, or the margin was too small): back to the certified state,
           // and more value iteration before the next try.
           ++result.policy_steps_rejected;
+          run_count = 0;
           restore();
           policy_wait = policy_backoff;
           policy_backoff *= 2;
           continue;
         }
         ++result.policy_steps_accepted;
+        run_count = 0;
         ended_by_policy_step = true;
       } else {
         ++plain;
         ended_by_policy_step = false;
+        if (change.monotone) {
+          run[run_count % run_window] = change.change;
+          ++run_count;
+        } else {
+          run_count = 0;
+        }
       }
       certified = change.monotone;
       result.residual = change.change;
@@ -912,11 +927,14 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
       previous_change = change.change;
       // A policy step costs tens of sweeps (and a longer interval check): it is taken when value
       // iteration would still need more than policy_min_remaining sweeps at the recent rate ρ
-      // (log(τ/change)/log ρ), and again right after a kept one.
-      const double rho = rate_estimate();
-      const bool slow = ratio_count >= 4 && rho > 0.0 &&
-                        (rho >= 1.0 || std::log(settings.tolerance / change.change) / std::log(rho) >
-                                           static_cast<double>(settings.policy_min_remaining));
+      // of the last plain sweeps (log(τ/change)/log ρ), and again right after a kept one.
+      bool slow = false;
+      if (run_count >= run_window) {
+        const double first = run[(run_count - run_window) % run_window], last = run[(run_count - 1) % run_window];
+        const double rho = first > 0.0 ? std::pow(last / first, 1.0 / (run_window - 1)) : 0.0;
+        slow = rho >= 1.0 || (rho > 0.0 && std::log(settings.tolerance / last) / std::log(rho) >
+                                               static_cast<double>(settings.policy_min_remaining));
+      }
       if (policy_steps && certified && policy_wait == 0 && change.change < settings.policy_start &&
           (ended_by_policy_step || slow) &&
           result.iterations + 2 < settings.max_iterations) {

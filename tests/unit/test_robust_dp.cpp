@@ -548,6 +548,9 @@ TEST(Solver, PolicyStepsNeverAboveJacobiAndWithinToleranceBelow) {
         s.tolerance = tolerance;
         s.gauss_seidel = gauss_seidel;
         ASSERT_TRUE(s.policy_steps) << "policy steps are the default";
+        // These small problems converge fast: take steps whatever the rate, from a change of 0.1 on.
+        s.policy_min_remaining = 0;
+        s.policy_start = 0.1;
         const RobustDpResult r = robust_dynamic_program(p.abs, p.dfa, c.successors, c.delta, p.layers, s);
         ASSERT_TRUE(r.converged) << trial;
         EXPECT_TRUE(r.certified) << trial;
@@ -594,6 +597,8 @@ TEST(Solver, PolicyStepAboveTheFixedPointIsRefusedByItsCheck) {
     s.tolerance = 1e-9;
     s.extrapolate = false;
     s.policy_margin = -1e-3;
+    s.policy_min_remaining = 0;
+    s.policy_start = 0.1;
     const RobustDpResult r = robust_dynamic_program(p.abs, p.dfa, c.successors, c.delta, p.layers, s);
     EXPECT_TRUE(r.certified) << trial;
     EXPECT_EQ(r.evaluation_iterations, 0) << trial;
