@@ -91,7 +91,7 @@ struct RobustDpSettings {
   // restarted GMRES, each product one policy-only sweep; the solution, clipped to [0, 1], is
   // kept only if the next (full) sweep is monotone, like an extrapolation step.
   bool policy_steps = true;
-  double policy_start = 1e-2;             // the first step once a certified sweep changed less than this
+  double policy_start = 0.03;             // the first step once a certified sweep changed less than this
   double policy_margin = 0.0;             // κ; 0: tolerance/1000, and no steps below tolerance 1e-9 (tests: < 0 forces refusals)
   std::int64_t policy_min_remaining = 200;  // ... and value iteration would need more sweeps than this
   double policy_forcing = 1e-4;           // a step's margin: max(κ, this × the last sweep's change)
