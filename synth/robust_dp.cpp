@@ -687,6 +687,14 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
 
   const int most_threads = omp_get_max_threads();
   ThreadChooser chooser(settings.adaptive_threads && w.N >= w.min_parallel_cells ? most_threads : 1);
+  // The chosen count stays in force between sweeps too (extrapolation, checks, policy steps,
+  // the interval check): on a busy machine each region run with the full team can wait a
+  // scheduler time slice for its descheduled thread. Restored when the DP returns or throws.
+  struct RestoreThreads {
+    int count;
+    ~RestoreThreads() { omp_set_num_threads(count); }
+  } restore_threads{most_threads};
+  int current_threads = most_threads;
   auto kernel_sweep = [&](bool evaluate) {
     if (!w.linear) build_successor_minimum(w, dfa, successors);
     if (comm) comm->exchange(w.W.data(), w.L * w.A, w.W_read.data());
@@ -703,13 +711,12 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
   };
   auto sweep = [&](bool evaluate) {
     const int threads = chooser.next();
-    if (threads != most_threads) omp_set_num_threads(threads);
+    if (threads != current_threads) omp_set_num_threads(current_threads = threads);
     const auto sweep_start = Clock::now();
     // Jacobi sweeps reduce their change and flags over the ranks (one max, in
     // swap_values_and_measure_change): every rank sees the same SweepChange.
     const SweepChange change = kernel_sweep(evaluate);
     chooser.record(threads, std::chrono::duration<double>(Clock::now() - sweep_start).count());
-    if (threads != most_threads) omp_set_num_threads(most_threads);
     return change;
   };
   auto report = [&](const char* what, std::int64_t sweeps, double residual, Clock::time_point phase_start,
