@@ -25,10 +25,12 @@ inline nlohmann::json to_json(const Eigen::VectorXd& v) {
 }
 
 // The policy's headline (summarize_policy) under the names `mlsr synth --json` and
-// `mlsr run --json` print: max_initial_lower_bound, and with x0 initial_state,
+// `mlsr run --json` print: max_initial_lower_bound, mean_initial_lower_bound (over the cells
+// inside X), and with x0 initial_state,
 // bound_at_initial_state, threshold, threshold_met.
 inline void add_policy_summary(nlohmann::json& j, const PolicyTable& table, const PolicySummary& summary) {
   j["max_initial_lower_bound"] = summary.max_initial_lower_bound;
+  j["mean_initial_lower_bound"] = summary.mean_initial_lower_bound;
   if (summary.at_initial_state) {
     j["initial_state"] = to_json(*table.initial_state);
     j["bound_at_initial_state"] = summary.at_initial_state->lower_bound;

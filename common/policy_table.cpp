@@ -52,7 +52,16 @@ InitialDecision initial_decision(const PolicyTable& t, const Eigen::VectorXd& x0
 
 PolicySummary summarize_policy(const PolicyTable& t) {
   PolicySummary s;
-  for (const double v : t.initial_lower_bound) s.max_initial_lower_bound = std::max(s.max_initial_lower_bound, v);
+  double sum = 0.0;
+  std::int64_t inside = 0;
+  for (size_t c = 0; c < t.initial_lower_bound.size(); ++c) {
+    s.max_initial_lower_bound = std::max(s.max_initial_lower_bound, t.initial_lower_bound[c]);
+    if (c < t.inside.size() && t.inside[c]) {
+      sum += t.initial_lower_bound[c];
+      ++inside;
+    }
+  }
+  s.mean_initial_lower_bound = inside ? sum / static_cast<double>(inside) : 0.0;
   if (t.initial_state) {
     s.at_initial_state = initial_decision(t, *t.initial_state);
     if (t.threshold) s.threshold_met = s.at_initial_state->lower_bound >= *t.threshold;

@@ -125,6 +125,7 @@ InitialDecision initial_decision(const PolicyTable& table, const Eigen::VectorXd
 // initial decision there and whether its bound meets the problem's threshold.
 struct PolicySummary {
   double max_initial_lower_bound = 0.0;
+  double mean_initial_lower_bound = 0.0;  // over the cell centres inside X (0 if none)
   std::optional<InitialDecision> at_initial_state;
   std::optional<bool> threshold_met;  // when x0 and a threshold are given
 };

@@ -236,6 +236,8 @@ TEST(TuneCommand, WrittenProblemReproducesTheBoundThroughSynth) {
   const auto synth = run_mlsr("synth '" + out + "' -o '" + dir + "/p.h5' --json");
   ASSERT_EQ(synth.exit_code, 0) << synth.err;
   EXPECT_EQ(nlohmann::json::parse(synth.out)["bound_at_initial_state"].get<double>(), tuned);
+  // Its mean over the cells inside X is the search's mean objective of the same policy.
+  EXPECT_NEAR(nlohmann::json::parse(synth.out)["mean_initial_lower_bound"].get<double>(), tj["mean_bound"].get<double>(), 1e-12);
   // The report: every configuration, in markdown and JSON, with the figure's data.
   const auto rj = nlohmann::json::parse(read_file(report + "/tuning.json"));
   EXPECT_EQ(rj["configurations"].size(), tj["configurations"].get<size_t>());
