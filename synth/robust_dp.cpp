@@ -70,14 +70,12 @@ void global_max(const Workspace& w, double* values, int count) {
   if (w.communication) w.communication->max(values, count);
 }
 
-// For the upper candidate: per active state a (index into active_states), the length of
-// the longest chain of strongly connected components of active DFA states that starts at
-// a's component (0 when every active successor of a is in a's own component). A value at
-// q depends on q's own component and on components of smaller depth only, so a margin
-// τ·(1 + depth) decreases along every transition out of a component (docs/solver.md).
-std::vector<int> component_depths(const Dfa& dfa, const std::vector<int>& active_states, const std::vector<int>& active_index) {
+// reach[a·A + b] = 1 when active state b is reachable from active state a in one step or
+// more (A = the active states; transitive closure of the one-step relation).
+std::vector<std::uint8_t> active_reachability(const Dfa& dfa, const std::vector<int>& active_states,
+                                              const std::vector<int>& active_index) {
   const auto A = active_states.size();
-  std::vector<std::uint8_t> reach(A * A, 0);  // reach[a·A + b]: b reachable from a (one step or more)
+  std::vector<std::uint8_t> reach(A * A, 0);
   for (size_t a = 0; a < A; ++a)
     for (int letter = 0; letter < dfa.num_letters(); ++letter) {
       const int b = active_index[static_cast<size_t>(dfa.next(active_states[a], static_cast<std::uint32_t>(letter)))];
@@ -88,6 +86,17 @@ std::vector<int> component_depths(const Dfa& dfa, const std::vector<int>& active
       if (reach[a * A + k])
         for (size_t b = 0; b < A; ++b)
           if (reach[k * A + b]) reach[a * A + b] = 1;
+  return reach;
+}
+
+// For the upper candidate: per active state a (index into active_states), the length of
+// the longest chain of strongly connected components of active DFA states that starts at
+// a's component (0 when every active successor of a is in a's own component). A value at
+// q depends on q's own component and on components of smaller depth only, so a margin
+// τ·(1 + depth) decreases along every transition out of a component (docs/solver.md).
+std::vector<int> component_depths(const Dfa& dfa, const std::vector<int>& active_states, const std::vector<int>& active_index) {
+  const auto A = active_states.size();
+  const std::vector<std::uint8_t> reach = active_reachability(dfa, active_states, active_index);
   std::vector<int> depth(A, 0);
   for (size_t round = 0; round < A; ++round)  // longest paths in the condensation (a DAG)
     for (size_t a = 0; a < A; ++a)
@@ -105,17 +114,7 @@ constexpr double min_policy_tolerance = 1e-9;
 // policy step would only cost sweeps.
 bool has_active_cycle(const Dfa& dfa, const std::vector<int>& active_states, const std::vector<int>& active_index) {
   const auto A = active_states.size();
-  std::vector<std::uint8_t> reach(A * A, 0);
-  for (size_t a = 0; a < A; ++a)
-    for (int letter = 0; letter < dfa.num_letters(); ++letter) {
-      const int b = active_index[static_cast<size_t>(dfa.next(active_states[a], static_cast<std::uint32_t>(letter)))];
-      if (b >= 0) reach[a * A + static_cast<size_t>(b)] = 1;
-    }
-  for (size_t k = 0; k < A; ++k)
-    for (size_t a = 0; a < A; ++a)
-      if (reach[a * A + k])
-        for (size_t b = 0; b < A; ++b)
-          if (reach[k * A + b]) reach[a * A + b] = 1;
+  const std::vector<std::uint8_t> reach = active_reachability(dfa, active_states, active_index);
   for (size_t a = 0; a < A; ++a)
     if (reach[a * A + a]) return true;
   return false;

@@ -50,24 +50,9 @@ TEST_P(BenchmarkSoundness, BoundsAndExitRatesHoldOnTheRealSystem) {
   p.verify.initial_states.clear();  // cell centres, every c.every-th
   const Synthesis s = synthesize(p);
   const PolicyTable t = make_policy_table(s);
-  VerifyOptions o;
-  o.samples = 2000;
-  o.every = c.every;
-  o.seed = 20261215;
-  o.horizon = p.verify.horizon;
-  o.confidence = 0.99;
-  o.threads = 2;
-  const VerifyResult r = verify_policy(t, o);
-  int informative = 0;  // bounds strictly between 0 and 1: the check has something to refute
-  double max_informative = 0.0;
-  for (const auto& st : r.states) {
-    EXPECT_TRUE(st.pass) << c.name << ": bound " << st.lower_bound << " > upper confidence limit " << st.interval.high
-                         << " (empirical " << st.empirical << ")";
-    if (st.lower_bound > 0.0 && st.lower_bound < 1.0) {
-      ++informative;
-      max_informative = std::max(max_informative, st.lower_bound);
-    }
-  }
+  const VerifyResult r = verify_policy(t, test::soundness_verify_options(c.every, 20261215, p.verify.horizon));
+  // Bounds strictly between 0 and 1: the check has something to refute.
+  const auto [informative, max_informative] = test::expect_states_pass(r, c.name);
   std::printf("%s (%lld cells, %s): %zu states, %d informative (max bound %.4f), synthesis %.2f s, verification %.2f s: %s\n",
               c.name, static_cast<long long>(s.grid.num_cells), s.choice.reason.c_str(), r.states.size(), informative,
               max_informative, s.seconds.total, r.seconds, r.pass ? "PASS" : "FAIL");

@@ -72,24 +72,9 @@ TEST_P(ModeSoundness, BoundsAndExitRatesHoldOnTheRealSystem) {
   const Synthesis s = synthesize(p);
   ASSERT_EQ(s.choice.method, c.method);
   const PolicyTable t = make_policy_table(s);
-  VerifyOptions o;
-  o.samples = 2000;
-  o.every = c.every;
-  o.seed = 20261215;
-  o.horizon = 1000;
-  o.confidence = 0.99;
-  o.threads = 2;
-  const VerifyResult r = verify_policy(t, o);
-  int informative = 0;  // bounds strictly between 0 and 1: the check has something to refute
-  double max_informative = 0.0;
-  for (const auto& st : r.states) {
-    EXPECT_TRUE(st.pass) << c.name << ": bound " << st.lower_bound << " > upper confidence limit " << st.interval.high
-                         << " (empirical " << st.empirical << ")";
-    if (st.lower_bound > 0.0 && st.lower_bound < 1.0) {
-      ++informative;
-      max_informative = std::max(max_informative, st.lower_bound);
-    }
-  }
+  const VerifyResult r = verify_policy(t, test::soundness_verify_options(c.every, 20261215, 1000));
+  // Bounds strictly between 0 and 1: the check has something to refute.
+  const auto [informative, max_informative] = test::expect_states_pass(r, c.name);
   std::printf("%s (%s): %zu states, %d informative (max bound %.4f), %.2f s verification: %s\n", c.name,
               s.choice.reason.c_str(), r.states.size(), informative, max_informative, r.seconds,
               r.pass ? "PASS" : "FAIL");

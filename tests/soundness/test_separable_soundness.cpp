@@ -38,24 +38,9 @@ TEST_P(SeparableSoundness, BoundsAndExitRatesHoldOnTheRealSystem) {
   ASSERT_GT(s.separable.axis_tolerance[0], p.truncation_tolerance);
   ASSERT_LT(s.separable.num_stage_groups, s.separable.num_inputs());
   const PolicyTable t = make_policy_table(s);
-  VerifyOptions o;
-  o.samples = 2000;
-  o.every = c.every;
-  o.seed = 20261218;
-  o.horizon = 1000;
-  o.confidence = 0.99;
-  o.threads = 2;
-  const VerifyResult r = verify_policy(t, o);
-  int informative = 0;  // bounds strictly between 0 and 1: the check has something to refute
-  double max_informative = 0.0;
-  for (const auto& st : r.states) {
-    EXPECT_TRUE(st.pass) << c.name << ": bound " << st.lower_bound << " > upper confidence limit " << st.interval.high
-                         << " (empirical " << st.empirical << ")";
-    if (st.lower_bound > 0.0 && st.lower_bound < 1.0) {
-      ++informative;
-      max_informative = std::max(max_informative, st.lower_bound);
-    }
-  }
+  const VerifyResult r = verify_policy(t, test::soundness_verify_options(c.every, 20261218, 1000));
+  // Bounds strictly between 0 and 1: the check has something to refute.
+  const auto [informative, max_informative] = test::expect_states_pass(r, c.name);
   std::printf("%s: %zu states, %d informative (max bound %.4f), %.2f s verification: %s\n", c.name, r.states.size(),
               informative, max_informative, r.seconds, r.pass ? "PASS" : "FAIL");
   EXPECT_GE(informative, 5) << "the check must not be vacuous";
