@@ -2,6 +2,7 @@
 // mlsr executable and capturing its output, temporary directories.
 #pragma once
 
+#include <cmath>
 #include <string>
 
 namespace mlsr::test {
@@ -27,5 +28,14 @@ std::string make_temp_dir(const std::string& tag);
 // Writes `text` to `path` (overwrites).
 void write_file(const std::string& path, const std::string& text);
 std::string read_file(const std::string& path);
+
+// The standard normal's mass Φ(b) − Φ(a), via erfc on the tail side (an oracle of the
+// tests' own, independent of common/gaussian.hpp).
+inline double normal_mass(double a, double b) {
+  auto upper = [](double x) { return 0.5 * std::erfc(x / std::sqrt(2.0)); };
+  if (a >= 0) return upper(a) - upper(b);
+  if (b <= 0) return upper(-b) - upper(-a);
+  return 1.0 - upper(-a) - upper(b);
+}
 
 }  // namespace mlsr::test

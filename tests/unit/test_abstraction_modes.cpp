@@ -37,14 +37,6 @@
 namespace mlsr {
 namespace {
 
-// Our own Φ(b) − Φ(a), via erfc on the tail side.
-double mass(double a, double b) {
-  auto upper = [](double x) { return 0.5 * std::erfc(x / std::sqrt(2.0)); };
-  if (a >= 0) return upper(a) - upper(b);
-  if (b <= 0) return upper(-b) - upper(-a);
-  return 1.0 - upper(-a) - upper(b);
-}
-
 std::string number(double x) {
   std::ostringstream s;
   s.precision(17);
@@ -195,7 +187,7 @@ Eigen::VectorXd dense_snapped_row(const Problem& p, const Grid& grid, const Eige
       const std::int64_t k = (cell / grid.strides[static_cast<size_t>(d)]) % grid.cells[static_cast<size_t>(d)];
       const double g = (p.state_space.upper(d) - p.state_space.lower(d)) / grid.cells[static_cast<size_t>(d)];
       const double lo = p.state_space.lower(d) + g * static_cast<double>(k);
-      m *= mass((lo - snapped(d)) / sigma(d), (lo + g - snapped(d)) / sigma(d));
+      m *= test::normal_mass((lo - snapped(d)) / sigma(d), (lo + g - snapped(d)) / sigma(d));
     }
     row(cell) = m;
   }

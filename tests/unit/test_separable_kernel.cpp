@@ -26,17 +26,10 @@
 #include "common/rounding_slack.hpp"
 #include "common/separable_abstraction.hpp"
 #include "common/slab_partition.hpp"
+#include "support/test_support.hpp"
 
 namespace mlsr {
 namespace {
-
-// Our own Φ(b) − Φ(a), via erfc on the tail side.
-double mass(double a, double b) {
-  auto upper = [](double x) { return 0.5 * std::erfc(x / std::sqrt(2.0)); };
-  if (a >= 0) return upper(a) - upper(b);
-  if (b <= 0) return upper(-b) - upper(-a);
-  return 1.0 - upper(-a) - upper(b);
-}
 
 struct Case {
   LinearModel model;
@@ -124,7 +117,7 @@ std::vector<double> dense_expectation(const Case& c, int u, const std::vector<do
       const double mean = c.model.A(d, d) * (c.grid.lower(d) + (k + 0.5) * c.grid.widths(d)) + drive(d);
       for (int j = 0; j < cells; ++j) {
         const double lo = c.grid.lower(d) + j * c.grid.widths(d);
-        t(k, j) = mass((lo - mean) / c.model.noise_std(d), (lo + c.grid.widths(d) - mean) / c.model.noise_std(d));
+        t(k, j) = test::normal_mass((lo - mean) / c.model.noise_std(d), (lo + c.grid.widths(d) - mean) / c.model.noise_std(d));
       }
     }
     p.push_back(t);
