@@ -476,7 +476,7 @@ class Search {
     base_.grid_problem.synthesis_tolerance =
         e.ranking ? std::max(problem_.synthesis_tolerance, ranking_tolerance) : problem_.synthesis_tolerance;
     e.max_iterations = problem_sweep_limit();
-    const std::int64_t cap = stage == "final" ? final_cap_ : candidate_cap(static_cast<int>(c.epsilon.size()));
+    const std::int64_t cap = stage == "final" ? final_cap_ : candidate_cap(c.epsilon.size());
     if (cap > 0 && cap < e.max_iterations) {
       e.max_iterations = cap;
       e.capped = true;
@@ -523,10 +523,9 @@ class Search {
                   format(elapsed()) + " s; expected a budget of at least a few times that");
     result_.configurations.push_back(e);
     // A full evaluation better than every earlier one is kept for the final (ties keep the first).
-    if (!e.ranking && stage != "final" && e.objective > 0.0 && e.objective > kept_objective_) {
-      kept_objective_ = e.objective;
+    if (!e.ranking && stage != "final" && e.objective > 0.0 &&
+        (!kept_ || e.objective > configurations()[static_cast<size_t>(kept_->configuration)].objective))
       kept_ = keep_outcome(base_, candidate_key(c, false), e.index);
-    }
     return e.objective;
   }
 
@@ -534,15 +533,19 @@ class Search {
     return options_.synthesis.max_iterations > 0 ? options_.synthesis.max_iterations : base_.problem.max_iterations;
   }
 
-  // The sweeps a candidate with `layers` layers may run: its share of the time left after the
-  // final's reserve, at the measured seconds per sweep and layer (0: no DP measured yet, no cap).
-  std::int64_t candidate_cap(int layers) const {
-    if (options_.candidate_sweep_cap > 0) return options_.candidate_sweep_cap;
+  // The sweeps of a DP with `layers` layers that fit in `seconds`, at the seconds per sweep and
+  // layer measured on the DPs so far (at least min_capped_sweeps; 0: nothing measured yet, no cap).
+  std::int64_t affordable_sweeps(std::size_t layers, double seconds) const {
     if (!(dp_sweep_layers_ > 0.0) || !(dp_seconds_ > 0.0)) return 0;
-    const double seconds_per_sweep = dp_seconds_ / dp_sweep_layers_ * layers;
+    const double seconds_per_sweep = dp_seconds_ / dp_sweep_layers_ * static_cast<double>(layers);
+    return std::max(min_capped_sweeps, static_cast<std::int64_t>(std::floor(seconds / seconds_per_sweep)));
+  }
+
+  // The sweeps a candidate may run: its share of the time left after the final's reserve.
+  std::int64_t candidate_cap(std::size_t layers) const {
+    if (options_.candidate_sweep_cap > 0) return options_.candidate_sweep_cap;
     const double left = std::min(budget_, stage_budget_) - elapsed() - std::max(typical_evaluation_, full_evaluation_);
-    const double allowed = std::min(candidate_budget_share * budget_, left);
-    return std::max(min_capped_sweeps, static_cast<std::int64_t>(std::floor(allowed / seconds_per_sweep)));
+    return affordable_sweeps(layers, std::min(candidate_budget_share * budget_, left));
   }
 
   // The candidates for a further layer: first, for each ratio of add_ratios and each present
@@ -682,16 +685,14 @@ class Search {
     }
   }
 
-  // The winner, re-synthesised with the problem's full settings: the
-  // synthesis `mlsr synth` reproduces from the written problem.
-  // With the budget spent, a winner evaluated with the final's settings is taken as it was
+  // The winner's synthesis with the problem's full settings: the synthesis `mlsr synth`
+  // reproduces from the written problem. With the budget spent, a winner evaluated with the final's settings is taken as it was
   // (the same deterministic DP; only the interval check's gap is missing). Otherwise the final
   // runs with the winner's own sweep cap (at least the sweeps its evaluation ran, so that it
   // reaches the objective that won), raised to what the time left affords.
   void finish(const Candidate& best) {
     const std::string key = candidate_key(best, false);
     base_.grid_problem.synthesis_tolerance = problem_.synthesis_tolerance;
-    std::int64_t sweep_limit = problem_sweep_limit();
     if (kept_ && kept_->key == key &&
         (options_.always_reuse_final || budget_ - elapsed() < final_rerun_margin * configurations()[static_cast<size_t>(kept_->configuration)].seconds)) {
       EvaluatedConfiguration e = configurations()[static_cast<size_t>(kept_->configuration)];
@@ -702,28 +703,21 @@ class Search {
       restore_outcome(base_, std::move(*kept_));
       kept_.reset();
       result_.configurations.push_back(e);
-      if (e.capped && !e.converged) sweep_limit = e.max_iterations;
       if (options_.synthesis.progress)
         std::fprintf(stderr, "mlsr tune: [%d] final: evaluation [%d] ran with the final's settings and is taken as it is (no re-run: no gap)\n",
                      e.index, e.reused);
     } else {
-      final_cap_ = 0;
-      if (options_.candidate_sweep_cap > 0) {
-        final_cap_ = options_.candidate_sweep_cap;
-      } else if (dp_seconds_ > 0.0 && dp_sweep_layers_ > 0.0) {
-        const double seconds_per_sweep = dp_seconds_ / dp_sweep_layers_ * static_cast<double>(best.epsilon.size());
-        const auto affordable = static_cast<std::int64_t>(std::floor((budget_ - elapsed()) / seconds_per_sweep));
-        std::int64_t floor_sweeps = min_capped_sweeps;
+      final_cap_ = options_.candidate_sweep_cap;
+      if (final_cap_ == 0) {
+        final_cap_ = affordable_sweeps(best.epsilon.size(), budget_ - elapsed());
         for (bool ranked : {false, true})
-          if (auto it = sweeps_done_.find(candidate_key(best, ranked)); it != sweeps_done_.end())
-            floor_sweeps = std::max(floor_sweeps, it->second);
-        final_cap_ = std::max(affordable, floor_sweeps);
+          if (auto it = sweeps_done_.find(candidate_key(best, ranked)); it != sweeps_done_.end() && final_cap_ > 0)
+            final_cap_ = std::max(final_cap_, it->second);
       }
-      const auto o = evaluate(best, "final", true);
-      if (!o) no_feasible_configuration();
-      const auto& e = configurations().back();
-      if (e.capped && !e.converged) sweep_limit = e.max_iterations;
+      if (!evaluate(best, "final", true)) no_feasible_configuration();
     }
+    const EvaluatedConfiguration& taken = configurations().back();
+    const std::int64_t sweep_limit = taken.capped && !taken.converged ? taken.max_iterations : problem_sweep_limit();
     result_.winner = static_cast<int>(configurations().size()) - 1;
     result_.problem = base_.problem;
     result_.problem.layers = specs(best);
@@ -765,8 +759,7 @@ class Search {
   double full_evaluation_ = 0.0;     // the slowest full evaluation (what the final re-synthesis costs)
   double dp_seconds_ = 0.0, dp_sweep_layers_ = 0.0;  // all DPs so far: seconds, and sweeps × layers
   std::int64_t final_cap_ = 0;       // the final's sweep cap (0: the problem's limit)
-  std::optional<Outcome> kept_;      // the best full evaluation's DP
-  double kept_objective_ = 0.0;
+  std::optional<Outcome> kept_;      // the best full evaluation's DP (ties keep the first)
   std::map<std::string, std::int64_t> sweeps_done_;  // phase-1 sweeps per candidate_key
   std::int64_t ranking_iterations_ = 0;
   int dp_evaluations_ = 0;
