@@ -63,6 +63,11 @@ GmresResult Gmres::solve(const GmresOperator& op, const GmresSettings& settings,
     op.dots(&self, 1, r, &beta);
     beta = std::sqrt(beta);
     if (!(beta > 0.0)) break;  // r = 0 to the last bit but above target: cannot happen; stop
+    // Inside a cycle only ‖r‖₂ is known (the Givens residual), and ‖r‖₂ is up to √n × max |r|:
+    // waiting for ‖r‖₂ ≤ target ran every cycle to its end. The ratio ‖r‖₂ / max |r| at the
+    // cycle's start scales it into an estimate of max |r|; the cycle ends once that estimate is
+    // below the target, the explicit residual then decides, and a miss costs one restart.
+    const double spread = std::max(1.0, beta / result.residual);
     scaled_copy(1.0 / beta, r, r, op.min_parallel);
     std::fill(g_.begin(), g_.end(), 0.0);
     g_[0] = beta;
@@ -108,8 +113,7 @@ GmresResult Gmres::solve(const GmresOperator& op, const GmresSettings& settings,
       k = j + 1;
       if (!(norm > 0.0) || !(rho > 0.0)) break;  // the Krylov space is invariant: x is exact
       if (j + 1 < m) scaled_copy(1.0 / norm, w_, basis_[static_cast<size_t>(j + 1)], op.min_parallel);
-      // ‖r‖₂ ≥ max |r|: below the target the explicit residual will pass.
-      if (std::abs(g_[static_cast<size_t>(j + 1)]) <= settings.target) break;
+      if (std::abs(g_[static_cast<size_t>(j + 1)]) <= spread * settings.target) break;
     }
     // x += V y with H y = g (upper triangular k × k).
     for (int i = k - 1; i >= 0; --i) {
