@@ -2,11 +2,13 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 
 #include "common/error.hpp"
 #include "common/memory.hpp"
 #include "synth/distributed_dp.hpp"
+#include "synth/dp_memory.hpp"
 #include "mlsr/version.hpp"
 
 namespace mlsr {
@@ -14,6 +16,10 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 double since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+std::int64_t memory_limit(const SynthesisOptions& options) {
+  return options.memory_limit_bytes > 0 ? options.memory_limit_bytes : default_memory_limit_bytes();
+}
 
 }  // namespace
 
@@ -136,7 +142,7 @@ Synthesis prepare_synthesis(const Problem& problem, const SynthesisOptions& opti
 
   // The abstraction first: a refused method or size is reported before the ε-labels' work.
   t = Clock::now();
-  const std::int64_t limit = options.memory_limit_bytes > 0 ? options.memory_limit_bytes : default_memory_limit_bytes();
+  const std::int64_t limit = memory_limit(options);
   Communicator* comm = options.communicator;
   if (comm) {
     if (gp.gauss_seidel)
@@ -169,25 +175,10 @@ Synthesis prepare_synthesis(const Problem& problem, const SynthesisOptions& opti
                    s.reduction->relation.delta, s.reduction->relation.sdp_solves, s.seconds.similarity);
   }
   s.inputs = make_input_points(gp.input_space, gp.input_points);
-  {
-    // The DP's own arrays (values, successor minima, choices, labels) come on top of the
-    // abstraction; refuse before anything large is allocated.
-    const int active = s.dfa.num_active();
-    // Distributed: this rank's slab (rank 0 also holds the gathered value and policy arrays).
-    const double cells = static_cast<double>(s.slab ? s.slab->size() : s.grid.num_cells);
-    const double result_cells = static_cast<double>(s.slab && comm->rank() != 0 ? s.slab->size() : s.grid.num_cells);
-    const double slots = cells * gp.num_layers() * std::max(active, 1);
-    const double dp_bytes = slots * (8 * sizeof(double) + 6 * sizeof(std::int32_t) + 1) +
-                            result_cells * gp.num_layers() * s.dfa.num_states * 8.0;
-    if (dp_bytes > static_cast<double>(limit))
-      throw Error(gp.source_path + ": the dynamic program needs about " +
-                  format_bytes(static_cast<std::int64_t>(std::min(dp_bytes, 4e18))) + " for " +
-                  std::to_string(static_cast<std::int64_t>(cells)) + (s.slab ? " cells of this process" : " cells") +
-                  " × " + std::to_string(gp.num_layers()) +
-                  " layers × " + std::to_string(active) + " active DFA states, above the memory limit of " +
-                  format_bytes(limit) + (s.slab ? " per process" : "") +
-                  "; use fewer cells, more processes (mpirun) or raise --memory-limit");
-  }
+  // The DP's own arrays come on top of the abstraction; refuse before anything large is
+  // allocated (with bounds of the fast modes' buffers; again below with the built
+  // abstraction's own sizes, and in synthesize_layers for the layers and settings used).
+  check_dp_memory(s, dp_memory_input(s, gp.num_layers(), options, false), limit);
   const double tolerance = gp.truncation_tolerance;
   try {
     switch (s.choice.method) {
@@ -215,6 +206,7 @@ Synthesis prepare_synthesis(const Problem& problem, const SynthesisOptions& opti
                     "\": " + e.what(),
                 e.kind());
   }
+  check_dp_memory(s, dp_memory_input(s, gp.num_layers(), options, true), limit);
   if (comm) {
     // The figures of the whole abstraction: the maxima and the sum over the slabs.
     double maxima[2] = {s.max_truncated_mass, s.max_truncation_bound};
@@ -311,12 +303,41 @@ void synthesize_layers(Synthesis& s, const std::vector<LayerSpec>& layers, const
   dp.tolerance = gp.synthesis_tolerance;
   dp.max_iterations = options.max_iterations > 0 ? options.max_iterations : gp.max_iterations;
   dp.progress = options.progress;
-  dp.gauss_seidel = gp.gauss_seidel;
+  // Gauss–Seidel is the exact mode's sweep; the fast modes sweep by input (Jacobi).
+  dp.gauss_seidel = gp.gauss_seidel && s.choice.method == AbstractionMethod::exact;
+  if (gp.gauss_seidel && !dp.gauss_seidel)
+    s.warnings.push_back(std::string("sweep = \"gauss-seidel\" applies to the exact abstraction only; the ") +
+                         abstraction_method_name(s.choice.method) + " mode (" +
+                         (gp.abstraction_method == AbstractionMethod::automatic
+                              ? std::string("chosen by abstraction.method = \"auto\"")
+                              : "abstraction.method = \"" + std::string(abstraction_method_name(s.choice.method)) + "\"") +
+                         ") runs Jacobi sweeps");
   dp.extrapolate = options.extrapolate;
   dp.force_policy_evaluation = options.force_policy_evaluation;
   dp.upper_bound = options.upper_bound;
   dp.policy_steps = options.policy_steps;
   dp.row_cells = slab_row_cells(s.grid.cells);  // the reproducible sums of policy steps (whole axis-0 rows)
+  {
+    // The memory of this DP (the layers may differ from those of prepare_synthesis). The
+    // policy steps are optional: when only their GMRES basis does not fit they are turned
+    // off (value iteration and extrapolation alone: more sweeps, the same certificate).
+    const std::int64_t limit = memory_limit(options);
+    const DpMemoryInput in = dp_memory_input(s, gp.num_layers(), options, true);
+    check_dp_memory(s, in, limit);
+    const DpMemory m = dp_memory(in);
+    double over = dp.policy_steps && m.total() > static_cast<double>(limit) ? 1.0 : 0.0;
+    // Every rank must take the same decision (the steps' sums are collective).
+    if (options.communicator) options.communicator->max(&over, 1);
+    if (over > 0.0) {
+      dp.policy_steps = false;
+      s.warnings.push_back("policy steps are off: with them the dynamic program needs about " + describe_dp_memory(m) +
+                           (s.slab ? " in this process" : "") + ", above the memory limit of " + format_bytes(limit) +
+                           (s.slab ? " in at least one process" : "") + "; value iteration runs without them (" +
+                           format_bytes(static_cast<std::int64_t>(m.without_policy_steps())) +
+                           "; more sweeps, the same certified bound); " + memory_limit_option(m.total()) +
+                           " would allow them");
+    }
+  }
   if (s.slab) {
     run_distributed_dp(s, dp, *options.communicator);
   } else {

@@ -1,0 +1,146 @@
+#include "synth/dp_memory.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstdint>
+
+#include "common/error.hpp"
+#include "common/memory.hpp"
+#include "common/separable_abstraction.hpp"
+#include "common/slab_partition.hpp"
+#include "common/snapped_abstraction.hpp"
+
+namespace mlsr {
+
+DpMemory dp_memory(const DpMemoryInput& in) {
+  DpMemory m;
+  const double LA = static_cast<double>(in.layers) * std::max(in.active_states, 0);
+  const double slots = static_cast<double>(in.cells) * LA;
+  m.slots = static_cast<std::int64_t>(std::min(slots, 4e18));
+  constexpr double d = sizeof(double), i32 = sizeof(std::int32_t);
+  const bool exact = in.method == AbstractionMethod::exact;
+  const bool separable = in.method == AbstractionMethod::separable;
+
+  // Workspace (robust_dp.cpp, run_dp): V, V_next, W, difference, previous_difference;
+  // choice_input/layer and previous_input/layer; present; the running maximum `best`
+  // (exact Jacobi, separable); the saved certified state (saved_V/input/layer) whenever a
+  // step or the interval check may have to restore it; cell_any per cell; W_read.
+  double per_slot = 5 * d + 4 * i32 + 1;
+  if ((exact && !in.gauss_seidel) || separable) per_slot += d;
+  if (in.extrapolate || in.upper_bound || in.policy_steps) per_slot += d + 2 * i32;
+  m.workspace = slots * per_slot + static_cast<double>(in.cells) + static_cast<double>(in.read_cells) * LA * d;
+
+  // FastBuffers: expectation and scratch, workspace_cells × L·A each.
+  if (!exact) m.fast_buffers = 2.0 * static_cast<double>(std::max(in.workspace_cells, separable ? in.cells : 0)) * LA * d;
+  if (separable && in.stage_groups > 0)
+    m.stage_cache = (in.stage_groups + 1.0) * static_cast<double>(in.stage_cells) * LA * d;
+
+  // Policy steps: selector (int64) and frozen per slot whenever enabled; at the first step
+  // the candidate and the GMRES basis (restart + 1 vectors and one work vector, gmres.hpp);
+  // the per-row partial sums of the dot products (≤ restart per row).
+  if (in.policy_steps)
+    m.policy_steps = slots * (sizeof(std::int64_t) + 1 + d + (in.policy_restart + 2.0) * d) +
+                     static_cast<double>(in.axis0_rows) * (in.policy_restart + 1.0) * d;
+
+  // The result (layers × all DFA states × cells): value, input, next_layer; a distributed
+  // run's rank 0 also gathers the whole grid's arrays.
+  const double result_slots = static_cast<double>(in.cells + in.gathered_cells) * in.layers * in.dfa_states;
+  m.result = result_slots * (d + 2 * i32);
+  // The interval check: its margin (later U′ by workspace slot) and the result's upper values.
+  if (in.upper_bound) m.upper_bound = slots * d + result_slots * d;
+  return m;
+}
+
+std::string describe_dp_memory(const DpMemory& m, bool with_policy_steps) {
+  auto bytes = [](double b) { return format_bytes(static_cast<std::int64_t>(std::min(b, 4e18))); };
+  std::string text = bytes(with_policy_steps ? m.total() : m.without_policy_steps()) + " (";
+  bool first = true;
+  auto part = [&](const char* name, double b) {
+    if (b <= 0.0) return;
+    text += (first ? "" : ", ") + std::string(name) + " " + bytes(b);
+    first = false;
+  };
+  part("workspace", m.workspace);
+  part("expectation buffers", m.fast_buffers);
+  part("stage cache", m.stage_cache);
+  if (with_policy_steps) part("policy steps' GMRES basis", m.policy_steps);
+  part("interval check", m.upper_bound);
+  part("result", m.result);
+  return text + ")";
+}
+
+// Bounds before the build: see the header.
+DpMemoryInput dp_memory_input(const Synthesis& s, int layers, const SynthesisOptions& options, bool built) {
+  const Problem& gp = s.grid_problem;
+  DpMemoryInput in;
+  in.method = s.choice.method;
+  in.cells = s.slab ? s.slab->size() : s.grid.num_cells;
+  in.layers = layers;
+  in.active_states = std::max(s.dfa.num_active(), 0);
+  in.dfa_states = s.dfa.num_states;
+  const std::int64_t row_cells = std::max<std::int64_t>(slab_row_cells(s.grid.cells), 1);
+  in.axis0_rows = in.cells / row_cells;
+  in.gauss_seidel = gp.gauss_seidel && in.method == AbstractionMethod::exact;
+  in.extrapolate = options.extrapolate;
+  in.upper_bound = options.upper_bound;
+  in.policy_steps = options.policy_steps;
+  in.policy_restart = RobustDpSettings{}.policy_restart;
+  in.read_cells = s.slab ? in.cells : 0;
+  switch (in.method) {
+    case AbstractionMethod::separable:
+      in.workspace_cells = built ? s.separable.workspace_cells : in.cells;
+      if (built) {
+        in.stage_groups = s.separable.share_stages ? s.separable.num_stage_groups : 0;
+        in.stage_cells = s.separable.read_rows * row_cells;
+        if (s.slab) in.read_cells = s.separable.read_rows * row_cells;
+      } else {
+        in.stage_groups = separable_stage_groups(s.model, s.inputs);
+        in.stage_cells = in.cells;
+      }
+      break;
+    case AbstractionMethod::snapped:
+      if (built) {
+        in.workspace_cells = s.snapped.workspace_cells;
+        if (s.slab) in.read_cells = s.snapped.read_cells;
+      } else {
+        // estimate_snapped_bytes counts the convolution as 2 extended arrays of K doubles.
+        const auto M = static_cast<std::int64_t>(s.inputs.rows());
+        const double per_vector =
+            static_cast<double>(estimate_snapped_bytes(s.grid, s.model, M, gp.truncation_tolerance, 1, s.slab)) -
+            static_cast<double>(estimate_snapped_bytes(s.grid, s.model, M, gp.truncation_tolerance, 0, s.slab));
+        in.workspace_cells = static_cast<std::int64_t>(std::ceil(per_vector / (2.0 * sizeof(double))));
+      }
+      break;
+    default:
+      if (built && s.slab) in.read_cells = s.abstraction.read_cells;
+  }
+  // Rank 0 of a distributed run gathers the whole grid's value and policy arrays.
+  if (s.slab && options.communicator && options.communicator->rank() == 0) in.gathered_cells = s.grid.num_cells;
+  return in;
+}
+
+std::string memory_limit_option(double bytes) {
+  // --memory-limit takes GiB; rounded up so that the figure given is accepted.
+  char text[64];
+  double gib = bytes / static_cast<double>(std::int64_t{1} << 30);
+  std::snprintf(text, sizeof text, "%.3g", gib);
+  for (int k = 0; k < 8 && std::strtod(text, nullptr) < gib; ++k) std::snprintf(text, sizeof text, "%.3g", gib *= 1.001);
+  return std::string("--memory-limit ") + text;
+}
+
+void check_dp_memory(const Synthesis& s, const DpMemoryInput& in, std::int64_t limit) {
+  const DpMemory m = dp_memory(in);
+  const double needed = m.without_policy_steps();
+  if (needed <= static_cast<double>(limit)) return;
+  throw Error(s.grid_problem.source_path + ": the dynamic program needs about " + describe_dp_memory(m, false) +
+              (in.policy_steps ? " without its optional policy steps" : "") + " for " + std::to_string(in.cells) +
+              (s.slab ? " cells of this process" : " cells") + " × " + std::to_string(in.layers) + " layers × " +
+              std::to_string(in.active_states) + " active DFA states, above the memory limit of " +
+              format_bytes(limit) + (s.slab ? " per process" : "") +
+              "; what would be accepted: fewer cells (state_space.cells), fewer layers, more processes (mpirun) or " +
+              memory_limit_option(needed) + (s.slab ? " (per process)" : ""));
+}
+
+}  // namespace mlsr

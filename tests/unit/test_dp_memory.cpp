@@ -1,0 +1,309 @@
+// The DP's memory (synth/dp_memory.hpp) and what the synthesis does with it:
+//  - the estimate bounds what a DP run really allocates: the growth of the peak resident
+//    set of one robust_dynamic_program call, measured in a fresh child process (this test
+//    binary run again on one test, the peak reset through /proc/self/clear_refs just before
+//    the call) in the exact, separable and snapped modes, with policy steps forced and
+//    without; estimate ≥ measured and ≤ 3 × measured;
+//  - a --memory-limit between the DP without and with the policy steps' GMRES basis runs
+//    without policy steps and says so; below it the synthesis is refused (exit 1, the
+//    message, no policy file);
+//  - sweep = "gauss-seidel" is reported as unused in the separable and snapped modes.
+#include <gtest/gtest.h>
+#include <malloc.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "common/memory.hpp"
+#include "common/problem.hpp"
+#include "common/slab_partition.hpp"
+#include "support/test_support.hpp"
+#include "synth/dp_memory.hpp"
+#include "synth/synthesis.hpp"
+
+namespace mlsr {
+namespace {
+
+// A 2-D problem whose DP (200 × 200 cells of 0.06, 2 layers × 2 active DFA states, 4 inputs) is
+// tens of MB, with a narrow kernel so that the exact abstraction stays small too.
+std::string measured_problem(const std::string& method) {
+  // The snapped abstraction's deviation set is box[−g, g]: with σ = g/2 its δ would be near 1
+  // and the values 0 after a few sweeps, so it gets σ = 2g.
+  const std::string noise = method == "snapped" ? "0.12" : "0.03";
+  return "name = \"dp_memory\"\n"
+         "[model]\nA = [[0.9, 0.0], [0.0, 0.9]]\nB = [[1.0, 0.0], [0.0, 1.0]]\nC = [[1.0, 0.0], [0.0, 1.0]]\n"
+         "Bw = [[" + noise + ", 0.0], [0.0, " + noise + "]]\n"
+         "[state_space]\nlower = [-6.0, -6.0]\nupper = [6.0, 6.0]\ncells = [200, 200]\n"
+         "[inputs]\nlower = [-1.0, -1.0]\nupper = [1.0, 1.0]\npoints = [2, 2]\n"
+         "[abstraction]\ntolerance = 1e-4\nmethod = \"" + method + "\"\n"
+         "[spec]\nformula = \"F(p1 & (!p2 U p3))\"\n"
+         "[spec.regions.p1]\nlower = [5.0, -1.0]\nupper = [6.0, 1.0]\n"
+         "[spec.regions.p2]\nlower = [0.0, -5.0]\nupper = [1.0, 1.0]\n"
+         "[spec.regions.p3]\nlower = [-4.0, -4.0]\nupper = [-2.0, -3.0]\n"
+         "[[layers]]\nepsilon = 0.4\n[[layers]]\nepsilon = 0.2\n"
+         "[similarity]\nD = [[1.0, 0.0], [0.0, 1.0]]\n";
+}
+
+std::int64_t status_bytes(const char* key) {
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  const std::string prefix = std::string(key) + ":";
+  while (std::getline(status, line))
+    if (line.rfind(prefix, 0) == 0) return std::stoll(line.substr(prefix.size())) * 1024;
+  return -1;
+}
+
+// The child: MLSR_DP_MEMORY_CHILD = "<problem file>|<0 or 1: policy steps forced>". It
+// prepares the synthesis and its labels (everything but the DP), then measures the peak
+// growth of one DP call and prints it with the estimate on one line.
+TEST(DpMemoryChild, MeasureOneRun) {
+  const char* spec = std::getenv("MLSR_DP_MEMORY_CHILD");
+  if (!spec) GTEST_SKIP() << "run in a child process by DpMemory.EstimateBoundsTheMeasuredPeakInEveryMode";
+  // Fixed thresholds: every large array is its own mapping, returned when freed, so that the
+  // resident set before the DP holds nothing the DP could reuse.
+  mallopt(M_MMAP_THRESHOLD, 64 * 1024);
+  mallopt(M_TRIM_THRESHOLD, 64 * 1024);
+  const std::string text = spec;
+  const auto bar = text.find('|');
+  ASSERT_NE(bar, std::string::npos);
+  const bool policy = text.substr(bar + 1) == "1";
+  const Problem problem = load_problem(text.substr(0, bar));
+
+  Synthesis s = prepare_synthesis(problem);
+  const Problem& gp = s.grid_problem;
+  // The labels and δ as synthesize_layers forms them (no reduction, δ not overridden).
+  Eigen::MatrixXd centers(s.grid.num_cells, s.grid.dim());
+  for (std::int64_t cell = 0; cell < s.grid.num_cells; ++cell) centers.row(cell) = s.grid.center(cell).transpose();
+  const Eigen::MatrixXd outputs = centers * s.model.C.transpose();
+  for (const auto& layer : gp.layers) s.successors.push_back(epsilon_successors(s.dfa, outputs, layer.epsilon, gp.regions));
+  s.layers = make_layer_structure(gp, s.model, s.grid, s.dfa);
+  s.delta = quantify_layers(similarity_input(gp, s.model, s.grid, s.choice.method)).delta;
+
+  RobustDpSettings dp;
+  dp.tolerance = gp.synthesis_tolerance;
+  dp.max_iterations = gp.max_iterations;
+  dp.upper_bound = true;
+  dp.policy_steps = policy;
+  dp.row_cells = slab_row_cells(s.grid.cells);
+  if (policy) {  // steps from the first slow stretch on (as tests/unit/test_robust_dp.cpp forces them)
+    dp.policy_min_remaining = 0;
+    dp.policy_start = 0.1;
+  }
+  SynthesisOptions options;
+  options.policy_steps = policy;
+  const DpMemory estimate = dp_memory(dp_memory_input(s, gp.num_layers(), options, true));
+
+  const std::int64_t before = status_bytes("VmRSS");
+  { std::ofstream("/proc/self/clear_refs") << "5"; }  // VmHWM ← VmRSS
+  const std::int64_t reset = peak_resident_bytes();
+  const RobustDpResult r = solve_robust_dp(s, s.layers, dp);
+  const std::int64_t peak = peak_resident_bytes();
+  std::printf("dp-memory-measurement before %lld reset %lld peak %lld estimate %.0f without %.0f policy_sweeps %lld "
+              "upper %d sweeps %lld\n",
+              static_cast<long long>(before), static_cast<long long>(reset), static_cast<long long>(peak),
+              estimate.total(), estimate.without_policy_steps(), static_cast<long long>(r.policy_sweeps),
+              r.upper_certified ? 1 : 0, static_cast<long long>(r.sweeps()));
+}
+
+struct Measurement {
+  long long before = 0, reset = 0, peak = 0, policy_sweeps = 0, sweeps = 0;
+  double estimate = 0, without = 0;
+  int upper = 0;
+};
+
+Measurement measure(const std::string& dir, const std::string& method, bool policy) {
+  const std::string path = dir + "/" + method + ".toml";
+  test::write_file(path, measured_problem(method));
+  const std::string self = std::filesystem::read_symlink("/proc/self/exe").string();
+  const test::CommandResult r = test::run_command("MLSR_DP_MEMORY_CHILD='" + path + "|" + (policy ? "1" : "0") + "' '" +
+                                                  self + "' --gtest_filter=DpMemoryChild.MeasureOneRun");
+  EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+  Measurement m;
+  const auto at = r.out.find("dp-memory-measurement");
+  EXPECT_NE(at, std::string::npos) << r.out << r.err;
+  if (at == std::string::npos) return m;
+  std::istringstream line(r.out.substr(at));
+  std::string word;
+  line >> word >> word >> m.before >> word >> m.reset >> word >> m.peak >> word >> m.estimate >> word >> m.without >>
+      word >> m.policy_sweeps >> word >> m.upper >> word >> m.sweeps;
+  return m;
+}
+
+TEST(DpMemory, EstimateBoundsTheMeasuredPeakInEveryMode) {
+  const std::string dir = test::make_temp_dir("dp_memory");
+  for (const std::string method : {"exact", "separable", "snapped"}) {
+    for (const bool policy : {false, true}) {
+      SCOPED_TRACE(method + (policy ? " with policy steps" : " without policy steps"));
+      const Measurement m = measure(dir, method, policy);
+      // The reset worked (else the peak would be that of the preparation).
+      ASSERT_LE(m.reset, m.before + (1 << 20)) << "VmHWM was not reset by /proc/self/clear_refs";
+      const double grown = static_cast<double>(m.peak - m.before);
+      std::printf("%s, policy steps %s: DP grew the peak by %.1f MiB, estimate %.1f MiB (%.2f×, %.0f KiB more), %lld sweeps, "
+                  "%lld policy sweeps\n",
+                  method.c_str(), policy ? "forced" : "off", grown / (1 << 20), m.estimate / (1 << 20),
+                  m.estimate / grown, (m.estimate - grown) / 1024, m.sweeps, m.policy_sweeps);
+      ASSERT_GT(grown, 8.0 * (1 << 20)) << "the DP should dominate the measurement noise";
+      EXPECT_GE(m.estimate, grown);
+      EXPECT_LE(m.estimate, 3.0 * grown);
+      EXPECT_EQ(m.upper, 1) << "the interval check's arrays are part of the estimate";
+      if (policy) {
+        EXPECT_GT(m.policy_sweeps, 0) << "policy steps forced but none taken: the GMRES basis was not measured";
+        EXPECT_GT(m.estimate, m.without);
+      } else {
+        EXPECT_EQ(m.policy_sweeps, 0);
+        EXPECT_EQ(m.estimate, m.without);
+      }
+    }
+  }
+  std::filesystem::remove_all(dir);
+}
+
+// carpark1d on 1000 cells, snapped: its abstraction is a few tens of KiB, below the DP, and
+// the default rule takes policy steps there.
+std::string carpark_1000(const std::string& dir) {
+  std::string text = test::read_file(test::source_path("experiments/carpark1d.toml"));
+  const std::string cells = "cells = [200]", spec = "[spec]\n";
+  EXPECT_NE(text.find(cells), std::string::npos);
+  EXPECT_NE(text.find(spec), std::string::npos);
+  text.replace(text.find(cells), cells.size(), "cells = [1000]");
+  text.replace(text.find(spec), spec.size(), "[abstraction]\nmethod = \"snapped\"\n\n[spec]\n");
+  const std::string path = dir + "/carpark_1000.toml";
+  test::write_file(path, text);
+  return path;
+}
+
+std::string gib(double bytes) {
+  char text[64];
+  std::snprintf(text, sizeof text, "%.17g", bytes / static_cast<double>(std::int64_t{1} << 30));
+  return text;
+}
+
+TEST(DpMemory, PolicyStepsAreDroppedWhenOnlyTheirBasisDoesNotFit) {
+  const std::string dir = test::make_temp_dir("dp_memory_limit");
+  const std::string path = carpark_1000(dir);
+  const Problem problem = load_problem(path);
+  const Synthesis prepared = prepare_synthesis(problem);
+  const DpMemory m = dp_memory(dp_memory_input(prepared, problem.num_layers(), SynthesisOptions{}, true));
+  ASSERT_GT(m.policy_steps, 0.0);
+  ASSERT_GT(static_cast<double>(prepared.snapped.bytes()), 0.0);
+  ASSERT_LT(static_cast<double>(prepared.snapped.bytes()), 0.5 * m.without_policy_steps());
+  const double between = 0.5 * (m.without_policy_steps() + m.total());
+
+  // In process: without a limit the default rule takes policy steps; between the two
+  // figures none, with the warning, and the same bound to the tolerance.
+  const Synthesis free = synthesize(problem);
+  ASSERT_GT(free.dp.policy_sweeps, 0) << "the problem must take policy steps for this test to mean anything";
+  SynthesisOptions limited;
+  limited.memory_limit_bytes = static_cast<std::int64_t>(between);
+  const Synthesis s = synthesize(problem, limited);
+  EXPECT_EQ(s.dp.policy_sweeps, 0);
+  EXPECT_EQ(s.dp.policy_steps_accepted + s.dp.policy_steps_rejected, 0);
+  EXPECT_TRUE(s.dp.certified);
+  ASSERT_EQ(s.warnings.size(), 1u);
+  EXPECT_NE(s.warnings[0].find("policy steps are off"), std::string::npos) << s.warnings[0];
+  EXPECT_NE(s.warnings[0].find("above the memory limit of"), std::string::npos) << s.warnings[0];
+  double worst = 0.0;
+  for (size_t k = 0; k < s.dp.value.size(); ++k) worst = std::max(worst, std::abs(s.dp.value[k] - free.dp.value[k]));
+  EXPECT_LE(worst, 1e-4);
+
+  // The command line: the warning on stderr and in --json, no policy step, a policy file.
+  const test::CommandResult ok =
+      test::run_mlsr("synth " + path + " -o " + dir + "/ok.h5 --json --memory-limit " + gib(between));
+  ASSERT_EQ(ok.exit_code, 0) << ok.err;
+  EXPECT_NE(ok.err.find("mlsr: warning: policy steps are off"), std::string::npos) << ok.err;
+  EXPECT_EQ(ok.err.find("mlsr: policy steps:"), std::string::npos) << ok.err;
+  const nlohmann::json j = nlohmann::json::parse(ok.out);
+  ASSERT_EQ(j["warnings"].size(), 1u) << ok.out;
+  EXPECT_NE(j["warnings"][0].get<std::string>().find("policy steps are off"), std::string::npos);
+  EXPECT_TRUE(std::filesystem::exists(dir + "/ok.h5"));
+  // Without a limit the same command takes steps (the line above can fail).
+  const test::CommandResult unlimited = test::run_mlsr("synth " + path + " -o " + dir + "/free.h5");
+  ASSERT_EQ(unlimited.exit_code, 0) << unlimited.err;
+  EXPECT_NE(unlimited.err.find("mlsr: policy steps:"), std::string::npos) << unlimited.err;
+
+  // Below the DP without the steps: refused before the DP, nothing written.
+  const test::CommandResult refused = test::run_mlsr("synth " + path + " -o " + dir + "/refused.h5 --memory-limit " +
+                                                     gib(0.9 * m.without_policy_steps()));
+  EXPECT_EQ(refused.exit_code, 1) << refused.err;
+  EXPECT_NE(refused.err.find("the dynamic program needs about"), std::string::npos) << refused.err;
+  EXPECT_NE(refused.err.find("1000 cells × 2 layers × 1 active DFA states"), std::string::npos) << refused.err;
+  EXPECT_NE(refused.err.find("above the memory limit of"), std::string::npos) << refused.err;
+  EXPECT_NE(refused.err.find("what would be accepted"), std::string::npos) << refused.err;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/refused.h5"));
+  std::filesystem::remove_all(dir);
+}
+
+// A small 2-D problem (diagonal A, so every mode applies) with the given method and sweep.
+Problem sweep_problem(const std::string& method, const std::string& sweep) {
+  return parse_problem(
+      "[model]\nA = [[0.85, 0.0], [0.0, 0.7]]\nB = [[0.5, 0.0], [0.0, 0.4]]\nC = [[1.0, 0.0], [0.0, 1.0]]\n"
+      "Bw = [[0.6, 0.0], [0.0, 0.45]]\n"
+      "[state_space]\nlower = [-3.0, -2.0]\nupper = [3.0, 2.5]\ncells = [15, 11]\n"
+      "[inputs]\nlower = [-1.0, -1.0]\nupper = [1.0, 1.0]\npoints = [3, 2]\n"
+      "[abstraction]\ntolerance = 1e-9\nmethod = \"" + method + "\"\n"
+      "[synthesis]\nsweep = \"" + sweep + "\"\n"
+      "[spec]\nformula = \"!b U a\"\n[spec.regions.a]\nlower = [1.0, -0.5]\nupper = [2.5, 1.0]\n"
+      "[spec.regions.b]\nlower = [-1.0, 1.2]\nupper = [0.5, 2.5]\n"
+      "[[layers]]\nepsilon = 0.6\n[[layers]]\nepsilon = 0.3\n",
+      "sweep_" + method + ".toml");
+}
+
+bool has_gauss_seidel_warning(const Synthesis& s) {
+  for (const auto& w : s.warnings)
+    if (w.find("sweep = \"gauss-seidel\" applies to the exact abstraction only") != std::string::npos) return true;
+  return false;
+}
+
+TEST(GaussSeidelWarning, SaysSoWhereTheSweepIsNotUsed) {
+  EXPECT_FALSE(has_gauss_seidel_warning(synthesize(sweep_problem("exact", "gauss-seidel"))));
+  for (const std::string method : {"separable", "snapped"}) {
+    const Synthesis s = synthesize(sweep_problem(method, "gauss-seidel"));
+    EXPECT_TRUE(has_gauss_seidel_warning(s)) << method;
+    EXPECT_FALSE(has_gauss_seidel_warning(synthesize(sweep_problem(method, "jacobi")))) << method;
+    for (const auto& w : s.warnings) {
+      if (w.find("gauss-seidel") == std::string::npos) continue;
+      EXPECT_NE(w.find("the " + method + " mode (abstraction.method = \"" + method + "\") runs Jacobi sweeps"),
+                std::string::npos)
+          << w;
+    }
+  }
+  // auto: the warning exactly when it chose a fast mode, naming the choice.
+  const Synthesis a = synthesize(sweep_problem("auto", "gauss-seidel"));
+  EXPECT_EQ(has_gauss_seidel_warning(a), a.choice.method != AbstractionMethod::exact);
+  if (a.choice.method != AbstractionMethod::exact) {
+    EXPECT_NE(a.warnings.back().find("chosen by abstraction.method = \"auto\""), std::string::npos) << a.warnings.back();
+  }
+}
+
+TEST(GaussSeidelWarning, ReachesTheCommandLineAndJson) {
+  const std::string dir = test::make_temp_dir("gauss_seidel_warning");
+  std::string text = test::read_file(test::source_path("experiments/carpark1d.toml"));
+  const std::string spec = "[spec]\n";
+  ASSERT_NE(text.find(spec), std::string::npos);
+  text.replace(text.find(spec), spec.size(), "[abstraction]\nmethod = \"snapped\"\n\n[spec]\n");
+  const std::string synthesis = "[synthesis]\n";
+  ASSERT_NE(text.find(synthesis), std::string::npos);
+  text.replace(text.find(synthesis), synthesis.size(), "[synthesis]\nsweep = \"gauss-seidel\"\n");
+  test::write_file(dir + "/p.toml", text);
+  const test::CommandResult r = test::run_mlsr("synth " + dir + "/p.toml -o " + dir + "/p.h5 --json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("mlsr: warning: sweep = \"gauss-seidel\" applies to the exact abstraction only; the snapped mode"),
+            std::string::npos)
+      << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  bool found = false;
+  for (const auto& w : j["warnings"]) found = found || w.get<std::string>().find("gauss-seidel") != std::string::npos;
+  EXPECT_TRUE(found) << r.out;
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace mlsr
