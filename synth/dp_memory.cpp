@@ -1,5 +1,7 @@
 #include "synth/dp_memory.hpp"
 
+#include <omp.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -50,6 +52,8 @@ DpMemory dp_memory(const DpMemoryInput& in) {
   m.result = result_slots * (d + 2 * i32);
   // The interval check: its margin (later U′ by workspace slot) and the result's upper values.
   if (in.upper_bound) m.upper_bound = slots * d + result_slots * d;
+  constexpr double mib = 1 << 20;
+  m.allowance = mib * (1 + std::max(in.threads, 1));
   return m;
 }
 
@@ -65,9 +69,10 @@ std::string describe_dp_memory(const DpMemory& m, bool with_policy_steps) {
   part("workspace", m.workspace);
   part("expectation buffers", m.fast_buffers);
   part("stage cache", m.stage_cache);
-  if (with_policy_steps) part("policy steps' GMRES basis", m.policy_steps);
+  if (with_policy_steps) part("policy steps (GMRES)", m.policy_steps);
   part("interval check", m.upper_bound);
   part("result", m.result);
+  part("threads and small buffers", m.allowance);
   return text + ")";
 }
 
@@ -87,6 +92,7 @@ DpMemoryInput dp_memory_input(const Synthesis& s, int layers, const SynthesisOpt
   in.upper_bound = options.upper_bound;
   in.policy_steps = options.policy_steps;
   in.policy_restart = RobustDpSettings{}.policy_restart;
+  in.threads = omp_get_max_threads();
   in.read_cells = s.slab ? in.cells : 0;
   switch (in.method) {
     case AbstractionMethod::separable:

@@ -4,8 +4,9 @@
 // robust_dynamic_program allocates and holds at its peak (all of it at once: the peak
 // is at the end, when the result arrays are written while the workspace is alive),
 // plus what it leaves allocated afterwards in the abstraction (the separable stage
-// cache); vector headers and buffers of O(L·A), O(M) or O(axis-0 rows) size are not
-// counted. With policy steps on, the GMRES part is counted whether or not a step is
+// cache); vector headers, buffers of O(L·A), O(M) or O(axis-0 rows) size, the thread
+// team's stacks and malloc arenas and the code first run in the DP are covered by an
+// allowance of 1 MiB + 1 MiB per thread (measured: ≈ 0.6 MiB per thread beyond the first). With policy steps on, the GMRES part is counted whether or not a step is
 // taken (its basis is allocated at the first step). Slots are cells × layers × active
 // DFA states (the DP's value layout); the result arrays are layers × all DFA states ×
 // cells. It is an estimate of the arrays the code allocates, not a measurement: the
@@ -44,6 +45,7 @@ struct DpMemoryInput {
   bool upper_bound = true;
   bool policy_steps = true;
   int policy_restart = 20;
+  int threads = 1;  // the DP's OpenMP threads
 };
 
 // Bytes by component; total() is their sum.
@@ -55,8 +57,11 @@ struct DpMemory {
   double policy_steps = 0;        // selectors, frozen flags, the candidate and the GMRES basis
   double upper_bound = 0;         // the interval check's margin / U′ arrays and the result's upper values
   double result = 0;              // the result's value, input and next-layer arrays (and the gathered ones)
+  double allowance = 0;           // threads and small buffers (see the contract above)
 
-  double total() const { return workspace + fast_buffers + stage_cache + policy_steps + upper_bound + result; }
+  double total() const {
+    return workspace + fast_buffers + stage_cache + policy_steps + upper_bound + result + allowance;
+  }
   double without_policy_steps() const { return total() - policy_steps; }
 };
 
