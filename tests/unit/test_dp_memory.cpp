@@ -256,6 +256,40 @@ Problem sweep_problem(const std::string& method, const std::string& sweep) {
       "sweep_" + method + ".toml");
 }
 
+// The check before the build uses bounds of what the built abstraction gives: never below
+// it (snapped: the extended grid bounds the convolution workspace), equal for one process in
+// the exact and separable modes; policy steps, the interval check and extrapolation each
+// count when on and nothing when off.
+TEST(DpMemory, BoundBeforeTheBuildCoversTheBuiltSizes) {
+  for (const std::string method : {"exact", "separable", "snapped"}) {
+    SCOPED_TRACE(method);
+    const Problem p = parse_problem(measured_problem(method), "bounds_" + method + ".toml");
+    const Synthesis s = prepare_synthesis(p);
+    const SynthesisOptions options;
+    const DpMemory before = dp_memory(dp_memory_input(s, p.num_layers(), options, false));
+    const DpMemory built = dp_memory(dp_memory_input(s, p.num_layers(), options, true));
+    EXPECT_EQ(built.slots, s.grid.num_cells * 2 * 2);
+    if (method == "snapped") {
+      EXPECT_GE(before.fast_buffers, built.fast_buffers);
+      EXPECT_GE(built.fast_buffers, 2.0 * s.grid.num_cells * 4 * sizeof(double));  // ≥ the grid itself here
+    } else {
+      EXPECT_EQ(before.total(), built.total());
+    }
+    if (method == "separable") {
+      EXPECT_EQ(built.stage_cache, (s.separable.num_stage_groups + 1.0) * s.grid.num_cells * 4 * sizeof(double));
+    } else {
+      EXPECT_EQ(built.stage_cache, 0.0);
+    }
+    DpMemoryInput lean = dp_memory_input(s, p.num_layers(), options, true);
+    lean.policy_steps = lean.upper_bound = lean.extrapolate = false;
+    const DpMemory l = dp_memory(lean);
+    EXPECT_EQ(l.policy_steps, 0.0);
+    EXPECT_EQ(l.upper_bound, 0.0);
+    EXPECT_LT(l.workspace, built.workspace);  // no saved state
+    EXPECT_GT(built.policy_steps, 20.0 * built.slots * sizeof(double));  // the GMRES basis
+  }
+}
+
 bool has_gauss_seidel_warning(const Synthesis& s) {
   for (const auto& w : s.warnings)
     if (w.find("sweep = \"gauss-seidel\" applies to the exact abstraction only") != std::string::npos) return true;
