@@ -4,6 +4,7 @@
 //    binary run again on one test, the peak reset through /proc/self/clear_refs just before
 //    the call) in the exact, separable and snapped modes, with policy steps forced and
 //    without; estimate ≥ measured and ≤ 3 × measured;
+//  - the check before the abstraction is built uses bounds that cover the built sizes;
 //  - a --memory-limit between the DP without and with the policy steps' GMRES basis runs
 //    without policy steps and says so; below it the synthesis is refused (exit 1, the
 //    message, no policy file);
