@@ -102,7 +102,7 @@ DpMemoryInput dp_memory_input(const Synthesis& s, int layers, const SynthesisOpt
         in.stage_cells = s.separable.read_rows * row_cells;
         if (s.slab) in.read_cells = s.separable.read_rows * row_cells;
       } else {
-        in.stage_groups = separable_stage_groups(s.model, s.inputs);
+        in.stage_groups = s.grid.dim() > 1 ? separable_stage_groups(s.model, s.inputs) : 0;  // 1-D: no shared stages
         in.stage_cells = in.cells;
       }
       break;

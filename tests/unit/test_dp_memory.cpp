@@ -50,7 +50,8 @@ std::string measured_problem(const std::string& method) {
          "[spec.regions.p2]\nlower = [0.0, -5.0]\nupper = [1.0, 1.0]\n"
          "[spec.regions.p3]\nlower = [-4.0, -4.0]\nupper = [-2.0, -3.0]\n"
          "[[layers]]\nepsilon = 0.4\n[[layers]]\nepsilon = 0.2\n"
-         "[similarity]\nD = [[1.0, 0.0], [0.0, 1.0]]\n";
+         "[similarity]\nD = [[1.0, 0.0], [0.0, 1.0]]\n"
+         "[synthesis]\ntolerance = 1e-4\n";  // fewer sweeps: the arrays do not depend on it
 }
 
 std::int64_t status_bytes(const char* key) {
