@@ -1,18 +1,19 @@
-// The memory of one robust DP run (synth/robust_dp.cpp), by component, before it runs.
+// The memory of one robust DP run (synth/robust_dp.cpp), by component, before it runs,
+// and the synthesis's check of it against the memory limit.
 //
 // Contract: for the sizes given, dp_memory returns at least the bytes that
-// robust_dynamic_program allocates and holds at its peak (all of it at once: the peak
-// is at the end, when the result arrays are written while the workspace is alive),
-// plus what it leaves allocated afterwards in the abstraction (the separable stage
-// cache); vector headers, buffers of O(L·A), O(M) or O(axis-0 rows) size, the thread
-// team's stacks and malloc arenas and the code first run in the DP are covered by an
-// allowance of 1 MiB + 1 MiB per thread (measured: ≈ 0.6 MiB per thread beyond the first). With policy steps on, the GMRES part is counted whether or not a step is
-// taken (its basis is allocated at the first step). Slots are cells × layers × active
-// DFA states (the DP's value layout); the result arrays are layers × all DFA states ×
-// cells. It is an estimate of the arrays the code allocates, not a measurement: the
-// test tests/unit/test_dp_memory.cpp measures the growth of the peak resident set of
-// a DP run in every mode, with and without policy steps, and checks that this is ≥ it
-// and at most 3 × it.
+// robust_dynamic_program allocates and holds at its peak (all of it at once: the peak is
+// at the end, when the result arrays are written while the workspace is alive), plus what
+// it leaves allocated in the abstraction (the separable stage cache). Vector headers,
+// buffers of O(L·A), O(M) or O(axis-0 rows) size, the thread team's stacks and malloc
+// arenas and the code first run in the DP are covered by an allowance of 1 MiB + 1 MiB
+// per thread (measured: ≈ 0.6 MiB per thread beyond the first). With policy steps on,
+// their part is counted whether or not a step is taken (the GMRES basis is allocated at
+// the first step). Slots are cells × layers × active DFA states (the DP's value layout);
+// the result arrays are layers × all DFA states × cells. Not counted: the ε-labels and
+// the layer structure (allocated before the DP) and the abstraction's own tables.
+// Test: tests/unit/test_dp_memory.cpp measures the growth of the peak resident set of a
+// DP call in every mode, with and without policy steps; the estimate is ≥ it and ≤ 3 × it.
 #pragma once
 
 #include <cstdint>
