@@ -68,7 +68,7 @@ void add_synth_command(CLI::App& app, int& exit_code) {
       std::fprintf(stderr, "mlsr: halo exchange %s per sweep over all processes (%lld sweeps)\n",
                    format_bytes(s.halo_bytes).c_str(), static_cast<long long>(s.dp.sweeps()));
     for (const auto& w : s.warnings) std::cerr << "mlsr: warning: " << w << "\n";
-    const PolicyTable table = make_policy_table(s);
+    const PolicyTable table = policy_file_table(s);
     if (s.slab) {
       // The table holds the gathered arrays now; rank 0's peak is then that of one copy.
       std::vector<double>().swap(s.dp.value);
@@ -88,6 +88,9 @@ void add_synth_command(CLI::App& app, int& exit_code) {
     j["certified"] = s.dp.certified;
     j["extrapolations_accepted"] = s.dp.extrapolations_accepted;
     j["extrapolations_rejected"] = s.dp.extrapolations_rejected;
+    j["policy_steps_accepted"] = s.dp.policy_steps_accepted;
+    j["policy_steps_rejected"] = s.dp.policy_steps_rejected;
+    j["policy_sweeps"] = s.dp.policy_sweeps;
     j["upper_iterations"] = s.dp.upper_iterations;
     j["upper_certified"] = s.dp.upper_certified;
     if (s.dp.upper_certified) {

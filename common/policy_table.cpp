@@ -159,6 +159,9 @@ void write_policy_file(const std::string& path, const PolicyTable& t) {
     w.scalar("/convergence/certified", static_cast<std::int64_t>(t.certified));
     w.scalar("/convergence/extrapolations_accepted", t.extrapolations_accepted);
     w.scalar("/convergence/extrapolations_rejected", t.extrapolations_rejected);
+    w.scalar("/convergence/policy_steps_accepted", t.policy_steps_accepted);
+    w.scalar("/convergence/policy_steps_rejected", t.policy_steps_rejected);
+    w.scalar("/convergence/policy_sweeps", t.policy_sweeps);
     w.scalar("/convergence/gap", t.gap);
     w.scalar("/convergence/upper_iterations", t.upper_iterations);
     w.strings("/abstraction/method", {t.abstraction_method});
@@ -309,6 +312,16 @@ void read_convergence_group(const Hdf5Input& in, PolicyTable& t) {
     t.certified = in.integer("/convergence/certified", 0, 1) != 0;
     t.extrapolations_accepted = in.integer("/convergence/extrapolations_accepted", 0, max64);
     t.extrapolations_rejected = in.integer("/convergence/extrapolations_rejected", 0, max64);
+  }
+  // Written since the counts of policy steps; older files lack them (read as 0).
+  if (in.has("/convergence/policy_steps_accepted")) {
+    t.policy_steps_accepted = in.integer("/convergence/policy_steps_accepted", 0, max64);
+    t.policy_steps_rejected = in.integer("/convergence/policy_steps_rejected", 0, max64);
+    t.policy_sweeps = in.integer("/convergence/policy_sweeps", 0, max64);
+    if (t.policy_sweeps > t.iterations)
+      in.fail("/convergence/policy_sweeps", "is " + std::to_string(t.policy_sweeps) + ", more than the " +
+                                                std::to_string(t.iterations) +
+                                                " sweeps of /convergence/iterations, of which the policy steps' products are a part");
   }
   // Written since the interval check; older files lack them (no gap: −1).
   if (in.has("/convergence/gap")) {

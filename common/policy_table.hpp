@@ -66,6 +66,9 @@ struct PolicyTable {
   // The values are certified by a monotone last sweep (docs/solver.md); extrapolation steps kept / rejected.
   bool certified = false;
   std::int64_t extrapolations_accepted = 0, extrapolations_rejected = 0;
+  // Policy steps (docs/solver.md) kept / refused by their check sweep, and their GMRES
+  // products, a part of `iterations`.
+  std::int64_t policy_steps_accepted = 0, policy_steps_rejected = 0, policy_sweeps = 0;
   // The certified gap: max over active slots of (upper − lower value), the upper values a
   // checked upper bound of the optimal robust value on the abstraction (docs/solver.md,
   // interval check); −1 when no upper bound was certified; upper_iterations its sweeps.

@@ -1,6 +1,7 @@
 // The distributed runs (docs/distributed.md) against one process: `mpirun -np N mlsr synth`
 // must write the values and policy of the single-process run bit for bit (exact and snapped
-// and separable abstractions, even and uneven slabs), `mpirun mlsr verify` must report the same counts,
+// and separable abstractions, even and uneven slabs; also on problems that take policy steps,
+// whose counts must be those of one process), `mpirun mlsr verify` must report the same counts,
 // an error on one rank must end every rank with exit code 1, one message and no file, and
 // the row sums of DpCommunication must equal the serial sum exactly.
 //
@@ -8,6 +9,7 @@
 #include <unistd.h>
 
 
+#include <cstdint>
 #include <filesystem>
 #include <string>
 
@@ -78,6 +80,12 @@ void expect_same_policy(const std::string& one, const std::string& many) {
   EXPECT_EQ(a.evaluation_iterations, b.evaluation_iterations);
   EXPECT_EQ(a.certified, b.certified);
   EXPECT_EQ(a.extrapolations_accepted, b.extrapolations_accepted);
+  EXPECT_EQ(a.policy_steps_accepted, b.policy_steps_accepted);
+  EXPECT_EQ(a.policy_steps_rejected, b.policy_steps_rejected);
+  EXPECT_EQ(a.policy_sweeps, b.policy_sweeps);
+  EXPECT_EQ(a.upper_iterations, b.upper_iterations);
+  EXPECT_EQ(a.gap, b.gap) << "the interval check's gap differs from the single-process run";
+  EXPECT_EQ(a.initial_lower_bound, b.initial_lower_bound) << "bounds at the cell centres differ";
   EXPECT_EQ(a.max_truncation_bound, b.max_truncation_bound);
   EXPECT_EQ(a.max_truncated_mass, b.max_truncated_mass);
   EXPECT_EQ(a.cover, b.cover);
@@ -208,6 +216,116 @@ TEST(Distributed, MemoryLimitIsPerProcess) {
 TEST(Distributed, SeparableMatchesOneProcessWithThreeRanks) {
   SKIP_WITHOUT_MPI();
   compare_synthesis("separable", 3);
+}
+
+// Problems that take policy steps (docs/solver.md) under the default trigger, so that the
+// GMRES dot products go through DpCommunication::sum_rows.
+//
+// A strip: the 1-D car park's dynamics on axis 0 (200 rows of 0.1) and a second axis of 4
+// cells that the dynamics forget (x₁⁺ = 0.02 w₁) and the regions span, so that each axis-0
+// row sums 4 cells. Both layers are nearly δ = 0 on axis 0, so value iteration is slow there.
+std::string strip(const std::string& dir, const std::string& method) {
+  const std::string text = "name = \"strip\"\n"
+                           "[model]\n"
+                           "A = [[0.9, 0.0], [0.0, 0.0]]\n"
+                           "B = [[0.5], [0.0]]\n"
+                           "C = [[1.0, 0.0], [0.0, 1.0]]\n"
+                           "Bw = [[1.0, 0.0], [0.0, 0.02]]\n"
+                           "[state_space]\n"
+                           "lower = [-10.0, -0.2]\n"
+                           "upper = [10.0, 0.2]\n"
+                           "cells = [200, 4]\n"
+                           "[inputs]\n"
+                           "lower = [-1.0]\n"
+                           "upper = [1.0]\n"
+                           "points = [7]\n"
+                           "[abstraction]\n"
+                           "method = \"" + method + "\"\n"
+                           "[spec]\n"
+                           "formula = \"!p2 U p1\"\n"
+                           "[spec.regions.p1]\n"
+                           "lower = [5.0, -100.0]\n"
+                           "upper = [6.0, 100.0]\n"
+                           "[spec.regions.p2]\n"
+                           "lower = [6.0, -100.0]\n"
+                           "upper = [10.0, 100.0]\n"
+                           "[[layers]]\n"
+                           "epsilon = 0.5\n"
+                           "[[layers]]\n"
+                           "epsilon = 0.1984\n"
+                           "cover = { lower = [0.0, -0.2], upper = [10.0, 0.2] }\n"
+                           "[similarity]\n"
+                           "D = [[1.0, 0.0], [0.0, 1.0]]\n"
+                           "[synthesis]\n"
+                           "initial_state = [-8.0, 0.0]\n";
+  const std::string path = dir + "/strip_" + method + ".toml";
+  write_file(path, text);
+  return path;
+}
+
+// The paper's 1-D car park (experiments/carpark1d.toml) at 1000 cells of 0.02.
+std::string car_park_1d(const std::string& dir, const std::string& method) {
+  std::string text = read_file(source_path("experiments/carpark1d.toml"));
+  const std::string cells = "cells = [200]";
+  const auto at = text.find(cells);
+  EXPECT_NE(at, std::string::npos) << "experiments/carpark1d.toml has no " << cells;
+  if (at != std::string::npos) text.replace(at, cells.size(), "cells = [1000]");
+  text += "\n[abstraction]\nmethod = \"" + method + "\"\n";
+  const std::string path = dir + "/carpark1d_" + method + ".toml";
+  write_file(path, text);
+  return path;
+}
+
+// The one-process run takes policy steps; under mpirun with 1, 2 and 3 ranks the steps,
+// their products, the bound at x0, the gap and every value and choice are those of one
+// process, bit for bit.
+void compare_policy_steps(const std::string& tag, const std::string& method,
+                          std::string (*problem_file)(const std::string&, const std::string&)) {
+  const std::string dir = make_temp_dir("mpi-steps-" + tag);
+  const std::string problem = problem_file(dir, method);
+  const Outcome one = mlsr(0, "synth " + problem + " -o " + dir + "/one.h5 --json");
+  ASSERT_EQ(one.exit_code, 0) << one.err;
+  const nlohmann::json a = nlohmann::json::parse(one.out);
+  ASSERT_EQ(a["abstraction_method"].get<std::string>(), method) << one.out;
+  ASSERT_GT(a["policy_steps_accepted"].get<std::int64_t>(), 0) << "no policy step taken: the test would not cover them\n"
+                                                             << one.out;
+  ASSERT_GT(a["policy_sweeps"].get<std::int64_t>(), 0) << one.out;
+  ASSERT_GT(a["bound_at_initial_state"].get<double>(), 0.0) << one.out;
+  const mlsr::PolicyTable file = mlsr::read_policy_file(dir + "/one.h5");
+  EXPECT_EQ(file.policy_steps_accepted, a["policy_steps_accepted"].get<std::int64_t>());
+  EXPECT_EQ(file.policy_sweeps, a["policy_sweeps"].get<std::int64_t>());
+  for (int processes : {1, 2, 3}) {
+    SCOPED_TRACE(std::to_string(processes) + " processes");
+    const std::string output = dir + "/many" + std::to_string(processes) + ".h5";
+    const Outcome many = mlsr(processes, "synth " + problem + " -o " + output + " --json");
+    ASSERT_EQ(many.exit_code, 0) << many.err;
+    const nlohmann::json b = nlohmann::json::parse(many.out);
+    EXPECT_EQ(b["processes"].get<int>(), processes);
+    for (const char* key : {"policy_steps_accepted", "policy_steps_rejected", "policy_sweeps", "iterations",
+                            "upper_iterations", "sweeps"})
+      EXPECT_EQ(b[key].get<std::int64_t>(), a[key].get<std::int64_t>()) << key;
+    // nlohmann::json prints doubles round-trip exactly: equal parsed numbers are equal bits.
+    for (const char* key : {"bound_at_initial_state", "gap", "residual"})
+      EXPECT_EQ(b[key].get<double>(), a[key].get<double>()) << key;
+    expect_same_policy(dir + "/one.h5", output);
+  }
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Distributed, PolicyStepsMatchOneProcessExact) {
+  SKIP_WITHOUT_MPI();
+  compare_policy_steps("exact", "exact", strip);
+}
+
+TEST(Distributed, PolicyStepsMatchOneProcessSeparable) {
+  SKIP_WITHOUT_MPI();
+  compare_policy_steps("separable", "separable", strip);
+}
+
+// The strip takes no steps in the snapped mode (its bound is 0 there); the 1-D car park does.
+TEST(Distributed, PolicyStepsMatchOneProcessSnapped) {
+  SKIP_WITHOUT_MPI();
+  compare_policy_steps("snapped", "snapped", car_park_1d);
 }
 
 // DpCommunication::sum_rows over 3 ranks (uneven slabs) equals the serial sum of the rows in
