@@ -320,8 +320,8 @@ void read_convergence_group(const Hdf5Input& in, PolicyTable& t) {
     t.policy_sweeps = in.integer("/convergence/policy_sweeps", 0, max64);
     if (t.policy_sweeps > t.iterations)
       in.fail("/convergence/policy_sweeps", "is " + std::to_string(t.policy_sweeps) + ", more than the " +
-                                                std::to_string(t.iterations) +
-                                                " sweeps of /convergence/iterations, of which the policy steps' products are a part");
+                                                std::to_string(t.iterations) + " sweeps of /convergence/iterations, " +
+                                                "of which the policy steps' products are a part");
   }
   // Written since the interval check; older files lack them (no gap: −1).
   if (in.has("/convergence/gap")) {

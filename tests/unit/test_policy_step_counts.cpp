@@ -73,7 +73,8 @@ TEST(PolicyStepCounts, FileWithoutTheCountsReadsZero) {
   write_policy_file(path, read_policy_file(written().policy));
   const hid_t f = H5Fopen(path.c_str(), H5F_ACC_RDWR, H5P_DEFAULT);
   ASSERT_GE(f, 0) << path;
-  for (const char* name : {"/convergence/policy_steps_accepted", "/convergence/policy_steps_rejected", "/convergence/policy_sweeps"})
+  for (const char* name :
+       {"/convergence/policy_steps_accepted", "/convergence/policy_steps_rejected", "/convergence/policy_sweeps"})
     EXPECT_GE(H5Ldelete(f, name, H5P_DEFAULT), 0) << name;
   H5Fclose(f);
   const PolicyTable t = read_policy_file(path);
