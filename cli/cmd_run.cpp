@@ -94,7 +94,7 @@ void add_run_command(CLI::App& app, int& exit_code) {
       const Synthesis s = synthesize_problem(
           problem, so, problem.layers_auto ? (fs::path(o->output) / (problem.name + ".tuning")).string() : "");
       for (const auto& w : s.warnings) std::cerr << "mlsr: warning: " << w << "\n";
-      tables[k] = policy_file_table(s);
+      tables[k] = make_policy_table(s);
       if (k == main && !o->no_sweep) {
         std::fprintf(stderr, "mlsr run: ε–δ sweep of %s (%d points)\n", problem.name.c_str(), o->sweep_points);
         sweep = plots::sweep_rows(tradeoff_sweep(s, o->sweep_points));

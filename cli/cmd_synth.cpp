@@ -68,7 +68,7 @@ void add_synth_command(CLI::App& app, int& exit_code) {
       std::fprintf(stderr, "mlsr: halo exchange %s per sweep over all processes (%lld sweeps)\n",
                    format_bytes(s.halo_bytes).c_str(), static_cast<long long>(s.dp.sweeps()));
     for (const auto& w : s.warnings) std::cerr << "mlsr: warning: " << w << "\n";
-    const PolicyTable table = policy_file_table(s);
+    const PolicyTable table = make_policy_table(s);
     if (s.slab) {
       // The table holds the gathered arrays now; rank 0's peak is then that of one copy.
       std::vector<double>().swap(s.dp.value);

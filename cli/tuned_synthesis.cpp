@@ -21,12 +21,4 @@ Synthesis synthesize_problem(const Problem& problem, const SynthesisOptions& opt
   return std::move(result.synthesis);
 }
 
-PolicyTable policy_file_table(const Synthesis& synthesis) {
-  PolicyTable t = make_policy_table(synthesis);
-  t.policy_steps_accepted = synthesis.dp.policy_steps_accepted;
-  t.policy_steps_rejected = synthesis.dp.policy_steps_rejected;
-  t.policy_sweeps = synthesis.dp.policy_sweeps;
-  return t;
-}
-
 }  // namespace mlsr::cli

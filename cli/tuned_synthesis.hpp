@@ -1,7 +1,6 @@
 // Synthesis for the subcommands: a problem with [layers_auto] runs the layer
 // search (synth/layer_search.hpp) first and synthesises its winner; with a
 // report directory, the search's report (plots/tuning_report.hpp) goes there.
-// policy_file_table: the table `synth` and `run` write.
 #pragma once
 
 #include <string>
@@ -14,9 +13,5 @@ namespace mlsr::cli {
 // report_dir "": no report. Logs the search's winner on stderr.
 Synthesis synthesize_problem(const Problem& problem, const SynthesisOptions& options,
                              const std::string& report_dir = "");
-
-// make_policy_table with the policy steps' counts (kept, refused, GMRES products) of the
-// DP, which make_policy_table does not copy.
-PolicyTable policy_file_table(const Synthesis& synthesis);
 
 }  // namespace mlsr::cli

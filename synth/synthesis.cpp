@@ -413,6 +413,9 @@ PolicyTable make_policy_table(const Synthesis& s) {
   t.extrapolations_rejected = s.dp.extrapolations_rejected;
   t.gap = s.dp.upper_certified ? s.dp.gap : -1.0;
   t.upper_iterations = s.dp.upper_iterations;
+  t.policy_steps_accepted = s.dp.policy_steps_accepted;
+  t.policy_steps_rejected = s.dp.policy_steps_rejected;
+  t.policy_sweeps = s.dp.policy_sweeps;
   t.truncation_tolerance = p.truncation_tolerance;
   t.max_truncated_mass = s.max_truncated_mass;
   t.max_truncation_bound = s.max_truncation_bound;
