@@ -115,6 +115,7 @@ void add_info_command(CLI::App& app, int& exit_code) {
     j["num_dfa_states"] = dfa.num_states;
     j["abstraction_method"] = abstraction_method_name(choice.method);
     j["abstraction_choice"] = choice.reason;
+    j["separable_threshold"] = separable_threshold_name(choice.separable);  // behind work_per_sweep.separable
     j["work_per_sweep"] = {{"exact", choice.exact_work}, {"separable", choice.separable_work},
                            {"snapped", choice.snapped_work}};
     j["separable_bytes_bound"] = separable_bytes;  // -1: A is not diagonal

@@ -102,6 +102,8 @@ void add_synth_command(CLI::App& app, int& exit_code) {
     j["num_inputs"] = s.inputs.rows();
     j["abstraction_method"] = abstraction_method_name(s.choice.method);
     j["abstraction_choice"] = s.choice.reason;
+    if (s.choice.method == AbstractionMethod::separable)
+      j["separable_threshold"] = separable_threshold_name(s.choice.separable);
     j["num_dfa_states"] = s.dfa.num_states;
     j["num_layers"] = s.problem.num_layers();
     j["nonzeros"] = s.stored_entries;

@@ -22,16 +22,29 @@ const char* abstraction_method_name(AbstractionMethod method) {
   return "?";
 }
 
+const char* separable_threshold_name(const SeparableOptions& options) {
+  return options.scaled_axis_tolerance ? "scaled" : "tolerance";
+}
+
+SeparableOptions problem_separable_options(const Problem& problem) {
+  SeparableOptions options;
+  options.scaled_axis_tolerance = problem.separable_threshold == SeparableThreshold::scaled;
+  return options;
+}
+
 AbstractionChoice choose_abstraction_method(AbstractionMethod requested, const LinearModel& model, const Grid& grid,
                                             std::int64_t num_inputs, double tolerance, int value_vectors,
-                                            std::int64_t memory_limit_bytes, int stage_groups) {
+                                            std::int64_t memory_limit_bytes, int stage_groups,
+                                            const SeparableOptions& separable_options) {
   AbstractionChoice c;
+  c.separable = separable_options;
   const double K = std::max(1, value_vectors);
   const AbstractionSize exact = estimate_abstraction_size(grid, model, num_inputs, tolerance);
   c.exact_work = static_cast<double>(exact.nonzeros_bound) * K;
   const bool separable = is_separable(model) && grid.dim() >= 2;
   const int groups = stage_groups > 0 ? stage_groups : static_cast<int>(num_inputs);
-  if (separable) c.separable_work = estimate_separable_work(grid, model, num_inputs, groups, tolerance, value_vectors);
+  if (separable)
+    c.separable_work = estimate_separable_work(grid, model, num_inputs, groups, tolerance, value_vectors, separable_options);
   // Snapped: the extended grid and kernel lengths follow from the same tail quantile.
   const double t = normal_tail_quantile(std::max(tolerance, 1e-300));
   double extended = 1.0, kernel_terms = 0.0;
@@ -57,8 +70,10 @@ AbstractionChoice choose_abstraction_method(AbstractionMethod requested, const L
   const bool use_separable = separable_fits && (!c.exact_fits || c.separable_seconds < c.exact_seconds);
   const bool any_tight = use_separable || c.exact_fits;
   const double tight_seconds = use_separable ? c.separable_seconds : c.exact_seconds;
-  char separable_text[32] = "n/a";
-  if (separable) std::snprintf(separable_text, sizeof separable_text, "%.3g s", c.separable_seconds);
+  char separable_text[64] = "n/a";
+  if (separable)
+    std::snprintf(separable_text, sizeof separable_text, "%.3g s%s", c.separable_seconds,
+                  separable_options.scaled_axis_tolerance ? "" : " with separable_threshold \"tolerance\"");
   if (any_tight && tight_seconds <= auto_sweep_seconds) {
     c.method = use_separable ? AbstractionMethod::separable : AbstractionMethod::exact;
     std::snprintf(line, sizeof line,
@@ -78,9 +93,9 @@ AbstractionChoice choose_abstraction_method(AbstractionMethod requested, const L
 
 AbstractionChoice choose_abstraction_method(AbstractionMethod requested, const LinearModel& model, const Grid& grid,
                                             const Eigen::MatrixXd& inputs, double tolerance, int value_vectors,
-                                            std::int64_t memory_limit_bytes) {
+                                            std::int64_t memory_limit_bytes, const SeparableOptions& separable) {
   return choose_abstraction_method(requested, model, grid, inputs.rows(), tolerance, value_vectors, memory_limit_bytes,
-                                   is_separable(model) ? separable_stage_groups(model, inputs) : 0);
+                                   is_separable(model) ? separable_stage_groups(model, inputs) : 0, separable);
 }
 
 }  // namespace mlsr

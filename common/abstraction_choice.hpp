@@ -8,8 +8,9 @@
 //
 // Work per DP sweep, K = L × (active DFA states) value vectors (multiply-adds):
 //   exact     N_inside·M·Π w_d·K                     (w_d: factors ≥ tolerance)
-//   separable N·K·(M·w'_0 + G·Σ_{d≥1} w'_d)           (w'_d: factors ≥ the scaled axis
-//             threshold, G stage groups; estimate_separable_work)
+//   separable N·K·(M·w'_0 + G·Σ_{d≥1} w'_d)           (w'_d: factors ≥ the axis threshold
+//             chosen by abstraction.separable_threshold, G stage groups;
+//             estimate_separable_work)
 //   snapped   N_ext·Σ(2h_d+1)·K + N·M·K.
 // Seconds per sweep = work × the mode's measured seconds per multiply-add (one thread,
 // whole DP sweeps including the candidate fold; docs/abstraction-modes.md, "auto").
@@ -26,6 +27,7 @@
 #include "common/grid.hpp"
 #include "common/model.hpp"
 #include "common/problem.hpp"
+#include "common/separable_abstraction.hpp"
 
 namespace mlsr {
 
@@ -45,18 +47,26 @@ struct AbstractionChoice {
   double exact_work = 0, separable_work = 0, snapped_work = 0;  // per sweep (separable: 0 if not applicable)
   double exact_seconds = 0, separable_seconds = 0, snapped_seconds = 0;  // work × seconds per multiply-add
   bool exact_fits = true;
+  // The separable options the estimate assumed; the synthesis builds with them.
+  SeparableOptions separable;
 };
 
 const char* abstraction_method_name(AbstractionMethod method);
+// "scaled" | "tolerance" (abstraction.separable_threshold) of these options.
+const char* separable_threshold_name(const SeparableOptions& options);
+// The separable options of a problem (abstraction.separable_threshold).
+SeparableOptions problem_separable_options(const Problem& problem);
 
 // stage_groups: the separable stage groups of the inputs (separable_stage_groups), or 0
-// when unknown (then every input is its own group: an upper estimate).
+// when unknown (then every input is its own group: an upper estimate). separable: the
+// options the separable mode would be built with (its factor threshold sets its work).
 AbstractionChoice choose_abstraction_method(AbstractionMethod requested, const LinearModel& model, const Grid& grid,
                                             std::int64_t num_inputs, double tolerance, int value_vectors,
-                                            std::int64_t memory_limit_bytes, int stage_groups = 0);
+                                            std::int64_t memory_limit_bytes, int stage_groups = 0,
+                                            const SeparableOptions& separable = {});
 // The same with the input points themselves (the stage groups counted exactly).
 AbstractionChoice choose_abstraction_method(AbstractionMethod requested, const LinearModel& model, const Grid& grid,
                                             const Eigen::MatrixXd& inputs, double tolerance, int value_vectors,
-                                            std::int64_t memory_limit_bytes);
+                                            std::int64_t memory_limit_bytes, const SeparableOptions& separable = {});
 
 }  // namespace mlsr

@@ -162,6 +162,7 @@ void write_policy_file(const std::string& path, const PolicyTable& t) {
     w.scalar("/convergence/gap", t.gap);
     w.scalar("/convergence/upper_iterations", t.upper_iterations);
     w.strings("/abstraction/method", {t.abstraction_method});
+    if (t.abstraction_method == "separable") w.strings("/abstraction/separable_threshold", {t.separable_threshold});
     w.scalar("/abstraction/tolerance", t.truncation_tolerance);
     w.scalar("/abstraction/max_truncated_mass", t.max_truncated_mass);
     w.scalar("/abstraction/dropped_mass_bound", t.max_truncation_bound);
@@ -325,6 +326,13 @@ void read_abstraction_group(const Hdf5Input& in, PolicyTable& t) {
     if (method != "exact" && method != "separable" && method != "snapped")
       in.fail("/abstraction/method", "is '" + method + "'; expected one of \"exact\", \"separable\", \"snapped\"");
     t.abstraction_method = method;
+  }
+  // Written with the separable method since the key exists; older files used "scaled".
+  if (in.has("/abstraction/separable_threshold")) {
+    const std::string threshold = in.strings("/abstraction/separable_threshold", {"", 1}).front();
+    if (threshold != "scaled" && threshold != "tolerance")
+      in.fail("/abstraction/separable_threshold", "is '" + threshold + "'; expected \"scaled\" or \"tolerance\"");
+    t.separable_threshold = threshold;
   }
   t.truncation_tolerance = in.real("/abstraction/tolerance", ValueRange::nonnegative());
   t.max_truncated_mass = in.real("/abstraction/max_truncated_mass", ValueRange::nonnegative());

@@ -72,6 +72,9 @@ struct PolicyTable {
   double gap = -1.0;
   std::int64_t upper_iterations = 0;
   std::string abstraction_method = "exact";  // "exact" | "separable" | "snapped" (the verifier's x̂⁺)
+  // The separable mode's factor threshold, "scaled" | "tolerance" (abstraction.separable_threshold);
+  // stored with the separable method only (older files: "scaled", the only one then).
+  std::string separable_threshold = "scaled";
   double truncation_tolerance = 0.0, max_truncated_mass = 0.0, max_truncation_bound = 0.0;
   double synthesis_seconds = 0.0;
 

@@ -70,6 +70,11 @@ struct VerifySettings {
 
 enum class AbstractionMethod { exact, separable, snapped, automatic };
 
+// abstraction.separable_threshold: the factors the separable mode keeps on axis d are
+// ≥ tolerance / Π_{e≠d} peak_e (scaled: a superset of the exact mode's entries, fewer
+// factors) or ≥ tolerance (more factors, more kept mass; docs/abstraction-modes.md).
+enum class SeparableThreshold { scaled, tolerance };
+
 struct Problem {
   std::string name;         // `name` or the file stem
   std::string source_path;  // as given ("<string>" when parsed from text)
@@ -89,6 +94,7 @@ struct Problem {
 
   double truncation_tolerance = 1e-9;
   AbstractionMethod abstraction_method = AbstractionMethod::automatic;
+  SeparableThreshold separable_threshold = SeparableThreshold::scaled;
 
   std::string formula;
   std::vector<Region> regions;  // sorted by name: region k is atom bit k

@@ -350,7 +350,7 @@ void parse_spaces(const Reader& r, const toml::table& root, Problem& p) {
   }
   if (const auto* node = find(root, "abstraction")) {
     const toml::table& t = r.table(*node, "abstraction");
-    r.check_keys(t, "abstraction", {"tolerance", "method"});
+    r.check_keys(t, "abstraction", {"tolerance", "method", "separable_threshold"});
     if (const auto* tol = find(t, "tolerance")) {
       p.truncation_tolerance = r.number(*tol, "abstraction.tolerance");
       if (!(p.truncation_tolerance >= 0.0 && p.truncation_tolerance < 1e-2))
@@ -364,6 +364,12 @@ void parse_spaces(const Reader& r, const toml::table& root, Problem& p) {
       auto it = methods.find(s);
       if (it == methods.end()) r.fail_value(*method, "abstraction.method", "one of \"exact\", \"separable\", \"snapped\", \"auto\"");
       p.abstraction_method = it->second;
+    }
+    if (const auto* threshold = find(t, "separable_threshold")) {
+      const std::string s = r.string(*threshold, "abstraction.separable_threshold");
+      if (s != "scaled" && s != "tolerance")
+        r.fail_value(*threshold, "abstraction.separable_threshold", "\"scaled\" or \"tolerance\"");
+      p.separable_threshold = s == "scaled" ? SeparableThreshold::scaled : SeparableThreshold::tolerance;
     }
   }
 }

@@ -50,6 +50,11 @@ double separable_axis_tolerance(const Grid& grid, const LinearModel& model, doub
   return tolerance / others;
 }
 
+double separable_factor_threshold(const Grid& grid, const LinearModel& model, double tolerance, int d,
+                                  const SeparableOptions& options) {
+  return options.scaled_axis_tolerance ? separable_axis_tolerance(grid, model, tolerance, d) : tolerance;
+}
+
 int separable_stage_groups(const LinearModel& model, const Eigen::MatrixXd& inputs) {
   const auto n = static_cast<int>(model.A.rows());
   std::vector<Eigen::VectorXd> seen;
@@ -64,10 +69,10 @@ int separable_stage_groups(const LinearModel& model, const Eigen::MatrixXd& inpu
 }
 
 double estimate_separable_work(const Grid& grid, const LinearModel& model, std::int64_t num_inputs, int stage_groups,
-                               double tolerance, int value_vectors) {
+                               double tolerance, int value_vectors, const SeparableOptions& options) {
   double work = 0.0;
   for (int d = 0; d < grid.dim(); ++d) {
-    const double t = normal_tail_quantile(std::max(separable_axis_tolerance(grid, model, tolerance, d), 1e-300));
+    const double t = normal_tail_quantile(std::max(separable_factor_threshold(grid, model, tolerance, d, options), 1e-300));
     const double w = std::min<double>(std::ceil(2.0 * t * model.noise_std(d) / grid.widths(d)) + 1.0, grid.cells[d]);
     // Stage 0 runs for every input, stages d ≥ 1 once per stage group (every input in 1-D).
     const double runs = d == 0 || grid.dim() == 1 ? static_cast<double>(num_inputs) : static_cast<double>(stage_groups);
@@ -131,9 +136,9 @@ SeparableAbstraction build_separable_abstraction(const LinearModel& model, const
   s.first_row = range.first / row_cells;
   s.slab_rows = range.size() / row_cells;
 
-  s.axis_tolerance.assign(static_cast<size_t>(n), tolerance);
-  if (options.scaled_axis_tolerance)
-    for (int d = 0; d < n; ++d) s.axis_tolerance[static_cast<size_t>(d)] = separable_axis_tolerance(grid, model, tolerance, d);
+  s.axis_tolerance.resize(static_cast<size_t>(n));
+  for (int d = 0; d < n; ++d)
+    s.axis_tolerance[static_cast<size_t>(d)] = separable_factor_threshold(grid, model, tolerance, d, options);
 
   // Per (u, d, k): kept range, in-box mass and dropped mass of the 1-D factor. The rows of
   // (u, d) depend on u only through drive(d): inputs with the same drive bitwise share them.

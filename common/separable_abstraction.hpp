@@ -14,7 +14,9 @@
 // centred on the mean), so axis d keeps the factors above that scaled threshold
 // (SeparableOptions::scaled_axis_tolerance): every entry the exact mode keeps is still
 // kept, so values are ≥ the exact mode's up to rounding, and the dropped 1-D mass is
-// counted in max_truncation_bound as before.
+// counted in max_truncation_bound as before. Without it (abstraction.separable_threshold
+// = "tolerance") axis d keeps the factors ≥ tolerance: a superset of the scaled rows
+// with the same masses, so more kept mass and more work per sweep.
 //
 // Shared stages (SeparableOptions::share_stages): inputs whose drive (B û + a)_d agrees
 // bitwise on an axis share that axis' factor rows (stored once); inputs whose rows agree
@@ -140,19 +142,26 @@ struct SeparableAbstraction {
 // True when the grid-frame A is diagonal (off-diagonal entries exactly 0).
 bool is_separable(const LinearModel& model);
 
-// The factor threshold of axis d: tolerance / Π_{e≠d} peak_e (scaled_axis_tolerance).
+// The scaled factor threshold of axis d: tolerance / Π_{e≠d} peak_e.
 double separable_axis_tolerance(const Grid& grid, const LinearModel& model, double tolerance, int d);
+
+// The threshold axis d's factors are kept above under these options: the scaled one, or
+// tolerance itself. The build and the work estimate both use it.
+double separable_factor_threshold(const Grid& grid, const LinearModel& model, double tolerance, int d,
+                                  const SeparableOptions& options);
 
 // The number of stage groups of these inputs: distinct drives (B û + a)_d, bitwise, on the axes d ≥ 1.
 int separable_stage_groups(const LinearModel& model, const Eigen::MatrixXd& inputs);
 
 // Multiply-adds of one sweep (every input once, K value vectors) before building, at
 // most: per axis w_d = min(N_d, ⌈2 t_d σ_d / g_d⌉ + 1) kept factors with Q(t_d) the axis
-// threshold, and N·K·(M·w_0 + G·Σ_{d≥1} w_d) with G stage groups (M when not known).
+// threshold (separable_factor_threshold of options), and N·K·(M·w_0 + G·Σ_{d≥1} w_d)
+// with G stage groups (M when not known).
 double estimate_separable_work(const Grid& grid, const LinearModel& model, std::int64_t num_inputs, int stage_groups,
-                               double tolerance, int value_vectors);
+                               double tolerance, int value_vectors, const SeparableOptions& options = {});
 
-// Memory of the factor tables, at most (computed before building).
+// Memory of the factor tables, at most (computed before building; the widths of the
+// unscaled threshold, so it bounds both thresholds).
 std::int64_t estimate_separable_bytes(const Grid& grid, const LinearModel& model, std::int64_t num_inputs,
                                       double tolerance);
 

@@ -32,7 +32,8 @@ AbstractionChoice problem_abstraction_choice(const Problem& problem, const Linea
   const Eigen::MatrixXd inputs = make_input_points(problem.input_space, problem.input_points);
   return choose_abstraction_method(problem.abstraction_method, model, grid, inputs, problem.truncation_tolerance,
                                    problem.num_layers() * active,
-                                   memory_limit_bytes > 0 ? memory_limit_bytes : default_memory_limit_bytes());
+                                   memory_limit_bytes > 0 ? memory_limit_bytes : default_memory_limit_bytes(),
+                                   problem_separable_options(problem));
 }
 
 SimilarityInput similarity_input(const Problem& problem, const LinearModel& model, const Grid& grid,
@@ -192,7 +193,7 @@ Synthesis prepare_synthesis(const Problem& problem, const SynthesisOptions& opti
   try {
     switch (s.choice.method) {
       case AbstractionMethod::separable:
-        s.separable = build_separable_abstraction(s.model, s.grid, s.inputs, tolerance, limit, s.slab);
+        s.separable = build_separable_abstraction(s.model, s.grid, s.inputs, tolerance, limit, s.slab, s.choice.separable);
         s.stored_entries = s.separable.factor_entries();
         s.max_truncated_mass = s.separable.max_truncated_mass;
         s.max_truncation_bound = s.separable.max_truncation_bound;
@@ -363,6 +364,7 @@ PolicyTable make_policy_table(const Synthesis& s) {
   t.centers = s.grid.centers();
   t.inputs = s.inputs;
   t.abstraction_method = abstraction_method_name(s.choice.method);
+  t.separable_threshold = separable_threshold_name(s.choice.separable);
   t.dfa = s.dfa;
   t.regions = p.regions;
   const int L = p.num_layers();

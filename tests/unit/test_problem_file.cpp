@@ -175,6 +175,10 @@ std::vector<BadCase> bad_cases() {
   // Other sections.
   c.push_back({"tolerance_negative", append("\n[abstraction]\ntolerance = -1e-9\n"), "abstraction.tolerance",
                "tolerance = "});
+  c.push_back({"separable_threshold_unknown", append("\n[abstraction]\nseparable_threshold = \"unscaled\"\n"),
+               "abstraction.separable_threshold", "separable_threshold = "});
+  c.push_back({"separable_threshold_not_string", append("\n[abstraction]\nseparable_threshold = 1e-6\n"),
+               "abstraction.separable_threshold", "separable_threshold = "});
   c.push_back({"threshold_above_one", append("\n[synthesis]\nthreshold = 1.5\n"), "synthesis.threshold",
                "threshold = "});
   c.push_back({"initial_state_wrong_dimension", append("\n[synthesis]\ninitial_state = [1.0, 2.0]\n"),
@@ -275,6 +279,26 @@ TEST(ProblemFileErrors, MessageNamesValueAndAccepted) {
   }
 }
 
+// abstraction.separable_threshold: both values parse, "scaled" is the default, and a bad
+// value is refused naming the key, the value and what is accepted.
+TEST(ProblemFile, SeparableThresholdValues) {
+  EXPECT_EQ(mlsr::parse_problem(std::string(kBase)).separable_threshold, mlsr::SeparableThreshold::scaled);
+  EXPECT_EQ(mlsr::parse_problem(append("\n[abstraction]\nseparable_threshold = \"scaled\"\n")).separable_threshold,
+            mlsr::SeparableThreshold::scaled);
+  EXPECT_EQ(mlsr::parse_problem(append("\n[abstraction]\nseparable_threshold = \"tolerance\"\n")).separable_threshold,
+            mlsr::SeparableThreshold::tolerance);
+  try {
+    (void)mlsr::parse_problem(append("\n[abstraction]\nmethod = \"separable\"\nseparable_threshold = \"Scaled\"\n"),
+                              "x.toml");
+    FAIL() << "accepted";
+  } catch (const mlsr::Error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("key 'abstraction.separable_threshold'"), std::string::npos) << what;
+    EXPECT_NE(what.find("value \"Scaled\""), std::string::npos) << what;
+    EXPECT_NE(what.find("expected \"scaled\" or \"tolerance\""), std::string::npos) << what;
+  }
+}
+
 // ---------------------------------------------------------------------------
 // Valid files
 
@@ -335,6 +359,7 @@ TEST(ProblemFile, DefaultsApply) {
   EXPECT_TRUE(p.model.offset == Eigen::VectorXd::Zero(1));
   EXPECT_EQ(p.truncation_tolerance, 1e-9);
   EXPECT_EQ(p.abstraction_method, mlsr::AbstractionMethod::automatic);
+  EXPECT_EQ(p.separable_threshold, mlsr::SeparableThreshold::scaled);
   EXPECT_EQ(p.layers[0].dfa_states, mlsr::LayerDfaStates::all);
   EXPECT_FALSE(p.D.has_value());
   EXPECT_FALSE(p.delta_override.has_value());
@@ -360,6 +385,7 @@ TEST(ProblemFile, FullExampleParses) {
 
 [abstraction]
 tolerance = 1e-7
+separable_threshold = "tolerance"
 
 [similarity]
 D = [[1.5]]
@@ -400,6 +426,7 @@ initial_states = [[-2.0], [1.5]]
   EXPECT_EQ(p.model.noise_mean(0), 0.5);
   EXPECT_EQ(p.model.noise_cov(0, 0), 0.25);
   EXPECT_EQ(p.truncation_tolerance, 1e-7);
+  EXPECT_EQ(p.separable_threshold, mlsr::SeparableThreshold::tolerance);
   EXPECT_EQ(p.layers[1].dfa_states, mlsr::LayerDfaStates::self_loop);
   EXPECT_EQ(p.layers[0].dfa_states, mlsr::LayerDfaStates::all);
   ASSERT_TRUE(p.D.has_value());

@@ -6,6 +6,9 @@
 //    below it: truncation only removes mass, and the removed mass is accounted;
 //  - with the scaled per-axis threshold it is never below the exact mode's sparse rows
 //    (which keep a subset of the product entries) by more than the two slacks;
+//  - the unscaled threshold ("tolerance") keeps every factor the scaled one keeps, with the
+//    same mass, so its expectation is never below the scaled one's by more than the two
+//    slacks, never above the dense sum, and its truncation bound is not larger;
 //  - shared stages give bitwise the unshared result, also when the value array is
 //    changed in place between calls (the cache compares contents, not addresses);
 //  - 1 vs 2 threads and every slab of 2 and 3 processes vs the whole grid: bitwise.
@@ -215,6 +218,68 @@ TEST(SeparableKernel, ScaledAxisThresholdKeepsEveryEntryOfTheExactMode) {
     }
   }
   EXPECT_GE(narrowed, 4) << "the scaled threshold must drop factors in most cases";
+}
+
+// abstraction.separable_threshold = "tolerance" against "scaled" on the same cases. Truth:
+// the tolerance rows hold every scaled factor (same bits), so with values ≥ 0 the exact sums
+// satisfy scaled ≤ tolerance ≤ dense; the computed ones within their slacks.
+TEST(SeparableKernel, ToleranceThresholdKeepsEveryScaledFactorAndNeverLowersTheExpectation) {
+  std::mt19937_64 rng(31337);
+  int wider = 0, raised = 0;
+  for (int trial = 0; trial < 10; ++trial) {
+    const int n = trial % 2 == 0 ? 2 : 3;
+    Case c = random_case(rng, n, trial % 4 < 2);
+    c.tolerance = trial % 3 == 0 ? 1e-3 : 1e-5;
+    const SeparableAbstraction scaled = build(c);
+    const SeparableAbstraction plain = build(c, {false, true});
+    for (int d = 0; d < n; ++d) {
+      EXPECT_EQ(plain.axis_tolerance[static_cast<size_t>(d)], c.tolerance);
+      EXPECT_GT(scaled.axis_tolerance[static_cast<size_t>(d)], c.tolerance);
+    }
+    // Row by row: the tolerance row's kept range contains the scaled one's, and on it every
+    // scaled factor is there with the same bits (a 0 inside the scaled range may be kept).
+    for (int u = 0; u < scaled.num_inputs(); ++u)
+      for (int d = 0; d < n; ++d)
+        for (int k = 0; k < c.grid.cells[static_cast<size_t>(d)]; ++k) {
+          const auto rs = static_cast<size_t>(scaled.row_base[static_cast<size_t>(u * n + d)] + k);
+          const auto rp = static_cast<size_t>(plain.row_base[static_cast<size_t>(u * n + d)] + k);
+          ASSERT_LE(plain.first[rp], scaled.first[rs]) << "trial " << trial;
+          ASSERT_GE(plain.first[rp] + plain.count[rp], scaled.first[rs] + scaled.count[rs]) << "trial " << trial;
+          for (std::int32_t j = 0; j < scaled.count[rs]; ++j) {
+            const double ms = scaled.masses[static_cast<size_t>(scaled.offset[rs] + j)];
+            const double mp =
+                plain.masses[static_cast<size_t>(plain.offset[rp] + scaled.first[rs] - plain.first[rp] + j)];
+            if (ms != 0.0) {
+              ASSERT_EQ(mp, ms) << "trial " << trial << " u " << u << " d " << d << " k " << k;
+            }
+            ASSERT_GE(mp, ms);
+          }
+        }
+    EXPECT_GE(plain.factor_entries(), scaled.factor_entries());
+    wider += plain.factor_entries() > scaled.factor_entries();
+    EXPECT_LE(plain.max_truncation_bound, scaled.max_truncation_bound * (1.0 + 1e-12) + 1e-15) << "trial " << trial;
+    const int K = 2;
+    const std::vector<double> v = random_values(c.grid, K, 700 + static_cast<std::uint64_t>(trial));
+    std::vector<double> a(v.size()), b(v.size()), scratch(v.size());
+    const double oracle = rounding_slack(c.grid.num_cells, n);
+    bool gained = false;
+    for (int u = 0; u < scaled.num_inputs(); ++u) {
+      scaled.expectation(u, v.data(), K, a.data(), scratch.data());
+      plain.expectation(u, v.data(), K, b.data(), scratch.data());
+      const std::vector<double> dense = dense_expectation(c, u, v, K);
+      for (size_t e = 0; e < v.size(); ++e) {
+        ASSERT_GE(b[e], a[e] - scaled.slack - plain.slack) << "trial " << trial << " u " << u << " entry " << e;
+        ASSERT_LE(b[e], dense[e] + plain.slack + oracle) << "trial " << trial << " u " << u << " entry " << e;
+        ASSERT_GE(b[e], dense[e] - plain.slack - oracle - plain.max_truncation_bound)
+            << "trial " << trial << " u " << u << " entry " << e;
+        gained = gained || b[e] > a[e] + 1e-9;
+      }
+    }
+    raised += gained;
+  }
+  // Not vacuous: the tolerance rows are wider, and kept mass shows, in most cases.
+  EXPECT_GE(wider, 7);
+  EXPECT_GE(raised, 5);
 }
 
 TEST(SeparableKernel, SharedStagesAreBitwiseTheUnsharedOnesAndFollowTheValues) {
