@@ -73,7 +73,7 @@ AbstractionChoice choose_abstraction_method(AbstractionMethod requested, const L
   char separable_text[64] = "n/a";
   if (separable)
     std::snprintf(separable_text, sizeof separable_text, "%.3g s%s", c.separable_seconds,
-                  separable_options.scaled_axis_tolerance ? "" : " with separable_threshold \"tolerance\"");
+                  separable_options.scaled_axis_tolerance ? " with separable_threshold \"scaled\"" : "");
   if (any_tight && tight_seconds <= auto_sweep_seconds) {
     c.method = use_separable ? AbstractionMethod::separable : AbstractionMethod::exact;
     std::snprintf(line, sizeof line,

@@ -94,7 +94,7 @@ struct Problem {
 
   double truncation_tolerance = 1e-9;
   AbstractionMethod abstraction_method = AbstractionMethod::automatic;
-  SeparableThreshold separable_threshold = SeparableThreshold::scaled;
+  SeparableThreshold separable_threshold = SeparableThreshold::tolerance;
 
   std::string formula;
   std::vector<Region> regions;  // sorted by name: region k is atom bit k

@@ -56,7 +56,7 @@
 namespace mlsr {
 
 struct SeparableOptions {
-  bool scaled_axis_tolerance = true;  // keep factors ≥ tolerance / Π_{e≠d} peak_e (else ≥ tolerance)
+  bool scaled_axis_tolerance = false;  // keep factors ≥ tolerance / Π_{e≠d} peak_e (else, the default: ≥ tolerance)
   bool share_stages = true;           // reuse the stages n−1 … 1 across a stage group
 };
 

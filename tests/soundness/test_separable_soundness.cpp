@@ -1,5 +1,6 @@
-// Soundness of the separable mode in 2-D, where its scaled axis threshold and shared
-// stages apply (in 1-D, test_mode_soundness.cpp's carpark1d case, neither does): the
+// Soundness of the separable mode in 2-D, where its shared stages and (with
+// separable_threshold = "scaled") its scaled axis threshold apply (in 1-D,
+// test_mode_soundness.cpp's carpark1d case, neither does), under both thresholds: the
 // policy is synthesised in-process with method = "separable" and verified by Monte Carlo
 // on the real system with the maximal coupling (2,000 samples per initial state): every
 // bound lies below the Clopper–Pearson upper limit, exit rates are not significantly above
@@ -23,6 +24,7 @@ struct SeparableCase {
   const char* file;  // under experiments/
   int cells;         // per axis, 0: the file's grid
   int every;         // every k-th cell centre
+  SeparableThreshold threshold;
 };
 
 class SeparableSoundness : public ::testing::TestWithParam<SeparableCase> {};
@@ -31,11 +33,16 @@ TEST_P(SeparableSoundness, BoundsAndExitRatesHoldOnTheRealSystem) {
   const SeparableCase& c = GetParam();
   Problem p = load_problem(test::source_path(std::string("experiments/") + c.file));
   p.abstraction_method = AbstractionMethod::separable;
+  p.separable_threshold = c.threshold;
   if (c.cells > 0) p.cells.assign(p.cells.size(), c.cells);
   const Synthesis s = synthesize(p);
   ASSERT_EQ(s.choice.method, AbstractionMethod::separable);
-  // The 2-D structure is really used: a scaled threshold above the tolerance, shared stages.
-  ASSERT_GT(s.separable.axis_tolerance[0], p.truncation_tolerance);
+  // The 2-D structure is really used: shared stages, and the scaled threshold above the tolerance.
+  if (c.threshold == SeparableThreshold::scaled) {
+    ASSERT_GT(s.separable.axis_tolerance[0], p.truncation_tolerance);
+  } else {
+    ASSERT_EQ(s.separable.axis_tolerance[0], p.truncation_tolerance);
+  }
   ASSERT_LT(s.separable.num_stage_groups, s.separable.num_inputs());
   const PolicyTable t = make_policy_table(s);
   const VerifyResult r = verify_policy(t, test::soundness_verify_options(c.every, 20261218, 1000));
@@ -49,8 +56,12 @@ TEST_P(SeparableSoundness, BoundsAndExitRatesHoldOnTheRealSystem) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Separable2D, SeparableSoundness,
-                         ::testing::Values(SeparableCase{"package_delivery_200", "package_delivery_400.toml", 200, 800},
-                                           SeparableCase{"carpark2d", "carpark2d.toml", 0, 36}),
+                         ::testing::Values(SeparableCase{"package_delivery_200", "package_delivery_400.toml", 200, 800,
+                                                         SeparableThreshold::tolerance},
+                                           SeparableCase{"carpark2d", "carpark2d.toml", 0, 36, SeparableThreshold::tolerance},
+                                           SeparableCase{"package_delivery_200_scaled", "package_delivery_400.toml", 200,
+                                                         800, SeparableThreshold::scaled},
+                                           SeparableCase{"carpark2d_scaled", "carpark2d.toml", 0, 36, SeparableThreshold::scaled}),
                          [](const ::testing::TestParamInfo<SeparableCase>& test) { return std::string(test.param.name); });
 
 }  // namespace

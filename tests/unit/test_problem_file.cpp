@@ -279,10 +279,10 @@ TEST(ProblemFileErrors, MessageNamesValueAndAccepted) {
   }
 }
 
-// abstraction.separable_threshold: both values parse, "scaled" is the default, and a bad
+// abstraction.separable_threshold: both values parse, "tolerance" is the default, and a bad
 // value is refused naming the key, the value and what is accepted.
 TEST(ProblemFile, SeparableThresholdValues) {
-  EXPECT_EQ(mlsr::parse_problem(std::string(kBase)).separable_threshold, mlsr::SeparableThreshold::scaled);
+  EXPECT_EQ(mlsr::parse_problem(std::string(kBase)).separable_threshold, mlsr::SeparableThreshold::tolerance);
   EXPECT_EQ(mlsr::parse_problem(append("\n[abstraction]\nseparable_threshold = \"scaled\"\n")).separable_threshold,
             mlsr::SeparableThreshold::scaled);
   EXPECT_EQ(mlsr::parse_problem(append("\n[abstraction]\nseparable_threshold = \"tolerance\"\n")).separable_threshold,
@@ -359,7 +359,7 @@ TEST(ProblemFile, DefaultsApply) {
   EXPECT_TRUE(p.model.offset == Eigen::VectorXd::Zero(1));
   EXPECT_EQ(p.truncation_tolerance, 1e-9);
   EXPECT_EQ(p.abstraction_method, mlsr::AbstractionMethod::automatic);
-  EXPECT_EQ(p.separable_threshold, mlsr::SeparableThreshold::scaled);
+  EXPECT_EQ(p.separable_threshold, mlsr::SeparableThreshold::tolerance);
   EXPECT_EQ(p.layers[0].dfa_states, mlsr::LayerDfaStates::all);
   EXPECT_FALSE(p.D.has_value());
   EXPECT_FALSE(p.delta_override.has_value());

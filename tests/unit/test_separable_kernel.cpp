@@ -196,7 +196,7 @@ TEST(SeparableKernel, ScaledAxisThresholdKeepsEveryEntryOfTheExactMode) {
   for (int trial = 0; trial < 8; ++trial) {
     Case c = random_case(rng, trial % 2 == 0 ? 2 : 3, trial % 4 < 2);
     c.tolerance = trial % 3 == 0 ? 1e-3 : 1e-5;
-    const SeparableAbstraction scaled = build(c);
+    const SeparableAbstraction scaled = build(c, {true, true});
     const SeparableAbstraction plain = build(c, {false, true});
     const Abstraction exact = build_abstraction(c.model, c.grid, c.inputs, c.tolerance, std::int64_t{1} << 32);
     narrowed += scaled.factor_entries() < plain.factor_entries();
@@ -230,7 +230,7 @@ TEST(SeparableKernel, ToleranceThresholdKeepsEveryScaledFactorAndNeverLowersTheE
     const int n = trial % 2 == 0 ? 2 : 3;
     Case c = random_case(rng, n, trial % 4 < 2);
     c.tolerance = trial % 3 == 0 ? 1e-3 : 1e-5;
-    const SeparableAbstraction scaled = build(c);
+    const SeparableAbstraction scaled = build(c, {true, true});
     const SeparableAbstraction plain = build(c, {false, true});
     for (int d = 0; d < n; ++d) {
       EXPECT_EQ(plain.axis_tolerance[static_cast<size_t>(d)], c.tolerance);
@@ -287,7 +287,7 @@ TEST(SeparableKernel, SharedStagesAreBitwiseTheUnsharedOnesAndFollowTheValues) {
   for (int trial = 0; trial < 4; ++trial) {
     const Case c = random_case(rng, trial < 2 ? 2 : 3, true);
     const SeparableAbstraction shared = build(c);
-    const SeparableAbstraction unshared = build(c, {true, false});
+    const SeparableAbstraction unshared = build(c, {false, false});
     ASSERT_LT(shared.num_stage_groups, shared.num_inputs());
     const int K = 3;
     std::vector<double> v = random_values(c.grid, K, 31 + static_cast<std::uint64_t>(trial));

@@ -114,9 +114,9 @@ TEST(SeparableThreshold, BoundsGrowWithTheKeptEntriesUpToTheUntruncatedOne) {
   expect_below(scaled, plain, "scaled ≤ tolerance");
   expect_below(plain, full, "tolerance ≤ untruncated");
   EXPECT_GT(plain.entries, scaled.entries);
-  // The default is "scaled": the same bounds bit for bit.
+  // The default is "tolerance": the same bounds bit for bit.
   const Bounds by_default = bounds("separable", tolerance, "");
-  EXPECT_EQ(by_default.lower, scaled.lower);
+  EXPECT_EQ(by_default.lower, plain.lower);
   // Not vacuous: at x0 the unscaled threshold keeps mass that shows in the bound.
   EXPECT_GT(plain.at_x0, scaled.at_x0 + 1e-4) << "scaled " << scaled.at_x0 << " tolerance " << plain.at_x0;
   EXPECT_GT(scaled.at_x0, 0.05);
@@ -130,6 +130,7 @@ TEST(SeparableThreshold, AutoEstimateFollowsTheKey) {
     const Grid grid = make_grid(p, model);
     const Eigen::MatrixXd inputs = make_input_points(p.input_space, p.input_points);
     const Dfa dfa = problem_dfa(p);
+    p.separable_threshold = SeparableThreshold::scaled;
     const AbstractionChoice scaled = problem_abstraction_choice(p, model, grid, dfa, std::int64_t{1} << 32);
     p.separable_threshold = SeparableThreshold::tolerance;
     const AbstractionChoice plain = problem_abstraction_choice(p, model, grid, dfa, std::int64_t{1} << 32);
@@ -137,7 +138,8 @@ TEST(SeparableThreshold, AutoEstimateFollowsTheKey) {
     EXPECT_FALSE(plain.separable.scaled_axis_tolerance);
     EXPECT_GT(plain.separable_work, scaled.separable_work) << cells;
     EXPECT_EQ(plain.exact_work, scaled.exact_work);
-    EXPECT_NE(plain.reason.find("separable_threshold \"tolerance\""), std::string::npos) << plain.reason;
+    EXPECT_NE(scaled.reason.find("separable_threshold \"scaled\""), std::string::npos) << scaled.reason;
+    EXPECT_EQ(plain.reason.find("separable_threshold"), std::string::npos) << plain.reason;  // the default goes unsaid
     // Against the kernel built with each threshold: never below its work, at most 35 % above.
     const int K = p.num_layers() * dfa.num_active();
     for (const AbstractionChoice* c : {&scaled, &plain}) {
@@ -155,6 +157,7 @@ TEST(SeparableThreshold, AutoPicksSeparableForPackageDeliveryUnderBothThresholds
   const LinearModel model = make_linear_model(p.model);
   const Grid grid = make_grid(p, model);
   const Dfa dfa = problem_dfa(p);
+  p.separable_threshold = SeparableThreshold::scaled;
   const AbstractionChoice scaled = problem_abstraction_choice(p, model, grid, dfa, std::int64_t{16} << 30);
   p.separable_threshold = SeparableThreshold::tolerance;
   const AbstractionChoice plain = problem_abstraction_choice(p, model, grid, dfa, std::int64_t{16} << 30);
