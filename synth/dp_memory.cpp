@@ -90,7 +90,10 @@ DpMemoryInput dp_memory_input(const Synthesis& s, int layers, const SynthesisOpt
   in.gauss_seidel = gp.gauss_seidel && in.method == AbstractionMethod::exact;
   in.extrapolate = options.extrapolate;
   in.upper_bound = options.upper_bound;
-  in.policy_steps = options.policy_steps;
+  RobustDpSettings settings;
+  settings.policy_steps = options.policy_steps;
+  settings.tolerance = gp.synthesis_tolerance;
+  in.policy_steps = policy_steps_can_run(s.dfa, settings);  // the GMRES basis only where steps can run
   in.policy_restart = RobustDpSettings{}.policy_restart;
   in.threads = omp_get_max_threads();
   in.read_cells = s.slab ? in.cells : 0;

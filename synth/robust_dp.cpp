@@ -607,6 +607,21 @@ class ThreadChooser {
   double mean_[2] = {-1.0, -1.0};  // seconds per sweep with 1 and with most_ threads
 };
 
+}  // namespace
+
+bool policy_steps_can_run(const Dfa& dfa, const RobustDpSettings& settings) {
+  std::vector<int> active_states, active_index(static_cast<size_t>(dfa.num_states), -1);
+  for (int q = 0; q < dfa.num_states; ++q)
+    if (dfa.is_active(q)) {
+      active_index[static_cast<size_t>(q)] = static_cast<int>(active_states.size());
+      active_states.push_back(q);
+    }
+  return settings.policy_steps && !active_states.empty() && has_active_cycle(dfa, active_states, active_index) &&
+         (settings.policy_margin != 0.0 || settings.tolerance >= min_policy_tolerance);
+}
+
+namespace {
+
 template <class Kernel>
 RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inputs, const Dfa& dfa,
                       const std::vector<EpsilonSuccessors>& successors, const Eigen::MatrixXd& delta,
@@ -642,10 +657,8 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
   w.cell_any.assign(static_cast<size_t>(w.N), 0);
   // Policy steps need reproducible sums over whole axis-0 rows (DpCommunication::sum_rows).
   const std::int64_t row_cells = settings.row_cells > 0 ? settings.row_cells : std::max<std::int64_t>(w.N, 1);
-  const bool policy_steps = settings.policy_steps && w.A > 0 && w.N > 0 && w.N % row_cells == 0 &&
-                            (!settings.communication || settings.row_cells > 0) &&
-                            has_active_cycle(dfa, w.active_states, w.active_index) &&
-                            (settings.policy_margin != 0.0 || settings.tolerance >= min_policy_tolerance);
+  const bool policy_steps = policy_steps_can_run(dfa, settings) && w.N > 0 && w.N % row_cells == 0 &&
+                            (!settings.communication || settings.row_cells > 0);
   if (policy_steps) {
     w.selector.assign(size, -1);
     w.frozen.assign(size, 0);

@@ -142,6 +142,12 @@ struct RobustDpResult {
   }
 };
 
+// Whether a DP with these settings can take policy steps at all: they are on, some active
+// DFA state lies on a cycle of active states (else the values are exact after a chain's
+// length of sweeps), and the tolerance leaves room for the margin κ (≥ 1e-9, or a κ given).
+// The memory check counts the GMRES basis only then (synth/dp_memory.hpp).
+bool policy_steps_can_run(const Dfa& dfa, const RobustDpSettings& settings);
+
 // successors[j] = Q⁺_εj for layer j; delta is L × L (row = from-layer).
 RobustDpResult robust_dynamic_program(const Abstraction& abstraction, const Dfa& dfa,
                                       const std::vector<EpsilonSuccessors>& successors,

@@ -243,6 +243,26 @@ TEST(DpMemory, PolicyStepsAreDroppedWhenOnlyTheirBasisDoesNotFit) {
   std::filesystem::remove_all(dir);
 }
 
+// A DP that cannot take policy steps (no cycle among the active DFA states: a bounded
+// specification) does not count their GMRES basis, so no limit between the two figures
+// can produce the "policy steps are off" warning there.
+TEST(DpMemory, NoPolicyStepMemoryWhereStepsCannotRun) {
+  const std::string dir = test::make_temp_dir("dp_memory_bounded");
+  std::string text = test::read_file(carpark_1000(dir));
+  const std::string formula_key = "formula = ";
+  const size_t at = text.find(formula_key);
+  ASSERT_NE(at, std::string::npos);
+  const size_t end = text.find('\n', at);
+  Problem cyclic = parse_problem(text, dir + "/cyclic.toml");
+  text.replace(at, end - at, "formula = \"F[0,6] " + cyclic.regions.front().name + "\"");
+  const Problem bounded = parse_problem(text, dir + "/bounded.toml");
+  const DpMemory with_cycle = dp_memory(dp_memory_input(prepare_synthesis(cyclic), cyclic.num_layers(), SynthesisOptions{}, true));
+  const DpMemory without = dp_memory(dp_memory_input(prepare_synthesis(bounded), bounded.num_layers(), SynthesisOptions{}, true));
+  EXPECT_GT(with_cycle.policy_steps, 0.0);
+  EXPECT_EQ(without.policy_steps, 0.0);
+  std::filesystem::remove_all(dir);
+}
+
 // A small 2-D problem (diagonal A, so every mode applies) with the given method and sweep.
 Problem sweep_problem(const std::string& method, const std::string& sweep) {
   return parse_problem(
