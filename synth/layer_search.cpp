@@ -82,6 +82,7 @@ struct Candidate {
 // final can take it instead of computing the same DP again.
 struct Outcome {
   std::string key;          // candidate_key of the configuration (full settings)
+  Candidate candidate;      // its layers and covers
   int configuration = -1;   // its row in the report
   std::vector<LayerSpec> problem_layers, grid_layers;
   std::vector<EpsilonSuccessors> successors;
@@ -524,8 +525,10 @@ class Search {
     result_.configurations.push_back(e);
     // A full evaluation better than every earlier one is kept for the final (ties keep the first).
     if (!e.ranking && stage != "final" && e.objective > 0.0 &&
-        (!kept_ || e.objective > configurations()[static_cast<size_t>(kept_->configuration)].objective))
+        (!kept_ || e.objective > configurations()[static_cast<size_t>(kept_->configuration)].objective)) {
       kept_ = keep_outcome(base_, candidate_key(c, false), e.index);
+      kept_->candidate = c;
+    }
     return e.objective;
   }
 
@@ -690,7 +693,7 @@ class Search {
   // (the same deterministic DP; only the interval check's gap is missing). Otherwise the final
   // runs with the winner's own sweep cap (at least the sweeps its evaluation ran, so that it
   // reaches the objective that won), raised to what the time left affords.
-  void finish(const Candidate& best) {
+  void finish(Candidate best) {
     const std::string key = candidate_key(best, false);
     base_.grid_problem.synthesis_tolerance = problem_.synthesis_tolerance;
     if (kept_ && kept_->key == key &&
@@ -714,7 +717,27 @@ class Search {
           if (auto it = sweeps_done_.find(candidate_key(best, ranked)); it != sweeps_done_.end() && final_cap_ > 0)
             final_cap_ = std::max(final_cap_, it->second);
       }
-      if (!evaluate(best, "final", true)) no_feasible_configuration();
+      if (options_.final_sweep_cap > 0) final_cap_ = options_.final_sweep_cap;
+      const auto final_objective = evaluate(best, "final", true);
+      if (!final_objective) no_feasible_configuration();
+      // The winner was ranked by cheap DPs; its final (possibly capped by the budget) can end
+      // below a full evaluation of another configuration done earlier. The search returns the
+      // best bound it has: that evaluation, taken as it is (its DP is kept), like the reuse above.
+      if (kept_ && kept_->key != key &&
+          configurations()[static_cast<size_t>(kept_->configuration)].objective > *final_objective) {
+        EvaluatedConfiguration e = configurations()[static_cast<size_t>(kept_->configuration)];
+        e.reused = e.index;
+        e.index = static_cast<int>(configurations().size());
+        e.stage = "final";
+        e.seconds = 0.0;
+        best = kept_->candidate;
+        restore_outcome(base_, std::move(*kept_));
+        kept_.reset();
+        result_.configurations.push_back(e);
+        if (options_.synthesis.progress)
+          std::fprintf(stderr, "mlsr tune: [%d] final: evaluation [%d] (objective %.6f) beats the ranked winner's final %.6f and is taken as it is\n",
+                       e.index, e.reused, e.objective, *final_objective);
+      }
     }
     const EvaluatedConfiguration& taken = configurations().back();
     const std::int64_t sweep_limit = taken.capped && !taken.converged ? taken.max_iterations : problem_sweep_limit();

@@ -42,6 +42,9 @@ struct LayerSearchOptions {
   // true: a winner evaluated with the final's settings is taken as it is even with budget
   // left (no re-run, no gap). false: only when the budget is spent.
   bool always_reuse_final = false;
+  // > 0: the final re-synthesis stops after this many sweeps (tests: a truncated final, which
+  // must not make the search return less than a full evaluation it already has).
+  std::int64_t final_sweep_cap = 0;
 };
 
 struct EvaluatedConfiguration {

@@ -192,6 +192,33 @@ TEST(LayerSearch, CappedCandidatesAreLowerBoundsAndTheFinalReproducesThem) {
   EXPECT_EQ(initial_decision(make_policy_table(s), *p.initial_state).lower_bound, w.bound_at_initial_state);
 }
 
+// The winner is ranked by cheap DPs; its final can end below a full evaluation done earlier
+// (package_delivery_400: a pair's capped final 0.992252 below the single layer's 0.992260).
+// The search then returns that evaluation: never less than the best bound it has computed,
+// and the written problem reproduces it.
+TEST(LayerSearch, NeverReturnsLessThanAFullEvaluationItHas) {
+  const Problem p = parse_problem(carpark_auto("[layers_auto]\ncount = 2\nbudget_seconds = 60\n"));
+  LayerSearchOptions truncated;
+  truncated.final_sweep_cap = 3;  // the pair's final stops far below its converged bound
+  const LayerSearchResult r = search_layers(p, truncated);
+  const auto& w = r.configurations[static_cast<size_t>(r.winner)];
+  EXPECT_EQ(w.stage, "final");
+  double best_full = 0.0;
+  int finals = 0;
+  for (const auto& c : r.configurations) {
+    if (c.stage == "final") ++finals;
+    if (c.evaluated && !c.ranking && c.stage != "final") best_full = std::max(best_full, c.objective);
+  }
+  ASSERT_GT(best_full, 0.3);
+  EXPECT_EQ(finals, 2) << "the truncated final, then the kept evaluation taken instead";
+  ASSERT_GE(w.reused, 0);
+  EXPECT_EQ(w.objective, best_full);
+  EXPECT_EQ(initial_decision(make_policy_table(r.synthesis), *p.initial_state).lower_bound, w.bound_at_initial_state);
+  const Synthesis s = synthesize(parse_problem(r.problem.source_text, "tuned.toml"));
+  EXPECT_EQ(s.dp.value, r.synthesis.dp.value);
+  EXPECT_EQ(initial_decision(make_policy_table(s), *p.initial_state).lower_bound, w.bound_at_initial_state);
+}
+
 TEST(LayerSearch, RefusesATooSmallBudget) {
   const Problem p = parse_problem(carpark_auto("[layers_auto]\ncount = 2\nbudget_seconds = 1e-7\n"));
   try {
