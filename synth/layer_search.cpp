@@ -81,8 +81,7 @@ struct Candidate {
 // What synthesize_layers changes in a Synthesis: a full evaluation kept so that the
 // final can take it instead of computing the same DP again.
 struct Outcome {
-  std::string key;          // candidate_key of the configuration (full settings)
-  Candidate candidate;      // its layers and covers
+  Candidate candidate;      // its layers and covers (evaluated with the full settings)
   int configuration = -1;   // its row in the report
   std::vector<LayerSpec> problem_layers, grid_layers;
   std::vector<EpsilonSuccessors> successors;
@@ -96,9 +95,9 @@ struct Outcome {
   std::vector<std::string> warnings;
 };
 
-Outcome keep_outcome(const Synthesis& s, std::string key, int configuration) {
+Outcome keep_outcome(const Synthesis& s, const Candidate& candidate, int configuration) {
   Outcome o;
-  o.key = std::move(key);
+  o.candidate = candidate;
   o.configuration = configuration;
   o.problem_layers = s.problem.layers;
   o.grid_layers = s.grid_problem.layers;
@@ -525,10 +524,8 @@ class Search {
     result_.configurations.push_back(e);
     // A full evaluation better than every earlier one is kept for the final (ties keep the first).
     if (!e.ranking && stage != "final" && e.objective > 0.0 &&
-        (!kept_ || e.objective > configurations()[static_cast<size_t>(kept_->configuration)].objective)) {
-      kept_ = keep_outcome(base_, candidate_key(c, false), e.index);
-      kept_->candidate = c;
-    }
+        (!kept_ || e.objective > configurations()[static_cast<size_t>(kept_->configuration)].objective))
+      kept_ = keep_outcome(base_, c, e.index);
     return e.objective;
   }
 
@@ -688,6 +685,21 @@ class Search {
     }
   }
 
+  // The kept full evaluation becomes the final as it is: its DP goes back into base_, and a
+  // `final` row that points to it (`reused`) is added. Returns its candidate.
+  Candidate take_kept() {
+    EvaluatedConfiguration e = configurations()[static_cast<size_t>(kept_->configuration)];
+    e.reused = e.index;
+    e.index = static_cast<int>(configurations().size());
+    e.stage = "final";
+    e.seconds = 0.0;
+    Candidate c = kept_->candidate;
+    restore_outcome(base_, std::move(*kept_));
+    kept_.reset();
+    result_.configurations.push_back(e);
+    return c;
+  }
+
   // The winner's synthesis with the problem's full settings: the synthesis `mlsr synth`
   // reproduces from the written problem. With the budget spent, a winner evaluated with the final's settings is taken as it was
   // (the same deterministic DP; only the interval check's gap is missing). Otherwise the final
@@ -696,19 +708,13 @@ class Search {
   void finish(Candidate best) {
     const std::string key = candidate_key(best, false);
     base_.grid_problem.synthesis_tolerance = problem_.synthesis_tolerance;
-    if (kept_ && kept_->key == key &&
+    const bool kept_is_best = kept_ && candidate_key(kept_->candidate, false) == key;
+    if (kept_is_best &&
         (options_.always_reuse_final || budget_ - elapsed() < final_rerun_margin * configurations()[static_cast<size_t>(kept_->configuration)].seconds)) {
-      EvaluatedConfiguration e = configurations()[static_cast<size_t>(kept_->configuration)];
-      e.reused = e.index;
-      e.index = static_cast<int>(configurations().size());
-      e.stage = "final";
-      e.seconds = 0.0;
-      restore_outcome(base_, std::move(*kept_));
-      kept_.reset();
-      result_.configurations.push_back(e);
+      take_kept();
       if (options_.synthesis.progress)
         std::fprintf(stderr, "mlsr tune: [%d] final: evaluation [%d] ran with the final's settings and is taken as it is (no re-run: no gap)\n",
-                     e.index, e.reused);
+                     configurations().back().index, configurations().back().reused);
     } else {
       final_cap_ = options_.candidate_sweep_cap;
       if (final_cap_ == 0) {
@@ -723,17 +729,10 @@ class Search {
       // The winner was ranked by cheap DPs; its final (possibly capped by the budget) can end
       // below a full evaluation of another configuration done earlier. The search returns the
       // best bound it has: that evaluation, taken as it is (its DP is kept), like the reuse above.
-      if (kept_ && kept_->key != key &&
+      if (kept_ && !kept_is_best &&
           configurations()[static_cast<size_t>(kept_->configuration)].objective > *final_objective) {
-        EvaluatedConfiguration e = configurations()[static_cast<size_t>(kept_->configuration)];
-        e.reused = e.index;
-        e.index = static_cast<int>(configurations().size());
-        e.stage = "final";
-        e.seconds = 0.0;
-        best = kept_->candidate;
-        restore_outcome(base_, std::move(*kept_));
-        kept_.reset();
-        result_.configurations.push_back(e);
+        best = take_kept();
+        const EvaluatedConfiguration& e = configurations().back();
         if (options_.synthesis.progress)
           std::fprintf(stderr, "mlsr tune: [%d] final: evaluation [%d] (objective %.6f) beats the ranked winner's final %.6f and is taken as it is\n",
                        e.index, e.reused, e.objective, *final_objective);

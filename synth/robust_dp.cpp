@@ -607,15 +607,22 @@ class ThreadChooser {
   double mean_[2] = {-1.0, -1.0};  // seconds per sweep with 1 and with most_ threads
 };
 
-}  // namespace
-
-bool policy_steps_can_run(const Dfa& dfa, const RobustDpSettings& settings) {
-  std::vector<int> active_states, active_index(static_cast<size_t>(dfa.num_states), -1);
+// The active DFA states (a → q) and their indices (q → a, or −1).
+void index_active_states(const Dfa& dfa, std::vector<int>& active_states, std::vector<int>& active_index) {
+  active_states.clear();
+  active_index.assign(static_cast<size_t>(dfa.num_states), -1);
   for (int q = 0; q < dfa.num_states; ++q)
     if (dfa.is_active(q)) {
       active_index[static_cast<size_t>(q)] = static_cast<int>(active_states.size());
       active_states.push_back(q);
     }
+}
+
+}  // namespace
+
+bool policy_steps_can_run(const Dfa& dfa, const RobustDpSettings& settings) {
+  std::vector<int> active_states, active_index;
+  index_active_states(dfa, active_states, active_index);
   return settings.policy_steps && !active_states.empty() && has_active_cycle(dfa, active_states, active_index) &&
          (settings.policy_margin != 0.0 || settings.tolerance >= min_policy_tolerance);
 }
@@ -637,13 +644,7 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
   w.communication = settings.communication;
   ensure(static_cast<int>(successors.size()) == w.L, "one Q⁺ table per layer");
   ensure(delta.rows() == w.L && delta.cols() == w.L, "δ is L × L");
-  w.active_index.assign(static_cast<size_t>(w.Q), -1);
-  for (int q = 0; q < w.Q; ++q) {
-    if (dfa.is_active(q)) {
-      w.active_index[static_cast<size_t>(q)] = static_cast<int>(w.active_states.size());
-      w.active_states.push_back(q);
-    }
-  }
+  index_active_states(dfa, w.active_states, w.active_index);
   w.A = static_cast<int>(w.active_states.size());
   const auto size = static_cast<size_t>(w.N * w.L * w.A);
   w.V.assign(size, 0.0);
