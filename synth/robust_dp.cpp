@@ -109,6 +109,11 @@ std::vector<int> component_depths(const Dfa& dfa, const std::vector<int>& active
 // one sweep (~1e-13 on values near 1), so a check could not pass: no policy steps.
 constexpr double min_policy_tolerance = 1e-9;
 
+// The interval check's first start after a policy step adds this many times the error estimate
+// q·Δ (docs/solver.md): 4, 16 and 64 measured on seven problems, 16 the fewest sweeps and
+// smallest gaps together.
+constexpr double upper_step_safety = 16.0;
+
 // Whether some active DFA state can return to itself (one step or more). Without such a
 // cycle the values are exact after one sweep per state of the longest chain, and a
 // policy step would only cost sweeps.
@@ -842,7 +847,9 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
   };
   // Replaces V by a candidate (the caller saved the certified state); false when the budget
   // left no room for it (V is then the saved state again).
+  double step_taken_at = 0.0;  // the last sweep's change when the latest policy step was taken
   auto policy_step = [&](double last_change) {
+    step_taken_at = last_change;
     const std::int64_t budget = std::min(settings.policy_max_sweeps, settings.max_iterations - result.iterations - 1);
     if (budget < 2) return false;
     linearise_at_V();
@@ -996,23 +1003,52 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
   // T̂U′ ≤ U′ (monotonicity), hence T_δU′ ≤ U′, so U′ ≥ the least fixed point of T_δ
   // (Knaster–Tarski); U′ is reported. The sweeps smooth U_0's local defects (where d is
   // not yet proportional to the slowest mode) until the check passes, up to `upper_rounds`
-  // sweeps; without a passing check no upper bound is reported. The lower values and the
+  // sweeps; without a passing check no upper bound is reported. After a policy step the
+  // start adds the step's move (below), and if that start does not pass, a second start adds
+  // the expected number of steps φ of the last linearisation. The lower values and the
   // policy are restored afterwards.
+  //
+  // From U_0 = min(1, V + margin) (V the saved certified values), sweeps of T̂ until one
+  // increases no slot, at most `rounds`; U′ and the gap are stored when one passes.
+  auto upper_sweeps_from = [&](const std::vector<double>& margin, int rounds) {
+#pragma omp parallel for schedule(static) if (w.N >= w.min_parallel_cells)
+    for (size_t k = 0; k < w.V.size(); ++k) w.V[k] = std::min(1.0, w.saved_V[k] + margin[k]);
+    w.upper = true;
+    for (int round = 0; round < rounds && !result.upper_certified; ++round) {
+      const SweepChange change = sweep(false);
+      ++result.upper_iterations;
+      result.upper_certified = change.antitone;
+    }
+    w.upper = false;
+  };
   auto upper_check = [&]() {
-    save();
     // U_0 = min(1, V + c·d⁺ + τ·(1 + depth)), d the last phase-1 change; U_{r+1} = T̂U_r.
     std::vector<double>& margin = result.upper_value;  // a buffer until U′ is stored
     margin.assign(w.V.size(), 0.0);
+    if (ended_by_policy_step) {
+      // After a policy step the last change is tiny and has no shape, but the step's own move
+      // Δ = V − V_before (V_before: the certified state saved before the step) has the shape of
+      // the error it removed. The steps converge about linearly, by q = (the check's change) /
+      // (the change when the step was taken) per step, so V* − V ≈ q·Δ: the first start adds
+      // 16·q·Δ⁺, at no sweep's cost.
+      const double scale = step_taken_at > 0.0 ? upper_step_safety * result.residual / step_taken_at : 0.0;
+      for (size_t k = 0; k < w.V.size(); ++k)
+        if (w.present[k]) margin[k] = scale * std::max(w.V[k] - w.saved_V[k], 0.0);
+    }
+    save();
     const double c = 4.0 / (1.0 - std::clamp(rate_estimate(), 0.0, 0.9999));
     const std::vector<int> depth = component_depths(dfa, w.active_states, w.active_index);
     for (size_t k = 0; k < w.V.size(); ++k)
       if (w.present[k])
-        margin[k] = c * std::max(w.difference[k], 0.0) + settings.tolerance * (1.0 + depth[k % static_cast<size_t>(w.A)]);
-    if (ended_by_policy_step) {
-      // After a policy step the last change is tiny and has no shape: add η·φ, φ ≈ the expected
-      // number of steps of the policy (φ = Aφ + 1 of the last linearisation, solved roughly),
-      // so that T̂(V + ηφ) ≈ V + (T̃V − V) + η(φ − 1) + slack stays below V + ηφ wherever the
-      // policy's choice is the maximiser; the sweeps below smooth the rest.
+        margin[k] += c * std::max(w.difference[k], 0.0) + settings.tolerance * (1.0 + depth[k % static_cast<size_t>(w.A)]);
+    upper_sweeps_from(margin, settings.upper_rounds);
+    if (!result.upper_certified && ended_by_policy_step) {
+      // Where the step's move does not have the error's shape (a slot the step left alone but
+      // below the fixed point), the second start adds η·φ, φ ≈ the expected number of steps of
+      // the policy (φ = Aφ + 1 of the last linearisation, solved roughly): then
+      // T̂(V + ηφ) ≈ V + (T̃V − V) + η(φ − 1) + slack stays below V + ηφ wherever the policy's
+      // choice is the maximiser; the sweeps smooth the rest.
+      std::copy(w.saved_V.begin(), w.saved_V.end(), w.V.begin());
       linearise_at_V();
       std::fill(candidate.begin(), candidate.end(), 0.0);
       unit_rhs = true;
@@ -1025,20 +1061,8 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
       const double eta = 4.0 * result.residual;
       for (size_t k = 0; k < w.V.size(); ++k)
         if (w.present[k]) margin[k] += eta * std::max(candidate[k], 0.0);
-      std::copy(w.saved_V.begin(), w.saved_V.end(), w.V.begin());
+      upper_sweeps_from(margin, settings.upper_rounds);
     }
-#pragma omp parallel for schedule(static) if (w.N >= w.min_parallel_cells)
-    for (size_t k = 0; k < w.V.size(); ++k) w.V[k] = std::min(1.0, w.saved_V[k] + margin[k]);
-    w.upper = true;
-    for (int round = 0; round < settings.upper_rounds; ++round) {
-      const SweepChange change = sweep(false);
-      ++result.upper_iterations;
-      if (change.antitone) {
-        result.upper_certified = true;
-        break;
-      }
-    }
-    w.upper = false;
     result.upper_value.clear();
     if (result.upper_certified) {
       double gap = 0.0;

@@ -536,8 +536,9 @@ std::vector<SolverCase> policy_cases() {
 // is monotone) against plain Jacobi run to 1e-13: never above, within the tolerance below,
 // and the stored policy's independent evaluation at or above every reported value.
 TEST(Solver, PolicyStepsNeverAboveJacobiAndWithinToleranceBelow) {
-  int trial = 0;
+  int trial = 0, runs = 0, upper_certified = 0;
   std::int64_t accepted = 0, rejected = 0, sweeps_with = 0, sweeps_without = 0;
+  double largest_gap = 0.0;
   for (const SolverCase& c : policy_cases()) {
     const Pieces& p = c.pieces;
     const RobustDpResult reference = robust_dynamic_program(p.abs, p.dfa, c.successors, c.delta, p.layers, old_jacobi());
@@ -568,6 +569,16 @@ TEST(Solver, PolicyStepsNeverAboveJacobiAndWithinToleranceBelow) {
         const std::vector<double> truth = evaluate_stored_policy(p, c.successors, c.delta, r);
         for (size_t k = 0; k < r.value.size(); ++k)
           ASSERT_LE(r.value[k], truth[k] + 1e-12) << "trial " << trial << " slot " << k << ": above the stored policy's value";
+        // The interval check after a policy step starts from the step's own move (docs/solver.md):
+        // whatever the start, a certified upper value lies above the fixed point.
+        ++runs;
+        if (r.upper_certified) {
+          ++upper_certified;
+          for (size_t k = 0; k < r.value.size(); ++k)
+            ASSERT_GE(r.upper_value[k], reference.value[k] - 1e-11) << "trial " << trial << " slot " << k << ": upper below the fixed point";
+          EXPECT_LE(r.gap, 1000 * tolerance) << "trial " << trial << " tolerance " << tolerance << " GS " << gauss_seidel;
+          largest_gap = std::max(largest_gap, r.gap / tolerance);
+        }
         if (tolerance == 1e-6 && !gauss_seidel) {
           sweeps_with += r.sweeps();
           RobustDpSettings without = s;
@@ -578,10 +589,12 @@ TEST(Solver, PolicyStepsNeverAboveJacobiAndWithinToleranceBelow) {
     }
     ++trial;
   }
-  std::printf("policy steps on %d problems: %lld kept, %lld refused; sweeps at 1e-6 %lld (without policy steps %lld)\n", trial,
+  std::printf("policy steps on %d problems: %lld kept, %lld refused; sweeps at 1e-6 %lld (without policy steps %lld); "
+              "upper bound certified in %d of %d runs, largest gap %.3g tolerances\n", trial,
               static_cast<long long>(accepted), static_cast<long long>(rejected), static_cast<long long>(sweeps_with),
-              static_cast<long long>(sweeps_without));
+              static_cast<long long>(sweeps_without), upper_certified, runs, largest_gap);
   EXPECT_GT(accepted, 0) << "no policy step was taken: this test would not see a wrong one";
+  EXPECT_EQ(upper_certified, runs) << "the interval check after policy steps failed somewhere";
 }
 
 // A margin κ < 0 makes every candidate solve x = A x + b + |κ|: above the policy's fixed point,
