@@ -1,7 +1,8 @@
 // `mlsr info PROBLEM [--memory-limit GIB] [--build] [--json]`: the sizes of a problem
 // before any heavy work — dimensions, cells, inputs, DFA states, the abstraction method
 // the synthesis would use (auto resolved, with its reason and work per DP sweep),
-// transitions and the memory each abstraction needs.
+// transitions, the memory each abstraction needs and the dynamic program's memory (the
+// bound the synthesis checks before it builds anything, synth/dp_memory.hpp).
 #include <algorithm>
 #include <iostream>
 #include <sstream>
@@ -14,6 +15,7 @@
 #include "common/abstraction_choice.hpp"
 #include "common/separable_abstraction.hpp"
 #include "common/snapped_abstraction.hpp"
+#include "synth/dp_memory.hpp"
 #include "synth/synthesis.hpp"
 #include "common/grid.hpp"
 #include "common/memory.hpp"
@@ -89,9 +91,14 @@ void add_info_command(CLI::App& app, int& exit_code) {
                                    ? static_cast<std::int64_t>(options->memory_limit_gib * (1 << 30))
                                    : default_memory_limit_bytes();
     const Dfa dfa = problem_dfa(problem);
-    const AbstractionChoice choice = problem_abstraction_choice(problem, model, grid, dfa, limit * processes);
+    // [layers_auto]: the method and the DP are sized for the largest layer count the search
+    // tries, as the layer search sizes its abstraction.
+    const int dp_layers = dp_layer_count(problem);
+    Problem sized = problem;
+    if (problem.layers_auto) sized.layers.assign(static_cast<size_t>(dp_layers), LayerSpec{});
+    const AbstractionChoice choice = problem_abstraction_choice(sized, model, grid, dfa, limit * processes);
     const int active = dfa.num_active();
-    const int K = problem.num_layers() * active;
+    const int K = dp_layers * active;
     const std::int64_t separable_bytes =
         is_separable(model) ? estimate_separable_bytes(grid, model, inputs.rows(), problem.truncation_tolerance) : -1;
     const std::int64_t snapped_bytes =
@@ -137,6 +144,50 @@ void add_info_command(CLI::App& app, int& exit_code) {
         " dimensions); what would work: a coarser grid (state_space.cells), fewer inputs (inputs.points), a larger "
         "abstraction.tolerance, a [reduction] section (SPEC §12) that grids fewer dimensions, or a higher --memory-limit";
     if (smallest > limit) j["does_not_fit"] = no_fit;
+
+    // The DP's memory as the synthesis checks it before the build (the same DpMemoryInput);
+    // under mpirun that of the process that needs most (rank 0 also gathers the result).
+    const SynthesisOptions synthesis_options;
+    DpMemoryInput dp_input;
+    DpMemory dp;
+    for (int r = 0; r < processes; ++r) {
+      const std::optional<CellRange> slab =
+          comm ? std::optional<CellRange>(slab_of(grid.cells, r, processes)) : std::nullopt;
+      const DpMemoryInput here =
+          dp_memory_bound({sized, model, grid, dfa, inputs, choice.method, slab, comm && r == 0}, dp_layers,
+                          synthesis_options);
+      const DpMemory m = dp_memory(here);
+      if (r == 0 || m.without_policy_steps() > dp.without_policy_steps()) {
+        dp_input = here;
+        dp = m;
+      }
+    }
+    const std::string dp_refusal = dp_memory_refusal(problem.source_path, dp_input, limit, comm != nullptr);
+    const bool dp_fits = dp_refusal.empty();
+    const bool dp_fits_with_steps = dp.total() <= static_cast<double>(limit);
+    {
+      auto whole = [](double b) { return static_cast<std::int64_t>(std::min(b, 4e18)); };
+      nlohmann::json d;
+      d["method"] = abstraction_method_name(choice.method);
+      d["layers"] = dp_layers;
+      if (problem.layers_auto) d["layers_note"] = "the largest layer count the layer search tries";
+      d["cells"] = dp_input.cells;  // under mpirun: of the process that needs most
+      d["active_dfa_states"] = dp_input.active_states;
+      d["bytes"] = whole(dp.total());
+      d["bytes_without_policy_steps"] = whole(dp.without_policy_steps());
+      d["policy_steps_counted"] = dp_input.policy_steps;
+      d["components"] = {{"workspace", whole(dp.workspace)},       {"expectation_buffers", whole(dp.fast_buffers)},
+                         {"stage_cache", whole(dp.stage_cache)},   {"policy_steps", whole(dp.policy_steps)},
+                         {"interval_check", whole(dp.upper_bound)}, {"result", whole(dp.result)},
+                         {"allowance", whole(dp.allowance)},       {"labels", whole(dp.labels)}};
+      d["labels_bytes"] = whole(dp.labels);
+      d["summary"] = describe_dp_memory(dp, false);
+      d["memory_limit_bytes"] = limit;
+      d["fits"] = dp_fits;                         // synth refuses the problem otherwise
+      d["fits_with_policy_steps"] = dp_fits_with_steps;  // else synth runs without them
+      if (!dp_fits) d["does_not_fit"] = dp_refusal;
+      j["dp_memory"] = d;
+    }
     if (!is_root()) {
       exit_code = 0;
       return;
@@ -167,7 +218,21 @@ void add_info_command(CLI::App& app, int& exit_code) {
                 << (processes > 1 ? " per process of " + std::to_string(processes) : std::string()) << "\n";
       if (separable_bytes >= 0) std::cout << "             ≤ " << format_bytes(separable_bytes) << " separable\n";
       std::cout << "             ≤ " << format_bytes(snapped_bytes) << " snapped (tables and one sweep's workspace)\n";
+      std::cout << "DP memory    ≈ " << format_bytes(static_cast<std::int64_t>(dp.without_policy_steps()))
+                << (dp_input.policy_steps ? ", " + format_bytes(static_cast<std::int64_t>(dp.total())) +
+                                                " with policy steps"
+                                          : std::string())
+                << " (" << abstraction_method_name(choice.method) << ", " << dp_input.cells << " cells × "
+                << dp_layers << " layers × " << dp_input.active_states << " active states"
+                << (problem.layers_auto ? ", the most layers the layer search tries" : "")
+                << (processes > 1 ? ", per process" : "") << "; of which ε-labels and layer structure "
+                << format_bytes(static_cast<std::int64_t>(dp.labels)) << "): "
+                << (!dp_fits              ? "does NOT fit"
+                    : dp_fits_with_steps ? "fits"
+                                         : "fits without its optional policy steps only (synth turns them off)")
+                << "\n";
       if (smallest > limit) std::cout << "verdict      " << no_fit << "\n";
+      if (!dp_fits) std::cout << "verdict      " << dp_refusal << "\n";
     }
     exit_code = 0;
   });

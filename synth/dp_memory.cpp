@@ -54,7 +54,49 @@ DpMemory dp_memory(const DpMemoryInput& in) {
   if (in.upper_bound) m.upper_bound = slots * d + result_slots * d;
   constexpr double mib = 1 << 20;
   m.allowance = mib * (1 + std::max(in.threads, 1));
+  // Held during the DP (synthesize_layers allocates them before it): per layer the labels'
+  // offsets (cells × DFA states + 1 int64), all successor states (int32), the output points
+  // of the labels (a local of synthesize_layers alive until the DP returns) and the layer
+  // structure's cell_present (+ fixed_next) bytes and state_present.
+  m.labels = in.layers * ((static_cast<double>(in.cells) * in.dfa_states + 1.0) * sizeof(std::int64_t)) +
+             static_cast<double>(in.successor_states) * i32 + static_cast<double>(in.cells) * in.output_dim * d +
+             in.layers * (static_cast<double>(in.structure_cells) * (in.fixed_switching ? 2.0 : 1.0) + in.dfa_states);
   return m;
+}
+
+std::int64_t successor_bound(const Dfa& dfa, const std::vector<Region>& regions) {
+  // R: the empty letter and every set of regions whose closed boxes meet (depth first,
+  // adding a region only while the intersection stays nonempty).
+  std::vector<std::uint32_t> letters{0U};
+  auto visit = [&](auto&& self, std::size_t next, std::uint32_t letter, const Box& meet) -> void {
+    for (std::size_t k = next; k < regions.size(); ++k) {
+      const Box narrower{meet.lower.cwiseMax(regions[k].box.lower), meet.upper.cwiseMin(regions[k].box.upper)};
+      if ((narrower.lower.array() > narrower.upper.array()).any()) continue;
+      const std::uint32_t with = letter | (1U << k);
+      letters.push_back(with);
+      self(self, k + 1, with, narrower);
+    }
+  };
+  for (std::size_t k = 0; k < regions.size(); ++k) {
+    letters.push_back(1U << k);
+    visit(visit, k + 1, 1U << k, regions[k].box);
+  }
+  std::int64_t bound = 0;
+  std::vector<int> seen(static_cast<std::size_t>(std::max(dfa.num_states, 0)), -1);
+  for (int q = 0; q < dfa.num_states; ++q)
+    for (const std::uint32_t letter : letters) {
+      int& mark = seen[static_cast<std::size_t>(dfa.next(q, letter))];
+      if (mark != q) {
+        mark = q;
+        ++bound;
+      }
+    }
+  return bound;
+}
+
+int dp_layer_count(const Problem& problem) {
+  if (!problem.layers_auto) return problem.num_layers();
+  return problem.layers_auto->count == 0 ? LayersAuto::max_auto_layers : problem.layers_auto->count;
 }
 
 std::string describe_dp_memory(const DpMemory& m, bool with_policy_steps) {
@@ -73,19 +115,20 @@ std::string describe_dp_memory(const DpMemory& m, bool with_policy_steps) {
   part("interval check", m.upper_bound);
   part("result", m.result);
   part("threads and small buffers", m.allowance);
+  part("ε-labels and layer structure", m.labels);
   return text + ")";
 }
 
-// Bounds before the build: see the header.
-DpMemoryInput dp_memory_input(const Synthesis& s, int layers, const SynthesisOptions& options, bool built) {
-  const Problem& gp = s.grid_problem;
+DpMemoryInput dp_memory_bound(const DpMemorySetup& setup, int layers, const SynthesisOptions& options) {
+  const Problem& gp = setup.grid_problem;
+  const Grid& grid = setup.grid;
   DpMemoryInput in;
-  in.method = s.choice.method;
-  in.cells = s.slab ? s.slab->size() : s.grid.num_cells;
+  in.method = setup.method;
+  in.cells = setup.slab ? setup.slab->size() : grid.num_cells;
   in.layers = layers;
-  in.active_states = std::max(s.dfa.num_active(), 0);
-  in.dfa_states = s.dfa.num_states;
-  const std::int64_t row_cells = std::max<std::int64_t>(slab_row_cells(s.grid.cells), 1);
+  in.active_states = std::max(setup.dfa.num_active(), 0);
+  in.dfa_states = setup.dfa.num_states;
+  const std::int64_t row_cells = std::max<std::int64_t>(slab_row_cells(grid.cells), 1);
   in.axis0_rows = in.cells / row_cells;
   in.gauss_seidel = gp.gauss_seidel && in.method == AbstractionMethod::exact;
   in.extrapolate = options.extrapolate;
@@ -93,40 +136,65 @@ DpMemoryInput dp_memory_input(const Synthesis& s, int layers, const SynthesisOpt
   RobustDpSettings settings;
   settings.policy_steps = options.policy_steps;
   settings.tolerance = gp.synthesis_tolerance;
-  in.policy_steps = policy_steps_can_run(s.dfa, settings);  // the GMRES basis only where steps can run
+  in.policy_steps = policy_steps_can_run(setup.dfa, settings);  // the GMRES basis only where steps can run
   in.policy_restart = RobustDpSettings{}.policy_restart;
   in.threads = omp_get_max_threads();
-  in.read_cells = s.slab ? in.cells : 0;
+  in.read_cells = setup.slab ? in.cells : 0;
   switch (in.method) {
     case AbstractionMethod::separable:
-      in.workspace_cells = built ? s.separable.workspace_cells : in.cells;
-      if (built) {
+      in.workspace_cells = in.cells;
+      in.stage_groups = grid.dim() > 1 ? separable_stage_groups(setup.model, setup.inputs) : 0;  // 1-D: no shared stages
+      in.stage_cells = in.cells;
+      break;
+    case AbstractionMethod::snapped: {
+      // estimate_snapped_bytes counts the convolution as 2 extended arrays of K doubles.
+      const auto M = static_cast<std::int64_t>(setup.inputs.rows());
+      const double per_vector =
+          static_cast<double>(estimate_snapped_bytes(grid, setup.model, M, gp.truncation_tolerance, 1, setup.slab)) -
+          static_cast<double>(estimate_snapped_bytes(grid, setup.model, M, gp.truncation_tolerance, 0, setup.slab));
+      in.workspace_cells = static_cast<std::int64_t>(std::ceil(per_vector / (2.0 * sizeof(double))));
+      break;
+    }
+    default:
+      break;
+  }
+  // Rank 0 of a distributed run gathers the whole grid's value and policy arrays.
+  if (setup.slab && setup.gathers) in.gathered_cells = grid.num_cells;
+  in.successor_states = static_cast<std::int64_t>(layers) * in.cells * successor_bound(setup.dfa, gp.regions);
+  in.output_dim = static_cast<int>(setup.model.C.rows());
+  in.structure_cells = grid.num_cells + (setup.slab ? setup.slab->size() : 0);
+  in.fixed_switching = gp.switching_mode == SwitchingMode::fixed;
+  return in;
+}
+
+DpMemoryInput dp_memory_input(const Synthesis& s, int layers, const SynthesisOptions& options, bool built) {
+  const bool gathers = options.communicator && options.communicator->rank() == 0;
+  DpMemoryInput in = dp_memory_bound({s.grid_problem, s.model, s.grid, s.dfa, s.inputs, s.choice.method, s.slab, gathers},
+                                     layers, options);
+  if (built) {
+    const std::int64_t row_cells = std::max<std::int64_t>(slab_row_cells(s.grid.cells), 1);
+    switch (in.method) {
+      case AbstractionMethod::separable:
+        in.workspace_cells = s.separable.workspace_cells;
         in.stage_groups = s.separable.share_stages ? s.separable.num_stage_groups : 0;
         in.stage_cells = s.separable.read_rows * row_cells;
         if (s.slab) in.read_cells = s.separable.read_rows * row_cells;
-      } else {
-        in.stage_groups = s.grid.dim() > 1 ? separable_stage_groups(s.model, s.inputs) : 0;  // 1-D: no shared stages
-        in.stage_cells = in.cells;
-      }
-      break;
-    case AbstractionMethod::snapped:
-      if (built) {
+        break;
+      case AbstractionMethod::snapped:
         in.workspace_cells = s.snapped.workspace_cells;
         if (s.slab) in.read_cells = s.snapped.read_cells;
-      } else {
-        // estimate_snapped_bytes counts the convolution as 2 extended arrays of K doubles.
-        const auto M = static_cast<std::int64_t>(s.inputs.rows());
-        const double per_vector =
-            static_cast<double>(estimate_snapped_bytes(s.grid, s.model, M, gp.truncation_tolerance, 1, s.slab)) -
-            static_cast<double>(estimate_snapped_bytes(s.grid, s.model, M, gp.truncation_tolerance, 0, s.slab));
-        in.workspace_cells = static_cast<std::int64_t>(std::ceil(per_vector / (2.0 * sizeof(double))));
-      }
-      break;
-    default:
-      if (built && s.slab) in.read_cells = s.abstraction.read_cells;
+        break;
+      default:
+        if (s.slab) in.read_cells = s.abstraction.read_cells;
+    }
   }
-  // Rank 0 of a distributed run gathers the whole grid's value and policy arrays.
-  if (s.slab && options.communicator && options.communicator->rank() == 0) in.gathered_cells = s.grid.num_cells;
+  // The labels of these layers, once synthesize_layers has built them: their own sizes.
+  bool labelled = static_cast<int>(s.successors.size()) == layers && s.layers.num_layers == layers;
+  for (const EpsilonSuccessors& e : s.successors) labelled = labelled && e.num_cells() == in.cells;
+  if (labelled) {
+    in.successor_states = 0;
+    for (const EpsilonSuccessors& e : s.successors) in.successor_states += static_cast<std::int64_t>(e.states.capacity());
+  }
   return in;
 }
 
@@ -139,17 +207,22 @@ std::string memory_limit_option(double bytes) {
   return std::string("--memory-limit ") + text;
 }
 
-void check_dp_memory(const Synthesis& s, const DpMemoryInput& in, std::int64_t limit) {
+std::string dp_memory_refusal(const std::string& source, const DpMemoryInput& in, std::int64_t limit, bool distributed) {
   const DpMemory m = dp_memory(in);
   const double needed = m.without_policy_steps();
-  if (needed <= static_cast<double>(limit)) return;
-  throw Error(s.grid_problem.source_path + ": the dynamic program needs about " + describe_dp_memory(m, false) +
-              (in.policy_steps ? " without its optional policy steps" : "") + " for " + std::to_string(in.cells) +
-              (s.slab ? " cells of this process" : " cells") + " × " + std::to_string(in.layers) + " layers × " +
-              std::to_string(in.active_states) + " active DFA states, above the memory limit of " +
-              format_bytes(limit) + (s.slab ? " per process" : "") +
-              "; what would be accepted: fewer cells (state_space.cells), fewer layers, more processes (mpirun) or " +
-              memory_limit_option(needed) + (s.slab ? " (per process)" : ""));
+  if (needed <= static_cast<double>(limit)) return {};
+  return source + ": the dynamic program needs about " + describe_dp_memory(m, false) +
+         (in.policy_steps ? " without its optional policy steps" : "") + " for " + std::to_string(in.cells) +
+         (distributed ? " cells of this process" : " cells") + " × " + std::to_string(in.layers) + " layers × " +
+         std::to_string(in.active_states) + " active DFA states, above the memory limit of " + format_bytes(limit) +
+         (distributed ? " per process" : "") +
+         "; what would be accepted: fewer cells (state_space.cells), fewer layers, more processes (mpirun) or " +
+         memory_limit_option(needed) + (distributed ? " (per process)" : "");
+}
+
+void check_dp_memory(const Synthesis& s, const DpMemoryInput& in, std::int64_t limit) {
+  const std::string refusal = dp_memory_refusal(s.grid_problem.source_path, in, limit, s.slab.has_value());
+  if (!refusal.empty()) throw Error(refusal);
 }
 
 }  // namespace mlsr

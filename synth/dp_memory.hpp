@@ -4,22 +4,38 @@
 // Contract: for the sizes given, dp_memory returns at least the bytes that
 // robust_dynamic_program allocates and holds at its peak (all of it at once: the peak is
 // at the end, when the result arrays are written while the workspace is alive), plus what
-// it leaves allocated in the abstraction (the separable stage cache). Vector headers,
+// it leaves allocated in the abstraction (the separable stage cache), plus what the
+// synthesis allocates before the DP and holds during it: the ε-labels of every layer
+// (offsets and successor states), their output points and the layer structure (a
+// distributed run: the whole grid's and the slab's cut). Vector headers,
 // buffers of O(L·A), O(M) or O(axis-0 rows) size, the thread team's stacks and malloc
 // arenas and the code first run in the DP are covered by an allowance of 1 MiB + 1 MiB
 // per thread (measured: ≈ 0.6 MiB per thread beyond the first). With policy steps on,
 // their part is counted whether or not a step is taken (the GMRES basis is allocated at
 // the first step). Slots are cells × layers × active DFA states (the DP's value layout);
-// the result arrays are layers × all DFA states × cells. Not counted: the ε-labels and
-// the layer structure (allocated before the DP) and the abstraction's own tables.
+// the result arrays are layers × all DFA states × cells. Before the labels are built
+// their successor lists are bounded by successor_bound (exact offsets, at most that many
+// successors per cell); once built, their own sizes count. Not counted: the abstraction's
+// own tables (checked against the limit on its own) and the transient buffers of the
+// labels' construction (freed before the DP).
 // Test: tests/unit/test_dp_memory.cpp measures the growth of the peak resident set of a
-// DP call in every mode, with and without policy steps; the estimate is ≥ it and ≤ 3 × it.
+// DP call in every mode, with and without policy steps; the estimate without the labels
+// (allocated before the call) is ≥ it and ≤ 3 × it; the labels' bound is ≥ the built
+// labels' bytes, which the built estimate counts exactly.
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
+#include <vector>
 
+#include <Eigen/Dense>
+
+#include "common/dfa.hpp"
+#include "common/grid.hpp"
+#include "common/model.hpp"
 #include "common/problem.hpp"
+#include "common/slab_partition.hpp"
 #include "synth/synthesis.hpp"
 
 namespace mlsr {
@@ -47,6 +63,13 @@ struct DpMemoryInput {
   bool policy_steps = true;
   int policy_restart = 20;
   int threads = 1;  // the DP's OpenMP threads
+  // The ε-labels (one EpsilonSuccessors per layer: cells × DFA states + 1 offsets, one int32
+  // per successor state), their output points (cells × output_dim doubles) and the layer
+  // structure (a byte per layer and structure cell, two with fixed switching).
+  std::int64_t successor_states = 0;  // all layers' successor states (built, or a bound)
+  int output_dim = 0;
+  std::int64_t structure_cells = 0;   // the whole grid's cells (+ the slab's cut when distributed)
+  bool fixed_switching = false;
 };
 
 // Bytes by component; total() is their sum.
@@ -59,9 +82,10 @@ struct DpMemory {
   double upper_bound = 0;         // the interval check's margin / U′ arrays and the result's upper values
   double result = 0;              // the result's value, input and next-layer arrays (and the gathered ones)
   double allowance = 0;           // threads and small buffers (see the contract above)
+  double labels = 0;              // ε-labels, their output points and the layer structure
 
   double total() const {
-    return workspace + fast_buffers + stage_cache + policy_steps + upper_bound + result + allowance;
+    return workspace + fast_buffers + stage_cache + policy_steps + upper_bound + result + allowance + labels;
   }
   double without_policy_steps() const { return total() - policy_steps; }
 };
@@ -71,19 +95,56 @@ DpMemory dp_memory(const DpMemoryInput& input);
 // "1.2 GiB (workspace 800.0 MiB, …)" for messages: the total and every nonzero component.
 std::string describe_dp_memory(const DpMemory& memory, bool with_policy_steps = true);
 
-// The sizes of a synthesis's DP with `layers` layers under these options: the built
-// abstraction's own figures when `built`, else bounds from the grid and the model (snapped:
-// the extended grid of estimate_snapped_bytes, ≥ the convolution workspace; separable and
-// distributed: the slab's own cells, which its read rows can exceed — the synthesis checks
-// again after the build).
+// At most this many ε-successor states per cell, over all DFA states, for any radius:
+// Σ_q |{τ(q, ℓ) : ℓ ∈ R}| with R the letters some point of ℝ^q has (0, and every set of
+// regions whose boxes meet). Sound because letters_in_ball returns only letters of R
+// (its exact arrangement: letters of real points; its coarser fallback: sets of boxes whose
+// intersection meets the ball's bounding box).
+std::int64_t successor_bound(const Dfa& dfa, const std::vector<Region>& regions);
+
+// The largest layer count a synthesis of the problem runs its DP with: its [[layers]], or
+// with [layers_auto] the count, or for count "auto" LayersAuto::max_auto_layers (the layer
+// search sizes its abstraction and memory check for that many).
+int dp_layer_count(const Problem& problem);
+
+// What the DP's sizes depend on before anything is built; prepare_synthesis and `mlsr
+// info` form it from the same pieces. grid_problem is the problem of the grid (after a
+// [reduction]); inputs its input points; slab this process's cells (distributed) and
+// gathers whether it is the rank that gathers the whole grid's result.
+struct DpMemorySetup {
+  const Problem& grid_problem;
+  const LinearModel& model;
+  const Grid& grid;
+  const Dfa& dfa;
+  const Eigen::MatrixXd& inputs;
+  AbstractionMethod method = AbstractionMethod::exact;
+  std::optional<CellRange> slab;
+  bool gathers = false;
+};
+
+// Bounds of the DP's sizes with `layers` layers under these options before the abstraction
+// and the labels are built (snapped: the extended grid of estimate_snapped_bytes, ≥ the
+// convolution workspace; separable and distributed: the slab's own cells, which its read
+// rows can exceed — the synthesis checks again after the build; labels: successor_bound).
+DpMemoryInput dp_memory_bound(const DpMemorySetup& setup, int layers, const SynthesisOptions& options);
+
+// The sizes of a synthesis's DP with `layers` layers: dp_memory_bound of its setup, with
+// the built abstraction's own figures when `built`, and the ε-labels' and layer
+// structure's own sizes when s holds them for `layers` layers (after synthesize_layers
+// built them; before, the bound).
 DpMemoryInput dp_memory_input(const Synthesis& s, int layers, const SynthesisOptions& options, bool built);
 
 // "--memory-limit G" with G (GiB, 3 digits) rounded up to at least `bytes`.
 std::string memory_limit_option(double bytes);
 
-// Throws Error (bad input) when the DP's arrays without the optional policy steps exceed
-// limit_bytes: the message names the cells × layers × active states, the estimate by
-// component, the limit and what would be accepted.
+// The refusal of a DP whose arrays without the optional policy steps exceed limit_bytes
+// (empty when they fit): names the cells × layers × active states, the estimate by
+// component, the limit and what would be accepted. source: the problem file; distributed:
+// the figures are per process.
+std::string dp_memory_refusal(const std::string& source, const DpMemoryInput& input, std::int64_t limit_bytes,
+                              bool distributed);
+
+// Throws Error (bad input) with dp_memory_refusal's message when it is not empty.
 void check_dp_memory(const Synthesis& s, const DpMemoryInput& input, std::int64_t limit_bytes);
 
 }  // namespace mlsr

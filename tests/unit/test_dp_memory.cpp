@@ -3,7 +3,11 @@
 //    set of one robust_dynamic_program call, measured in a fresh child process (this test
 //    binary run again on one test, the peak reset through /proc/self/clear_refs just before
 //    the call) in the exact, separable and snapped modes, with policy steps forced and
-//    without; estimate ≥ measured and ≤ 3 × measured;
+//    without; estimate without the labels (allocated before the call) ≥ measured and
+//    ≤ 3 × measured; the labels' component equals the built labels' bytes and its bound
+//    before they are built is ≥ them;
+//  - successor_bound is ≥ the successors of built labels wherever the ε-balls meet two
+//    or more regions (overlapping and adjacent boxes), for several layers;
 //  - the check before the abstraction is built uses bounds that cover the built sizes;
 //  - a --memory-limit between the DP without and with the policy steps' GMRES basis runs
 //    without policy steps and says so; below it the synthesis is refused (exit 1, the
@@ -63,6 +67,19 @@ std::int64_t status_bytes(const char* key) {
   return -1;
 }
 
+// The bytes the labels hold while the DP runs, from the built structures themselves: every
+// layer's offsets and successor states, the output points and the layer structure.
+double held_label_bytes(const Synthesis& s, const Eigen::MatrixXd& outputs) {
+  double bytes = static_cast<double>(outputs.size()) * sizeof(double);
+  for (const EpsilonSuccessors& e : s.successors)
+    bytes += static_cast<double>(e.offsets.capacity()) * sizeof(std::int64_t) +
+             static_cast<double>(e.states.capacity()) * sizeof(std::int32_t);
+  for (const auto& v : s.layers.cell_present) bytes += static_cast<double>(v.capacity());
+  for (const auto& v : s.layers.state_present) bytes += static_cast<double>(v.capacity());
+  for (const auto& v : s.layers.fixed_next) bytes += static_cast<double>(v.capacity());
+  return bytes;
+}
+
 // The child: MLSR_DP_MEMORY_CHILD = "<problem file>|<0 or 1: policy steps forced>". It
 // prepares the synthesis and its labels (everything but the DP), then measures the peak
 // growth of one DP call and prints it with the estimate on one line.
@@ -81,6 +98,9 @@ TEST(DpMemoryChild, MeasureOneRun) {
 
   Synthesis s = prepare_synthesis(problem);
   const Problem& gp = s.grid_problem;
+  SynthesisOptions options;
+  options.policy_steps = policy;
+  const double labels_bound = dp_memory(dp_memory_input(s, gp.num_layers(), options, true)).labels;
   // The labels and δ as synthesize_layers forms them (no reduction, δ not overridden).
   Eigen::MatrixXd centers(s.grid.num_cells, s.grid.dim());
   for (std::int64_t cell = 0; cell < s.grid.num_cells; ++cell) centers.row(cell) = s.grid.center(cell).transpose();
@@ -99,9 +119,8 @@ TEST(DpMemoryChild, MeasureOneRun) {
     dp.policy_min_remaining = 0;
     dp.policy_start = 0.1;
   }
-  SynthesisOptions options;
-  options.policy_steps = policy;
   const DpMemory estimate = dp_memory(dp_memory_input(s, gp.num_layers(), options, true));
+  const double labels_real = held_label_bytes(s, outputs);
 
   const std::int64_t before = status_bytes("VmRSS");
   { std::ofstream("/proc/self/clear_refs") << "5"; }  // VmHWM ← VmRSS
@@ -109,15 +128,15 @@ TEST(DpMemoryChild, MeasureOneRun) {
   const RobustDpResult r = solve_robust_dp(s, s.layers, dp);
   const std::int64_t peak = peak_resident_bytes();
   std::printf("dp-memory-measurement before %lld reset %lld peak %lld estimate %.0f without %.0f policy_sweeps %lld "
-              "upper %d sweeps %lld\n",
+              "upper %d sweeps %lld labels %.0f labels_real %.0f labels_bound %.0f\n",
               static_cast<long long>(before), static_cast<long long>(reset), static_cast<long long>(peak),
               estimate.total(), estimate.without_policy_steps(), static_cast<long long>(r.policy_sweeps),
-              r.upper_certified ? 1 : 0, static_cast<long long>(r.sweeps()));
+              r.upper_certified ? 1 : 0, static_cast<long long>(r.sweeps()), estimate.labels, labels_real, labels_bound);
 }
 
 struct Measurement {
   long long before = 0, reset = 0, peak = 0, policy_sweeps = 0, sweeps = 0;
-  double estimate = 0, without = 0;
+  double estimate = 0, without = 0, labels = 0, labels_real = 0, labels_bound = 0;
   int upper = 0;
 };
 
@@ -135,7 +154,8 @@ Measurement measure(const std::string& dir, const std::string& method, bool poli
   std::istringstream line(r.out.substr(at));
   std::string word;
   line >> word >> word >> m.before >> word >> m.reset >> word >> m.peak >> word >> m.estimate >> word >> m.without >>
-      word >> m.policy_sweeps >> word >> m.upper >> word >> m.sweeps;
+      word >> m.policy_sweeps >> word >> m.upper >> word >> m.sweeps >> word >> m.labels >> word >> m.labels_real >>
+      word >> m.labels_bound;
   return m;
 }
 
@@ -148,13 +168,18 @@ TEST(DpMemory, EstimateBoundsTheMeasuredPeakInEveryMode) {
       // The reset worked (else the peak would be that of the preparation).
       ASSERT_LE(m.reset, m.before + (1 << 20)) << "VmHWM was not reset by /proc/self/clear_refs";
       const double grown = static_cast<double>(m.peak - m.before);
+      // The call allocates everything but the labels, which were built before it.
+      const double call = m.estimate - m.labels;
       std::printf("%s, policy steps %s: DP grew the peak by %.1f MiB, estimate %.1f MiB (%.2f×, %.0f KiB more), %lld sweeps, "
-                  "%lld policy sweeps\n",
-                  method.c_str(), policy ? "forced" : "off", grown / (1 << 20), m.estimate / (1 << 20),
-                  m.estimate / grown, (m.estimate - grown) / 1024, m.sweeps, m.policy_sweeps);
+                  "%lld policy sweeps; labels %.2f MiB (bound before they are built %.2f MiB)\n",
+                  method.c_str(), policy ? "forced" : "off", grown / (1 << 20), call / (1 << 20), call / grown,
+                  (call - grown) / 1024, m.sweeps, m.policy_sweeps, m.labels / (1 << 20), m.labels_bound / (1 << 20));
       ASSERT_GT(grown, 8.0 * (1 << 20)) << "the DP should dominate the measurement noise";
-      EXPECT_GE(m.estimate, grown);
-      EXPECT_LE(m.estimate, 3.0 * grown);
+      EXPECT_GE(call, grown);
+      EXPECT_LE(call, 3.0 * grown);
+      EXPECT_GT(m.labels_real, 0.0);
+      EXPECT_EQ(m.labels, m.labels_real) << "built labels are counted by their own sizes";
+      EXPECT_GE(m.labels_bound, m.labels_real);
       EXPECT_EQ(m.upper, 1) << "the interval check's arrays are part of the estimate";
       if (policy) {
         EXPECT_GT(m.policy_sweeps, 0) << "policy steps forced but none taken: the GMRES basis was not measured";
@@ -261,6 +286,79 @@ TEST(DpMemory, NoPolicyStepMemoryWhereStepsCannotRun) {
   EXPECT_GT(with_cycle.policy_steps, 0.0);
   EXPECT_EQ(without.policy_steps, 0.0);
   std::filesystem::remove_all(dir);
+}
+
+// Three regions whose ε-balls meet two of them at once: a and b overlap, c lies 0.2 beyond b;
+// a sequence formula so that one state has several successors there; three layers.
+std::string labelled_problem() {
+  return "name = \"labels\"\n"
+         "[model]\nA = [[0.8, 0.0], [0.0, 0.8]]\nB = [[1.0, 0.0], [0.0, 1.0]]\nC = [[1.0, 0.0], [0.0, 1.0]]\n"
+         "Bw = [[0.1, 0.0], [0.0, 0.1]]\n"
+         "[state_space]\nlower = [-1.0, -1.0]\nupper = [5.0, 3.0]\ncells = [60, 40]\n"
+         "[inputs]\nlower = [-0.5, -0.5]\nupper = [0.5, 0.5]\npoints = [2, 2]\n"
+         "[abstraction]\ntolerance = 1e-4\nmethod = \"exact\"\n"
+         "[spec]\nformula = \"F(a & F(b & F c))\"\n"
+         "[spec.regions.a]\nlower = [0.0, 0.0]\nupper = [2.0, 2.0]\n"
+         "[spec.regions.b]\nlower = [1.5, 0.0]\nupper = [3.0, 2.0]\n"
+         "[spec.regions.c]\nlower = [3.2, 0.0]\nupper = [4.0, 2.0]\n"
+         "[[layers]]\nepsilon = 0.6\n[[layers]]\nepsilon = 0.3\n[[layers]]\nepsilon = 0.15\n"
+         "[similarity]\nD = [[1.0, 0.0], [0.0, 1.0]]\n"
+         "[synthesis]\ntolerance = 1e-4\n";
+}
+
+// Before the labels exist the component bounds them; once built it is their own bytes (the
+// successors of a ball that meets two regions included); successor_bound covers every cell
+// of every layer and of a radius that reaches all regions at once.
+TEST(DpMemory, LabelsAreBoundedBeforeAndCountedAfterTheyAreBuilt) {
+  const Problem p = parse_problem(labelled_problem(), "labels.toml");
+  const SynthesisOptions options;
+  const Synthesis prepared = prepare_synthesis(p);
+  const DpMemory before = dp_memory(dp_memory_input(prepared, p.num_layers(), options, true));
+  const Synthesis s = synthesize(p);
+  ASSERT_EQ(s.successors.size(), 3u);
+  const DpMemory after = dp_memory(dp_memory_input(s, p.num_layers(), options, true));
+  const std::int64_t cells = s.grid.num_cells;
+  const int Q = s.dfa.num_states;
+  // The oracle: the built structures' bytes, with the output points as synthesize_layers holds them.
+  Eigen::MatrixXd outputs(cells, s.model.C.rows());
+  const double real = held_label_bytes(s, outputs);
+  EXPECT_EQ(after.labels, real);
+  EXPECT_GE(before.labels, real);
+  EXPECT_EQ(before.total() - before.labels, after.total() - after.labels) << "only the labels' part changes";
+
+  // The problem must have (cell, q) with three or more successors: balls meeting two regions.
+  std::int64_t wide = 0, entries = 0, most = 0;
+  for (const EpsilonSuccessors& e : s.successors) {
+    entries += static_cast<std::int64_t>(e.states.size());
+    for (std::int64_t cell = 0; cell < cells; ++cell) {
+      std::int64_t here = 0;
+      for (int q = 0; q < Q; ++q) {
+        here += static_cast<std::int64_t>(e.at(cell, q).size());
+        wide += e.at(cell, q).size() >= 3 ? 1 : 0;
+      }
+      most = std::max(most, here);
+    }
+  }
+  ASSERT_GT(wide, 0) << "no ε-ball meets two regions: the test would not exercise the bound";
+  ASSERT_GT(entries, 3 * cells * Q) << "no layer has more than one successor per cell and state on average";
+  const std::int64_t bound = successor_bound(s.dfa, s.grid_problem.regions);
+  EXPECT_GE(bound, most);
+  EXPECT_LT(bound, static_cast<std::int64_t>(Q) * Q) << "the bound should be tighter than every state everywhere";
+  // A radius that reaches every region from every cell.
+  Eigen::MatrixXd centers(cells, 2);
+  for (std::int64_t cell = 0; cell < cells; ++cell) centers.row(cell) = s.grid.center(cell).transpose();
+  const EpsilonSuccessors all = epsilon_successors(s.dfa, centers, 10.0, s.grid_problem.regions);
+  for (std::int64_t cell = 0; cell < cells; cell += 97) {
+    std::int64_t here = 0;
+    for (int q = 0; q < Q; ++q) here += static_cast<std::int64_t>(all.at(cell, q).size());
+    EXPECT_LE(here, bound) << "cell " << cell;
+  }
+  std::printf("labels: %lld cells × %d DFA states × 3 layers, %lld successor states (bound %lld per cell, real "
+              "at most %lld); bytes %.0f, bound before the build %.0f (%.2f×)\n",
+              static_cast<long long>(cells), Q, static_cast<long long>(entries), static_cast<long long>(bound),
+              static_cast<long long>(most), real, before.labels, before.labels / real);
+  // The refusal names the component.
+  EXPECT_NE(describe_dp_memory(after).find("ε-labels and layer structure"), std::string::npos);
 }
 
 // A small 2-D problem (diagonal A, so every mode applies) with the given method and sweep.

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
@@ -512,6 +513,65 @@ TEST(InfoCommand, BuildUnderThreadLimit) {
   const std::string err = mlsr::test::read_file(dir + "/err");
   std::filesystem::remove_all(dir);
   EXPECT_EQ(status, 0) << "`mlsr info --build` with OMP_NUM_THREADS=2 OMP_THREAD_LIMIT=1 failed: " << err;
+}
+
+// `mlsr info` reports the DP's memory as the synthesis checks it: on carpark1d with 1000
+// cells (snapped, an abstraction of a few tens of KiB below its DP) and a limit between the
+// abstraction and the DP, info says the abstraction fits and the DP does not, and its
+// figure and message are those of `mlsr synth`'s refusal (the same DpMemoryInput).
+TEST(InfoCommand, DpMemoryIsTheFigureSynthRefusesWith) {
+  const std::string dir = mlsr::test::make_temp_dir("info_dp_memory");
+  std::string text = mlsr::test::read_file(source_path("experiments/carpark1d.toml"));
+  const std::string cells = "cells = [200]", spec = "[spec]\n";
+  ASSERT_NE(text.find(cells), std::string::npos);
+  ASSERT_NE(text.find(spec), std::string::npos);
+  text.replace(text.find(cells), cells.size(), "cells = [1000]");
+  text.replace(text.find(spec), spec.size(), "[abstraction]\nmethod = \"snapped\"\n\n[spec]\n");
+  const std::string path = dir + "/carpark_1000.toml";
+  mlsr::test::write_file(path, text);
+
+  const auto unlimited = run_mlsr("info --json " + path);
+  ASSERT_EQ(unlimited.exit_code, 0) << unlimited.err;
+  const nlohmann::json f = nlohmann::json::parse(unlimited.out);
+  const nlohmann::json& fd = f.at("dp_memory");
+  EXPECT_TRUE(fd.at("fits").get<bool>());
+  EXPECT_EQ(fd.at("method").get<std::string>(), "snapped");
+  EXPECT_EQ(fd.at("layers").get<int>(), 2);
+  EXPECT_EQ(fd.at("cells").get<std::int64_t>(), 1000);
+  const auto needed = fd.at("bytes_without_policy_steps").get<std::int64_t>();
+  EXPECT_GT(fd.at("labels_bytes").get<std::int64_t>(), 1000 * 8) << "at least the labels' offsets of every layer";
+  EXPECT_GE(fd.at("bytes").get<std::int64_t>(), needed);
+  const auto snapped = f.at("snapped_bytes_bound").get<std::int64_t>();
+  ASSERT_LT(2 * snapped, needed) << "the abstraction must fit where the DP does not";
+
+  // A limit between the abstraction and the DP.
+  char gib[64];
+  std::snprintf(gib, sizeof gib, "%.17g", 0.5 * static_cast<double>(snapped + needed) / (1 << 30));
+  const auto limited = run_mlsr("info --json --memory-limit " + std::string(gib) + " " + path);
+  ASSERT_EQ(limited.exit_code, 0) << limited.err;
+  const nlohmann::json l = nlohmann::json::parse(limited.out);
+  const nlohmann::json& ld = l.at("dp_memory");
+  EXPECT_TRUE(l.at("any_abstraction_fits").get<bool>());
+  EXPECT_FALSE(ld.at("fits").get<bool>());
+  EXPECT_FALSE(ld.at("fits_with_policy_steps").get<bool>());
+  EXPECT_EQ(ld.at("bytes_without_policy_steps").get<std::int64_t>(), needed) << "the limit does not change the figure";
+  const std::string message = ld.at("does_not_fit").get<std::string>();
+  EXPECT_NE(message.find("what would be accepted"), std::string::npos) << message;
+  EXPECT_NE(message.find("ε-labels and layer structure"), std::string::npos) << message;
+
+  const auto refused = run_mlsr("synth " + path + " -o " + dir + "/p.h5 --memory-limit " + std::string(gib));
+  EXPECT_EQ(refused.exit_code, 1) << refused.err;
+  EXPECT_NE(refused.err.find(message), std::string::npos) << "info: " << message << "\nsynth: " << refused.err;
+  EXPECT_NE(refused.err.find("needs about " + ld.at("summary").get<std::string>()), std::string::npos) << refused.err;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/p.h5"));
+
+  // The text output says so too.
+  const auto shown = run_mlsr("info --memory-limit " + std::string(gib) + " " + path);
+  ASSERT_EQ(shown.exit_code, 0) << shown.err;
+  EXPECT_NE(shown.out.find("DP memory"), std::string::npos) << shown.out;
+  EXPECT_NE(shown.out.find("does NOT fit"), std::string::npos) << shown.out;
+  EXPECT_NE(shown.out.find(message), std::string::npos) << shown.out;
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace
