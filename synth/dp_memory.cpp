@@ -58,15 +58,20 @@ DpMemory dp_memory(const DpMemoryInput& in) {
   // offsets (cells × DFA states + 1 int64), all successor states (int32), the output points
   // of the labels (a local of synthesize_layers alive until the DP returns) and the layer
   // structure's cell_present (+ fixed_next) bytes and state_present.
+  // And the heap the construction's per-cell lists can leave resident (see the header).
+  m.labels_heap = static_cast<double>(in.cells) * static_cast<double>(in.label_heap_per_cell);
   m.labels = in.layers * ((static_cast<double>(in.cells) * in.dfa_states + 1.0) * sizeof(std::int64_t)) +
              static_cast<double>(in.successor_states) * i32 + static_cast<double>(in.cells) * in.output_dim * d +
-             in.layers * (static_cast<double>(in.structure_cells) * (in.fixed_switching ? 2.0 : 1.0) + in.dfa_states);
+             in.layers * (static_cast<double>(in.structure_cells) * (in.fixed_switching ? 2.0 : 1.0) + in.dfa_states) +
+             m.labels_heap;
   return m;
 }
 
-std::int64_t successor_bound(const Dfa& dfa, const std::vector<Region>& regions) {
-  // R: the empty letter and every set of regions whose closed boxes meet (depth first,
-  // adding a region only while the intersection stays nonempty).
+namespace {
+
+// R: the empty letter and every set of regions whose closed boxes meet (depth first, adding
+// a region only while the intersection stays nonempty).
+std::vector<std::uint32_t> meeting_letters(const std::vector<Region>& regions) {
   std::vector<std::uint32_t> letters{0U};
   auto visit = [&](auto&& self, std::size_t next, std::uint32_t letter, const Box& meet) -> void {
     for (std::size_t k = next; k < regions.size(); ++k) {
@@ -81,6 +86,10 @@ std::int64_t successor_bound(const Dfa& dfa, const std::vector<Region>& regions)
     letters.push_back(1U << k);
     visit(visit, k + 1, 1U << k, regions[k].box);
   }
+  return letters;
+}
+
+std::int64_t successor_bound(const Dfa& dfa, const std::vector<std::uint32_t>& letters) {
   std::int64_t bound = 0;
   std::vector<int> seen(static_cast<std::size_t>(std::max(dfa.num_states, 0)), -1);
   for (int q = 0; q < dfa.num_states; ++q)
@@ -92,6 +101,27 @@ std::int64_t successor_bound(const Dfa& dfa, const std::vector<Region>& regions)
       }
     }
   return bound;
+}
+
+}  // namespace
+
+std::int64_t successor_bound(const Dfa& dfa, const std::vector<Region>& regions) {
+  return successor_bound(dfa, meeting_letters(regions));
+}
+
+std::int64_t label_heap_per_cell(const Dfa& dfa, const std::vector<Region>& regions) {
+  // One layer's temporaries of epsilon_successors, per cell: the list's header, the count of
+  // every DFA state, and the list's chunk — it holds at most B successors plus the |R|
+  // letters' states of the state being added before its duplicates go, push_back doubles
+  // its capacity, glibc's chunk is the request + 8 rounded up to 16 and at least 32 — plus
+  // 32 bytes for the holes the per-cell temporaries of letters_in_ball leave between lists.
+  const std::vector<std::uint32_t> letters = meeting_letters(regions);
+  const std::int64_t most = successor_bound(dfa, letters) + static_cast<std::int64_t>(letters.size());
+  std::int64_t capacity = 1;
+  while (capacity < most) capacity *= 2;
+  const std::int64_t chunk = std::max<std::int64_t>(32, (capacity * 4 + 8 + 15) / 16 * 16);
+  return static_cast<std::int64_t>(sizeof(std::vector<std::int32_t>)) +
+         static_cast<std::int64_t>(sizeof(std::int32_t)) * std::max(dfa.num_states, 0) + chunk + 32;
 }
 
 int dp_layer_count(const Problem& problem) {
@@ -161,6 +191,7 @@ DpMemoryInput dp_memory_bound(const DpMemorySetup& setup, int layers, const Synt
   // Rank 0 of a distributed run gathers the whole grid's value and policy arrays.
   if (setup.slab && setup.gathers) in.gathered_cells = grid.num_cells;
   in.successor_states = static_cast<std::int64_t>(layers) * in.cells * successor_bound(setup.dfa, gp.regions);
+  in.label_heap_per_cell = label_heap_per_cell(setup.dfa, gp.regions);
   in.output_dim = static_cast<int>(setup.model.C.rows());
   in.structure_cells = grid.num_cells + (setup.slab ? setup.slab->size() : 0);
   in.fixed_switching = gp.switching_mode == SwitchingMode::fixed;

@@ -15,13 +15,14 @@
 // the first step). Slots are cells × layers × active DFA states (the DP's value layout);
 // the result arrays are layers × all DFA states × cells. Before the labels are built
 // their successor lists are bounded by successor_bound (exact offsets, at most that many
-// successors per cell); once built, their own sizes count. Not counted: the abstraction's
-// own tables (checked against the limit on its own) and the transient buffers of the
-// labels' construction (freed before the DP).
+// successors per cell); once built, their own sizes count; with them the heap their
+// construction can leave resident (label_heap_per_cell, a measured allowance). Not counted:
+// the abstraction's own tables (checked against the limit on its own).
 // Test: tests/unit/test_dp_memory.cpp measures the growth of the peak resident set of a
 // DP call in every mode, with and without policy steps; the estimate without the labels
 // (allocated before the call) is ≥ it and ≤ 3 × it; the labels' bound is ≥ the built
-// labels' bytes, which the built estimate counts exactly.
+// labels' bytes, which the built estimate counts exactly (plus labels_heap), and the
+// labels' component is ≥ the growth of the resident set over their construction.
 #pragma once
 
 #include <cstdint>
@@ -70,6 +71,7 @@ struct DpMemoryInput {
   int output_dim = 0;
   std::int64_t structure_cells = 0;   // the whole grid's cells (+ the slab's cut when distributed)
   bool fixed_switching = false;
+  std::int64_t label_heap_per_cell = 0;  // label_heap_per_cell of the DFA and regions
 };
 
 // Bytes by component; total() is their sum.
@@ -82,7 +84,8 @@ struct DpMemory {
   double upper_bound = 0;         // the interval check's margin / U′ arrays and the result's upper values
   double result = 0;              // the result's value, input and next-layer arrays (and the gathered ones)
   double allowance = 0;           // threads and small buffers (see the contract above)
-  double labels = 0;              // ε-labels, their output points and the layer structure
+  double labels = 0;              // ε-labels, their output points, the layer structure and labels_heap
+  double labels_heap = 0;         // of labels: the heap the labels' construction can leave resident
 
   double total() const {
     return workspace + fast_buffers + stage_cache + policy_steps + upper_bound + result + allowance + labels;
@@ -101,6 +104,18 @@ std::string describe_dp_memory(const DpMemory& memory, bool with_policy_steps = 
 // (its exact arrangement: letters of real points; its coarser fallback: sets of boxes whose
 // intersection meets the ball's bounding box).
 std::int64_t successor_bound(const Dfa& dfa, const std::vector<Region>& regions);
+
+// Bytes per cell that the construction of the labels (epsilon_successors: a list and a count
+// per cell and state, freed at its end) can leave resident during the DP: glibc keeps freed
+// chunks below live ones in its heap, and with its default (sliding) mmap threshold a layer's
+// large temporaries land there too. Counted once — the next layer's temporaries reuse the
+// space — as one layer's temporaries: the list's header, 4 bytes per DFA state, the chunk of
+// a list of successor_bound + |R| states grown by doubling, and 32 bytes of holes. Measured
+// without malloc_trim (labels' resident growth minus their structures, per cell): default
+// allocator 52 (package_delivery_400) and 93 (box3d_100) against 148 and 116 counted; with a
+// fixed 64 KiB mmap threshold 34–54. A measured allowance, not a proof: a construction that
+// wrote the offsets and states directly would leave none of it.
+std::int64_t label_heap_per_cell(const Dfa& dfa, const std::vector<Region>& regions);
 
 // The largest layer count a synthesis of the problem runs its DP with: its [[layers]], or
 // with [layers_auto] the count, or for count "auto" LayersAuto::max_auto_layers (the layer

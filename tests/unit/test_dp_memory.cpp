@@ -4,8 +4,9 @@
 //    binary run again on one test, the peak reset through /proc/self/clear_refs just before
 //    the call) in the exact, separable and snapped modes, with policy steps forced and
 //    without; estimate without the labels (allocated before the call) ≥ measured and
-//    ≤ 3 × measured; the labels' component equals the built labels' bytes and its bound
-//    before they are built is ≥ them;
+//    ≤ 3 × measured; the labels' component equals the built labels' bytes (plus the heap
+//    their construction can leave) and is ≥ the resident set's growth over their
+//    construction; its bound before they are built is ≥ it;
 //  - successor_bound is ≥ the successors of built labels wherever the ε-balls meet two
 //    or more regions (overlapping and adjacent boxes), for several layers;
 //  - the check before the abstraction is built uses bounds that cover the built sizes;
@@ -88,25 +89,33 @@ TEST(DpMemoryChild, MeasureOneRun) {
   if (!spec) GTEST_SKIP() << "run in a child process by DpMemory.EstimateBoundsTheMeasuredPeakInEveryMode";
   // Fixed thresholds: every large array is its own mapping, returned when freed, so that the
   // resident set before the DP holds nothing the DP could reuse.
-  mallopt(M_MMAP_THRESHOLD, 64 * 1024);
-  mallopt(M_TRIM_THRESHOLD, 64 * 1024);
   const std::string text = spec;
   const auto bar = text.find('|');
   ASSERT_NE(bar, std::string::npos);
-  const bool policy = text.substr(bar + 1) == "1";
+  const bool policy = text.substr(bar + 1, 1) == "1";
+  // "|default": glibc's own thresholds, and only the labels' growth is of interest.
+  const bool default_malloc = text.find("|default") != std::string::npos;
   const Problem problem = load_problem(text.substr(0, bar));
+  if (!default_malloc) {
+    mallopt(M_MMAP_THRESHOLD, 64 * 1024);
+    mallopt(M_TRIM_THRESHOLD, 64 * 1024);
+  }
 
   Synthesis s = prepare_synthesis(problem);
   const Problem& gp = s.grid_problem;
   SynthesisOptions options;
   options.policy_steps = policy;
   const double labels_bound = dp_memory(dp_memory_input(s, gp.num_layers(), options, true)).labels;
-  // The labels and δ as synthesize_layers forms them (no reduction, δ not overridden).
+  // The labels and δ as synthesize_layers forms them (no reduction, δ not overridden), and
+  // the resident set they add (the centres freed, as there).
+  const std::int64_t unlabelled = status_bytes("VmRSS");
   Eigen::MatrixXd centers(s.grid.num_cells, s.grid.dim());
   for (std::int64_t cell = 0; cell < s.grid.num_cells; ++cell) centers.row(cell) = s.grid.center(cell).transpose();
   const Eigen::MatrixXd outputs = centers * s.model.C.transpose();
   for (const auto& layer : gp.layers) s.successors.push_back(epsilon_successors(s.dfa, outputs, layer.epsilon, gp.regions));
   s.layers = make_layer_structure(gp, s.model, s.grid, s.dfa);
+  centers.resize(0, 0);
+  const std::int64_t labels_grown = status_bytes("VmRSS") - unlabelled;
   s.delta = quantify_layers(similarity_input(gp, s.model, s.grid, s.choice.method)).delta;
 
   RobustDpSettings dp;
@@ -128,24 +137,26 @@ TEST(DpMemoryChild, MeasureOneRun) {
   const RobustDpResult r = solve_robust_dp(s, s.layers, dp);
   const std::int64_t peak = peak_resident_bytes();
   std::printf("dp-memory-measurement before %lld reset %lld peak %lld estimate %.0f without %.0f policy_sweeps %lld "
-              "upper %d sweeps %lld labels %.0f labels_real %.0f labels_bound %.0f\n",
+              "upper %d sweeps %lld labels %.0f labels_real %.0f labels_bound %.0f labels_grown %lld labels_heap %.0f\n",
               static_cast<long long>(before), static_cast<long long>(reset), static_cast<long long>(peak),
               estimate.total(), estimate.without_policy_steps(), static_cast<long long>(r.policy_sweeps),
-              r.upper_certified ? 1 : 0, static_cast<long long>(r.sweeps()), estimate.labels, labels_real, labels_bound);
+              r.upper_certified ? 1 : 0, static_cast<long long>(r.sweeps()), estimate.labels, labels_real, labels_bound,
+              static_cast<long long>(labels_grown), estimate.labels_heap);
 }
 
 struct Measurement {
-  long long before = 0, reset = 0, peak = 0, policy_sweeps = 0, sweeps = 0;
-  double estimate = 0, without = 0, labels = 0, labels_real = 0, labels_bound = 0;
+  long long before = 0, reset = 0, peak = 0, policy_sweeps = 0, sweeps = 0, labels_grown = 0;
+  double estimate = 0, without = 0, labels = 0, labels_real = 0, labels_bound = 0, labels_heap = 0;
   int upper = 0;
 };
 
-Measurement measure(const std::string& dir, const std::string& method, bool policy) {
+Measurement measure(const std::string& dir, const std::string& method, bool policy, bool default_malloc = false) {
   const std::string path = dir + "/" + method + ".toml";
   test::write_file(path, measured_problem(method));
   const std::string self = std::filesystem::read_symlink("/proc/self/exe").string();
-  const test::CommandResult r = test::run_command("MLSR_DP_MEMORY_CHILD='" + path + "|" + (policy ? "1" : "0") + "' '" +
-                                                  self + "' --gtest_filter=DpMemoryChild.MeasureOneRun");
+  const test::CommandResult r =
+      test::run_command("MLSR_DP_MEMORY_CHILD='" + path + "|" + (policy ? "1" : "0") + (default_malloc ? "|default" : "") +
+                        "' '" + self + "' --gtest_filter=DpMemoryChild.MeasureOneRun");
   EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
   Measurement m;
   const auto at = r.out.find("dp-memory-measurement");
@@ -155,7 +166,7 @@ Measurement measure(const std::string& dir, const std::string& method, bool poli
   std::string word;
   line >> word >> word >> m.before >> word >> m.reset >> word >> m.peak >> word >> m.estimate >> word >> m.without >>
       word >> m.policy_sweeps >> word >> m.upper >> word >> m.sweeps >> word >> m.labels >> word >> m.labels_real >>
-      word >> m.labels_bound;
+      word >> m.labels_bound >> word >> m.labels_grown >> word >> m.labels_heap;
   return m;
 }
 
@@ -171,15 +182,17 @@ TEST(DpMemory, EstimateBoundsTheMeasuredPeakInEveryMode) {
       // The call allocates everything but the labels, which were built before it.
       const double call = m.estimate - m.labels;
       std::printf("%s, policy steps %s: DP grew the peak by %.1f MiB, estimate %.1f MiB (%.2f×, %.0f KiB more), %lld sweeps, "
-                  "%lld policy sweeps; labels %.2f MiB (bound before they are built %.2f MiB)\n",
+                  "%lld policy sweeps; labels %.3f MiB (bound before they are built %.3f MiB, resident set grew by %.3f MiB)\n",
                   method.c_str(), policy ? "forced" : "off", grown / (1 << 20), call / (1 << 20), call / grown,
-                  (call - grown) / 1024, m.sweeps, m.policy_sweeps, m.labels / (1 << 20), m.labels_bound / (1 << 20));
+                  (call - grown) / 1024, m.sweeps, m.policy_sweeps, m.labels / (1 << 20), m.labels_bound / (1 << 20),
+                  static_cast<double>(m.labels_grown) / (1 << 20));
       ASSERT_GT(grown, 8.0 * (1 << 20)) << "the DP should dominate the measurement noise";
       EXPECT_GE(call, grown);
       EXPECT_LE(call, 3.0 * grown);
       EXPECT_GT(m.labels_real, 0.0);
-      EXPECT_EQ(m.labels, m.labels_real) << "built labels are counted by their own sizes";
-      EXPECT_GE(m.labels_bound, m.labels_real);
+      EXPECT_EQ(m.labels - m.labels_heap, m.labels_real) << "built labels are counted by their own sizes";
+      EXPECT_GE(m.labels_bound, m.labels);
+      EXPECT_GE(m.labels, static_cast<double>(m.labels_grown)) << "the labels' construction left more resident";
       EXPECT_EQ(m.upper, 1) << "the interval check's arrays are part of the estimate";
       if (policy) {
         EXPECT_GT(m.policy_sweeps, 0) << "policy steps forced but none taken: the GMRES basis was not measured";
@@ -190,6 +203,12 @@ TEST(DpMemory, EstimateBoundsTheMeasuredPeakInEveryMode) {
       }
     }
   }
+  // glibc's default thresholds put a layer's large temporaries in the heap, where they stay.
+  const Measurement d = measure(dir, "exact", false, true);
+  std::printf("default allocator: labels %.3f MiB, resident set grew by %.3f MiB over their construction\n",
+              d.labels / (1 << 20), static_cast<double>(d.labels_grown) / (1 << 20));
+  EXPECT_GE(d.labels, static_cast<double>(d.labels_grown)) << "the labels' construction left more resident";
+  EXPECT_EQ(d.labels - d.labels_heap, d.labels_real);
   std::filesystem::remove_all(dir);
 }
 
@@ -322,8 +341,8 @@ TEST(DpMemory, LabelsAreBoundedBeforeAndCountedAfterTheyAreBuilt) {
   // The oracle: the built structures' bytes, with the output points as synthesize_layers holds them.
   Eigen::MatrixXd outputs(cells, s.model.C.rows());
   const double real = held_label_bytes(s, outputs);
-  EXPECT_EQ(after.labels, real);
-  EXPECT_GE(before.labels, real);
+  EXPECT_EQ(after.labels - after.labels_heap, real);
+  EXPECT_GE(before.labels, after.labels);
   EXPECT_EQ(before.total() - before.labels, after.total() - after.labels) << "only the labels' part changes";
 
   // The problem must have (cell, q) with three or more successors: balls meeting two regions.
