@@ -574,4 +574,28 @@ TEST(InfoCommand, DpMemoryIsTheFigureSynthRefusesWith) {
   std::filesystem::remove_all(dir);
 }
 
+// With [layers_auto] info sizes the DP (and the method) for the most layers the layer
+// search tries: the count, or LayersAuto::max_auto_layers for "auto", and says so.
+TEST(InfoCommand, DpMemoryOfLayersAutoUsesTheMostLayersTried) {
+  const std::string dir = mlsr::test::make_temp_dir("info_layers_auto");
+  std::string text = mlsr::test::read_file(source_path("experiments/carpark1d.toml"));
+  const auto layers = text.find("[[layers]]"), similarity = text.find("[similarity]");
+  ASSERT_NE(layers, std::string::npos);
+  ASSERT_NE(similarity, std::string::npos);
+  for (const std::string count : {"3", "\"auto\""}) {
+    std::string edited = text;
+    edited.replace(layers, similarity - layers, "[layers_auto]\ncount = " + count + "\n\n");
+    const std::string path = dir + "/auto.toml";
+    mlsr::test::write_file(path, edited);
+    const auto r = run_mlsr("info --json " + path);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const nlohmann::json d = nlohmann::json::parse(r.out).at("dp_memory");
+    EXPECT_EQ(d.at("layers").get<int>(), count == "3" ? 3 : mlsr::LayersAuto::max_auto_layers) << r.out;
+    EXPECT_TRUE(d.contains("layers_note")) << r.out;
+    const auto shown = run_mlsr("info " + path);
+    EXPECT_NE(shown.out.find("the most layers the layer search tries"), std::string::npos) << shown.out;
+  }
+  std::filesystem::remove_all(dir);
+}
+
 }  // namespace
