@@ -112,9 +112,10 @@ std::int64_t successor_bound(const Dfa& dfa, const std::vector<Region>& regions)
 // space — as one layer's temporaries: the list's header, 4 bytes per DFA state, the chunk of
 // a list of successor_bound + |R| states grown by doubling, and 32 bytes of holes. Measured
 // without malloc_trim (labels' resident growth minus their structures, per cell): default
-// allocator 52 (package_delivery_400) and 93 (box3d_100) against 148 and 116 counted; with a
-// fixed 64 KiB mmap threshold 34–54. A measured allowance, not a proof: a construction that
-// wrote the offsets and states directly would leave none of it.
+// allocator 52 (package_delivery_400), 93 (box3d_100) and 71 (the 200 × 200 test problem)
+// against 148, 116 and 148 counted; with a fixed 64 KiB mmap threshold 33–55. A measured
+// allowance, not a proof: a construction that wrote the offsets and states directly would
+// leave none of it.
 std::int64_t label_heap_per_cell(const Dfa& dfa, const std::vector<Region>& regions);
 
 // The largest layer count a synthesis of the problem runs its DP with: its [[layers]], or
