@@ -238,31 +238,46 @@ EpsilonSuccessors epsilon_successors(const Dfa& dfa, const Eigen::MatrixXd& outp
 
   const std::int64_t cells = outputs.rows();
   const int q_count = dfa.num_states;
-  // Per cell: the successor lists of all states, concatenated, and their lengths.
-  std::vector<std::vector<std::int32_t>> per_cell(static_cast<std::size_t>(cells));
-  std::vector<std::int32_t> counts(static_cast<std::size_t>(cells) * q_count);
-#pragma omp parallel for schedule(dynamic, 64) if (cells >= 1024)
-  for (std::int64_t cell = 0; cell < cells; ++cell) {
-    const Eigen::VectorXd y = outputs.row(cell).transpose();
-    const std::vector<std::uint32_t> letters = letters_in_ball(y, radius, regions);
-    std::vector<std::int32_t>& list = per_cell[static_cast<std::size_t>(cell)];
-    for (int q = 0; q < q_count; ++q) {
-      const std::size_t begin = list.size();
-      for (std::uint32_t letter : letters) list.push_back(dfa.next(q, letter));
-      std::sort(list.begin() + static_cast<std::ptrdiff_t>(begin), list.end());
-      list.erase(std::unique(list.begin() + static_cast<std::ptrdiff_t>(begin), list.end()),
-                 list.end());
-      counts[static_cast<std::size_t>(cell) * q_count + q] =
-          static_cast<std::int32_t>(list.size() - begin);
-    }
-  }
   EpsilonSuccessors result;
   result.num_states = q_count;
-  result.offsets.resize(counts.size() + 1);
-  result.offsets[0] = 0;
-  for (std::size_t i = 0; i < counts.size(); ++i) result.offsets[i + 1] = result.offsets[i] + counts[i];
-  result.states.reserve(static_cast<std::size_t>(result.offsets.back()));
-  for (const auto& list : per_cell) result.states.insert(result.states.end(), list.begin(), list.end());
+  result.offsets.assign(static_cast<std::size_t>(cells) * q_count + 1, 0);
+  // Two passes over the cells, the letters computed in each: the first counts the successors
+  // of every (cell, q) into offsets, the second writes them in place. No per-cell list outlives
+  // its cell, so the construction leaves no freed heap behind that the DP's memory check would
+  // have to count (a list per cell, freed at the end, stayed resident: 50–90 bytes per cell).
+  auto successors_of = [&](int q, const std::vector<std::uint32_t>& letters, std::vector<std::int32_t>& list) {
+    list.clear();
+    for (std::uint32_t letter : letters) list.push_back(dfa.next(q, letter));
+    std::sort(list.begin(), list.end());
+    list.erase(std::unique(list.begin(), list.end()), list.end());
+  };
+#pragma omp parallel if (cells >= 1024)
+  {
+    std::vector<std::int32_t> list;  // one per thread, reused
+#pragma omp for schedule(dynamic, 64)
+    for (std::int64_t cell = 0; cell < cells; ++cell) {
+      const std::vector<std::uint32_t> letters = letters_in_ball(outputs.row(cell).transpose(), radius, regions);
+      for (int q = 0; q < q_count; ++q) {
+        successors_of(q, letters, list);
+        result.offsets[static_cast<std::size_t>(cell) * q_count + q + 1] = static_cast<std::int64_t>(list.size());
+      }
+    }
+  }
+  for (std::size_t i = 1; i < result.offsets.size(); ++i) result.offsets[i] += result.offsets[i - 1];
+  result.states.resize(static_cast<std::size_t>(result.offsets.back()));
+#pragma omp parallel if (cells >= 1024)
+  {
+    std::vector<std::int32_t> list;
+#pragma omp for schedule(dynamic, 64)
+    for (std::int64_t cell = 0; cell < cells; ++cell) {
+      const std::vector<std::uint32_t> letters = letters_in_ball(outputs.row(cell).transpose(), radius, regions);
+      for (int q = 0; q < q_count; ++q) {
+        successors_of(q, letters, list);
+        std::copy(list.begin(), list.end(),
+                  result.states.begin() + result.offsets[static_cast<std::size_t>(cell) * q_count + q]);
+      }
+    }
+  }
   return result;
 }
 

@@ -105,17 +105,17 @@ std::string describe_dp_memory(const DpMemory& memory, bool with_policy_steps = 
 // intersection meets the ball's bounding box).
 std::int64_t successor_bound(const Dfa& dfa, const std::vector<Region>& regions);
 
-// Bytes per cell that the construction of the labels (epsilon_successors: a list and a count
-// per cell and state, freed at its end) can leave resident during the DP: glibc keeps freed
-// chunks below live ones in its heap, and with its default (sliding) mmap threshold a layer's
+// Bytes per cell that the construction of the labels (epsilon_successors; it used to build
+// a list and a count per cell and state, freed at its end) can leave resident during the
+// DP: glibc keeps freed chunks below live ones in its heap, and with its default (sliding) mmap threshold a layer's
 // large temporaries land there too. Counted once — the next layer's temporaries reuse the
 // space — as one layer's temporaries: the list's header, 4 bytes per DFA state, the chunk of
 // a list of successor_bound + |R| states grown by doubling, and 32 bytes of holes. Measured
 // without malloc_trim (labels' resident growth minus their structures, per cell): default
 // allocator 52 (package_delivery_400), 93 (box3d_100) and 71 (the 200 × 200 test problem)
 // against 148, 116 and 148 counted; with a fixed 64 KiB mmap threshold 33–55. A measured
-// allowance, not a proof: a construction that wrote the offsets and states directly would
-// leave none of it.
+// allowance, not a proof. epsilon_successors now writes the offsets and states in place
+// (no list per cell); the residue measured then: none, 48 and 12 bytes per cell (kept as is).
 std::int64_t label_heap_per_cell(const Dfa& dfa, const std::vector<Region>& regions);
 
 // The largest layer count a synthesis of the problem runs its DP with: its [[layers]], or
