@@ -165,6 +165,15 @@ void add_info_command(CLI::App& app, int& exit_code) {
     const std::string dp_refusal = dp_memory_refusal(problem.source_path, dp_input, limit, comm != nullptr);
     const bool dp_fits = dp_refusal.empty();
     const bool dp_fits_with_steps = dp.total() <= static_cast<double>(limit);
+    // After the build the synthesis checks the DP together with the abstraction it reads
+    // (held during the DP): here a bound of the chosen method's tables.
+    const std::int64_t held_bound =
+        choice.method == AbstractionMethod::separable ? separable_bytes
+        : choice.method == AbstractionMethod::snapped
+            ? estimate_snapped_bytes(grid, model, inputs.rows(), problem.truncation_tolerance, 0, largest)
+            : size.bytes_bound;
+    const double together = dp.without_policy_steps() + static_cast<double>(held_bound);
+    const bool together_fits = together <= static_cast<double>(limit);
     {
       auto whole = [](double b) { return static_cast<std::int64_t>(std::min(b, 4e18)); };
       nlohmann::json d;
@@ -186,6 +195,9 @@ void add_info_command(CLI::App& app, int& exit_code) {
       d["fits"] = dp_fits;                         // synth refuses the problem otherwise
       d["fits_with_policy_steps"] = dp_fits_with_steps;  // else synth runs without them
       if (!dp_fits) d["does_not_fit"] = dp_refusal;
+      d["abstraction_bytes_bound"] = held_bound;  // the chosen method's tables, at most
+      d["bytes_with_abstraction_bound"] = whole(together);
+      d["fits_with_abstraction"] = together_fits;  // false: synth may refuse after the build (it checks the built sizes)
       j["dp_memory"] = d;
     }
     if (!is_root()) {
@@ -230,7 +242,11 @@ void add_info_command(CLI::App& app, int& exit_code) {
                 << (!dp_fits              ? "does NOT fit"
                     : dp_fits_with_steps ? "fits"
                                          : "fits without its optional policy steps only (synth turns them off)")
-                << "\n";
+                << "\n"
+                << "together     ≤ " << format_bytes(static_cast<std::int64_t>(together)) << " with the "
+                << abstraction_method_name(choice.method) << " abstraction's tables (≤ " << format_bytes(held_bound)
+                << "), held during the DP: "
+                << (together_fits ? "fits" : "may NOT fit (synth checks the built sizes after the build)") << "\n";
       if (smallest > limit) std::cout << "verdict      " << no_fit << "\n";
       if (!dp_fits) std::cout << "verdict      " << dp_refusal << "\n";
     }

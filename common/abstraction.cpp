@@ -20,6 +20,16 @@ std::int64_t Abstraction::nonzeros() const {
   return total;
 }
 
+std::int64_t Abstraction::bytes() const {
+  std::int64_t b = 0;
+  for (const auto& t : transitions)
+    b += static_cast<std::int64_t>(t.data().allocatedSize()) * static_cast<std::int64_t>(sizeof(double) + sizeof(std::int32_t)) +
+         (t.outerSize() + 1) * static_cast<std::int64_t>(sizeof(std::int32_t));
+  b += (outside_mass.size() + truncated_mass.size() + truncation_bound.size() + inputs.size()) *
+       static_cast<std::int64_t>(sizeof(double));
+  return b;
+}
+
 AbstractionSize estimate_abstraction_size(const Grid& grid, const LinearModel& model,
                                           std::int64_t num_inputs, double tolerance,
                                           std::optional<CellRange> rows) {

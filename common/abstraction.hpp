@@ -49,6 +49,7 @@ struct Abstraction {
   std::int64_t num_cells() const { return outside_mass.rows(); }
   int num_inputs() const { return static_cast<int>(transitions.size()); }
   std::int64_t nonzeros() const;
+  std::int64_t bytes() const;  // the tables held: the sparse rows, the per-cell masses and the inputs
   double max_truncated_mass() const { return truncated_mass.size() ? truncated_mass.maxCoeff() : 0.0; }
   double max_truncation_bound() const { return truncation_bound.size() ? truncation_bound.maxCoeff() : 0.0; }
 };

@@ -64,6 +64,7 @@ DpMemory dp_memory(const DpMemoryInput& in) {
              static_cast<double>(in.successor_states) * i32 + static_cast<double>(in.cells) * in.output_dim * d +
              in.layers * (static_cast<double>(in.structure_cells) * (in.fixed_switching ? 2.0 : 1.0) + in.dfa_states) +
              m.labels_heap;
+  m.abstraction = static_cast<double>(in.abstraction_bytes);
   return m;
 }
 
@@ -146,6 +147,7 @@ std::string describe_dp_memory(const DpMemory& m, bool with_policy_steps) {
   part("result", m.result);
   part("threads and small buffers", m.allowance);
   part("ε-labels and layer structure", m.labels);
+  part("the abstraction, held alongside", m.abstraction);
   return text + ")";
 }
 
@@ -210,13 +212,16 @@ DpMemoryInput dp_memory_input(const Synthesis& s, int layers, const SynthesisOpt
         in.stage_groups = s.separable.share_stages ? s.separable.num_stage_groups : 0;
         in.stage_cells = s.separable.read_rows * row_cells;
         if (s.slab) in.read_cells = s.separable.read_rows * row_cells;
+        in.abstraction_bytes = s.separable.bytes();
         break;
       case AbstractionMethod::snapped:
         in.workspace_cells = s.snapped.workspace_cells;
         if (s.slab) in.read_cells = s.snapped.read_cells;
+        in.abstraction_bytes = s.snapped.bytes();
         break;
       default:
         if (s.slab) in.read_cells = s.abstraction.read_cells;
+        in.abstraction_bytes = s.abstraction.bytes();
     }
   }
   // The labels of these layers, once synthesize_layers has built them: their own sizes.
@@ -242,7 +247,9 @@ std::string dp_memory_refusal(const std::string& source, const DpMemoryInput& in
   const DpMemory m = dp_memory(in);
   const double needed = m.without_policy_steps();
   if (needed <= static_cast<double>(limit)) return {};
-  return source + ": the dynamic program needs about " + describe_dp_memory(m, false) +
+  return source + (m.abstraction > 0.0 ? ": the dynamic program and the abstraction it reads need about "
+                                        : ": the dynamic program needs about ") +
+         describe_dp_memory(m, false) +
          (in.policy_steps ? " without its optional policy steps" : "") + " for " + std::to_string(in.cells) +
          (distributed ? " cells of this process" : " cells") + " × " + std::to_string(in.layers) + " layers × " +
          std::to_string(in.active_states) + " active DFA states, above the memory limit of " + format_bytes(limit) +

@@ -16,8 +16,9 @@
 // the result arrays are layers × all DFA states × cells. Before the labels are built
 // their successor lists are bounded by successor_bound (exact offsets, at most that many
 // successors per cell); once built, their own sizes count; with them the heap their
-// construction can leave resident (label_heap_per_cell, a measured allowance). Not counted:
-// the abstraction's own tables (checked against the limit on its own).
+// construction can leave resident (label_heap_per_cell, a measured allowance). Once the
+// abstraction is built, its tables too (abstraction_bytes: it is held while the DP reads it);
+// before, the builder checks them against the limit on its own.
 // Test: tests/unit/test_dp_memory.cpp measures the growth of the peak resident set of a
 // DP call in every mode, with and without policy steps; the estimate without the labels
 // (allocated before the call) is ≥ it and ≤ 3 × it; the labels' bound is ≥ the built
@@ -72,6 +73,9 @@ struct DpMemoryInput {
   std::int64_t structure_cells = 0;   // the whole grid's cells (+ the slab's cut when distributed)
   bool fixed_switching = false;
   std::int64_t label_heap_per_cell = 0;  // label_heap_per_cell of the DFA and regions
+  // The built abstraction's tables (Abstraction / SeparableAbstraction / SnappedAbstraction
+  // ::bytes()), held during the DP; 0 before the build (the builder checks them on its own).
+  std::int64_t abstraction_bytes = 0;
 };
 
 // Bytes by component; total() is their sum.
@@ -86,9 +90,11 @@ struct DpMemory {
   double allowance = 0;           // threads and small buffers (see the contract above)
   double labels = 0;              // ε-labels, their output points, the layer structure and labels_heap
   double labels_heap = 0;         // of labels: the heap the labels' construction can leave resident
+  double abstraction = 0;         // the built abstraction's tables (DpMemoryInput::abstraction_bytes)
 
   double total() const {
-    return workspace + fast_buffers + stage_cache + policy_steps + upper_bound + result + allowance + labels;
+    return workspace + fast_buffers + stage_cache + policy_steps + upper_bound + result + allowance + labels +
+           abstraction;
   }
   double without_policy_steps() const { return total() - policy_steps; }
 };

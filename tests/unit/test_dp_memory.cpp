@@ -28,6 +28,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common/abstraction.hpp"
 #include "common/memory.hpp"
 #include "common/problem.hpp"
 #include "common/slab_partition.hpp"
@@ -137,16 +138,17 @@ TEST(DpMemoryChild, MeasureOneRun) {
   const RobustDpResult r = solve_robust_dp(s, s.layers, dp);
   const std::int64_t peak = peak_resident_bytes();
   std::printf("dp-memory-measurement before %lld reset %lld peak %lld estimate %.0f without %.0f policy_sweeps %lld "
-              "upper %d sweeps %lld labels %.0f labels_real %.0f labels_bound %.0f labels_grown %lld labels_heap %.0f\n",
+              "upper %d sweeps %lld labels %.0f labels_real %.0f labels_bound %.0f labels_grown %lld labels_heap %.0f "
+              "abstraction %.0f\n",
               static_cast<long long>(before), static_cast<long long>(reset), static_cast<long long>(peak),
               estimate.total(), estimate.without_policy_steps(), static_cast<long long>(r.policy_sweeps),
               r.upper_certified ? 1 : 0, static_cast<long long>(r.sweeps()), estimate.labels, labels_real, labels_bound,
-              static_cast<long long>(labels_grown), estimate.labels_heap);
+              static_cast<long long>(labels_grown), estimate.labels_heap, estimate.abstraction);
 }
 
 struct Measurement {
   long long before = 0, reset = 0, peak = 0, policy_sweeps = 0, sweeps = 0, labels_grown = 0;
-  double estimate = 0, without = 0, labels = 0, labels_real = 0, labels_bound = 0, labels_heap = 0;
+  double estimate = 0, without = 0, labels = 0, labels_real = 0, labels_bound = 0, labels_heap = 0, abstraction = 0;
   int upper = 0;
 };
 
@@ -166,7 +168,7 @@ Measurement measure(const std::string& dir, const std::string& method, bool poli
   std::string word;
   line >> word >> word >> m.before >> word >> m.reset >> word >> m.peak >> word >> m.estimate >> word >> m.without >>
       word >> m.policy_sweeps >> word >> m.upper >> word >> m.sweeps >> word >> m.labels >> word >> m.labels_real >>
-      word >> m.labels_bound >> word >> m.labels_grown >> word >> m.labels_heap;
+      word >> m.labels_bound >> word >> m.labels_grown >> word >> m.labels_heap >> word >> m.abstraction;
   return m;
 }
 
@@ -179,8 +181,9 @@ TEST(DpMemory, EstimateBoundsTheMeasuredPeakInEveryMode) {
       // The reset worked (else the peak would be that of the preparation).
       ASSERT_LE(m.reset, m.before + (1 << 20)) << "VmHWM was not reset by /proc/self/clear_refs";
       const double grown = static_cast<double>(m.peak - m.before);
-      // The call allocates everything but the labels, which were built before it.
-      const double call = m.estimate - m.labels;
+      // The call allocates everything but the labels and the abstraction, which were built before it.
+      const double call = m.estimate - m.labels - m.abstraction;
+      EXPECT_GT(m.abstraction, 0.0) << "the abstraction held during the DP is part of the check";
       std::printf("%s, policy steps %s: DP grew the peak by %.1f MiB, estimate %.1f MiB (%.2f×, %.0f KiB more), %lld sweeps, "
                   "%lld policy sweeps; labels %.3f MiB (bound before they are built %.3f MiB, resident set grew by %.3f MiB)\n",
                   method.c_str(), policy ? "forced" : "off", grown / (1 << 20), call / (1 << 20), call / grown,
@@ -284,6 +287,51 @@ TEST(DpMemory, PolicyStepsAreDroppedWhenOnlyTheirBasisDoesNotFit) {
   EXPECT_NE(refused.err.find("above the memory limit of"), std::string::npos) << refused.err;
   EXPECT_NE(refused.err.find("what would be accepted"), std::string::npos) << refused.err;
   EXPECT_FALSE(std::filesystem::exists(dir + "/refused.h5"));
+  std::filesystem::remove_all(dir);
+}
+
+// The abstraction stays allocated while the DP runs: a limit above each of the two but
+// below their sum is refused after the build, before the DP, naming both; nothing written.
+TEST(DpMemory, AbstractionAndDpTogetherAreCheckedAgainstTheLimit) {
+  const std::string dir = test::make_temp_dir("dp_memory_together");
+  const std::string path = dir + "/exact.toml";
+  test::write_file(path, measured_problem("exact"));
+  const Problem problem = load_problem(path);
+  const Synthesis prepared = prepare_synthesis(problem);
+  const DpMemory m = dp_memory(dp_memory_input(prepared, problem.num_layers(), SynthesisOptions{}, true));
+  const double abstraction = static_cast<double>(prepared.abstraction.bytes());
+  ASSERT_EQ(m.abstraction, abstraction);
+  const double dp_alone = m.without_policy_steps() - abstraction;
+  // The builder refuses on its own bound of the abstraction: the limit must be above it too.
+  const double built_bound = static_cast<double>(
+      estimate_abstraction_size(prepared.grid, prepared.model, prepared.inputs.rows(), problem.truncation_tolerance)
+          .bytes_bound);
+  const double larger = std::max({abstraction, built_bound, dp_alone});
+  std::printf("abstraction %.1f MiB (builder's bound %.1f MiB), DP %.1f MiB, together %.1f MiB\n", abstraction / (1 << 20),
+              built_bound / (1 << 20), dp_alone / (1 << 20), m.without_policy_steps() / (1 << 20));
+  ASSERT_LT(larger, 0.9 * m.without_policy_steps()) << "no limit lies above each and below the sum";
+  const double between = 0.5 * (larger + m.without_policy_steps());
+  const test::CommandResult refused =
+      test::run_mlsr("synth " + path + " -o " + dir + "/refused.h5 --memory-limit " + gib(between));
+  EXPECT_EQ(refused.exit_code, 1) << refused.err;
+  EXPECT_NE(refused.err.find("the dynamic program and the abstraction it reads need about"), std::string::npos)
+      << refused.err;
+  EXPECT_NE(refused.err.find("the abstraction, held alongside"), std::string::npos) << refused.err;
+  EXPECT_NE(refused.err.find("above the memory limit of"), std::string::npos) << refused.err;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/refused.h5"));
+  // mlsr info says so before anything is built: the DP alone fits, with a bound of the
+  // abstraction it may not, and that bound covers the built figure synth refused.
+  const test::CommandResult info = test::run_mlsr("info " + path + " --json --memory-limit " + gib(between));
+  ASSERT_EQ(info.exit_code, 0) << info.err;
+  const nlohmann::json d = nlohmann::json::parse(info.out)["dp_memory"];
+  EXPECT_TRUE(d["fits"].get<bool>()) << info.out;
+  EXPECT_FALSE(d["fits_with_abstraction"].get<bool>()) << info.out;
+  EXPECT_GE(d["bytes_with_abstraction_bound"].get<double>(), m.without_policy_steps()) << info.out;
+  // Above the sum it runs (the line above can fail).
+  const test::CommandResult ok =
+      test::run_mlsr("synth " + path + " -o " + dir + "/ok.h5 --memory-limit " + gib(1.05 * m.total()));
+  EXPECT_EQ(ok.exit_code, 0) << ok.err;
+  EXPECT_TRUE(std::filesystem::exists(dir + "/ok.h5"));
   std::filesystem::remove_all(dir);
 }
 
@@ -397,7 +445,7 @@ Problem sweep_problem(const std::string& method, const std::string& sweep) {
 
 // The check before the build uses bounds of what the built abstraction gives: never below
 // it (snapped: the extended grid bounds the convolution workspace), equal for one process in
-// the exact and separable modes; policy steps, the interval check and extrapolation each
+// the exact and separable modes but for the abstraction, counted once built; policy steps, the interval check and extrapolation each
 // count when on and nothing when off.
 TEST(DpMemory, BoundBeforeTheBuildCoversTheBuiltSizes) {
   for (const std::string method : {"exact", "separable", "snapped"}) {
@@ -412,8 +460,13 @@ TEST(DpMemory, BoundBeforeTheBuildCoversTheBuiltSizes) {
       EXPECT_GE(before.fast_buffers, built.fast_buffers);
       EXPECT_GE(built.fast_buffers, 2.0 * s.grid.num_cells * 4 * sizeof(double));  // ≥ the grid itself here
     } else {
-      EXPECT_EQ(before.total(), built.total());
+      EXPECT_EQ(before.total(), built.total() - built.abstraction);
     }
+    // The abstraction counts once built (the builder checks it on its own before).
+    EXPECT_EQ(before.abstraction, 0.0);
+    const std::int64_t held = method == "exact" ? s.abstraction.bytes() : method == "separable" ? s.separable.bytes() : s.snapped.bytes();
+    EXPECT_GT(held, 0);
+    EXPECT_EQ(built.abstraction, static_cast<double>(held));
     if (method == "separable") {
       EXPECT_EQ(built.stage_cache, (s.separable.num_stage_groups + 1.0) * s.grid.num_cells * 4 * sizeof(double));
     } else {
