@@ -47,6 +47,8 @@ struct LayersAuto {
   int count = 2;  // 1..max_auto_layers, or 0 = "auto"
   LayerObjective objective = LayerObjective::initial_state;
   double budget_seconds = 60.0;  // wall-clock budget of the search, > 0
+  // The most layers the search tries (and sizes its abstraction and memory checks for).
+  int most_layers() const { return count == 0 ? max_auto_layers : count; }
 };
 
 enum class SwitchingMode { optimal, fixed };

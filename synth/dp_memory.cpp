@@ -127,7 +127,7 @@ std::int64_t label_heap_per_cell(const Dfa& dfa, const std::vector<Region>& regi
 
 int dp_layer_count(const Problem& problem) {
   if (!problem.layers_auto) return problem.num_layers();
-  return problem.layers_auto->count == 0 ? LayersAuto::max_auto_layers : problem.layers_auto->count;
+  return problem.layers_auto->most_layers();
 }
 
 std::string describe_dp_memory(const DpMemory& m, bool with_policy_steps) {

@@ -135,7 +135,7 @@ class Search {
     budget_ = stage_budget_ = a.budget_seconds;
     result_.budget_seconds = budget_;
     result_.objective_name = a.objective == LayerObjective::mean ? "mean" : "initial_state";
-    max_layers_ = a.count == 0 ? LayersAuto::max_auto_layers : a.count;
+    max_layers_ = a.most_layers();
   }
 
   LayerSearchResult run() {
