@@ -36,14 +36,7 @@ mlsr::test::CommandResult mlsr_under_mpirun(int processes, const std::string& ar
 TEST(DistributedInfo, DpMemoryIsPerProcessAndTheFigureSynthRefusesWith) {
   if (!have_mpi) GTEST_SKIP() << "built without MPI: the distributed runs are not tested";
   const std::string dir = mlsr::test::make_temp_dir("info_dp_memory_mpi");
-  std::string text = mlsr::test::read_file(mlsr::test::source_path("experiments/carpark1d.toml"));
-  const std::string cells = "cells = [200]", spec = "[spec]\n";
-  ASSERT_NE(text.find(cells), std::string::npos);
-  ASSERT_NE(text.find(spec), std::string::npos);
-  text.replace(text.find(cells), cells.size(), "cells = [1000]");
-  text.replace(text.find(spec), spec.size(), "[abstraction]\nmethod = \"snapped\"\n\n[spec]\n");
-  const std::string path = dir + "/carpark_1000.toml";
-  mlsr::test::write_file(path, text);
+  const std::string path = mlsr::test::write_carpark_1000(dir);
 
   const auto one = mlsr_under_mpirun(0, "info --json " + path), three = mlsr_under_mpirun(3, "info --json " + path);
   ASSERT_EQ(one.exit_code, 0) << one.err;

@@ -38,6 +38,18 @@ std::string read_file(const std::string& path) {
   return s.str();
 }
 
+std::string write_carpark_1000(const std::string& dir) {
+  std::string text = read_file(source_path("experiments/carpark1d.toml"));
+  const std::string cells = "cells = [200]", spec = "[spec]\n";
+  if (text.find(cells) == std::string::npos || text.find(spec) == std::string::npos)
+    throw std::runtime_error("experiments/carpark1d.toml: no '" + cells + "' or '[spec]' to replace");
+  text.replace(text.find(cells), cells.size(), "cells = [1000]");
+  text.replace(text.find(spec), spec.size(), "[abstraction]\nmethod = \"snapped\"\n\n[spec]\n");
+  const std::string path = dir + "/carpark_1000.toml";
+  write_file(path, text);
+  return path;
+}
+
 CommandResult run_command(const std::string& command) {
   const std::string dir = make_temp_dir("cmd");
   const std::string out = dir + "/out", err = dir + "/err";

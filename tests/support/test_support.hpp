@@ -29,6 +29,11 @@ std::string make_temp_dir(const std::string& tag);
 void write_file(const std::string& path, const std::string& text);
 std::string read_file(const std::string& path);
 
+// experiments/carpark1d.toml on 1000 cells with the snapped abstraction (a few tens of KiB,
+// below its DP; the default rule takes policy steps there), written to dir/carpark_1000.toml;
+// returns the path. Throws if the experiment file no longer has the keys it replaces.
+std::string write_carpark_1000(const std::string& dir);
+
 // The standard normal's mass Φ(b) − Φ(a), via erfc on the tail side (an oracle of the
 // tests' own, independent of common/gaussian.hpp).
 inline double normal_mass(double a, double b) {

@@ -217,17 +217,7 @@ TEST(DpMemory, EstimateBoundsTheMeasuredPeakInEveryMode) {
 
 // carpark1d on 1000 cells, snapped: its abstraction is a few tens of KiB, below the DP, and
 // the default rule takes policy steps there.
-std::string carpark_1000(const std::string& dir) {
-  std::string text = test::read_file(test::source_path("experiments/carpark1d.toml"));
-  const std::string cells = "cells = [200]", spec = "[spec]\n";
-  EXPECT_NE(text.find(cells), std::string::npos);
-  EXPECT_NE(text.find(spec), std::string::npos);
-  text.replace(text.find(cells), cells.size(), "cells = [1000]");
-  text.replace(text.find(spec), spec.size(), "[abstraction]\nmethod = \"snapped\"\n\n[spec]\n");
-  const std::string path = dir + "/carpark_1000.toml";
-  test::write_file(path, text);
-  return path;
-}
+std::string carpark_1000(const std::string& dir) { return test::write_carpark_1000(dir); }
 
 std::string gib(double bytes) {
   char text[64];

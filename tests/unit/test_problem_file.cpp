@@ -521,14 +521,7 @@ TEST(InfoCommand, BuildUnderThreadLimit) {
 // figure and message are those of `mlsr synth`'s refusal (the same DpMemoryInput).
 TEST(InfoCommand, DpMemoryIsTheFigureSynthRefusesWith) {
   const std::string dir = mlsr::test::make_temp_dir("info_dp_memory");
-  std::string text = mlsr::test::read_file(source_path("experiments/carpark1d.toml"));
-  const std::string cells = "cells = [200]", spec = "[spec]\n";
-  ASSERT_NE(text.find(cells), std::string::npos);
-  ASSERT_NE(text.find(spec), std::string::npos);
-  text.replace(text.find(cells), cells.size(), "cells = [1000]");
-  text.replace(text.find(spec), spec.size(), "[abstraction]\nmethod = \"snapped\"\n\n[spec]\n");
-  const std::string path = dir + "/carpark_1000.toml";
-  mlsr::test::write_file(path, text);
+  const std::string path = mlsr::test::write_carpark_1000(dir);
 
   const auto unlimited = run_mlsr("info --json " + path);
   ASSERT_EQ(unlimited.exit_code, 0) << unlimited.err;
