@@ -173,6 +173,10 @@ Measurement measure(const std::string& dir, const std::string& method, bool poli
 }
 
 TEST(DpMemory, EstimateBoundsTheMeasuredPeakInEveryMode) {
+#if defined(__SANITIZE_ADDRESS__)
+  // Shadow memory, redzones and the free quarantine make the resident set another quantity.
+  GTEST_SKIP() << "resident-set measurements do not apply under AddressSanitizer (scripts/sanitize.sh)";
+#endif
   const std::string dir = test::make_temp_dir("dp_memory");
   for (const std::string method : {"exact", "separable", "snapped"}) {
     for (const bool policy : {false, true}) {
