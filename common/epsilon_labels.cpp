@@ -251,33 +251,29 @@ EpsilonSuccessors epsilon_successors(const Dfa& dfa, const Eigen::MatrixXd& outp
     std::sort(list.begin(), list.end());
     list.erase(std::unique(list.begin(), list.end()), list.end());
   };
+  // One pass: `use(i, list)` for every (cell, q), i = cell·Q + q, with its sorted successors.
+  auto each_successor_list = [&](auto&& use) {
 #pragma omp parallel if (cells >= 1024)
-  {
-    std::vector<std::int32_t> list;  // one per thread, reused
+    {
+      std::vector<std::int32_t> list;  // one per thread, reused
 #pragma omp for schedule(dynamic, 64)
-    for (std::int64_t cell = 0; cell < cells; ++cell) {
-      const std::vector<std::uint32_t> letters = letters_in_ball(outputs.row(cell).transpose(), radius, regions);
-      for (int q = 0; q < q_count; ++q) {
-        successors_of(q, letters, list);
-        result.offsets[static_cast<std::size_t>(cell) * q_count + q + 1] = static_cast<std::int64_t>(list.size());
+      for (std::int64_t cell = 0; cell < cells; ++cell) {
+        const std::vector<std::uint32_t> letters = letters_in_ball(outputs.row(cell).transpose(), radius, regions);
+        for (int q = 0; q < q_count; ++q) {
+          successors_of(q, letters, list);
+          use(static_cast<std::size_t>(cell) * q_count + q, list);
+        }
       }
     }
-  }
+  };
+  each_successor_list([&](std::size_t i, const std::vector<std::int32_t>& list) {
+    result.offsets[i + 1] = static_cast<std::int64_t>(list.size());
+  });
   for (std::size_t i = 1; i < result.offsets.size(); ++i) result.offsets[i] += result.offsets[i - 1];
   result.states.resize(static_cast<std::size_t>(result.offsets.back()));
-#pragma omp parallel if (cells >= 1024)
-  {
-    std::vector<std::int32_t> list;
-#pragma omp for schedule(dynamic, 64)
-    for (std::int64_t cell = 0; cell < cells; ++cell) {
-      const std::vector<std::uint32_t> letters = letters_in_ball(outputs.row(cell).transpose(), radius, regions);
-      for (int q = 0; q < q_count; ++q) {
-        successors_of(q, letters, list);
-        std::copy(list.begin(), list.end(),
-                  result.states.begin() + result.offsets[static_cast<std::size_t>(cell) * q_count + q]);
-      }
-    }
-  }
+  each_successor_list([&](std::size_t i, const std::vector<std::int32_t>& list) {
+    std::copy(list.begin(), list.end(), result.states.begin() + result.offsets[i]);
+  });
   return result;
 }
 

@@ -1047,8 +1047,9 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
       // below the fixed point), the second start adds η·φ, φ ≈ the expected number of steps of
       // the policy (φ = Aφ + 1 of the last linearisation, solved roughly): then
       // T̂(V + ηφ) ≈ V + (T̃V − V) + η(φ − 1) + slack stays below V + ηφ wherever the policy's
-      // choice is the maximiser; the sweeps smooth the rest.
-      std::copy(w.saved_V.begin(), w.saved_V.end(), w.V.begin());
+      // choice is the maximiser; the sweeps smooth the rest. Linearised at the certified
+      // values and choices (the first start's sweeps replaced both).
+      restore();
       linearise_at_V();
       std::fill(candidate.begin(), candidate.end(), 0.0);
       unit_rhs = true;
