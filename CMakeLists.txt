@@ -16,6 +16,7 @@ option(MLSR_BUILD_BENCH "Build the Google Benchmark programs in bench/" OFF)
 option(MLSR_WARNINGS_AS_ERRORS "Treat compiler warnings as errors (on in CI)" OFF)
 option(MLSR_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(MLSR_MPI "Distributed synth/verify under mpirun when MPI is found (docs/distributed.md)" ON)
+option(MLSR_PYTHON "The Python module `mlsr` (python/, docs/python.md) when Python 3, NumPy and pybind11 are found" ON)
 
 add_compile_options(-Wall -Wextra -Wpedantic -Wshadow)
 if(MLSR_WARNINGS_AS_ERRORS)
@@ -67,6 +68,25 @@ target_include_directories(mlsr_hdf5 SYSTEM INTERFACE ${HDF5_INCLUDE_DIRS})
 target_link_libraries(mlsr_hdf5 INTERFACE ${HDF5_CXX_LIBRARIES} ${HDF5_LIBRARIES})
 target_compile_definitions(mlsr_hdf5 INTERFACE ${HDF5_DEFINITIONS})
 
+# The Python module links the static layers into a shared object: position-independent code.
+# (Decided before the layers are defined; without Python the flags are as before.)
+if(MLSR_PYTHON)
+  # Debian's interpreter, the one its python3-numpy and pybind11 serve (not a pyenv shim).
+  if(NOT DEFINED Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3)
+  endif()
+  find_package(Python3 3.9 COMPONENTS Interpreter Development.Module NumPy)
+  find_package(pybind11 2.6 CONFIG QUIET)
+  if(Python3_FOUND AND Python3_NumPy_FOUND AND pybind11_FOUND)
+    set(MLSR_HAVE_PYTHON ON)
+    set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+    message(STATUS "mlsr: Python module on (${Python3_EXECUTABLE}, pybind11 ${pybind11_VERSION})")
+  else()
+    set(MLSR_HAVE_PYTHON OFF)
+    message(STATUS "mlsr: building without the Python module (needs python3-dev, python3-numpy, pybind11-dev)")
+  endif()
+endif()
+
 configure_file(common/version.hpp.in ${CMAKE_BINARY_DIR}/generated/mlsr/version.hpp @ONLY)
 
 # One library per folder; its link list is exactly what the folder may include:
@@ -97,7 +117,9 @@ function(mlsr_layer folder sources)
 endfunction()
 
 mlsr_layer(common "${MLSR_COMMON_SOURCES}")
-target_include_directories(mlsr_common ${mlsr_common_scope} ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
+# Installed, the headers keep their folders under include/mlsr (docs/library.md).
+target_include_directories(mlsr_common ${mlsr_common_scope} $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}>
+  $<BUILD_INTERFACE:${CMAKE_BINARY_DIR}/generated> $<INSTALL_INTERFACE:include/mlsr>)
 target_link_libraries(mlsr_common ${mlsr_common_scope} Eigen3::Eigen tomlplusplus::tomlplusplus
   nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX mlsr_hdf5)
 
@@ -121,6 +143,40 @@ include(GNUInstallDirs)
 install(TARGETS mlsr RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY docs/ DESTINATION ${CMAKE_INSTALL_DOCDIR})
 install(FILES README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+
+# The C++ library (docs/library.md): the headers under include/mlsr/<folder>/, the static
+# layers and their link closure as the exported targets mlsr::common, mlsr::synth,
+# mlsr::verify and mlsr::plots, so that find_package(mlsr) + target_link_libraries(app
+# mlsr::synth) work against the installed tree.
+foreach(folder common synth verify plots)
+  install(DIRECTORY ${folder}/ DESTINATION include/mlsr/${folder} FILES_MATCHING PATTERN "*.hpp")
+  set_target_properties(mlsr_${folder} PROPERTIES EXPORT_NAME ${folder})
+endforeach()
+install(FILES ${CMAKE_BINARY_DIR}/generated/mlsr/version.hpp DESTINATION include/mlsr/mlsr)
+install(TARGETS mlsr_common mlsr_synth mlsr_verify mlsr_plots mlsr_hdf5 mlsr_csdp mlsr_gnuplot_iostream
+  EXPORT mlsrTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} INCLUDES DESTINATION include/mlsr)
+install(EXPORT mlsrTargets NAMESPACE mlsr:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/mlsr)
+include(CMakePackageConfigHelpers)
+file(CONFIGURE OUTPUT ${CMAKE_BINARY_DIR}/mlsrConfig.cmake @ONLY CONTENT [[
+# find_package(mlsr): the exported layers of mlsr and the packages they link (docs/library.md).
+include(CMakeFindDependencyMacro)
+find_dependency(Eigen3 3.3 NO_MODULE)
+find_dependency(Boost 1.74 COMPONENTS iostreams system filesystem)
+find_dependency(HDF5 COMPONENTS C CXX)
+find_dependency(tomlplusplus)
+find_dependency(nlohmann_json 3)
+find_dependency(OpenMP COMPONENTS CXX)
+find_dependency(LAPACK)
+find_dependency(BLAS)
+include("${CMAKE_CURRENT_LIST_DIR}/mlsrTargets.cmake")
+]])
+write_basic_package_version_file(${CMAKE_BINARY_DIR}/mlsrConfigVersion.cmake COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_BINARY_DIR}/mlsrConfig.cmake ${CMAKE_BINARY_DIR}/mlsrConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/mlsr)
+
+if(MLSR_HAVE_PYTHON)
+  add_subdirectory(python)
+endif()
 
 if(MLSR_BUILD_TESTS)
   enable_testing()

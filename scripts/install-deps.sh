@@ -2,6 +2,8 @@
 # Installs every Debian package mlsr needs to build, test and draw figures
 # (python3-h5py: the tests' h5py-written corpus of damaged files).
 # (libopenmpi-dev, openmpi-bin: the optional distributed synthesis, docs/distributed.md).
+# (python3-dev, python3-numpy, pybind11-dev, python3-pybind11, python3-pytest: the Python
+# package and its tests, docs/python.md).
 # A no-op (no apt-get at all) when they are all present. Needs root or sudo.
 set -euo pipefail
 
@@ -18,6 +20,7 @@ packages=(
   libopenmpi-dev openmpi-bin
   time
   python3-h5py
+  python3-dev python3-numpy pybind11-dev python3-pybind11 python3-pytest
 )
 
 missing=()

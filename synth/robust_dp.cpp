@@ -10,6 +10,7 @@
 #include <type_traits>
 
 #include "common/error.hpp"
+#include "common/interruption.hpp"
 #include "common/rounding_slack.hpp"
 #include "synth/gmres.hpp"
 
@@ -728,6 +729,7 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
       return sweep_fast(w, kernel, buffers, delta, layers, evaluate);
   };
   auto sweep = [&](bool evaluate) {
+    check_interruption();  // between sweeps: a stop leaves no half-updated values behind
     const int threads = chooser.next();
     if (threads != current_threads) omp_set_num_threads(current_threads = threads);
     const auto sweep_start = Clock::now();

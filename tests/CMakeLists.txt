@@ -38,3 +38,25 @@ if(MLSR_HAVE_MPI)
   add_dependencies(mlsr_mpi_tests mlsr_mpi_row_sum)
 endif()
 gtest_discover_tests(mlsr_mpi_tests PROPERTIES LABELS mpi TIMEOUT 120 DISCOVERY_TIMEOUT 60)
+
+# The Python package (python/, docs/python.md), label `python`: pytest per file, against the
+# package assembled in the build tree.
+if(MLSR_HAVE_PYTHON)
+  file(GLOB python_tests CONFIGURE_DEPENDS python/test_*.py)
+  foreach(test_file ${python_tests})
+    get_filename_component(test_name ${test_file} NAME_WE)
+    add_test(NAME python.${test_name}
+      COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${test_file}
+      WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/python)
+    set_tests_properties(python.${test_name} PROPERTIES LABELS python TIMEOUT 900
+      ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;PYTHONDONTWRITEBYTECODE=1;MLSR_BINARY=$<TARGET_FILE:mlsr>;MLSR_SOURCE_DIR=${CMAKE_SOURCE_DIR}")
+  endforeach()
+endif()
+
+# The installed C++ library (docs/library.md), label `install`: `cmake --install` into a
+# prefix inside the build tree, then tests/consumer built against it with find_package(mlsr)
+# and run on the car park; it must print the bound `mlsr synth` reports.
+add_test(NAME install.consumer
+  COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${CMAKE_BINARY_DIR} -DSOURCE_DIR=${CMAKE_SOURCE_DIR}
+    -DMLSR=$<TARGET_FILE:mlsr> -DCXX=${CMAKE_CXX_COMPILER} -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/check_installed.cmake)
+set_tests_properties(install.consumer PROPERTIES LABELS install TIMEOUT 900)

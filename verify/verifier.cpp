@@ -10,6 +10,7 @@
 #include <string>
 
 #include "common/error.hpp"
+#include "common/interruption.hpp"
 #include "common/parallel_errors.hpp"
 
 namespace mlsr {
@@ -113,6 +114,7 @@ VerifyResult verify_policy(const PolicyTable& table, const VerifyOptions& option
     for (std::int64_t item = first_item; item < end_item; ++item) {
       if (errors.failed()) continue;
       errors.capture([&] {
+        check_interruption();  // between trajectories (only the installing thread asks)
         const std::int64_t s = item / n, t = item % n;
         RandomEngine rng = stream_engine(options.seed, static_cast<std::uint64_t>(s), static_cast<std::uint64_t>(t));
         const TrajectoryResult r = simulator->run(starts[static_cast<size_t>(s)], options.horizon, rng, counts);

@@ -1,0 +1,195 @@
+// mlsr.Problem, mlsr.quantify, mlsr.synthesize and mlsr.tune (docs/python.md).
+// Problems are validated by the same parser as the command line (common/problem.hpp);
+// the synthesis is synth/synthesis.hpp's, so its results are the CLI's bit for bit.
+#include <omp.h>
+
+#include <optional>
+#include <string>
+
+#include <pybind11/eigen.h>
+#include <pybind11/stl.h>
+
+#include "common/abstraction.hpp"
+#include "common/abstraction_choice.hpp"
+#include "common/error.hpp"
+#include "common/grid.hpp"
+#include "common/model.hpp"
+#include "common/problem.hpp"
+#include "python/bindings.hpp"
+#include "synth/layer_search.hpp"
+#include "synth/similarity.hpp"
+#include "synth/synthesis.hpp"
+
+namespace mlsr::python {
+namespace {
+
+// OpenMP threads for one call (None: as configured), restored afterwards.
+struct ThreadsFor {
+  int previous = omp_get_max_threads();
+  explicit ThreadsFor(std::optional<int> threads) {
+    if (!threads) return;
+    if (*threads < 1) throw Error("threads = " + std::to_string(*threads) + ": give a positive count, or None for all cores");
+    omp_set_num_threads(*threads);
+  }
+  ~ThreadsFor() { omp_set_num_threads(previous); }
+};
+
+// The grid problem and model of a problem (reduced when it has a [reduction]), errors
+// naming the file, as `mlsr info` reports them.
+struct GridSetup {
+  Problem problem;
+  LinearModel model;
+  Grid grid;
+};
+GridSetup grid_setup(const Problem& loaded) {
+  try {
+    GridSetup g;
+    g.problem = loaded.reduction ? reduced_setup(loaded).grid_problem : loaded;
+    g.model = grid_linear_model(g.problem, loaded.reduction.has_value());
+    g.grid = make_grid(g.problem, g.model);
+    return g;
+  } catch (const Error& e) {
+    throw Error(loaded.source_path + ": " + e.what(), e.kind());
+  }
+}
+
+py::dict problem_info(const Problem& p) {
+  const GridSetup g = grid_setup(p);
+  const Eigen::MatrixXd inputs = make_input_points(g.problem.input_space, g.problem.input_points);
+  const Dfa dfa = problem_dfa(p);
+  const AbstractionSize size = estimate_abstraction_size(g.grid, g.model, inputs.rows(), g.problem.truncation_tolerance);
+  const AbstractionChoice choice = problem_abstraction_choice(g.problem, g.model, g.grid, dfa);
+  py::dict d;
+  d["name"] = p.name;
+  d["state_dimension"] = p.state_dim();
+  d["grid_dimension"] = p.grid_dim();
+  d["input_dimension"] = p.input_dim();
+  d["cells"] = g.problem.cells;
+  d["num_cells"] = g.grid.num_cells;
+  d["inside_cells"] = size.inside_cells;
+  d["num_inputs"] = inputs.rows();
+  d["num_dfa_states"] = dfa.num_states;
+  d["num_layers"] = p.layers_auto ? p.layers_auto->most_layers() : p.num_layers();
+  d["layers_auto"] = p.layers_auto.has_value();
+  d["abstraction_method"] = abstraction_method_name(choice.method);
+  d["abstraction_choice"] = choice.reason;
+  d["exact_nonzeros_bound"] = size.nonzeros_bound;
+  d["exact_bytes_bound"] = size.bytes_bound;
+  return d;
+}
+
+py::dict quantify_problem(const Problem& p) {
+  if (p.reduction)
+    throw Error(p.source_path + ": mlsr.quantify of a problem with [reduction] is not available in Python yet; "
+                "`mlsr quantify` reports it, and mlsr.synthesize's policy holds the composed δ (policy.delta)");
+  if (p.layers_auto)
+    throw Error(p.source_path + ": [layers_auto] has no layers to quantify; run mlsr.tune first");
+  const GridSetup g = grid_setup(p);
+  const Dfa dfa = problem_dfa(p);
+  const AbstractionChoice choice = problem_abstraction_choice(g.problem, g.model, g.grid, dfa);
+  const SimilarityInput input = similarity_input(g.problem, g.model, g.grid, choice.method);
+  const LayerSimilarity s = long_call([&] { return quantify_layers(input); });
+  py::dict d;
+  std::vector<double> eps;
+  for (const auto& l : p.layers) eps.push_back(l.epsilon);
+  d["epsilon"] = eps;
+  d["D"] = s.D;
+  d["delta"] = s.delta;
+  d["r"] = s.r;
+  d["lambda"] = s.lambda;
+  py::list F;
+  for (const auto& row : s.F) {
+    py::list r;
+    for (const auto& f : row) r.append(f);
+    F.append(r);
+  }
+  d["F"] = F;
+  d["abstraction_method"] = abstraction_method_name(choice.method);
+  d["warnings"] = s.warnings;
+  return d;
+}
+
+SharedPolicy synthesize_problem(const Problem& p, std::optional<int> threads, bool progress) {
+  ThreadsFor scope(threads);
+  return long_call([&] {
+    SynthesisOptions options;
+    options.progress = progress;
+    if (!p.layers_auto) return std::make_shared<PolicyTable>(make_policy_table(synthesize(p, options)));
+    LayerSearchOptions so;
+    so.synthesis = options;
+    const LayerSearchResult r = search_layers(p, so);
+    return std::make_shared<PolicyTable>(make_policy_table(r.synthesis));
+  });
+}
+
+// The layer search; returns the tuned problem (explicit layers) and the evaluations.
+py::tuple tune_problem(const Problem& p, std::optional<double> budget_seconds, std::optional<int> threads,
+                       bool progress) {
+  if (!p.layers_auto) throw Error(p.source_path + ": mlsr.tune needs a problem with [layers_auto]");
+  Problem q = p;
+  if (budget_seconds) {
+    if (!(*budget_seconds > 0))
+      throw Error("budget_seconds = " + std::to_string(*budget_seconds) + ": give a positive number of seconds");
+    q.layers_auto->budget_seconds = *budget_seconds;
+  }
+  ThreadsFor scope(threads);
+  LayerSearchResult r = long_call([&] {
+    LayerSearchOptions so;
+    so.synthesis.progress = progress;
+    return search_layers(q, so);
+  });
+  py::list evaluations;
+  for (const auto& c : r.configurations) {
+    py::dict e;
+    e["stage"] = c.stage;
+    e["epsilon"] = c.epsilon;
+    e["delta"] = c.delta;
+    e["evaluated"] = c.evaluated;
+    e["objective"] = c.objective;
+    e["bound_at_initial_state"] = c.bound_at_initial_state;
+    e["mean_bound"] = c.mean_bound;
+    e["seconds"] = c.seconds;
+    e["failure"] = c.failure;
+    evaluations.append(e);
+  }
+  Problem tuned = parse_problem(tuned_problem_text(q, r), p.source_path);
+  return py::make_tuple(tuned, std::make_shared<PolicyTable>(make_policy_table(r.synthesis)), evaluations);
+}
+
+}  // namespace
+
+void register_problem(py::module_& m) {
+  py::class_<Problem>(m, "Problem", "A validated problem (SPEC §10): model, grid, formula and layers.")
+      .def_static("from_file", &load_problem, py::arg("path"),
+                  "Reads and validates a problem file (TOML); raises InputError naming the key, value and what is accepted.")
+      .def_static("from_toml", &parse_problem, py::arg("text"), py::arg("source") = "<string>",
+                  "Parses and validates a problem from TOML text; `source` names it in error messages.")
+      .def_property_readonly("name", [](const Problem& p) { return p.name; })
+      .def_property_readonly("source_text", [](const Problem& p) { return p.source_text; }, "The TOML text as given.")
+      .def_property_readonly("formula", [](const Problem& p) { return p.formula; })
+      .def_property_readonly("state_dimension", &Problem::state_dim)
+      .def_property_readonly("input_dimension", &Problem::input_dim)
+      .def_property_readonly("num_layers", &Problem::num_layers, "Explicit layers (0 with [layers_auto]).")
+      .def_property_readonly("epsilon", [](const Problem& p) {
+        std::vector<double> e;
+        for (const auto& l : p.layers) e.push_back(l.epsilon);
+        return e;
+      })
+      .def_property_readonly("initial_state", [](const Problem& p) { return p.initial_state; })
+      .def("info", &problem_info,
+           "Sizes before any heavy work: cells, inputs, DFA states, the abstraction method auto picks and why.")
+      .def("__repr__", [](const Problem& p) { return "<mlsr.Problem '" + p.name + "' from " + p.source_path + ">"; });
+
+  m.def("quantify", &quantify_problem, py::arg("problem"),
+        "Similarity quantification (SPEC §5): D and, per pair of layers, δ, r, λ and F, as `mlsr quantify --json`.");
+  m.def("synthesize", &synthesize_problem, py::arg("problem"), py::arg("threads") = py::none(),
+        py::arg("progress") = false,
+        "The whole synthesis (as `mlsr synth`; [layers_auto] runs the layer search first). Returns a Policy. "
+        "Releases the GIL; Ctrl-C stops it between sweeps (KeyboardInterrupt).");
+  m.def("tune", &tune_problem, py::arg("problem"), py::arg("budget_seconds") = py::none(),
+        py::arg("threads") = py::none(), py::arg("progress") = false,
+        "The layer search of [layers_auto] (SPEC §13, as `mlsr tune`): returns (tuned Problem with explicit "
+        "layers, its Policy, the list of evaluated configurations).");
+}
+
+}  // namespace mlsr::python
