@@ -12,6 +12,7 @@
 #include "cli/commands.hpp"
 #include "common/error.hpp"
 #include "common/abstraction.hpp"
+#include "common/block_abstraction.hpp"
 #include "common/abstraction_choice.hpp"
 #include "common/separable_abstraction.hpp"
 #include "common/snapped_abstraction.hpp"
@@ -103,6 +104,13 @@ void add_info_command(CLI::App& app, int& exit_code) {
         is_separable(model) ? estimate_separable_bytes(grid, model, inputs.rows(), problem.truncation_tolerance) : -1;
     const std::int64_t snapped_bytes =
         estimate_snapped_bytes(grid, model, inputs.rows(), problem.truncation_tolerance, K, largest);
+    // The block mode: its rows' bound (the work arrays are the DP's, in dp_memory); -1: n/a.
+    std::int64_t block_bytes = -1;
+    if (choice.block_applies) {
+      block_bytes = 0;
+      for (const AbstractionSize& z : estimate_block_abstraction(model, grid, inputs, problem.truncation_tolerance, K).sizes)
+        block_bytes += z.bytes_bound;
+    }
 
     nlohmann::json j;
     j["name"] = problem.name;
@@ -124,7 +132,12 @@ void add_info_command(CLI::App& app, int& exit_code) {
     j["abstraction_choice"] = choice.reason;
     j["separable_threshold"] = separable_threshold_name(choice.separable);  // behind work_per_sweep.separable
     j["work_per_sweep"] = {{"exact", choice.exact_work}, {"separable", choice.separable_work},
-                           {"snapped", choice.snapped_work}};
+                           {"snapped", choice.snapped_work}, {"block", choice.block_work}};
+    j["seconds_per_sweep"] = {{"exact", choice.exact_seconds}, {"separable", choice.separable_seconds},
+                              {"snapped", choice.snapped_seconds}, {"block", choice.block_seconds}};
+    j["blocks"] = choice.blocks;               // the coordinates' blocks of A and the noise
+    j["block_bytes_bound"] = block_bytes;      // -1: not block-diagonal with a block of ≥ 2 coordinates
+    j["expected_sweeps"] = choice.expected_sweeps;
     j["separable_bytes_bound"] = separable_bytes;  // -1: A is not diagonal
     j["snapped_bytes_bound"] = snapped_bytes;
     j["atoms"] = problem.atom_names();
@@ -137,6 +150,7 @@ void add_info_command(CLI::App& app, int& exit_code) {
     // Does any form of the abstraction fit? If none does, say what would.
     std::int64_t smallest = std::min(size.bytes_bound, snapped_bytes);
     if (separable_bytes >= 0) smallest = std::min(smallest, separable_bytes);
+    if (block_bytes >= 0) smallest = std::min(smallest, block_bytes);
     j["any_abstraction_fits"] = smallest <= limit;
     const std::string no_fit =
         "no form of the abstraction fits in the memory limit (smallest " + format_bytes(smallest) + " for " +
@@ -171,7 +185,8 @@ void add_info_command(CLI::App& app, int& exit_code) {
         choice.method == AbstractionMethod::separable ? separable_bytes
         : choice.method == AbstractionMethod::snapped
             ? estimate_snapped_bytes(grid, model, inputs.rows(), problem.truncation_tolerance, 0, largest)
-            : size.bytes_bound;
+        : choice.method == AbstractionMethod::block ? block_bytes
+                                                    : size.bytes_bound;
     const double together = dp.without_policy_steps() + static_cast<double>(held_bound);
     const bool together_fits = together <= static_cast<double>(limit);
     {
@@ -230,6 +245,21 @@ void add_info_command(CLI::App& app, int& exit_code) {
                 << (processes > 1 ? " per process of " + std::to_string(processes) : std::string()) << "\n";
       if (separable_bytes >= 0) std::cout << "             ≤ " << format_bytes(separable_bytes) << " separable\n";
       std::cout << "             ≤ " << format_bytes(snapped_bytes) << " snapped (tables and one sweep's workspace)\n";
+      if (block_bytes >= 0) std::cout << "             ≤ " << format_bytes(block_bytes) << " block (rows of every block)\n";
+      if (!choice.blocks.empty()) {
+        char work[160];
+        std::snprintf(work, sizeof work, "%.3g multiply-adds, ~%.3g s per sweep", choice.block_work, choice.block_seconds);
+        std::cout << "blocks       " << choice.blocks << ": "
+                  << (choice.block_applies ? std::string("block mode ") + work + (choice.block_fits ? "" : ", does NOT fit")
+                                           : std::string("block mode n/a (one block, or every block 1-D: exact or separable)"))
+                  << "\n";
+        char separable_text[32] = "n/a";
+        if (choice.separable_work > 0) std::snprintf(separable_text, sizeof separable_text, "%.3g s", choice.separable_seconds);
+        std::snprintf(work, sizeof work, "exact %.3g s, separable %s, snapped %.3g s per sweep; %lld sweeps expected",
+                      choice.exact_seconds, separable_text, choice.snapped_seconds,
+                      static_cast<long long>(choice.expected_sweeps));
+        std::cout << "modes        " << work << "\n";
+      }
       std::cout << "DP memory    ≈ " << format_bytes(static_cast<std::int64_t>(dp.without_policy_steps()))
                 << (dp_input.policy_steps ? ", " + format_bytes(static_cast<std::int64_t>(dp.total())) +
                                                 " with policy steps"

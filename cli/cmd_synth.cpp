@@ -107,6 +107,10 @@ void add_synth_command(CLI::App& app, int& exit_code) {
     j["abstraction_choice"] = s.choice.reason;
     if (s.choice.method == AbstractionMethod::separable)
       j["separable_threshold"] = separable_threshold_name(s.choice.separable);
+    if (s.choice.method == AbstractionMethod::block) {
+      j["blocks"] = blocks_text(s.block.blocks);
+      j["block_multiply_adds_per_sweep"] = s.block.sweep_multiply_adds(s.layers.num_layers * s.dfa.num_active());
+    }
     j["num_dfa_states"] = s.dfa.num_states;
     j["num_layers"] = s.problem.num_layers();
     j["nonzeros"] = s.stored_entries;

@@ -5,6 +5,7 @@
 #include <cstdio>
 
 #include "common/abstraction.hpp"
+#include "common/block_abstraction.hpp"
 #include "common/gaussian.hpp"
 #include "common/memory.hpp"
 #include "common/separable_abstraction.hpp"
@@ -18,6 +19,7 @@ const char* abstraction_method_name(AbstractionMethod method) {
     case AbstractionMethod::separable: return "separable";
     case AbstractionMethod::snapped: return "snapped";
     case AbstractionMethod::automatic: return "auto";
+    case AbstractionMethod::block: return "block";
   }
   return "?";
 }
@@ -91,11 +93,87 @@ AbstractionChoice choose_abstraction_method(AbstractionMethod requested, const L
   return c;
 }
 
+namespace {
+
+// The block mode's estimate, and auto's second look with it (the rule in the header).
+void consider_block(AbstractionChoice& c, AbstractionMethod requested, const LinearModel& model, const Grid& grid,
+                    const Eigen::MatrixXd& inputs, double tolerance, int value_vectors, std::int64_t memory_limit_bytes,
+                    bool allow_block) {
+  const BlockEstimate e = estimate_block_abstraction(model, grid, inputs, tolerance, value_vectors);
+  c.blocks = blocks_text(e.blocks);
+  bool some_wide = false;
+  for (const auto& b : e.blocks) some_wide = some_wide || b.size() >= 2;
+  c.block_applies = e.blocks.size() >= 2 && some_wide;
+  if (!c.block_applies) return;
+  c.block_work = e.work;
+  c.block_seconds = e.work * block_seconds_per_multiply_add;
+  c.block_fits = e.bytes <= memory_limit_bytes;
+  char line[400];
+  if (requested != AbstractionMethod::automatic) return;
+  if (!allow_block) {
+    std::snprintf(line, sizeof line, "; block %s ~%.3g s per sweep, not considered (abstraction.auto_block = false)",
+                  c.blocks.c_str(), c.block_seconds);
+    c.reason += line;
+    return;
+  }
+  const double limit = auto_dp_seconds / static_cast<double>(std::max<std::int64_t>(1, c.expected_sweeps));
+  const double tight = c.method == AbstractionMethod::exact ? c.exact_seconds
+                       : c.method == AbstractionMethod::separable ? c.separable_seconds : -1.0;
+  if (c.block_fits && c.block_seconds <= limit && (tight < 0.0 || c.block_seconds < tight)) {
+    c.method = AbstractionMethod::block;
+    std::snprintf(line, sizeof line,
+                  "auto: block %s, %.3g multiply-adds, ~%.3g s per sweep × %lld expected sweeps (exact %.3g s%s, "
+                  "snapped %.3g s)",
+                  c.blocks.c_str(), c.block_work, c.block_seconds, static_cast<long long>(c.expected_sweeps),
+                  c.exact_seconds, c.exact_fits ? "" : " does not fit", c.snapped_seconds);
+    c.reason = line;
+  } else {
+    std::snprintf(line, sizeof line, "; block %s %.3g s per sweep%s (limit %.3g s for %lld sweeps)", c.blocks.c_str(),
+                  c.block_seconds, c.block_fits ? "" : " does not fit", limit, static_cast<long long>(c.expected_sweeps));
+    c.reason += line;
+  }
+}
+
+}  // namespace
+
 AbstractionChoice choose_abstraction_method(AbstractionMethod requested, const LinearModel& model, const Grid& grid,
                                             const Eigen::MatrixXd& inputs, double tolerance, int value_vectors,
-                                            std::int64_t memory_limit_bytes, const SeparableOptions& separable) {
-  return choose_abstraction_method(requested, model, grid, inputs.rows(), tolerance, value_vectors, memory_limit_bytes,
-                                   is_separable(model) ? separable_stage_groups(model, inputs) : 0, separable);
+                                            std::int64_t memory_limit_bytes, const SeparableOptions& separable,
+                                            bool allow_block, std::int64_t expected_sweeps) {
+  AbstractionChoice c =
+      choose_abstraction_method(requested, model, grid, inputs.rows(), tolerance, value_vectors, memory_limit_bytes,
+                                is_separable(model) ? separable_stage_groups(model, inputs) : 0, separable);
+  c.expected_sweeps = expected_sweeps > 0 ? expected_sweeps : auto_cyclic_sweeps;
+  if (grid.dim() >= 2 && !is_separable(model))
+    consider_block(c, requested, model, grid, inputs, tolerance, value_vectors, memory_limit_bytes, allow_block);
+  return c;
+}
+
+std::int64_t expected_dp_sweeps(const Dfa& dfa) {
+  // Longest path among the active states by repeated relaxation; a path longer than the
+  // number of active states means a cycle.
+  const int Q = dfa.num_states;
+  std::vector<int> depth(static_cast<size_t>(Q), 0);
+  const int active = dfa.num_active();
+  for (int round = 0; round <= active; ++round) {
+    bool changed = false;
+    for (int q = 0; q < Q; ++q) {
+      if (!dfa.is_active(q)) continue;
+      for (int letter = 0; letter < dfa.num_letters(); ++letter) {
+        const int next = dfa.next(q, static_cast<std::uint32_t>(letter));
+        if (!dfa.is_active(next)) continue;
+        if (depth[static_cast<size_t>(next)] + 1 > depth[static_cast<size_t>(q)]) {
+          depth[static_cast<size_t>(q)] = depth[static_cast<size_t>(next)] + 1;
+          changed = true;
+        }
+      }
+    }
+    if (!changed) {
+      const int chain = *std::max_element(depth.begin(), depth.end()) + 1;
+      return 2 * (static_cast<std::int64_t>(chain) + 2);
+    }
+  }
+  return auto_cyclic_sweeps;
 }
 
 }  // namespace mlsr

@@ -11,12 +11,18 @@
 //   separable N·K·(M·w'_0 + G·Σ_{d≥1} w'_d)           (w'_d: factors ≥ the axis threshold
 //             chosen by abstraction.separable_threshold, G stage groups;
 //             estimate_separable_work)
-//   snapped   N_ext·Σ(2h_d+1)·K + N·M·K.
+//   snapped   N_ext·Σ(2h_d+1)·K + N·M·K;
+//   block     N·K·Σ_b G_b·Π_{d∈b} w_d                  (G_b stage keys of block b;
+//             estimate_block_abstraction).
 // Seconds per sweep = work × the mode's measured seconds per multiply-add (one thread,
 // whole DP sweeps including the candidate fold; docs/abstraction-modes.md, "auto").
 // auto (the default) takes the cheaper tight mode (exact when it fits in memory;
 // separable when A is diagonal and n ≥ 2 — in 1-D it is the exact rows in another layout),
-// when that costs at most auto_sweep_seconds per sweep; else snapped.
+// when that costs at most auto_sweep_seconds per sweep; else snapped. The block mode (A
+// block-diagonal with ≥ 2 blocks, one of them ≥ 2-D; allowed unless abstraction.auto_block
+// = false) is a tight mode too: it is taken when it fits, is cheaper than the tight mode
+// above (or that one is refused) and its DP costs at most auto_dp_seconds in all
+// (expected_sweeps × its seconds per sweep, expected_dp_sweeps).
 #pragma once
 
 #include <cstdint>
@@ -24,6 +30,7 @@
 
 #include <Eigen/Dense>
 
+#include "common/dfa.hpp"
 #include "common/grid.hpp"
 #include "common/model.hpp"
 #include "common/problem.hpp"
@@ -37,9 +44,13 @@ namespace mlsr {
 inline constexpr double exact_seconds_per_multiply_add = 1.6e-10;
 inline constexpr double separable_seconds_per_multiply_add = 1.2e-10;
 inline constexpr double snapped_seconds_per_multiply_add = 1.7e-10;
+inline constexpr double block_seconds_per_multiply_add = 1.6e-10;
 // The most a sweep of the tight abstraction may cost before auto falls back to snapped
 // (≈ 100 s of DP for 400 sweeps).
 inline constexpr double auto_sweep_seconds = 0.25;
+// The block mode's budget for the whole DP (≈ 400 sweeps of auto_sweep_seconds).
+inline constexpr double auto_dp_seconds = 100.0;
+inline constexpr std::int64_t auto_cyclic_sweeps = 400;
 
 struct AbstractionChoice {
   AbstractionMethod method = AbstractionMethod::exact;  // never automatic
@@ -47,6 +58,11 @@ struct AbstractionChoice {
   double exact_work = 0, separable_work = 0, snapped_work = 0;  // per sweep (separable: 0 if not applicable)
   double exact_seconds = 0, separable_seconds = 0, snapped_seconds = 0;  // work × seconds per multiply-add
   bool exact_fits = true;
+  // The block mode (block_applies: ≥ 2 blocks, one ≥ 2-D; with the input points only).
+  bool block_applies = false, block_fits = false;
+  double block_work = 0, block_seconds = 0;
+  std::int64_t expected_sweeps = auto_cyclic_sweeps;  // of the DP, for the block mode's budget
+  std::string blocks;                                  // blocks_text of the model's blocks
   // The separable options the estimate assumed; the synthesis builds with them.
   SeparableOptions separable;
 };
@@ -64,9 +80,17 @@ AbstractionChoice choose_abstraction_method(AbstractionMethod requested, const L
                                             std::int64_t num_inputs, double tolerance, int value_vectors,
                                             std::int64_t memory_limit_bytes, int stage_groups = 0,
                                             const SeparableOptions& separable = {});
-// The same with the input points themselves (the stage groups counted exactly).
+// The same with the input points themselves (the stage groups counted exactly), and the
+// block mode considered (allow_block false: auto never picks it; expected_sweeps: of the
+// DP, expected_dp_sweeps; 0: auto_cyclic_sweeps).
 AbstractionChoice choose_abstraction_method(AbstractionMethod requested, const LinearModel& model, const Grid& grid,
                                             const Eigen::MatrixXd& inputs, double tolerance, int value_vectors,
-                                            std::int64_t memory_limit_bytes, const SeparableOptions& separable = {});
+                                            std::int64_t memory_limit_bytes, const SeparableOptions& separable = {},
+                                            bool allow_block = true, std::int64_t expected_sweeps = 0);
+
+// The sweeps a DP of this DFA is expected to take: with a cycle among the active states
+// auto_cyclic_sweeps; else the values are exact after the longest chain of active states,
+// so 2·(chain + 2) (the value iteration and the interval check, each with its last sweep).
+std::int64_t expected_dp_sweeps(const Dfa& dfa);
 
 }  // namespace mlsr

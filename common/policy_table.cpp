@@ -166,6 +166,7 @@ void write_policy_file(const std::string& path, const PolicyTable& t) {
     w.scalar("/convergence/upper_iterations", t.upper_iterations);
     w.strings("/abstraction/method", {t.abstraction_method});
     if (t.abstraction_method == "separable") w.strings("/abstraction/separable_threshold", {t.separable_threshold});
+    if (t.abstraction_method == "block") w.strings("/abstraction/blocks", {t.abstraction_blocks});
     w.scalar("/abstraction/tolerance", t.truncation_tolerance);
     w.scalar("/abstraction/max_truncated_mass", t.max_truncated_mass);
     w.scalar("/abstraction/dropped_mass_bound", t.max_truncation_bound);
@@ -336,10 +337,11 @@ void read_convergence_group(const Hdf5Input& in, PolicyTable& t) {
 void read_abstraction_group(const Hdf5Input& in, PolicyTable& t) {
   if (in.has("/abstraction/method")) {
     const std::string method = in.strings("/abstraction/method", {"", 1}).front();
-    if (method != "exact" && method != "separable" && method != "snapped")
-      in.fail("/abstraction/method", "is '" + method + "'; expected one of \"exact\", \"separable\", \"snapped\"");
+    if (method != "exact" && method != "separable" && method != "snapped" && method != "block")
+      in.fail("/abstraction/method", "is '" + method + "'; expected one of \"exact\", \"separable\", \"snapped\", \"block\"");
     t.abstraction_method = method;
   }
+  if (in.has("/abstraction/blocks")) t.abstraction_blocks = in.strings("/abstraction/blocks", {"", 1}).front();
   // Written with the separable method since the key exists; older files used "scaled".
   if (in.has("/abstraction/separable_threshold")) {
     const std::string threshold = in.strings("/abstraction/separable_threshold", {"", 1}).front();

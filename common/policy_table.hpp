@@ -74,7 +74,8 @@ struct PolicyTable {
   // interval check); −1 when no upper bound was certified; upper_iterations its sweeps.
   double gap = -1.0;
   std::int64_t upper_iterations = 0;
-  std::string abstraction_method = "exact";  // "exact" | "separable" | "snapped" (the verifier's x̂⁺)
+  std::string abstraction_method = "exact";  // "exact" | "separable" | "snapped" | "block" (the verifier's x̂⁺)
+  std::string abstraction_blocks;            // block mode: its blocks, e.g. "{x1, x3} {x2, x4}" (blocks_text)
   // The separable mode's factor threshold, "scaled" | "tolerance" (abstraction.separable_threshold);
   // stored with the separable method only (older files: "scaled", the only one then).
   std::string separable_threshold = "scaled";

@@ -70,7 +70,9 @@ struct VerifySettings {
   std::vector<Eigen::VectorXd> initial_states;
 };
 
-enum class AbstractionMethod { exact, separable, snapped, automatic };
+// block: the exact masses per block of coupled coordinates (block_abstraction.hpp); appended
+// last so that the other values keep their numbers.
+enum class AbstractionMethod { exact, separable, snapped, automatic, block };
 
 // abstraction.separable_threshold: the factors the separable mode keeps on axis d are
 // ≥ tolerance / Π_{e≠d} peak_e (scaled: a superset of the exact mode's entries, fewer
@@ -97,6 +99,7 @@ struct Problem {
   double truncation_tolerance = 1e-9;
   AbstractionMethod abstraction_method = AbstractionMethod::automatic;
   SeparableThreshold separable_threshold = SeparableThreshold::tolerance;
+  bool auto_block = true;  // abstraction.auto_block: false forbids auto to pick the block mode
 
   std::string formula;
   std::vector<Region> regions;  // sorted by name: region k is atom bit k

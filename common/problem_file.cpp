@@ -350,7 +350,7 @@ void parse_spaces(const Reader& r, const toml::table& root, Problem& p) {
   }
   if (const auto* node = find(root, "abstraction")) {
     const toml::table& t = r.table(*node, "abstraction");
-    r.check_keys(t, "abstraction", {"tolerance", "method", "separable_threshold"});
+    r.check_keys(t, "abstraction", {"tolerance", "method", "separable_threshold", "auto_block"});
     if (const auto* tol = find(t, "tolerance")) {
       p.truncation_tolerance = r.number(*tol, "abstraction.tolerance");
       if (!(p.truncation_tolerance >= 0.0 && p.truncation_tolerance < 1e-2))
@@ -360,9 +360,11 @@ void parse_spaces(const Reader& r, const toml::table& root, Problem& p) {
       const std::string s = r.string(*method, "abstraction.method");
       static const std::map<std::string, AbstractionMethod> methods{
           {"exact", AbstractionMethod::exact}, {"separable", AbstractionMethod::separable},
-          {"snapped", AbstractionMethod::snapped}, {"auto", AbstractionMethod::automatic}};
+          {"snapped", AbstractionMethod::snapped}, {"auto", AbstractionMethod::automatic},
+          {"block", AbstractionMethod::block}};
       auto it = methods.find(s);
-      if (it == methods.end()) r.fail_value(*method, "abstraction.method", "one of \"exact\", \"separable\", \"snapped\", \"auto\"");
+      if (it == methods.end())
+        r.fail_value(*method, "abstraction.method", "one of \"exact\", \"separable\", \"snapped\", \"block\", \"auto\"");
       p.abstraction_method = it->second;
     }
     if (const auto* threshold = find(t, "separable_threshold")) {
@@ -370,6 +372,11 @@ void parse_spaces(const Reader& r, const toml::table& root, Problem& p) {
       if (s != "scaled" && s != "tolerance")
         r.fail_value(*threshold, "abstraction.separable_threshold", "\"scaled\" or \"tolerance\"");
       p.separable_threshold = s == "scaled" ? SeparableThreshold::scaled : SeparableThreshold::tolerance;
+    }
+    if (const auto* allow = find(t, "auto_block")) {
+      const auto v = allow->value_exact<bool>();
+      if (!v) r.fail_value(*allow, "abstraction.auto_block", "true or false (false: auto never picks \"block\")");
+      p.auto_block = *v;
     }
   }
 }

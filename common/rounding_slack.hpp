@@ -50,6 +50,15 @@ inline double contraction_rounding_slack(const std::vector<std::int64_t>& terms_
   return slack;
 }
 
+// The same chain whose stage s sums terms_per_stage[s] weights, each a product of
+// factors_per_stage[s] 1-D masses (the block mode: one stage per block of coordinates).
+inline double contraction_rounding_slack(const std::vector<std::int64_t>& terms_per_stage,
+                                         const std::vector<int>& factors_per_stage) {
+  double slack = 0.0;
+  for (size_t s = 0; s < terms_per_stage.size(); ++s) slack += rounding_slack(terms_per_stage[s], factors_per_stage[s]);
+  return slack;
+}
+
 // The strictly positive floor added to every row's cost δ_ij + slack. It makes
 // the cost c_min > 0 on every row, which makes the fixed point of the DP
 // operator (optimal or of a fixed policy) unique (docs/solver.md, uniqueness

@@ -12,6 +12,7 @@
 #include "common/memory.hpp"
 #include "common/separable_abstraction.hpp"
 #include "common/slab_partition.hpp"
+#include "common/block_abstraction.hpp"
 #include "common/snapped_abstraction.hpp"
 
 namespace mlsr {
@@ -24,18 +25,21 @@ DpMemory dp_memory(const DpMemoryInput& in) {
   constexpr double d = sizeof(double), i32 = sizeof(std::int32_t);
   const bool exact = in.method == AbstractionMethod::exact;
   const bool separable = in.method == AbstractionMethod::separable;
+  const bool block = in.method == AbstractionMethod::block;
 
   // Workspace (robust_dp.cpp, run_dp): V, V_next, W, difference, previous_difference;
   // choice_input/layer and previous_input/layer; present; the running maximum `best`
   // (exact Jacobi, separable); the saved certified state (saved_V/input/layer) whenever a
   // step or the interval check may have to restore it; cell_any per cell; W_read.
   double per_slot = 5 * d + 4 * i32 + 1;
-  if ((exact && !in.gauss_seidel) || separable) per_slot += d;
+  if ((exact && !in.gauss_seidel) || separable || block) per_slot += d;
   if (in.extrapolate || in.upper_bound || in.policy_steps) per_slot += d + 2 * i32;
   m.workspace = slots * per_slot + static_cast<double>(in.cells) + static_cast<double>(in.read_cells) * LA * d;
 
   // FastBuffers: expectation and scratch, workspace_cells × L·A each.
-  if (!exact) m.fast_buffers = 2.0 * static_cast<double>(std::max(in.workspace_cells, separable ? in.cells : 0)) * LA * d;
+  if (!exact)
+    m.fast_buffers = 2.0 * static_cast<double>(std::max(in.workspace_cells, separable || block ? in.cells : 0)) * LA * d;
+  if (block) m.stage_cache = static_cast<double>(in.block_work_bytes);
   if (separable && in.stage_groups > 0)
     m.stage_cache = (in.stage_groups + 1.0) * static_cast<double>(in.stage_cells) * LA * d;
 
@@ -187,6 +191,14 @@ DpMemoryInput dp_memory_bound(const DpMemorySetup& setup, int layers, const Synt
       in.workspace_cells = static_cast<std::int64_t>(std::ceil(per_vector / (2.0 * sizeof(double))));
       break;
     }
+    case AbstractionMethod::block: {
+      in.workspace_cells = in.cells;
+      const int LA = std::max(1, layers * in.active_states);
+      const BlockEstimate e = estimate_block_abstraction(setup.model, grid, setup.inputs, gp.truncation_tolerance, LA);
+      in.block_work_bytes = e.bytes;
+      for (const AbstractionSize& z : e.sizes) in.block_work_bytes -= z.bytes_bound;
+      break;
+    }
     default:
       break;
   }
@@ -213,6 +225,10 @@ DpMemoryInput dp_memory_input(const Synthesis& s, int layers, const SynthesisOpt
         in.stage_cells = s.separable.read_rows * row_cells;
         if (s.slab) in.read_cells = s.separable.read_rows * row_cells;
         in.abstraction_bytes = s.separable.bytes();
+        break;
+      case AbstractionMethod::block:
+        in.block_work_bytes = s.block.work_bytes(std::max(1, layers * in.active_states));
+        in.abstraction_bytes = s.block.bytes();
         break;
       case AbstractionMethod::snapped:
         in.workspace_cells = s.snapped.workspace_cells;

@@ -43,7 +43,7 @@
 namespace mlsr {
 
 struct DpMemoryInput {
-  AbstractionMethod method = AbstractionMethod::exact;  // exact, separable or snapped
+  AbstractionMethod method = AbstractionMethod::exact;  // exact, separable, snapped or block
   std::int64_t cells = 0;      // the DP's cells (a distributed run: this process's slab)
   int layers = 0;
   int active_states = 0;       // active DFA states (the value vectors per layer)
@@ -57,6 +57,8 @@ struct DpMemoryInput {
   // stage_cells × L·A values (the groups' partial results and one copy of the values).
   int stage_groups = 0;
   std::int64_t stage_cells = 0;
+  // Block: the work arrays the block kernel keeps (BlockAbstraction::work_bytes for L·A vectors).
+  std::int64_t block_work_bytes = 0;
   std::int64_t read_cells = 0;      // a distributed run: rows of the W array the kernel reads (0: one process)
   std::int64_t gathered_cells = 0;  // a distributed run's rank 0: the whole grid's result arrays it gathers
   bool gauss_seidel = false;        // exact mode: no running-maximum array
@@ -83,7 +85,7 @@ struct DpMemory {
   std::int64_t slots = 0;         // cells × layers × active states
   double workspace = 0;           // values, successor minima, changes, choices, flags, saved state
   double fast_buffers = 0;        // separable / snapped expectation and scratch
-  double stage_cache = 0;         // separable shared stages (kept in the abstraction)
+  double stage_cache = 0;         // separable shared stages / block work arrays (kept in the abstraction)
   double policy_steps = 0;        // selectors, frozen flags, the candidate and the GMRES basis
   double upper_bound = 0;         // the interval check's margin / U′ arrays and the result's upper values
   double result = 0;              // the result's value, input and next-layer arrays (and the gathered ones)

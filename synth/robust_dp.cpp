@@ -535,7 +535,7 @@ SweepChange sweep_fast(Workspace& w, const Fast& fast, FastBuffers& buffers, con
     }
     return swap_values_and_measure_change(w);
   } else {
-    // Separable: all cells' expectations for one input come from the contractions.
+    // Separable and block: all cells' expectations for one input come from the contractions.
     if (!evaluate) std::fill(w.best.begin(), w.best.end(), -1.0);
     for (int u = 0; u < w.M; ++u) {
       if (evaluate && !w.input_used[static_cast<size_t>(u)]) continue;
@@ -683,10 +683,10 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
     if (!kernel.gauss_seidel) w.best.assign(size, -1.0);
   } else {
     w.inside = &kernel.inside;
-    if constexpr (std::is_same_v<Kernel, SeparableAbstraction>) w.best.assign(size, -1.0);
+    if constexpr (!std::is_same_v<Kernel, SnappedAbstraction>) w.best.assign(size, -1.0);  // separable, block
     std::int64_t rows = w.N;
     if constexpr (std::is_same_v<Kernel, SnappedAbstraction>) rows = kernel.workspace_cells;
-    if constexpr (std::is_same_v<Kernel, SeparableAbstraction>) rows = std::max(rows, kernel.workspace_cells);  // a slab's read rows
+    if constexpr (!std::is_same_v<Kernel, SnappedAbstraction>) rows = std::max(rows, kernel.workspace_cells);  // a slab's read rows
     buffers.expectation.assign(static_cast<size_t>(rows * w.L * w.A), 0.0);
     buffers.scratch.assign(static_cast<size_t>(rows * w.L * w.A), 0.0);
   }
@@ -1156,6 +1156,15 @@ RobustDpResult robust_dynamic_program(const SeparableAbstraction& abstraction, c
                                       const std::vector<EpsilonSuccessors>& successors,
                                       const Eigen::MatrixXd& delta, const LayerStructure& layers,
                                       const RobustDpSettings& settings) {
+  return run_dp(abstraction, abstraction.num_cells, abstraction.num_inputs(), dfa, successors, delta, layers,
+                settings);
+}
+
+RobustDpResult robust_dynamic_program(const BlockAbstraction& abstraction, const Dfa& dfa,
+                                      const std::vector<EpsilonSuccessors>& successors,
+                                      const Eigen::MatrixXd& delta, const LayerStructure& layers,
+                                      const RobustDpSettings& settings) {
+  ensure(!settings.communication, "the block mode runs in one process");
   return run_dp(abstraction, abstraction.num_cells, abstraction.num_inputs(), dfa, successors, delta, layers,
                 settings);
 }

@@ -33,7 +33,7 @@
 // robust value on the abstraction (Knaster–Tarski; docs/solver.md). It reports U′ and the
 // gap max(U′ − V); the values and the policy are those of phase 1.
 // The expectations Σ_x̂' P(x̂'|x̂,û)·(…) come from the exact sparse rows, the
-// separable contractions or the snapped convolution (common/*_abstraction.hpp);
+// separable or block contractions or the snapped convolution (common/*_abstraction.hpp);
 // the three give the same choices and ties for the same kernel.
 // OpenMP over cells; results do not depend on the thread count.
 #pragma once
@@ -45,6 +45,7 @@
 #include <Eigen/Dense>
 
 #include "common/abstraction.hpp"
+#include "common/block_abstraction.hpp"
 #include "common/separable_abstraction.hpp"
 #include "common/snapped_abstraction.hpp"
 #include "common/dfa.hpp"
@@ -154,6 +155,10 @@ RobustDpResult robust_dynamic_program(const Abstraction& abstraction, const Dfa&
                                       const Eigen::MatrixXd& delta, const LayerStructure& layers,
                                       const RobustDpSettings& settings);
 RobustDpResult robust_dynamic_program(const SeparableAbstraction& abstraction, const Dfa& dfa,
+                                      const std::vector<EpsilonSuccessors>& successors,
+                                      const Eigen::MatrixXd& delta, const LayerStructure& layers,
+                                      const RobustDpSettings& settings);
+RobustDpResult robust_dynamic_program(const BlockAbstraction& abstraction, const Dfa& dfa,
                                       const std::vector<EpsilonSuccessors>& successors,
                                       const Eigen::MatrixXd& delta, const LayerStructure& layers,
                                       const RobustDpSettings& settings);

@@ -38,7 +38,7 @@ AbstractionChoice problem_abstraction_choice(const Problem& problem, const Linea
   return choose_abstraction_method(problem.abstraction_method, model, grid, inputs, problem.truncation_tolerance,
                                    problem.num_layers() * active,
                                    memory_limit_bytes > 0 ? memory_limit_bytes : default_memory_limit_bytes(),
-                                   problem_separable_options(problem));
+                                   problem_separable_options(problem), problem.auto_block, expected_dp_sweeps(dfa));
 }
 
 SimilarityInput similarity_input(const Problem& problem, const LinearModel& model, const Grid& grid,
@@ -152,6 +152,12 @@ Synthesis prepare_synthesis(const Problem& problem, const SynthesisOptions& opti
   }
   // auto sees the memory of all ranks together (the choice is the same on every rank).
   s.choice = problem_abstraction_choice(gp, s.model, s.grid, s.dfa, comm ? limit * comm->size() : limit);
+  if (comm && comm->size() > 1 && s.choice.method == AbstractionMethod::block &&
+      gp.abstraction_method == AbstractionMethod::automatic) {
+    Problem one_process = gp;  // the block mode runs in one process: auto picks among the others
+    one_process.auto_block = false;
+    s.choice = problem_abstraction_choice(one_process, s.model, s.grid, s.dfa, limit * comm->size());
+  }
   if (reduced) {
     // The reduction needs the grid layers' D (the box of x_r it covers) and fixes Û
     // (U shrunk by the interface) before the abstraction is built.
@@ -187,6 +193,15 @@ Synthesis prepare_synthesis(const Problem& problem, const SynthesisOptions& opti
         s.stored_entries = s.separable.factor_entries();
         s.max_truncated_mass = s.separable.max_truncated_mass;
         s.max_truncation_bound = s.separable.max_truncation_bound;
+        break;
+      case AbstractionMethod::block:
+        if (comm && comm->size() > 1)
+          throw Error("the block mode runs in one process (mpirun -np " + std::to_string(comm->size()) +
+                      "); run it without mpirun, or use \"exact\", \"snapped\" or \"auto\"");
+        s.block = build_block_abstraction(s.model, s.grid, s.inputs, tolerance, limit);
+        s.stored_entries = s.block.stored_entries();
+        s.max_truncated_mass = s.block.max_truncated_mass;
+        s.max_truncation_bound = s.block.max_truncation_bound;
         break;
       case AbstractionMethod::snapped:
         s.snapped = build_snapped_abstraction(s.model, s.grid, s.inputs, tolerance, limit, s.slab);
@@ -232,6 +247,8 @@ RobustDpResult solve_robust_dp(const Synthesis& s, const LayerStructure& layers,
       return robust_dynamic_program(s.separable, s.dfa, s.successors, s.delta, layers, settings);
     case AbstractionMethod::snapped:
       return robust_dynamic_program(s.snapped, s.dfa, s.successors, s.delta, layers, settings);
+    case AbstractionMethod::block:
+      return robust_dynamic_program(s.block, s.dfa, s.successors, s.delta, layers, settings);
     default:
       return robust_dynamic_program(s.abstraction, s.dfa, s.successors, s.delta, layers, settings);
   }
@@ -385,6 +402,7 @@ PolicyTable make_policy_table(const Synthesis& s) {
   t.inputs = s.inputs;
   t.abstraction_method = abstraction_method_name(s.choice.method);
   t.separable_threshold = separable_threshold_name(s.choice.separable);
+  if (s.choice.method == AbstractionMethod::block) t.abstraction_blocks = blocks_text(s.block.blocks);
   t.dfa = s.dfa;
   t.regions = p.regions;
   const int L = p.num_layers();

@@ -65,6 +65,7 @@ struct Synthesis {
   Abstraction abstraction;             // exact mode (empty otherwise)
   SeparableAbstraction separable;      // separable mode
   SnappedAbstraction snapped;          // snapped mode
+  BlockAbstraction block;              // block mode
   Eigen::MatrixXd inputs;              // Û
   std::int64_t stored_entries = 0;     // transitions (exact) or factor / kernel entries
   double max_truncated_mass = 0.0, max_truncation_bound = 0.0;
@@ -90,7 +91,7 @@ AbstractionChoice problem_abstraction_choice(const Problem& problem, const Linea
                                              const Dfa& dfa, std::int64_t memory_limit_bytes = 0);
 
 // The similarity input (grid frame) of a problem and model. The deviation set is
-// box[−g/2, g/2] for the exact and separable abstractions and box[−g, g] for
+// box[−g/2, g/2] for the exact, separable and block abstractions and box[−g, g] for
 // the snapped one.
 SimilarityInput similarity_input(const Problem& problem, const LinearModel& model, const Grid& grid,
                                  AbstractionMethod method = AbstractionMethod::exact);

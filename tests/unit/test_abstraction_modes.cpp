@@ -389,16 +389,22 @@ TEST(SnappedAbstraction, ExactModeGainIsNotInvariantForTheSnappedDeviation) {
 // The rule of common/abstraction_choice.hpp, restated from the fields of the choice.
 AbstractionMethod documented_rule(const AbstractionChoice& c, bool separable_applies, bool separable_fits) {
   const bool use_separable = separable_applies && separable_fits && (!c.exact_fits || c.separable_seconds < c.exact_seconds);
-  if (!use_separable && !c.exact_fits) return AbstractionMethod::snapped;
   const double tight = use_separable ? c.separable_seconds : c.exact_seconds;
-  if (tight > auto_sweep_seconds) return AbstractionMethod::snapped;
-  return use_separable ? AbstractionMethod::separable : AbstractionMethod::exact;
+  const AbstractionMethod first = (!use_separable && !c.exact_fits) || tight > auto_sweep_seconds ? AbstractionMethod::snapped
+                                  : use_separable            ? AbstractionMethod::separable
+                                                             : AbstractionMethod::exact;
+  // The block mode's second look: it fits, its whole DP is within auto_dp_seconds, and it is
+  // cheaper than the tight mode taken (or none was).
+  if (c.block_applies && c.block_fits && c.block_seconds <= auto_dp_seconds / static_cast<double>(c.expected_sweeps) &&
+      (first == AbstractionMethod::snapped || c.block_seconds < tight))  // tight: of the mode taken
+    return AbstractionMethod::block;
+  return first;
 }
 
 TEST(AbstractionChoice, AutoFollowsTheDocumentedRuleOnMeasuredCosts) {
   // Grids from tiny to large, diagonal and coupled A, 1-D to 3-D, two memory limits:
   // every branch of the rule is reached, and the choice is the rule's.
-  int picked[3] = {0, 0, 0};
+  int picked[4] = {0, 0, 0, 0};
   for (int n : {1, 2, 3})
     for (bool coupled : {false, true})
       for (int cells : {8, 40, 200, 1000})
@@ -430,12 +436,17 @@ TEST(AbstractionChoice, AutoFollowsTheDocumentedRuleOnMeasuredCosts) {
           EXPECT_DOUBLE_EQ(c.separable_seconds, c.separable_work * separable_seconds_per_multiply_add);
           EXPECT_DOUBLE_EQ(c.snapped_seconds, c.snapped_work * snapped_seconds_per_multiply_add);
           EXPECT_EQ(c.separable_work > 0, applies) << c.reason;
-          ++picked[static_cast<int>(c.method == AbstractionMethod::exact ? 0 : c.method == AbstractionMethod::separable ? 1 : 2)];
+          EXPECT_EQ(c.block_applies, coupled && n == 3) << c.reason;  // blocks {x1, x3} {x2}
+          ++picked[static_cast<int>(c.method == AbstractionMethod::exact       ? 0
+                                    : c.method == AbstractionMethod::separable ? 1
+                                    : c.method == AbstractionMethod::snapped   ? 2
+                                                                               : 3)];
           EXPECT_NE(c.reason.find(abstraction_method_name(c.method)), std::string::npos) << c.reason;
         }
   EXPECT_GT(picked[0], 0) << "exact never picked";
   EXPECT_GT(picked[1], 0) << "separable never picked";
   EXPECT_GT(picked[2], 0) << "snapped never picked";
+  EXPECT_GT(picked[3], 0) << "block never picked";
 }
 
 TEST(AbstractionChoice, SeparableEstimateBoundsTheKernelsWork) {
