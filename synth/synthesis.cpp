@@ -157,6 +157,9 @@ Synthesis prepare_synthesis(const Problem& problem, const SynthesisOptions& opti
     Problem one_process = gp;  // the block mode runs in one process: auto picks among the others
     one_process.auto_block = false;
     s.choice = problem_abstraction_choice(one_process, s.model, s.grid, s.dfa, limit * comm->size());
+    const std::string forbidden = "abstraction.auto_block = false", why = "it runs in one process, not under mpirun";
+    if (s.choice.reason.find(forbidden) != std::string::npos)
+      s.choice.reason.replace(s.choice.reason.find(forbidden), forbidden.size(), why);
   }
   if (reduced) {
     // The reduction needs the grid layers' D (the box of x_r it covers) and fixes Û

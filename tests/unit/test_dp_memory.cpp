@@ -178,7 +178,7 @@ TEST(DpMemory, EstimateBoundsTheMeasuredPeakInEveryMode) {
   GTEST_SKIP() << "resident-set measurements do not apply under AddressSanitizer (scripts/sanitize.sh)";
 #endif
   const std::string dir = test::make_temp_dir("dp_memory");
-  for (const std::string method : {"exact", "separable", "snapped"}) {
+  for (const std::string method : {"exact", "separable", "snapped", "block"}) {
     for (const bool policy : {false, true}) {
       SCOPED_TRACE(method + (policy ? " with policy steps" : " without policy steps"));
       const Measurement m = measure(dir, method, policy);
@@ -442,7 +442,7 @@ Problem sweep_problem(const std::string& method, const std::string& sweep) {
 // the exact and separable modes but for the abstraction, counted once built; policy steps, the interval check and extrapolation each
 // count when on and nothing when off.
 TEST(DpMemory, BoundBeforeTheBuildCoversTheBuiltSizes) {
-  for (const std::string method : {"exact", "separable", "snapped"}) {
+  for (const std::string method : {"exact", "separable", "snapped", "block"}) {
     SCOPED_TRACE(method);
     const Problem p = parse_problem(measured_problem(method), "bounds_" + method + ".toml");
     const Synthesis s = prepare_synthesis(p);
