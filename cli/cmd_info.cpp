@@ -27,6 +27,27 @@
 namespace mlsr::cli {
 namespace {
 
+// The grid layers' relation (SPEC §15) and interface, e.g. "ellipsoid (D computed from layer 1), u = û".
+std::string relation_line(const Problem& p) {
+  std::string s = relation_shape_name(p.similarity_shape);
+  if (p.similarity_shape == RelationShape::box)
+    s += p.similarity_box ? " (w given)" : " (w computed: smallest invariant box of layer 1's self-pair)";
+  else
+    s += p.D ? " (D given)" : " (D computed from layer 1)";
+  switch (p.interface.feedback) {
+    case FeedbackMode::none: s += ", interface u = û"; break;
+    case FeedbackMode::given: s += ", interface u = û + K (x − x̂), K given"; break;
+    case FeedbackMode::optimised: s += ", interface u = û + K_ij (x − x̂), K_ij optimised per pair"; break;
+  }
+  if (p.interface.feedback != FeedbackMode::none) {
+    std::ostringstream margin;
+    margin << p.interface.margin.transpose();
+    s += " (margin " + margin.str() + ")";
+  }
+  if (p.reduction) s += "; R_r: ellipsoid";
+  return s;
+}
+
 // "2", or for [layers_auto] "automatic: count 2 (objective initial_state, budget 300 s)".
 std::string layers_line(const Problem& p) {
   if (!p.layers_auto) return std::to_string(p.num_layers());
@@ -115,6 +136,7 @@ void add_info_command(CLI::App& app, int& exit_code) {
     j["num_inside_cells"] = size.inside_cells;
     j["num_inputs"] = inputs.rows();
     j["num_layers"] = problem.num_layers();
+    j["relation"] = relation_line(problem);
     if (problem.layers_auto)
       j["layers_auto"] = {{"count", problem.layers_auto->count == 0 ? nlohmann::json("auto") : nlohmann::json(problem.layers_auto->count)},
                           {"objective", problem.layers_auto->objective == LayerObjective::mean ? "mean" : "initial_state"},
@@ -220,6 +242,7 @@ void add_info_command(CLI::App& app, int& exit_code) {
       if (size.inside_cells != grid.num_cells) std::cout << " (" << size.inside_cells << " inside X)";
       std::cout << "\ninputs       " << inputs.rows() << "\n"
                 << "layers       " << layers_line(problem) << "\n"
+                << "relation     " << relation_line(problem) << "\n"
                 << "formula      " << problem.formula << " (" << dfa.num_states << " DFA states, " << active
                 << " active)\n"
                 << "abstraction  " << abstraction_method_name(choice.method) << " — " << choice.reason << "\n"

@@ -130,12 +130,21 @@ void run_layers(const Options& options, const Problem& problem, const LinearMode
   }
   for (const std::string& warning : result.warnings) std::cerr << "mlsr: warning: " << warning << "\n";
   const Eigen::MatrixXd& R = model.frame;
-  const Eigen::MatrixXd D_state = R * result.D * R.transpose();
+  const bool box = result.shape == RelationShape::box;
+  // The box is axis-aligned in the grid frame, which is the state frame whenever a box is given.
+  const Eigen::MatrixXd D_state = box ? Eigen::MatrixXd() : Eigen::MatrixXd(R * result.D * R.transpose());
   const int L = problem.num_layers();
   if (options.json) {
     nlohmann::json j;
     j["epsilon"] = input.epsilon;
-    j["D"] = matrix_json(D_state);
+    j["shape"] = relation_shape_name(result.shape);
+    if (box) {
+      j["D"] = nullptr;
+      j["box"] = std::vector<double>(result.box.data(), result.box.data() + result.box.size());
+      j["box_frame"] = R.isIdentity(0.0) ? "state" : "grid";
+    } else {
+      j["D"] = matrix_json(D_state);
+    }
     j["delta"] = matrix_json(result.delta);
     j["r"] = matrix_json(result.r);
     j["lambda"] = matrix_json(result.lambda);
@@ -146,6 +155,16 @@ void run_layers(const Options& options, const Problem& problem, const LinearMode
       F.push_back(row);
     }
     j["F"] = F;
+    if (!result.K.empty()) {  // the interface gains, state frame (u = û + K (x − x̂))
+      nlohmann::json K = nlohmann::json::array();
+      for (int i = 0; i < L; ++i) {
+        nlohmann::json row = nlohmann::json::array();
+        for (int k = 0; k < L; ++k) row.push_back(matrix_json(result.K[i][k] * R.transpose()));
+        K.push_back(row);
+      }
+      j["K"] = K;
+      j["margin"] = std::vector<double>(input.margin.data(), input.margin.data() + input.margin.size());
+    }
     j["D_given"] = problem.D.has_value();
     j["warnings"] = result.warnings;
     j["seconds"] = seconds;
@@ -157,8 +176,12 @@ void run_layers(const Options& options, const Problem& problem, const LinearMode
   out << std::setprecision(6);
   out << problem.name << ": " << L << " layer(s), epsilon =";
   for (double e : input.epsilon) out << " " << e;
-  out << "\nD (" << (problem.D ? "given" : "computed from layer 1") << ", state frame) =\n"
-      << D_state << "\n";
+  if (box)
+    out << "\nrelation: box |x - x^|_k <= epsilon w_k, w (" << (problem.similarity_box ? "given" : "computed, docs/similarity.md")
+        << ", " << (R.isIdentity(0.0) ? "state" : "grid") << " frame) = " << result.box.transpose() << "\n";
+  else
+    out << "\nrelation: ellipsoid\nD (" << (problem.D ? "given" : "computed from layer 1") << ", state frame) =\n"
+        << D_state << "\n";
   auto table = [&](const char* title, const Eigen::MatrixXd& m) {
     out << title << " (row = from-layer, column = to-layer):\n";
     for (int i = 0; i < L; ++i) {
@@ -220,6 +243,9 @@ void run_inverse(const Options& options, const Problem& problem, const Similarit
   if (options.from_layer < 1 || options.from_layer > L)
     throw Error("--from-layer is " + std::to_string(options.from_layer) + ", expected 1.." +
                 std::to_string(L));
+  if (input.shape == RelationShape::box)
+    throw Error(problem.source_path + ": --inverse-delta is the ellipsoid's query; with [similarity] shape = \"box\" "
+                "use --sweep (the box's self-pair δ over ε)");
   const double epsilon_from = input.epsilon[static_cast<std::size_t>(options.from_layer - 1)];
   const Eigen::MatrixXd D = input.D ? *input.D : compute_weighting_matrix(input, input.epsilon.front());
   const InverseQueryResult result =

@@ -66,6 +66,9 @@ void add_verify_command(CLI::App& app, int& exit_code) {
     j["threads"] = r.threads;
     j["seconds"] = r.seconds;
     j["total_steps"] = r.exits.total_steps;
+    j["input_violations"] = r.exits.input_violations;  // applied inputs outside U in relation (must be 0)
+    j["inputs_clamped"] = r.exits.inputs_clamped;
+    j["inputs_sound"] = r.inputs_sound;
     if (!o->output.empty()) j["output"] = o->output;
     nlohmann::json x0 = nlohmann::json::array(), bound = x0, empirical = x0, low = x0, high = x0, pass = x0, failed = x0;
     for (size_t s = 0; s < r.states.size(); ++s) {

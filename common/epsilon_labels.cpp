@@ -83,13 +83,31 @@ Squared squared_distance(const Eigen::VectorXd& p, const Box& box) {
 
 // Exact letters of the ball, by enumerating the pieces of the arrangement of
 // the candidate boxes that meet the ball. Returns false when there are too many pieces.
-bool arrangement_letters(const Eigen::VectorXd& c, Squared r2,
+// The output set around c: the ball of squared radius r2 (box_radii empty), or the box of
+// squared radii box_radii[d] per dimension.
+struct Window {
+  Squared r2;
+  std::vector<Squared> box_radii;
+  bool is_box() const { return !box_radii.empty(); }
+  Squared radius2(Eigen::Index d) const { return is_box() ? box_radii[static_cast<std::size_t>(d)] : r2; }
+};
+
+// Does the closed output set meet `box` (the nearest point per dimension)?
+bool meets(const Eigen::VectorXd& c, const Window& window, const Box& box) {
+  if (!window.is_box()) return within(squared_distance(c, box), window.r2, false);
+  for (Eigen::Index d = 0; d < c.size(); ++d)
+    if (!within(squared_difference(c[d], std::clamp(c[d], box.lower[d], box.upper[d])), window.radius2(d), false)) return false;
+  return true;
+}
+
+bool arrangement_letters(const Eigen::VectorXd& c, const Window& window,
                          const std::vector<Region>& regions, const std::vector<int>& candidates,
                          std::vector<std::uint32_t>& letters) {
   const Eigen::Index dim = c.size();
   std::vector<std::vector<Piece>> pieces(static_cast<std::size_t>(dim));
   double total = 1.0;
   for (Eigen::Index d = 0; d < dim; ++d) {
+    const Squared r2 = window.radius2(d);
     // Breakpoints farther than r cannot change membership inside the ball.
     std::vector<double> breaks;
     for (int k : candidates)
@@ -140,10 +158,11 @@ bool arrangement_letters(const Eigen::VectorXd& c, Squared r2,
   std::uint32_t all = 0;
   for (int k : candidates) all |= 1U << k;
   // Depth-first over dimensions; a product of pieces meets the closed ball iff
-  // its distance is below r, or equal to r and attained in every dimension.
+  // its distance is below r, or equal to r and attained in every dimension. It meets
+  // the box iff each piece meets its dimension's interval (kept above).
   auto visit = [&](auto&& self, Eigen::Index d, Squared sum, bool attained,
                    std::uint32_t letter) -> void {
-    if (!within(sum, r2, !attained)) return;
+    if (!window.is_box() && !within(sum, window.r2, !attained)) return;
     if (d == dim) {
       letters.push_back(letter);
       return;
@@ -158,14 +177,14 @@ bool arrangement_letters(const Eigen::VectorXd& c, Squared r2,
 // Sound over-approximation: every subset S of the candidates whose boxes'
 // intersection meets the ball, unless that part of the ball provably lies in
 // another candidate box (then every point there has that letter bit too).
-void subset_letters(const Eigen::VectorXd& c, double window, Squared r2,
+void subset_letters(const Eigen::VectorXd& c, const Eigen::VectorXd& half_widths, const Window& window,
                     const std::vector<Region>& regions, const std::vector<int>& candidates,
                     std::vector<std::uint32_t>& letters) {
-  // The ball's bounding box, rounded outwards.
+  // The output set's bounding box, rounded outwards.
   Box ball_bounds{c, c};
   for (Eigen::Index d = 0; d < c.size(); ++d) {
-    ball_bounds.lower[d] = std::nextafter(c[d] - window, -std::numeric_limits<double>::infinity());
-    ball_bounds.upper[d] = std::nextafter(c[d] + window, std::numeric_limits<double>::infinity());
+    ball_bounds.lower[d] = std::nextafter(c[d] - half_widths[d], -std::numeric_limits<double>::infinity());
+    ball_bounds.upper[d] = std::nextafter(c[d] + half_widths[d], std::numeric_limits<double>::infinity());
   }
   auto visit = [&](auto&& self, std::size_t next, std::uint32_t letter, const Box& meet) -> void {
     // `meet` = intersection of the boxes in `letter`, clipped to the ball's bounding box.
@@ -184,11 +203,28 @@ void subset_letters(const Eigen::VectorXd& c, double window, Squared r2,
       const Box& box = regions[candidates[i]].box;
       const Box narrower{meet.lower.cwiseMax(box.lower), meet.upper.cwiseMin(box.upper)};
       if ((narrower.lower.array() > narrower.upper.array()).any()) continue;
-      if (!within(squared_distance(c, narrower), r2, false)) continue;
+      if (!meets(c, window, narrower)) continue;
       self(self, i + 1, letter | (1U << candidates[i]), narrower);
     }
   };
   visit(visit, 0, 0U, ball_bounds);
+}
+
+// The letters of the output set (ball or box) around center; half_widths bound it generously.
+std::vector<std::uint32_t> letters_in_window(const Eigen::VectorXd& center, const Eigen::VectorXd& half_widths,
+                                             const Window& window, const std::vector<Region>& regions) {
+  std::vector<int> candidates;
+  for (std::size_t k = 0; k < regions.size(); ++k)
+    if (meets(center, window, regions[k].box)) candidates.push_back(static_cast<int>(k));
+  if (candidates.empty()) return {0U};
+  std::vector<std::uint32_t> letters;
+  if (!arrangement_letters(center, window, regions, candidates, letters)) {
+    letters.clear();
+    subset_letters(center, half_widths, window, regions, candidates, letters);
+  }
+  std::sort(letters.begin(), letters.end());
+  letters.erase(std::unique(letters.begin(), letters.end()), letters.end());
+  return letters;
 }
 
 }  // namespace
@@ -206,25 +242,40 @@ std::vector<std::uint32_t> letters_in_ball(const Eigen::VectorXd& center, double
   check_regions(regions, center.size(), "letters_in_ball");
   if (!(radius >= 0.0) || !std::isfinite(radius))
     throw Error("letters_in_ball: radius must be finite and ≥ 0, got " + std::to_string(radius));
-  const Squared r2 = squared_difference(radius, 0.0);
-  const double window = radius * (1.0 + 1e-9);  // half-width of a generous bounding box
-  std::vector<int> candidates;
-  for (std::size_t k = 0; k < regions.size(); ++k)
-    if (within(squared_distance(center, regions[k].box), r2, false))
-      candidates.push_back(static_cast<int>(k));
-  if (candidates.empty()) return {0U};
-  std::vector<std::uint32_t> letters;
-  if (!arrangement_letters(center, r2, regions, candidates, letters)) {
-    letters.clear();
-    subset_letters(center, window, r2, regions, candidates, letters);
-  }
-  std::sort(letters.begin(), letters.end());
-  letters.erase(std::unique(letters.begin(), letters.end()), letters.end());
-  return letters;
+  Window window;
+  window.r2 = squared_difference(radius, 0.0);
+  // half-width of a generous bounding box
+  return letters_in_window(center, Eigen::VectorXd::Constant(center.size(), radius * (1.0 + 1e-9)), window, regions);
+}
+
+std::vector<std::uint32_t> letters_in_box(const Eigen::VectorXd& center, const Eigen::VectorXd& radii,
+                                          const std::vector<Region>& regions) {
+  check_regions(regions, center.size(), "letters_in_box");
+  if (radii.size() != center.size() || !radii.allFinite() || !(radii.array() >= 0.0).all())
+    throw Error("letters_in_box: the radii must be finite, ≥ 0 and one per output dimension");
+  Window window;
+  for (Eigen::Index d = 0; d < radii.size(); ++d) window.box_radii.push_back(squared_difference(radii[d], 0.0));
+  return letters_in_window(center, radii * (1.0 + 1e-9), window, regions);
+}
+
+std::vector<std::uint32_t> letters_in_output_set(const Eigen::VectorXd& center, const OutputSet& set,
+                                                 const std::vector<Region>& regions) {
+  return set.is_box ? letters_in_box(center, set.radii, regions) : letters_in_ball(center, set.radius, regions);
 }
 
 EpsilonSuccessors epsilon_successors(const Dfa& dfa, const Eigen::MatrixXd& outputs, double radius,
                                      const std::vector<Region>& regions) {
+  OutputSet ball;
+  ball.radius = radius;
+  return epsilon_successors(dfa, outputs, ball, regions);
+}
+
+EpsilonSuccessors epsilon_successors(const Dfa& dfa, const Eigen::MatrixXd& outputs, const OutputSet& set,
+                                     const std::vector<Region>& regions) {
+  if (set.is_box && (set.radii.size() != outputs.cols() || !set.radii.allFinite() || !(set.radii.array() >= 0.0).all()))
+    throw Error("epsilon_successors: the output box needs " + std::to_string(outputs.cols()) +
+                " finite radii ≥ 0, got " + std::to_string(set.radii.size()));
+  const double radius = set.is_box ? 0.0 : set.radius;
   check_regions(regions, outputs.cols(), "epsilon_successors");
   if (dfa.ap.size() != regions.size())
     throw Error("epsilon_successors: the DFA has " + std::to_string(dfa.ap.size()) +
@@ -258,7 +309,7 @@ EpsilonSuccessors epsilon_successors(const Dfa& dfa, const Eigen::MatrixXd& outp
       std::vector<std::int32_t> list;  // one per thread, reused
 #pragma omp for schedule(dynamic, 64)
       for (std::int64_t cell = 0; cell < cells; ++cell) {
-        const std::vector<std::uint32_t> letters = letters_in_ball(outputs.row(cell).transpose(), radius, regions);
+        const std::vector<std::uint32_t> letters = letters_in_output_set(outputs.row(cell).transpose(), set, regions);
         for (int q = 0; q < q_count; ++q) {
           successors_of(q, letters, list);
           use(static_cast<std::size_t>(cell) * q_count + q, list);

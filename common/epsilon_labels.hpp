@@ -22,6 +22,7 @@
 
 #include "common/dfa.hpp"
 #include "common/problem.hpp"
+#include "common/relation.hpp"
 
 namespace mlsr {
 
@@ -31,6 +32,14 @@ std::uint32_t letter_at(const Eigen::VectorXd& y, const std::vector<Region>& reg
 // The letters of the closed ball of `radius` around `center`, sorted, unique.
 std::vector<std::uint32_t> letters_in_ball(const Eigen::VectorXd& center, double radius,
                                            const std::vector<Region>& regions);
+
+// The letters of the closed box ŷ + [−radii, radii] (the box relation's output set, SPEC
+// §15), with the same guarantees; in one dimension exactly letters_in_ball's.
+std::vector<std::uint32_t> letters_in_box(const Eigen::VectorXd& center, const Eigen::VectorXd& radii,
+                                          const std::vector<Region>& regions);
+// letters_in_ball or letters_in_box for a relation's output set (common/relation.hpp).
+std::vector<std::uint32_t> letters_in_output_set(const Eigen::VectorXd& center, const OutputSet& set,
+                                                 const std::vector<Region>& regions);
 
 // Q⁺_ε(q, ŷ) for one ε, every cell and every DFA state.
 struct EpsilonSuccessors {
@@ -50,6 +59,9 @@ struct EpsilonSuccessors {
 // outputs: cells × q, row = C x̂ of the cell. dfa.ap must equal the region names
 // in order. Throws Error for mismatched dimensions or names, or a negative radius.
 EpsilonSuccessors epsilon_successors(const Dfa& dfa, const Eigen::MatrixXd& outputs, double radius,
+                                     const std::vector<Region>& regions);
+// The same for a relation's output set C(εS) (a ball: exactly the above).
+EpsilonSuccessors epsilon_successors(const Dfa& dfa, const Eigen::MatrixXd& outputs, const OutputSet& set,
                                      const std::vector<Region>& regions);
 
 }  // namespace mlsr

@@ -37,9 +37,11 @@ InitialDecision initial_decision(const PolicyTable& t, const Eigen::VectorXd& x0
                                           x0_given.cwiseAbs().maxCoeff()))
     return d;
   const Eigen::VectorXd error = z - t.centers.row(d.cell).transpose();
-  const double distance = std::sqrt(std::max(0.0, error.dot(t.D * error)));
+  const ErrorSet set = t.error_set();
+  const double gauge2 = gauge_squared(set, error);
+  const double scale = std::max(z.cwiseAbs().maxCoeff(), t.centers.row(d.cell).cwiseAbs().maxCoeff());
   for (int i = 0; i < t.num_layers(); ++i) {
-    if (!(distance <= t.epsilon(i)) || !t.present(i, d.cell, d.dfa_state)) continue;
+    if (!within(set, gauge2, t.epsilon(i), scale) || !t.present(i, d.cell, d.dfa_state)) continue;
     const auto k = static_cast<size_t>(t.index(i, d.dfa_state, d.cell));
     if (d.layer < 0 || t.value[k] > d.lower_bound) {
       d.layer = i;
@@ -81,6 +83,21 @@ Eigen::MatrixXd region_bounds(const std::vector<Region>& regions, bool upper, in
 std::vector<std::int32_t> to_int32(const std::vector<int>& v) { return {v.begin(), v.end()}; }
 
 }  // namespace
+
+// The interface (SPEC §15): /layers/K (L×L×m×n, grid frame), /inputs/margin, /inputs/lower,
+// /inputs/upper (U); written only with an interface.
+static void write_interface(Hdf5Writer& w, const PolicyTable& t) {
+  const auto L = static_cast<std::int64_t>(t.num_layers());
+  const auto m = t.B.cols(), n = t.A.rows();
+  std::vector<double> K;
+  for (const Eigen::MatrixXd& k : t.K)
+    for (Eigen::Index a = 0; a < m; ++a)
+      for (Eigen::Index b = 0; b < n; ++b) K.push_back(k(a, b));
+  w.array("/layers/K", K, {L, L, m, n});
+  w.vector("/inputs/margin", t.input_margin);
+  w.vector("/inputs/lower", t.input_lower);
+  w.vector("/inputs/upper", t.input_upper);
+}
 
 void write_policy_file(const std::string& path, const PolicyTable& t) {
   AtomicFile atomic(path);
@@ -125,7 +142,9 @@ void write_policy_file(const std::string& path, const PolicyTable& t) {
     w.matrix("/regions/upper", region_bounds(t.regions, true, static_cast<int>(t.C.rows())));
 
     w.vector("/layers/epsilon", t.epsilon);
-    w.matrix("/layers/D", t.D);
+    w.strings("/layers/shape", {relation_shape_name(t.shape)});
+    if (t.shape == RelationShape::box) w.vector("/layers/box", t.box);
+    else w.matrix("/layers/D", t.D);
     w.matrix("/layers/delta", t.delta);
     w.matrix("/layers/r", t.r);
     w.matrix("/layers/lambda", t.lambda);
@@ -138,6 +157,7 @@ void write_policy_file(const std::string& path, const PolicyTable& t) {
           for (Eigen::Index b = 0; b < n; ++b) F.push_back(f(a, b));
       }
     w.array("/layers/F", F, {L, L, p, n});
+    if (!t.K.empty()) write_interface(w, t);
     w.array("/layers/cover", t.cover, {L, N});
     w.array("/layers/dfa_states", t.state_present, {L, Q});
     w.scalar("/layers/optimised_switching", static_cast<std::int64_t>(t.optimised_switching));
@@ -269,11 +289,72 @@ void read_dfa_group(const Hdf5Input& in, PolicyTable& t, PolicyDims& d) {
     t.regions.push_back({names[k], Box{lower.row(static_cast<Eigen::Index>(k)).transpose(), upper.row(static_cast<Eigen::Index>(k)).transpose()}});
 }
 
+// /layers/shape (absent in older files: the ellipsoid) and its D or box, validated as the
+// relation requires: D symmetric positive definite or w > 0, and the output condition
+// (CᵀC ⪯ D, or Σ_l |C_kl| w_l ≤ 1) by its one rule (common/relation.hpp).
+void read_error_set(const Hdf5Input& in, PolicyTable& t, const PolicyDims& d) {
+  if (in.has("/layers/shape")) {
+    const std::string name = in.strings("/layers/shape", {"", 1}).front();
+    const auto shape = parse_relation_shape(name);
+    if (!shape) in.fail("/layers/shape", "is '" + name + "'; expected \"ellipsoid\" or \"box\"");
+    t.shape = *shape;
+  }
+  double ratio = 0.0;
+  if (t.shape == RelationShape::box) {
+    t.box = in.vector("/layers/box", d.n, ValueRange::positive());
+    ratio = output_condition_ratio(t.C, ErrorSet::box_set(t.box));
+    if (!satisfies_output_condition(ratio))
+      in.fail("/layers/box", "violates Σ_l |C_kl| w_l ≤ 1 (largest row sum " + std::to_string(ratio) + "); expected ≤ 1");
+    return;
+  }
+  t.D = in.matrix("/layers/D", d.n, d.n);
+  if ((t.D - t.D.transpose()).norm() > 1e-12 * t.D.norm() || Eigen::LLT<Eigen::MatrixXd>(t.D).info() != Eigen::Success)
+    in.fail("/layers/D", "is not symmetric positive definite; expected D ≻ 0 with CᵀC ⪯ D");
+  ratio = output_condition_ratio(t.C, t.D);
+  if (!satisfies_output_condition(ratio))
+    in.fail("/layers/D", "violates CᵀC ⪯ D (the largest eigenvalue of (CᵀC, D) is " + std::to_string(ratio) + "); expected ≤ 1");
+}
+
+// /layers/K and the actuator box, validated: Û inside U shrunk by the margin, and every
+// K_ij's input excursion on ε_i S (the relation's input_excursion) within the margin.
+void read_interface(const Hdf5Input& in, PolicyTable& t, const PolicyDims& d) {
+  if (!in.has("/layers/K")) return;
+  const std::vector<double> K = in.reals("/layers/K", {d.L, d.L, d.m, d.n}, ValueRange::finite());
+  const auto L = d.L.size, m = d.m.size, n = d.n.size;
+  for (std::int64_t ij = 0; ij < L * L; ++ij) {
+    Eigen::MatrixXd k(m, n);
+    for (std::int64_t a = 0; a < m; ++a)
+      for (std::int64_t b = 0; b < n; ++b) k(a, b) = K[static_cast<size_t>((ij * m + a) * n + b)];
+    t.K.push_back(k);
+  }
+  t.input_margin = in.vector("/inputs/margin", d.m, ValueRange::positive());
+  t.input_lower = in.vector("/inputs/lower", d.m);
+  t.input_upper = in.vector("/inputs/upper", d.m);
+  for (Eigen::Index a = 0; a < m; ++a) {
+    const double slack = 1e-9 * (1.0 + std::abs(t.input_lower(a)) + std::abs(t.input_upper(a)));
+    if (!(t.inputs.col(a).minCoeff() >= t.input_lower(a) + t.input_margin(a) - slack) ||
+        !(t.inputs.col(a).maxCoeff() <= t.input_upper(a) - t.input_margin(a) + slack))
+      in.fail("/inputs/margin", "does not fit: the abstract inputs on axis " + std::to_string(a + 1) +
+                                    " reach beyond [lower + margin, upper − margin] of /inputs/lower, /inputs/upper");
+  }
+  const ErrorSet set = t.error_set();
+  for (std::int64_t i = 0; i < L; ++i)
+    for (std::int64_t j = 0; j < L; ++j)
+      for (Eigen::Index a = 0; a < m; ++a) {
+        const double excursion = input_excursion(set, t.epsilon(i), t.K[static_cast<size_t>(i * L + j)].row(a));
+        if (!(excursion <= t.input_margin(a) * (1.0 + 1e-9)))
+          in.fail("/layers/K", "moves input " + std::to_string(a + 1) + " by up to " + std::to_string(excursion) +
+                                   " on layer " + std::to_string(i + 1) + "'s relation (pair " + std::to_string(i + 1) +
+                                   "→" + std::to_string(j + 1) + "), more than /inputs/margin = " +
+                                   std::to_string(t.input_margin(a)) + "; expected ≤ the margin");
+      }
+}
+
 void read_layers_group(const Hdf5Input& in, PolicyTable& t, PolicyDims& d) {
   t.epsilon = in.vector("/layers/epsilon", Extent::any("L"), ValueRange::positive());
   d.L.size = t.epsilon.size();
   if (d.L.size < 1) in.fail("/layers/epsilon", "is empty; expected at least one layer");
-  t.D = in.matrix("/layers/D", d.n, d.n);
+  read_error_set(in, t, d);
   t.delta = in.matrix("/layers/delta", d.L, d.L, ValueRange::probability());
   t.r = in.matrix("/layers/r", d.L, d.L, ValueRange::at_least(0.0, false));
   t.lambda = in.matrix("/layers/lambda", d.L, d.L);
@@ -285,6 +366,7 @@ void read_layers_group(const Hdf5Input& in, PolicyTable& t, PolicyDims& d) {
       for (std::int64_t b = 0; b < n; ++b) f(a, b) = F[static_cast<size_t>((ij * p + a) * n + b)];
     t.F.push_back(f);
   }
+  read_interface(in, t, d);
   t.cover = in.flags("/layers/cover", {d.L, d.N});
   t.state_present = in.flags("/layers/dfa_states", {d.L, d.Q});
   t.optimised_switching = in.integer("/layers/optimised_switching", 0, 1) != 0;

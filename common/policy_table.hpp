@@ -43,9 +43,18 @@ struct PolicyTable {
 
   // Layers.
   Eigen::VectorXd epsilon;
-  Eigen::MatrixXd D;  // grid frame
+  Eigen::MatrixXd D;  // grid frame; the ellipsoid's (empty for a box)
+  // The grid layers' unit error set S (SPEC §15): its shape, and the box's half-widths w
+  // (grid frame; empty for the ellipsoid). error_set() is the relation value.
+  RelationShape shape = RelationShape::ellipsoid;
+  Eigen::VectorXd box;
   Eigen::MatrixXd delta, r, lambda;
   std::vector<Eigen::MatrixXd> F;  // [i·L + j]: p × n
+  // The interface u = û + K_ij (x − x̂) (SPEC §15), [i·L + j]: m × n (grid frame); empty when
+  // u = û. input_margin: the reserve per input axis (Û lies in U shrunk by it), empty when none.
+  std::vector<Eigen::MatrixXd> K;
+  Eigen::VectorXd input_margin;
+  Eigen::VectorXd input_lower, input_upper;  // U (with feedback; the verifier counts u ∉ U)
   std::vector<std::uint8_t> cover;          // L × cells
   std::vector<std::uint8_t> state_present;  // L × Q
   bool optimised_switching = true;
@@ -110,11 +119,13 @@ struct PolicyTable {
   // The user's point of a cell centre: frame · centre, embedded as P x̂_r + c when reduced.
   Eigen::VectorXd cell_point(std::int64_t cell) const;
   int user_state_dim() const { return reduction ? reduction->model.full_dim() : state_dim(); }
+  ErrorSet error_set() const { return shape == RelationShape::box ? ErrorSet::box_set(box) : ErrorSet::ellipsoid(D); }
   const Eigen::MatrixXd& gain(int from, int to) const { return F[static_cast<size_t>(from * num_layers() + to)]; }
 };
 
 // The start of a run from x0 (state frame), SPEC §6: x̂ = Π(x0), q̄0 = τ(q0, L(C x0)),
-// and the best layer i with ‖x0 − x̂‖_D ≤ ε_i that exists at (x̂, q̄0). With a reduction
+// and the best layer i with x0 − x̂ ∈ ε_i S (the relation's membership rule,
+// common/relation.hpp) that exists at (x̂, q̄0). With a reduction
 // x0 is a full state: x_r0 = P⁺(x0 − c) takes x0's place on the grid, the letter comes
 // from the full output C x0, and no layer applies unless (x_r0, x0) ∈ R_r.
 struct InitialDecision {

@@ -14,6 +14,7 @@
 
 #include "common/box.hpp"
 #include "common/reduction.hpp"
+#include "common/relation.hpp"
 
 namespace mlsr {
 
@@ -70,6 +71,18 @@ struct VerifySettings {
   std::vector<Eigen::VectorXd> initial_states;
 };
 
+// [interface] (SPEC §15): u = û + K_ij (x − x̂). none: K = 0 (u = û, the default); given: one K
+// (m×n, state frame) for every pair; optimised: K_ij a variable of each pair's quantification.
+// With feedback, margin (per input axis, > 0, below half the input range) is reserved: Û is
+// the grid on [lower + margin, upper − margin] and every pair keeps max_{e ∈ ε_i S} |(K e)_m| ≤ margin_m.
+enum class FeedbackMode { none, optimised, given };
+struct InterfaceSpec {
+  FeedbackMode feedback = FeedbackMode::none;
+  std::optional<Eigen::MatrixXd> K;  // with given
+  Eigen::VectorXd margin;            // with feedback (m), empty otherwise
+  Box actuator;                      // with feedback: the [inputs] box U; Problem::input_space is then Û's box
+};
+
 enum class AbstractionMethod { exact, separable, snapped, automatic };
 
 // abstraction.separable_threshold: the factors the separable mode keeps on axis d are
@@ -105,8 +118,14 @@ struct Problem {
   std::optional<LayersAuto> layers_auto;  // [layers_auto] instead of [[layers]]
 
   std::optional<Eigen::MatrixXd> D;               // fixed weighting matrix
+  // [similarity] shape and box (SPEC §15): the grid layers' unit error set S; a given box
+  // w > 0 (state frame; none = computed, docs/similarity.md), only with shape = "box".
+  RelationShape similarity_shape = RelationShape::ellipsoid;
+  std::optional<Eigen::VectorXd> similarity_box;
   std::optional<Eigen::MatrixXd> delta_override;  // L×L in [0, 1]
   int lambda_grid = 100;
+
+  InterfaceSpec interface;  // [interface]
 
   SwitchingMode switching_mode = SwitchingMode::optimal;
   std::vector<SwitchingRule> switching_rules;

@@ -492,12 +492,53 @@ void parse_layers(const Reader& r, const toml::table& root, Problem& p) {
   }
 }
 
+// shape and box (SPEC §15); the box's output condition Σ_l |C_kl| w_l ≤ 1 is the relation's
+// (common/relation.hpp).
+void parse_similarity_shape(const Reader& r, const toml::table& t, Problem& p) {
+  const Eigen::Index n = p.grid_dim();
+  if (const auto* node = find(t, "shape")) {
+    const auto shape = parse_relation_shape(r.string(*node, "similarity.shape"));
+    if (!shape) r.fail_value(*node, "similarity.shape", "\"ellipsoid\" (the default) or \"box\"");
+    p.similarity_shape = *shape;
+  }
+  const bool box = p.similarity_shape == RelationShape::box;
+  const auto* shape_node = find(t, "shape");
+  if (box && p.reduction)
+    r.fail(shape_node, "similarity.shape", "is \"box\" with [reduction]; a box for the grid layers of a reduced model is "
+                                           "not supported yet; expected \"ellipsoid\" with [reduction]");
+  if (box && p.layers_auto)
+    r.fail(shape_node, "similarity.shape", "is \"box\" with [layers_auto]; the layer search quantifies ellipsoids only; "
+                                           "expected [[layers]] with shape = \"box\", or \"ellipsoid\"");
+  if (box && find(t, "D"))
+    r.fail(find(t, "D"), "similarity.D", "is given with shape = \"box\"; D weighs an ellipsoid; expected box = [w...] "
+                                         "(or no D) with shape = \"box\"");
+  if (const auto* node = find(t, "box")) {
+    if (!box)
+      r.fail(node, "similarity.box", "is given without shape = \"box\"; expected shape = \"box\" with box = [w...]");
+    const Eigen::VectorXd w = r.vector(*node, "similarity.box");
+    if (w.size() != n)
+      r.fail(node, "similarity.box", "has " + std::to_string(w.size()) + " entries; expected " + std::to_string(n) +
+                                         " (one half-width per state dimension)");
+    if (!(w.array() > 0.0).all())
+      r.fail(node, "similarity.box", "has an entry ≤ 0; expected half-widths w_k > 0");
+    const double ratio = output_condition_ratio(p.model.C, ErrorSet::box_set(w));
+    if (!satisfies_output_condition(ratio)) {
+      std::ostringstream s;
+      s << "violates Σ_l |C_kl| w_l ≤ 1 (the largest row sum is " << ratio
+        << "); expected a box with ‖C e‖_∞ ≤ 1 on it, e.g. this box divided by " << ratio;
+      r.fail(node, "similarity.box", s.str());
+    }
+    p.similarity_box = w;
+  }
+}
+
 void parse_similarity(const Reader& r, const toml::table& root, Problem& p) {
   const auto* node = find(root, "similarity");
   if (!node) return;
   const toml::table& t = r.table(*node, "similarity");
-  r.check_keys(t, "similarity", {"D", "delta", "lambda_grid"});
+  r.check_keys(t, "similarity", {"D", "delta", "lambda_grid", "shape", "box"});
   const Eigen::Index n = p.grid_dim(), L = p.num_layers();
+  parse_similarity_shape(r, t, p);
   if (const auto* d = find(t, "D")) {
     Eigen::MatrixXd D = r.matrix(*d, "similarity.D");
     require_shape(r, d, "similarity.D", D, n, n, "n×n, n = state dimension");
@@ -508,11 +549,11 @@ void parse_similarity(const Reader& r, const toml::table& root, Problem& p) {
       r.fail(d, "similarity.D", "is not positive definite; expected a symmetric positive definite matrix with CᵀC ⪯ D");
     // With a reduction, D weighs x_r and C'C ⪯ D is checked on C_r once P is known.
     const Eigen::MatrixXd C = p.reduction ? Eigen::MatrixXd::Zero(1, n) : p.model.C;
-    Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> gap(D - C.transpose() * C);
-    if (gap.eigenvalues().minCoeff() < -1e-12 * std::max(1.0, D.cwiseAbs().maxCoeff())) {
+    const double ratio = output_condition_ratio(C, D);
+    if (!satisfies_output_condition(ratio)) {
       std::ostringstream s;
-      s << "violates CᵀC ⪯ D (smallest eigenvalue of D − CᵀC is " << gap.eigenvalues().minCoeff()
-        << "); expected D with D − CᵀC positive semidefinite, so that ‖y − ŷ‖ ≤ ‖x − x̂‖_D";
+      s << "violates CᵀC ⪯ D (the largest eigenvalue of (CᵀC, D) is " << ratio
+        << "); expected D with D − CᵀC positive semidefinite, so that ‖y − ŷ‖ ≤ ‖x − x̂‖_D (scale D up by that factor)";
       r.fail(d, "similarity.D", s.str());
     }
     p.D = D;
@@ -526,6 +567,61 @@ void parse_similarity(const Reader& r, const toml::table& root, Problem& p) {
   }
   if (const auto* g = find(t, "lambda_grid"))
     p.lambda_grid = static_cast<int>(std::min<int64_t>(r.integer(*g, "similarity.lambda_grid", 1), 100000));
+}
+
+// [interface] (SPEC §15): feedback, K, margin; Û's box becomes U shrunk by the margin.
+void parse_interface(const Reader& r, const toml::table& root, Problem& p) {
+  const auto* node = find(root, "interface");
+  if (!node) return;
+  const toml::table& t = r.table(*node, "interface");
+  r.check_keys(t, "interface", {"feedback", "K", "margin"});
+  InterfaceSpec& in = p.interface;
+  const auto* feedback = find(t, "feedback");
+  if (feedback) {
+    const std::string f = r.string(*feedback, "interface.feedback");
+    if (f == "none") in.feedback = FeedbackMode::none;
+    else if (f == "optimised") in.feedback = FeedbackMode::optimised;
+    else if (f == "given") in.feedback = FeedbackMode::given;
+    else r.fail_value(*feedback, "interface.feedback", "\"none\" (the default), \"optimised\" or \"given\"");
+  }
+  const Eigen::Index m = p.input_dim(), n = p.grid_dim();
+  if (const auto* k = find(t, "K")) {
+    if (in.feedback != FeedbackMode::given)
+      r.fail(k, "interface.K", "is given without feedback = \"given\"; expected feedback = \"given\" with K, or no K");
+    Eigen::MatrixXd K = r.matrix(*k, "interface.K");
+    require_shape(r, k, "interface.K", K, m, n, "m×n, m = inputs, n = state dimension");
+    in.K = K;
+  } else if (in.feedback == FeedbackMode::given) {
+    r.fail(feedback, "interface.feedback", "is \"given\" without K; expected K = [[...]] (m×n) with feedback = \"given\"");
+  }
+  const auto* margin = find(t, "margin");
+  if (in.feedback == FeedbackMode::none) {
+    if (margin) r.fail(margin, "interface.margin", "is given without feedback; expected feedback = \"optimised\" or \"given\" with it");
+    return;
+  }
+  if (p.reduction)
+    r.fail(feedback, "interface.feedback", "is set with [reduction]; the reduced relation has its own interface "
+                                           "(SPEC §12); expected no [interface] with [reduction]");
+  if (p.layers_auto)
+    r.fail(feedback, "interface.feedback", "is set with [layers_auto]; expected [[layers]] with feedback");
+  if (!margin)
+    r.fail(feedback, "interface.feedback", "needs interface.margin = [...] (the reserve per input axis); expected margin");
+  in.margin = r.vector(*margin, "interface.margin");
+  if (in.margin.size() != m)
+    r.fail(margin, "interface.margin", "has " + std::to_string(in.margin.size()) + " entries; expected " + std::to_string(m) +
+                                           " (one per input axis)");
+  in.actuator = p.input_space;
+  for (Eigen::Index a = 0; a < m; ++a) {
+    const double half = 0.5 * (p.input_space.upper(a) - p.input_space.lower(a));
+    if (!(in.margin(a) > 0.0) || !(in.margin(a) < half)) {
+      std::ostringstream s;
+      s << "entry " << a + 1 << " is " << in.margin(a) << "; expected 0 < margin < " << half
+        << " (half the input range of [inputs] on that axis, so that Û = [lower + margin, upper − margin] is not empty)";
+      r.fail(margin, "interface.margin", s.str());
+    }
+  }
+  p.input_space.lower = in.actuator.lower + in.margin;
+  p.input_space.upper = in.actuator.upper - in.margin;
 }
 
 void parse_switching(const Reader& r, const toml::table& root, Problem& p) {
@@ -639,7 +735,7 @@ Problem parse_problem(const std::string& text, const std::string& source_path) {
   }
   Reader r(source_path);
   r.check_keys(root, "", {"name", "model", "reduction", "state_space", "inputs", "abstraction", "spec", "layers", "layers_auto",
-                          "similarity", "switching", "synthesis", "verify"});
+                          "similarity", "interface", "switching", "synthesis", "verify"});
   Problem p;
   p.source_path = source_path;
   p.source_text = text;
@@ -655,6 +751,7 @@ Problem parse_problem(const std::string& text, const std::string& source_path) {
   parse_spec(r, root, p);
   parse_layers(r, root, p);
   parse_similarity(r, root, p);
+  parse_interface(r, root, p);
   parse_switching(r, root, p);
   parse_synthesis(r, root, p);
   parse_verify(r, root, p);

@@ -1,6 +1,7 @@
 // make_reduced_model, reduced_model_spec and the truncation probability. See
 // reduction.hpp and docs/reduction.md.
 #include "common/reduction.hpp"
+#include "common/relation.hpp"
 
 #include <cmath>
 #include <limits>
@@ -218,11 +219,10 @@ namespace mlsr {
 
 bool in_reduced_relation(const ReducedRelation& relation, const Eigen::VectorXd& e, double state_scale,
                          double* distance2) {
-  const double d2 = e.dot(relation.D * e);
+  const ErrorSet set = ErrorSet::ellipsoid(relation.D);  // the relation's one membership rule
+  const double d2 = gauge_squared(set, e);
   if (distance2) *distance2 = d2;
-  const double rounding = 1e-10 * (1.0 + state_scale);
-  const double allowance = relation.D.norm() * rounding * rounding;
-  return d2 <= relation.epsilon * relation.epsilon * (1.0 + 1e-12) + allowance;
+  return within(set, d2, relation.epsilon, state_scale);
 }
 
 }  // namespace mlsr

@@ -1,6 +1,8 @@
 // The /reduction group of a policy file. See reduction_file.hpp.
 #include "common/reduction_file.hpp"
 
+#include "common/relation.hpp"
+
 #include <cmath>
 #include <sstream>
 
@@ -157,9 +159,8 @@ ReductionRecord read_reduction_group(const Hdf5Reader& reader, const std::string
   if ((rel.D - rel.D.transpose()).norm() > 1e-12 * rel.D.norm() || Eigen::LLT<Eigen::MatrixXd>(rel.D).info() != Eigen::Success)
     g.fail("D", "is not symmetric positive definite; expected D_r ≻ 0 with CᵀC ⪯ D_r");
   {
-    const Eigen::MatrixXd Lc = Eigen::LLT<Eigen::MatrixXd>(rel.D).matrixL().solve(m.C.transpose());
-    const double ratio = Lc.size() ? std::pow(Eigen::JacobiSVD<Eigen::MatrixXd>(Lc).singularValues()(0), 2) : 0.0;
-    if (ratio > 1.0 + 1e-9) g.fail("D", "violates CᵀC ⪯ D_r (ratio " + std::to_string(ratio) + "); expected ≤ 1");
+    const double ratio = output_condition_ratio(m.C, rel.D);
+    if (!satisfies_output_condition(ratio)) g.fail("D", "violates CᵀC ⪯ D_r (ratio " + std::to_string(ratio) + "); expected ≤ 1");
   }
   rel.epsilon = g.scalar("epsilon");
   if (rel.epsilon < 0.0) g.fail("epsilon", "is negative; expected ε_r ≥ 0");

@@ -404,7 +404,7 @@ ReducedRelationCheck check_reduced_relation(const ReducedModel& m, const Reduced
   if ((rel.D - rel.D.transpose()).norm() > 1e-12 * rel.D.norm()) return fail("D_r is not symmetric");
   const Eigen::LLT<Eigen::MatrixXd> llt(rel.D);
   if (llt.info() != Eigen::Success) return fail("D_r is not positive definite");
-  if (output_condition_ratio(m.C, rel.D) > 1.0 + 1e-12) return fail("D_r violates CᵀC ⪯ D_r");
+  if (!satisfies_output_condition(output_condition_ratio(m.C, rel.D))) return fail("D_r violates CᵀC ⪯ D_r");
   // δ_r from the radius, recomputed.
   const DisturbanceZonotope z = disturbance_zonotope(m, Box{rel.reduced_lower, rel.reduced_upper},
                                                      Box{rel.input_lower, rel.input_upper}, rel.truncation_radius);

@@ -25,6 +25,8 @@
 
 #include "common/error.hpp"
 #include "synth/sdp_solver.hpp"
+#include "synth/similarity_box.hpp"
+#include "synth/similarity_interface.hpp"
 #include "synth/similarity_check.hpp"
 
 namespace mlsr {
@@ -402,8 +404,7 @@ void validate_weighting_matrix(const SimilarityInput& system, const Eigen::Matri
   if (Eigen::LLT<Eigen::MatrixXd>(D).info() != Eigen::Success)
     throw Error("similarity: D is not positive definite");
   const double ratio = output_condition_ratio(system.C, D);
-  // 1e-12: rounding in the ratio itself (D = C'C exactly must pass).
-  if (ratio > 1.0 + 1e-12)
+  if (!satisfies_output_condition(ratio))
     throw Error("similarity: D violates C'C <= D (condition 1 of the relation): the largest "
                 "eigenvalue of (C'C, D) is " + format_double(ratio) +
                 ", expected <= 1; scale D up by at least that factor");
@@ -434,16 +435,6 @@ double delta_from_r(double r) {
   double up = exact;
   for (int k = 0; k < 4; ++k) up = std::nextafter(up, 2.0);
   return std::min(1.0, up);
-}
-
-double output_condition_ratio(const Eigen::MatrixXd& C, const Eigen::MatrixXd& D) {
-  if (C.rows() == 0) return 0.0;
-  const Eigen::LLT<Eigen::MatrixXd> cholesky(D);
-  if (cholesky.info() != Eigen::Success) throw Error("similarity: D is not positive definite");
-  // λ_max(C'C, D) = ‖L⁻¹ Cᵀ‖₂² with D = L Lᵀ.
-  const Eigen::MatrixXd M = cholesky.matrixL().solve(C.transpose());
-  const double sigma = Eigen::JacobiSVD<Eigen::MatrixXd>(M).singularValues()(0);
-  return sigma * sigma;
 }
 
 void validate_similarity_input(const SimilarityInput& input) {
@@ -582,7 +573,13 @@ Eigen::MatrixXd compute_weighting_matrix(const SimilarityInput& system, double e
 }
 
 
+ErrorSet layer_error_set(const LayerSimilarity& layers) {
+  return layers.shape == RelationShape::box ? ErrorSet::box_set(layers.box) : ErrorSet::ellipsoid(layers.D);
+}
+
 LayerSimilarity quantify_layers(const SimilarityInput& input) {
+  if (input.feedback != FeedbackMode::none) return quantify_with_interface(input);
+  if (input.shape == RelationShape::box) return quantify_box_layers(input);
   validate_similarity_input(input);
   const Eigen::MatrixXd D = input.D ? *input.D : compute_weighting_matrix(input, input.epsilon.front());
   return assemble_layers(input, D, [&](double from, double to) { return quantify_pair(input, D, from, to); });

@@ -25,6 +25,9 @@
 
 #include <Eigen/Dense>
 
+#include "common/problem.hpp"
+#include "common/relation.hpp"
+
 namespace mlsr {
 
 struct SimilarityInput {
@@ -33,14 +36,27 @@ struct SimilarityInput {
   std::vector<double> epsilon;        // ε_1 > ε_2 > ... > 0
   std::optional<Eigen::MatrixXd> D;   // fixed D (grid frame) or computed
   int lambda_grid = 100;
+  // SPEC §15: the shape of the unit error set S; a box's half-widths w (grid frame), given
+  // or computed (similarity_box.hpp). The ellipsoid is this file's; the box similarity_box's.
+  RelationShape shape = RelationShape::ellipsoid;
+  std::optional<Eigen::VectorXd> box;
+  // SPEC §15 interface u = û + K (x − x̂): none (K = 0, the default), given (K, m×n, grid frame,
+  // every pair) or optimised (K_ij a variable of the box pair). B: grid frame (n×m), needed with
+  // feedback; margin (m): max_{e ∈ ε_i S} |(K e)_m| ≤ margin_m (similarity_interface.hpp).
+  FeedbackMode feedback = FeedbackMode::none;
+  Eigen::MatrixXd B, K;
+  Eigen::VectorXd margin;
 };
 
 struct LayerSimilarity {
-  Eigen::MatrixXd D;
+  RelationShape shape = RelationShape::ellipsoid;
+  Eigen::MatrixXd D;    // the ellipsoid's (empty for a box)
+  Eigen::VectorXd box;  // the box's half-widths w (empty for the ellipsoid)
   // L×L, row = from-layer i, column = to-layer j. Infeasible pairs: δ = 1,
   // r = +∞, λ = 0, F = 0.
   Eigen::MatrixXd delta, r, lambda;
   std::vector<std::vector<Eigen::MatrixXd>> F;  // F[i][j]: p×n
+  std::vector<std::vector<Eigen::MatrixXd>> K;  // K[i][j]: m×n with feedback; empty without
   std::vector<std::string> warnings;          // e.g. infeasible pairs
 };
 
@@ -58,6 +74,7 @@ struct PairSimilarity {
   double r = 0.0;        // the backed-off radius; meaningless when infeasible
   double lambda = 0.0;
   Eigen::MatrixXd F;     // p×n; zero when infeasible
+  Eigen::MatrixXd K;     // m×n interface gain (box pairs with feedback = optimised); empty otherwise
   std::string failure;   // why infeasible (empty when feasible)
   int sdp_solves = 0;    // SDPs solved for this pair
 };
@@ -72,9 +89,8 @@ double delta_from_r(double r);
 // lambda_grid < 1.
 void validate_similarity_input(const SimilarityInput& input);
 
-// The largest eigenvalue of the pencil (C'C, D), i.e. the smallest s with
-// C'C ⪯ s·D. C'C ⪯ D holds iff this is ≤ 1.
-double output_condition_ratio(const Eigen::MatrixXd& C, const Eigen::MatrixXd& D);
+// output_condition_ratio(C, D), the largest eigenvalue of the pencil (C'C, D), is the
+// relation's (common/relation.hpp), with its one acceptance rule.
 
 // One pair with D fixed: the smallest r (over F and λ ∈ (0, α²)) that passes
 // check_pair, α = epsilon_to / epsilon_from. Uses system.A, Bw, cell_widths
@@ -91,8 +107,11 @@ PairSimilarity quantify_pair(const SimilarityInput& system, const Eigen::MatrixX
 Eigen::MatrixXd compute_weighting_matrix(const SimilarityInput& system, double epsilon);
 
 // Everything of SPEC §5: D (given or computed from layer 1's self-pair), then
-// every pair with that D.
+// every pair with that D. With input.shape = box: quantify_box_layers (similarity_box.hpp).
 LayerSimilarity quantify_layers(const SimilarityInput& input);
+
+// The relation value of the layers (their shared unit error set S).
+ErrorSet layer_error_set(const LayerSimilarity& layers);
 
 // The same with D given (input.D is ignored) and each pair taken from
 // `pair(ε_from, ε_to)`, which must return quantify_pair(input, D, ε_from, ε_to)

@@ -1,5 +1,6 @@
 // smallest_epsilon_for_delta and sweep_self_pair. See similarity_query.hpp.
 #include "synth/similarity_query.hpp"
+#include "synth/similarity_box.hpp"
 
 #include <cmath>
 #include <limits>
@@ -71,6 +72,16 @@ std::vector<SweepPoint> sweep_self_pair(const SimilarityInput& system,
     SweepPoint point;
     point.epsilon = epsilon;
     point.r = std::numeric_limits<double>::infinity();
+    if (system.shape == RelationShape::box) {  // the box's own pair (similarity_box.hpp), one w for every ε
+      const PairSimilarity pair = quantify_box_pair(single, box_widths(single), epsilon, epsilon);
+      point.feasible = pair.feasible;
+      if (pair.feasible) {
+        point.delta = pair.delta;
+        point.r = pair.r;
+      }
+      points.push_back(point);
+      continue;
+    }
     try {
       point.D = system.D ? *system.D : compute_weighting_matrix(single, epsilon);
     } catch (const Error& error) {

@@ -8,7 +8,8 @@
 //
 // Sweep: the self-pair δ(ε) for a list of ε (a single layer), for the
 // trade-off plot. D is the given one, or computed per ε from that self-pair
-// (what quantify_layers would use for a single layer with that ε).
+// (what quantify_layers would use for a single layer with that ε). With shape = box:
+// the box pair with box_widths (similarity_box.hpp). The inverse query is the ellipsoid's.
 #pragma once
 
 #include <vector>

@@ -8,6 +8,7 @@
 #include "common/memory.hpp"
 #include "synth/distributed_dp.hpp"
 #include "synth/dp_memory.hpp"
+#include "synth/similarity_box.hpp"
 #include "mlsr/version.hpp"
 
 namespace mlsr {
@@ -51,6 +52,21 @@ SimilarityInput similarity_input(const Problem& problem, const LinearModel& mode
   for (const auto& layer : problem.layers) in.epsilon.push_back(layer.epsilon);
   if (problem.D) in.D = model.frame.transpose() * *problem.D * model.frame;
   in.lambda_grid = problem.lambda_grid;
+  in.shape = problem.similarity_shape;
+  if (problem.similarity_box) {
+    // A box is axis-aligned in the frame it is given in: the state frame must be the grid's.
+    if (!model.frame.isIdentity(0.0))
+      throw Error(problem.source_path + ": key 'similarity.box': the noise covariance is not diagonal, so the grid "
+                  "lives in a rotated frame where the given box is not a box; expected no box (it is then computed in "
+                  "the grid frame) or a model whose Bw Bwᵀ is diagonal");
+    in.box = *problem.similarity_box;
+  }
+  in.feedback = problem.interface.feedback;
+  if (in.feedback != FeedbackMode::none) {
+    in.B = model.B;
+    in.margin = problem.interface.margin;
+    if (problem.interface.K) in.K = *problem.interface.K * model.frame;  // u = K (x − x̂) = K R (z − ẑ)
+  }
   return in;
 }
 
@@ -97,14 +113,13 @@ Box interface_input_box(const Problem& problem, const ReducedModel& model, const
   const Eigen::Index m = model.B.cols();
   const Eigen::VectorXd x_mid = 0.5 * (relation.reduced_lower + relation.reduced_upper);
   const Eigen::VectorXd x_half = 0.5 * (relation.reduced_upper - relation.reduced_lower);
-  const Eigen::MatrixXd D_inverse =
-      relation.D.ldlt().solve(Eigen::MatrixXd::Identity(relation.D.rows(), relation.D.cols()));
+  const ErrorSet relation_set = ErrorSet::ellipsoid(relation.D);
   Box box = problem.input_space;
   for (Eigen::Index k = 0; k < m; ++k) {
     const double q_mid = model.Q.row(k).dot(x_mid);
     const double q_half = model.Q.row(k).cwiseAbs().dot(x_half);
-    // max over eᵀDe ≤ ε² of |K_k e| = ε √(K_k D⁻¹ K_kᵀ); a relative 1e-9 up for rounding.
-    const double k_half = relation.epsilon * std::sqrt(std::max(0.0, relation.K.row(k).dot(D_inverse * relation.K.row(k).transpose())));
+    // max over eᵀDe ≤ ε² of |K_k e| (the relation's input excursion); a relative 1e-9 up for rounding.
+    const double k_half = input_excursion(relation_set, relation.epsilon, relation.K.row(k));
     const double margin = (q_half + k_half) * (1.0 + 1e-9) + 1e-12 * (std::abs(box.upper(k)) + std::abs(box.lower(k)));
     box.lower(k) = problem.input_space.lower(k) - q_mid + margin;
     box.upper(k) = problem.input_space.upper(k) - q_mid - margin;
@@ -260,11 +275,7 @@ void synthesize_layers(Synthesis& s, const std::vector<LayerSpec>& layers, const
     throw Error(s.problem.source_path + ": key 'reduction.cover_epsilon': the relation covers grid layers up to ε = " +
                 std::to_string(s.reduction->cover_epsilon) + ", below layer 1's epsilon = " +
                 std::to_string(gp.layers.front().epsilon) + "; expected cover_epsilon ≥ layer 1's epsilon");
-  for (const auto& layer : gp.layers)
-    s.successors.push_back(epsilon_successors(s.dfa, outputs, layer.epsilon + epsilon_reduction, gp.regions));
-  s.layers = make_layer_structure(gp, s.model, s.grid, s.dfa);
   s.seconds.labels = since(t);
-
   t = Clock::now();
   if (similarity) {
     if (similarity != &s.similarity) s.similarity = *similarity;
@@ -272,6 +283,16 @@ void synthesize_layers(Synthesis& s, const std::vector<LayerSpec>& layers, const
     s.similarity = quantify_layers(similarity_input(gp, s.model, s.grid, s.choice.method));
   }
   s.seconds.similarity = since(t);
+
+  t = Clock::now();
+  // The relation's output set C(ε_i S) (a ball of radius ε_i for the ellipsoid; SPEC §15).
+  const ErrorSet label_set = s.similarity.shape == RelationShape::box ? ErrorSet::box_set(s.similarity.box)
+                                                                      : ErrorSet::ellipsoid(Eigen::MatrixXd());
+  for (const auto& layer : gp.layers)
+    s.successors.push_back(epsilon_successors(
+        s.dfa, outputs, enlarged(output_set(label_set, s.model.C, layer.epsilon), epsilon_reduction), gp.regions));
+  s.layers = make_layer_structure(gp, s.model, s.grid, s.dfa);
+  s.seconds.labels += since(t);
   s.warnings = s.similarity.warnings;
   s.delta = s.similarity.delta;
   if (gp.delta_override) {
@@ -391,6 +412,15 @@ PolicyTable make_policy_table(const Synthesis& s) {
   t.epsilon.resize(L);
   for (int i = 0; i < L; ++i) t.epsilon(i) = p.layers[static_cast<size_t>(i)].epsilon;
   t.D = s.similarity.D;
+  t.shape = s.similarity.shape;
+  t.box = s.similarity.box;
+  if (!s.similarity.K.empty()) {  // the interface (SPEC §15); U = [inputs], Û inside U − margin
+    for (int i = 0; i < L; ++i)
+      for (int j = 0; j < L; ++j) t.K.push_back(s.similarity.K[static_cast<size_t>(i)][static_cast<size_t>(j)]);
+    t.input_margin = p.interface.margin;
+    t.input_lower = p.interface.actuator.lower;
+    t.input_upper = p.interface.actuator.upper;
+  }
   t.delta = s.delta;
   t.r = s.similarity.r;
   t.lambda = s.similarity.lambda;

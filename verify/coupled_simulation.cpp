@@ -10,8 +10,6 @@ namespace mlsr {
 
 namespace {
 
-constexpr double rounding_margin = 1e-12;  // relative, on squared distances
-
 TrajectoryOutcome outcome_of(RunStatus status) {
   switch (status) {
     case RunStatus::accepted: return TrajectoryOutcome::accepted;
@@ -30,6 +28,19 @@ void record_point(TrajectoryRecord& r, const RefinedController& c) {
   const bool running = c.status() == RunStatus::running;
   r.layer.push_back(running ? c.layer() : -1);
   r.dfa_state.push_back(c.dfa_state());
+}
+
+// u ∈ U = [input_lower, input_upper] (the policy's actuator box)? Clamps u into it and says
+// whether it had to.
+bool clamp_to_actuator(const PolicyTable& t, std::vector<double>& u) {
+  bool clamped = false;
+  for (size_t k = 0; k < u.size(); ++k) {
+    const auto a = static_cast<Eigen::Index>(k);
+    const double v = std::clamp(u[k], t.input_lower(a), t.input_upper(a));
+    if (v != u[k]) clamped = true;
+    u[k] = v;
+  }
+  return clamped;
 }
 
 }  // namespace
@@ -66,12 +77,14 @@ void ExitCounts::add(const ExitCounts& o) {
   reduction_truncated_exits += o.reduction_truncated_exits;
   reduction_clamped += o.reduction_clamped;
   reduction_max_ratio = std::max(reduction_max_ratio, o.reduction_max_ratio);
+  input_violations += o.input_violations;
+  inputs_clamped += o.inputs_clamped;
 }
 
 CoupledSimulator::CoupledSimulator(const PolicyTable& table) : controller_(table) {
   w_.assign(static_cast<size_t>(controller_.model().p), 0.0);
   z_next_.assign(static_cast<size_t>(controller_.model().n), 0.0);
-  for (int i = 0; i < table.num_layers(); ++i) epsilon2_.push_back(table.epsilon(i) * table.epsilon(i));
+  u_.assign(static_cast<size_t>(controller_.model().m), 0.0);
   if (table.reduction) {
     reduced_ = std::make_unique<ReducedController>(table);
     const ReducedModel& m = table.reduction->model;
@@ -83,17 +96,18 @@ CoupledSimulator::CoupledSimulator(const PolicyTable& table) : controller_(table
 
 CoupledSimulator::~CoupledSimulator() = default;
 
-static void count_grid_step(const ControllerStep& s, const std::vector<double>& epsilon2, int L, ExitCounts& counts) {
-  const double eps_i2 = epsilon2[static_cast<size_t>(s.from_layer)];
-  const double eps_j2 = epsilon2[static_cast<size_t>(s.switch_layer)];
-  if (s.start_distance2 <= eps_i2 * (1.0 + rounding_margin)) {
+// Membership by the relation's one rule (common/relation.hpp).
+static void count_grid_step(const ControllerStep& s, const ErrorSet& set, const PolicyTable& table, int L,
+                            ExitCounts& counts) {
+  const double eps_i = table.epsilon(s.from_layer), eps_j = table.epsilon(s.switch_layer);
+  if (within(set, s.start_distance2, eps_i, s.state_scale)) {
     const auto k = static_cast<size_t>(s.from_layer * L + s.switch_layer);
     ++counts.steps[k];
-    const bool exited = s.end_distance2 > eps_j2 * (1.0 + rounding_margin);
+    const bool exited = !within(set, s.end_distance2, eps_j, s.state_scale);
     if (exited) ++counts.exits[k];
     if (s.coupled) {
       if (exited) ++counts.coupled_exits[k];
-      counts.max_coupled_ratio[k] = std::max(counts.max_coupled_ratio[k], std::sqrt(s.end_distance2 / eps_j2));
+      counts.max_coupled_ratio[k] = std::max(counts.max_coupled_ratio[k], std::sqrt(s.end_distance2 / (eps_j * eps_j)));
     }
   }
 }
@@ -120,7 +134,7 @@ TrajectoryResult CoupledSimulator::run_reduced(const RunStart& start, std::int64
     full_next_ += full_nu_;
     const ReducedStep s = c.advance(full_next_, full_nu_, rng);
     ++result.steps;
-    count_grid_step(s.grid, epsilon2_, L, counts);
+    count_grid_step(s.grid, c.grid_controller().model().relation, c.grid_controller().table(), L, counts);
     if (s.clamped_in_relation) ++counts.reduction_clamped;
     if (s.grid_related && s.start_related) {
       ++counts.reduction_steps;
@@ -154,10 +168,21 @@ TrajectoryResult CoupledSimulator::run(const RunStart& start, std::int64_t horiz
   TrajectoryResult result;
   while (c.status() == RunStatus::running && result.steps < horizon) {
     draw_standard_normal(w_, rng);
-    model.successor(c.z(), c.input_index(), w_.data(), z_next_.data());
+    bool clamped = false;
+    if (c.has_interface()) {  // the applied input, saturated to U as an actuator would
+      c.applied_input(u_.data());
+      clamped = clamp_to_actuator(c.table(), u_);
+      model.successor_at(c.z(), u_.data(), w_.data(), z_next_.data());
+    } else {
+      model.successor(c.z(), c.input_index(), w_.data(), z_next_.data());
+    }
     const ControllerStep s = c.advance(z_next_.data(), w_.data(), rng);
     ++result.steps;
-    count_grid_step(s, epsilon2_, L, counts);
+    count_grid_step(s, model.relation, c.table(), L, counts);
+    if (clamped) {
+      ++counts.inputs_clamped;
+      if (within(model.relation, s.start_distance2, c.table().epsilon(s.from_layer), s.state_scale)) ++counts.input_violations;
+    }
     if (record) record_point(*record, c);
   }
   counts.total_steps += result.steps;

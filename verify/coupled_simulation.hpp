@@ -44,6 +44,10 @@ struct ExitCounts {
   // clamp changed although both relations held (impossible when Û is shrunk soundly).
   std::int64_t reduction_steps = 0, reduction_exits = 0, reduction_truncated_exits = 0, reduction_clamped = 0;
   double reduction_max_ratio = 0.0;
+  // The interface u = û + K (x − x̂) (SPEC §15): steps whose applied input left U although the
+  // step started in its relation (must be 0: the quantification bounds the excursion by the
+  // margin), and every step whose input was clamped to U (the actuator's saturation).
+  std::int64_t input_violations = 0, inputs_clamped = 0;
 
   explicit ExitCounts(int layers = 0);
   void add(const ExitCounts& other);  // order-independent (sums and maxima)
@@ -83,7 +87,7 @@ class CoupledSimulator {
   RefinedController controller_;
   std::unique_ptr<ReducedController> reduced_;
   Eigen::VectorXd full_w_, full_nu_, full_next_;
-  std::vector<double> w_, z_next_, epsilon2_;
+  std::vector<double> w_, z_next_, u_;
 };
 
 }  // namespace mlsr

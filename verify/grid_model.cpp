@@ -20,15 +20,17 @@ GridModel::GridModel(const PolicyTable& t)
       A(flat(t.A)),
       Bw(flat(t.Bw)),
       C(flat(t.C)),
-      D(flat(t.D)),
+      B(flat(t.B)),
+      offset(t.offset.data(), t.offset.data() + t.offset.size()),
+      relation(t.error_set()),
       lower(t.grid_lower.data(), t.grid_lower.data() + t.grid_lower.size()),
       upper(t.grid_upper.data(), t.grid_upper.data() + t.grid_upper.size()),
       widths(t.widths.data(), t.widths.data() + t.widths.size()),
       inside(t.inside),
       snapped(t.abstraction_method == "snapped"),
       num_regions(static_cast<int>(t.regions.size())) {
-  ensure(t.A.cols() == n && t.B.rows() == n && t.Bw.rows() == n && t.C.cols() == n && t.D.rows() == n &&
-             t.D.cols() == n && t.offset.size() == n && t.inputs.cols() == m && t.grid_lower.size() == n && t.grid_upper.size() == n &&
+  ensure(t.A.cols() == n && t.B.rows() == n && t.Bw.rows() == n && t.C.cols() == n && relation.dim() == n &&
+             t.offset.size() == n && t.inputs.cols() == m && t.grid_lower.size() == n && t.grid_upper.size() == n &&
              t.widths.size() == n && static_cast<int>(t.cells.size()) == n,
          "GridModel: inconsistent dimensions in the policy table");
   drift.resize(static_cast<size_t>(t.inputs.rows() * n));
@@ -74,6 +76,15 @@ void GridModel::successor(const double* z, int input, const double* w, double* o
   add_noise(n, p, Bw.data(), w, out);
 }
 
+void GridModel::successor_at(const double* z, const double* u, const double* w, double* out) const {
+  nominal_successor(n, A.data(), offset.data(), z, out);
+  for (int c = 0; c < m; ++c) {
+    const double* col = B.data() + static_cast<std::ptrdiff_t>(c) * n;
+    for (int r = 0; r < n; ++r) out[r] += col[r] * u[c];
+  }
+  add_noise(n, p, Bw.data(), w, out);
+}
+
 void GridModel::abstract_successor(const double* z, int input, const double* w, double* out) const {
   nominal_successor(n, A.data(), drift.data() + static_cast<std::ptrdiff_t>(input) * n, z, out);
   // Snapped: the nominal point's lattice centre first (defined outside the grid too).
@@ -104,17 +115,6 @@ std::uint32_t GridModel::letter(const double* z) const {
     if (contains) letter |= (1u << k);
   }
   return letter;
-}
-
-double GridModel::distance_squared(const double* e) const {
-  double s = 0.0;
-  for (int c = 0; c < n; ++c) {
-    double dc = 0.0;
-    const double* col = D.data() + static_cast<std::ptrdiff_t>(c) * n;
-    for (int r = 0; r < n; ++r) dc += col[r] * e[r];
-    s += dc * e[c];
-  }
-  return s;
 }
 
 }  // namespace mlsr

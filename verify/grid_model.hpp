@@ -2,7 +2,8 @@
 // loop (SPEC §2–§4, §8). All vectors are in the grid frame z = Rᵀ x; matrices are
 // column-major (Eigen's layout). Nothing here allocates after construction.
 //
-// - successor(z, u, w, out):   out = A z + B û_u + a + Bw w   (u = abstract input index)
+// - successor(z, u, w, out):   out = A z + B û_u + a + Bw w   (u = abstract input index);
+//   successor_at(z, u, w, out): the same with an applied input vector u.
 // - project(z, center):        Π on the grid's lattice (common/cell_rule.hpp, the rule
 //                              of Grid::cell_of and PolicyTable::cell_of): writes the
 //                              centre of the lattice cell of z (defined everywhere, so
@@ -15,7 +16,8 @@
 //                              snapped to its lattice centre first), SPEC §8 and
 //                              docs/abstraction-modes.md.
 // - letter(z):                 L(C z), bit k ↔ region k (closed boxes).
-// - distance_squared(e):       eᵀ D e.
+// - distance_squared(e):       ‖e‖²_S of the layers' relation (eᵀ D e, or max_k (e_k/w_k)²
+//                              for a box; common/relation.hpp).
 #pragma once
 
 #include <cstdint>
@@ -23,12 +25,15 @@
 
 #include "common/cell_rule.hpp"
 #include "common/policy_table.hpp"
+#include "common/relation.hpp"
 
 namespace mlsr {
 
 struct GridModel {
   int n = 0, m = 0, p = 0, q = 0;
-  std::vector<double> A, Bw, C, D;  // n×n, n×p, q×n, n×n (column-major)
+  std::vector<double> A, Bw, C;  // n×n, n×p, q×n (column-major)
+  std::vector<double> B, offset; // n×m (column-major), n: for an applied input u (successor_at)
+  ErrorSet relation;             // the grid layers' unit error set S
   std::vector<double> drift;        // inputs × n: B û + a per abstract input (row = input)
   std::vector<double> lower, upper, widths;
   std::vector<int> cells;
@@ -41,12 +46,14 @@ struct GridModel {
   GridModel() = default;
 
   void successor(const double* z, int input, const double* w, double* out) const;
+  // out = A z + B u + a + Bw w for an applied input u (m), e.g. û + K (z − ẑ) of the interface.
+  void successor_at(const double* z, const double* u, const double* w, double* out) const;
   std::int64_t project(const double* z, double* center) const {  // center may alias z
     return cell_index({n, lower.data(), upper.data(), widths.data(), cells.data(), inside.data()}, z, center);
   }
   void abstract_successor(const double* z, int input, const double* w, double* out) const;
   std::uint32_t letter(const double* z) const;
-  double distance_squared(const double* e) const;
+  double distance_squared(const double* e) const { return gauge_squared(relation, e); }
 };
 
 }  // namespace mlsr

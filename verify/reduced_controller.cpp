@@ -12,6 +12,7 @@ ReducedController::ReducedController(const PolicyTable& table)
     : table_(table),
       m_((ensure(table.reduction.has_value(), "ReducedController needs a policy with /reduction"), table.reduction->model)),
       rel_(table.reduction->relation),
+      rel_set_(ErrorSet::ellipsoid(table.reduction->relation.D)),
       grid_(table) {
   const Eigen::Index n = m_.full_dim(), r = m_.reduced_dim();
   const Eigen::MatrixXd complement = Eigen::MatrixXd::Identity(n, n) - m_.P * m_.P_pinv;
@@ -29,10 +30,34 @@ ReducedController::ReducedController(const PolicyTable& table)
   s_ = Eigen::VectorXd::Zero(truncation_coordinates_.rows());
 }
 
+namespace {
+
+// (x̂, x_r) ∈ R_i of the grid controller's current layer, by the relation's one rule.
+bool in_grid_relation(const RefinedController& grid) {
+  const GridModel& gm = grid.model();
+  double err[64];
+  std::vector<double> large;
+  double* e = err;
+  if (gm.n > 64) {
+    large.resize(static_cast<size_t>(gm.n));
+    e = large.data();
+  }
+  double scale = 0.0;
+  for (int k = 0; k < gm.n; ++k) {
+    e[k] = grid.z()[k] - grid.z_hat()[k];
+    scale = std::max({scale, std::abs(grid.z()[k]), std::abs(grid.z_hat()[k])});
+  }
+  return within(gm.relation, gm.distance_squared(e), grid.table().epsilon(grid.layer()), scale);
+}
+
+}  // namespace
+
 bool ReducedController::related(const Eigen::VectorXd& x, const Eigen::VectorXd& x_r, double* distance2) {
   e_.noalias() = x - m_.c;
   e_.noalias() -= m_.P * x_r;
-  return in_reduced_relation(rel_, e_, x.cwiseAbs().maxCoeff(), distance2);
+  const double d2 = gauge_squared(rel_set_, e_);
+  if (distance2) *distance2 = d2;
+  return within(rel_set_, d2, rel_.epsilon, x.cwiseAbs().maxCoeff());
 }
 
 void ReducedController::decide_input() {
@@ -52,17 +77,7 @@ void ReducedController::decide_input() {
   // Both relations at this state: the grid one in the current layer, and R_r.
   clamped_in_relation_ = false;
   if (clamped) {
-    const GridModel& gm = grid_.model();
-    double err[64];
-    std::vector<double> large;
-    double* e = err;
-    if (gm.n > 64) {
-      large.resize(static_cast<size_t>(gm.n));
-      e = large.data();
-    }
-    for (int k = 0; k < gm.n; ++k) e[k] = grid_.z()[k] - grid_.z_hat()[k];
-    const double eps = table_.epsilon(grid_.layer());
-    const bool grid_related = gm.distance_squared(e) <= eps * eps * (1.0 + 1e-12);
+    const bool grid_related = in_grid_relation(grid_);
     clamped_in_relation_ = grid_related && related(x_, x_r_, nullptr);
   }
 }
@@ -81,17 +96,7 @@ ReducedStep ReducedController::advance(const Eigen::VectorXd& x_next, const Eige
   ReducedStep step;
   step.clamped_in_relation = clamped_in_relation_;
   step.start_related = related(x_, x_r_, nullptr);
-  {
-    const GridModel& gm = grid_.model();
-    double d2 = 0.0;
-    for (int c = 0; c < gm.n; ++c) {
-      double dc = 0.0;
-      for (int r = 0; r < gm.n; ++r) dc += gm.D[static_cast<size_t>(c * gm.n + r)] * (grid_.z()[r] - grid_.z_hat()[r]);
-      d2 += dc * (grid_.z()[c] - grid_.z_hat()[c]);
-    }
-    const double eps = table_.epsilon(grid_.layer());
-    step.grid_related = d2 <= eps * eps * (1.0 + 1e-12);
-  }
+  step.grid_related = in_grid_relation(grid_);
   // Truncation: s = H⁺(I − PP⁺)ν, inside G iff every |s_l| ≤ z.
   step.truncation_held = true;
   if (s_.size() > 0) {

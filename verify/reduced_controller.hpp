@@ -21,6 +21,7 @@
 #include <Eigen/Dense>
 
 #include "common/policy_table.hpp"
+#include "common/relation.hpp"
 #include "verify/random_stream.hpp"
 #include "verify/refined_controller.hpp"
 
@@ -61,6 +62,7 @@ class ReducedController {
   const PolicyTable& table_;
   const ReducedModel& m_;
   const ReducedRelation& rel_;
+  ErrorSet rel_set_;  // R_r's unit error set (its D), for the one membership rule
   RefinedController grid_;
   Eigen::MatrixXd truncation_coordinates_;  // H⁺(I − PP⁺): s = this · ν
   Eigen::MatrixXd reduced_noise_;           // S_r⁻¹ P⁺

@@ -1,5 +1,6 @@
 #include "verify/refined_controller.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -36,7 +37,14 @@ RefinedController::RefinedController(const PolicyTable& table) : table_(table), 
       ensure(f.rows() == p && f.cols() == n, "RefinedController: F_ij has the wrong shape");
       gains_.insert(gains_.end(), f.data(), f.data() + f.size());
     }
-  for (int i = 0; i < L_; ++i) epsilon2_.push_back(table.epsilon(i) * table.epsilon(i));
+  if (!table.K.empty()) {
+    const int m = model_.m;
+    ensure(static_cast<int>(table.K.size()) == L_ * L_, "RefinedController: K has the wrong number of blocks");
+    for (const Eigen::MatrixXd& k : table.K) {
+      ensure(k.rows() == m && k.cols() == n, "RefinedController: K_ij has the wrong shape");
+      interface_.insert(interface_.end(), k.data(), k.data() + k.size());
+    }
+  }
   Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(table.Bw);
   if (qr.rank() == p) noise_pinv_ = table.Bw.completeOrthogonalDecomposition().pseudoInverse();
   z_.assign(static_cast<size_t>(n), 0.0);
@@ -76,7 +84,21 @@ RunStatus RefinedController::reset(const RunStart& start) {
 Eigen::VectorXd RefinedController::input() const {
   if (status_ != RunStatus::running)
     throw Error(std::string("RefinedController::input: the run has ended (") + run_status_name(status_) + ")");
-  return table_.inputs.row(input_).transpose();
+  Eigen::VectorXd u(model_.m);
+  applied_input(u.data());
+  return u;
+}
+
+void RefinedController::applied_input(double* u) const {
+  ensure(status_ == RunStatus::running && input_ >= 0, "RefinedController::applied_input: the run has ended");
+  const int n = model_.n, m = model_.m;
+  for (int r = 0; r < m; ++r) u[r] = table_.inputs(input_, r);
+  if (interface_.empty()) return;
+  const double* k = interface_.data() + static_cast<std::ptrdiff_t>(layer_ * L_ + switch_) * m * n;
+  for (int c = 0; c < n; ++c) {
+    const double e = z_[static_cast<size_t>(c)] - z_hat_[static_cast<size_t>(c)];
+    for (int r = 0; r < m; ++r) u[r] += k[c * m + r] * e;
+  }
 }
 
 Eigen::VectorXd RefinedController::state() const {
@@ -102,7 +124,12 @@ ControllerStep RefinedController::update(const Eigen::VectorXd& x_measured, Rand
                 ", the model has " + std::to_string(model_.n));
   const Eigen::VectorXd z_next = table_.frame.transpose() * x_measured;
   std::fill(w_measured_.begin(), w_measured_.end(), 0.0);
-  model_.successor(z_.data(), input_, w_measured_.data(), z_measured_.data());  // A z + B u + a
+  if (interface_.empty()) {
+    model_.successor(z_.data(), input_, w_measured_.data(), z_measured_.data());  // A z + B û + a
+  } else {
+    const Eigen::VectorXd u = input();
+    model_.successor_at(z_.data(), u.data(), w_measured_.data(), z_measured_.data());  // A z + B u + a
+  }
   const Eigen::VectorXd residual = z_next - Eigen::Map<const Eigen::VectorXd>(z_measured_.data(), model_.n);
   const Eigen::VectorXd w = noise_pinv_ * residual;
   return advance(z_next.data(), w.data(), rng);
@@ -119,7 +146,11 @@ ControllerStep RefinedController::advance_with_letter(const double* z_next, cons
   ControllerStep step;
   step.from_layer = layer_;
   step.switch_layer = switch_;
-  for (int k = 0; k < n; ++k) error_[static_cast<size_t>(k)] = z_[static_cast<size_t>(k)] - z_hat_[static_cast<size_t>(k)];
+  double scale = 0.0;
+  for (int k = 0; k < n; ++k) {
+    error_[static_cast<size_t>(k)] = z_[static_cast<size_t>(k)] - z_hat_[static_cast<size_t>(k)];
+    scale = std::max({scale, std::abs(z_[static_cast<size_t>(k)]), std::abs(z_hat_[static_cast<size_t>(k)])});
+  }
   step.start_distance2 = model_.distance_squared(error_.data());
   // γ = F_ij x_Δ.
   const double* f = gains_.data() + static_cast<std::ptrdiff_t>(layer_ * L_ + switch_) * p * n;
@@ -139,8 +170,10 @@ ControllerStep RefinedController::advance_with_letter(const double* z_next, cons
   for (int k = 0; k < n; ++k) {
     z_[static_cast<size_t>(k)] = z_next[k];
     error_[static_cast<size_t>(k)] = z_next[k] - z_hat_[static_cast<size_t>(k)];
+    scale = std::max({scale, std::abs(z_next[k]), std::abs(z_hat_[static_cast<size_t>(k)])});
   }
   step.end_distance2 = model_.distance_squared(error_.data());
+  step.state_scale = scale;
   // q⁺ from the real output.
   q_ = table_.dfa.next(q_, letter);
   cell_ = next_cell;

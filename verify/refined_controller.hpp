@@ -3,7 +3,8 @@
 //
 // State: the real state x, the abstract state x̂ (a cell centre), the DFA state q and
 // the layer i, all in the grid frame internally (x = R z). Each step, in layer i at
-// (x̂, q), the policy gives (û, j); apply u = û (input()). When x⁺ is known:
+// (x̂, q), the policy gives (û, j); apply u = û + K_ij (x − x̂) (input(), applied_input();
+// K = 0 without an [interface]). When x⁺ is known:
 //   x_Δ = x − x̂, γ = F_ij x_Δ, w the real noise, ŵ_γ from the maximal coupling of
 //   N(0, I) and N(γ, I) given w (maximal_coupling.hpp), ŵ = ŵ_γ − γ,
 //   x̂⁺ = Π(A x̂ + B û + a + Bw ŵ),  q⁺ = τ(q, L(C x⁺)) (the REAL output),
@@ -49,8 +50,10 @@ struct ControllerStep {
   int from_layer = -1;           // i
   int switch_layer = -1;         // j of the switch s_ij chosen by the policy
   bool coupled = false;          // ŵ_γ = w
-  double start_distance2 = 0.0;  // ‖x − x̂‖²_D before the step
-  double end_distance2 = 0.0;    // ‖x⁺ − x̂⁺‖²_D after it (x̂⁺ on the unbounded lattice)
+  double start_distance2 = 0.0;  // ‖x − x̂‖²_S (gauge of the relation's set) before the step
+  double end_distance2 = 0.0;    // ‖x⁺ − x̂⁺‖²_S after it (x̂⁺ on the unbounded lattice)
+  double state_scale = 0.0;      // max |z_k|, |ẑ_k| before and after: the rounding scale of the
+                                 // errors (the membership rule of common/relation.hpp)
   double gamma_norm = 0.0;       // ‖γ‖
 };
 
@@ -63,7 +66,11 @@ class RefinedController {
 
   RunStatus status() const { return status_; }
   int input_index() const { return input_; }  // index into Û (-1 when not running)
-  Eigen::VectorXd input() const;              // u = û (throws when not running)
+  Eigen::VectorXd input() const;              // the applied input (throws when not running)
+  // THE applied input of the interface (SPEC §15): u = û + K_ij (x − x̂) in layer i switching
+  // to j (u = û without an interface); u has m entries. Used by input(), update() and the verifier.
+  void applied_input(double* u) const;
+  bool has_interface() const { return !interface_.empty(); }
   int switch_layer() const { return switch_; }
 
   ControllerStep update(const Eigen::VectorXd& x_measured, RandomEngine& rng);  // state frame
@@ -89,7 +96,7 @@ class RefinedController {
   GridModel model_;
   int L_ = 0;
   std::vector<double> gains_;  // [i·L + j] blocks of p×n, column-major
-  std::vector<double> epsilon2_;
+  std::vector<double> interface_;  // [i·L + j] blocks of m×n (K_ij), column-major; empty: u = û
   Eigen::MatrixXd noise_pinv_;  // Bw⁺ (p×n), empty when Bw lacks full column rank
   // State.
   RunStatus status_ = RunStatus::no_layer;

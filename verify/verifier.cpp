@@ -136,7 +136,7 @@ VerifyResult verify_policy(const PolicyTable& table, const VerifyOptions& option
     std::vector<std::int64_t> sums;
     for (const auto* v : {&e.steps, &e.exits, &e.coupled_exits}) sums.insert(sums.end(), v->begin(), v->end());
     for (std::int64_t x : {e.total_steps, e.reduction_steps, e.reduction_exits, e.reduction_truncated_exits,
-                           e.reduction_clamped})
+                           e.reduction_clamped, e.input_violations, e.inputs_clamped})
       sums.push_back(x);
     for (const auto& st : result.states) sums.insert(sums.end(), st.outcomes, st.outcomes + num_trajectory_outcomes);
     comm->sum(sums.data(), static_cast<int>(sums.size()));
@@ -147,7 +147,7 @@ VerifyResult verify_policy(const PolicyTable& table, const VerifyOptions& option
     for (auto* v : {&e.steps, &e.exits, &e.coupled_exits})
       for (auto& x : *v) x = sums[at++];
     for (std::int64_t* x : {&e.total_steps, &e.reduction_steps, &e.reduction_exits, &e.reduction_truncated_exits,
-                            &e.reduction_clamped})
+                            &e.reduction_clamped, &e.input_violations, &e.inputs_clamped})
       *x = sums[at++];
     for (auto& st : result.states)
       for (int k = 0; k < num_trajectory_outcomes; ++k) st.outcomes[k] = sums[at++];
@@ -197,8 +197,9 @@ VerifyResult verify_policy(const PolicyTable& table, const VerifyOptions& option
     result.reduction_exit_pass = exit_rate_consistent(result.reduction_delta, ci);
     result.reduction_sound = e.reduction_truncated_exits == 0 && e.reduction_clamped == 0;
   }
+  result.inputs_sound = result.exits.input_violations == 0;  // the interface kept u in U (SPEC §15)
   result.pass = result.states_pass && result.exits_pass && result.coupling_sound && result.reduction_exit_pass &&
-                result.reduction_sound;
+                result.reduction_sound && result.inputs_sound;
 
   // Recorded trajectories: the same streams as in the run, replayed serially.
   {

@@ -82,6 +82,8 @@ struct VerifyResult {
   bool reduced = false;
   double reduction_delta = 0.0, reduction_exit_rate = 0.0, reduction_ci_low = 0.0, reduction_ci_high = 1.0;
   bool reduction_exit_pass = true, reduction_sound = true;
+  // The interface (SPEC §15): no applied input left U while its relation held (exits.input_violations).
+  bool inputs_sound = true;
   std::vector<TrajectoryRecord> trajectories;
   std::vector<std::int64_t> trajectory_state;  // index into states, per recorded trajectory
   double seconds = 0.0;

@@ -85,6 +85,8 @@ void write_verify_file(const std::string& path, const PolicyTable& table, const 
     w.scalar("/result/exits_pass", static_cast<std::int64_t>(r.exits_pass));
     w.scalar("/result/coupling_sound", static_cast<std::int64_t>(r.coupling_sound));
     w.scalar("/result/total_steps", r.exits.total_steps);
+    w.scalar("/exits/input_violations", r.exits.input_violations);
+    w.scalar("/exits/inputs_clamped", r.exits.inputs_clamped);
 
     const auto T = static_cast<std::int64_t>(r.trajectories.size());
     w.scalar("/trajectories/count", T);
