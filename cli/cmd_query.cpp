@@ -1,5 +1,7 @@
 // `mlsr query POLICY.h5 --x0 X [--json]`: the guaranteed bound, the layer, the
-// DFA state q̄0 and the first input for one initial state (SPEC §6, §11).
+// DFA state q̄0, the first input and the expected steps to a decision on the abstraction
+// (when recorded) for one initial state (SPEC §6, §11).
+#include <cmath>
 #include <iostream>
 #include <sstream>
 
@@ -42,6 +44,24 @@ void add_query_command(CLI::App& app, int& exit_code) {
     j["input_index"] = d.input;
     if (d.input >= 0) j["input"] = to_json(Eigen::VectorXd(t.inputs.row(d.input).transpose()));
     if (d.cell >= 0) j["cell_center"] = to_json(Eigen::VectorXd(t.frame * t.centers.row(d.cell).transpose()));
+    // The expected steps until the run is decided under the stored policy on the abstraction (the
+    // policy file's /policy/expected_steps, docs/solver.md; null when not recorded, not started, or
+    // undecided: +inf). 0 when q̄0 already accepts.
+    std::string steps_text = "not recorded (progress_slack = 0, or an older or distributed synthesis)";
+    j["expected_steps"] = nullptr;
+    if (!t.expected_steps.empty() && d.cell >= 0 && d.dfa_state >= 0) {
+      if (t.dfa.accepting[static_cast<size_t>(d.dfa_state)]) {
+        j["expected_steps"] = 0.0;
+        steps_text = "0 (accepting)";
+      } else if (d.layer >= 0) {
+        const double steps = t.expected_steps[static_cast<size_t>(t.index(d.layer, d.dfa_state, d.cell))];
+        if (std::isfinite(steps)) j["expected_steps"] = steps;
+        steps_text = std::isfinite(steps) ? std::to_string(steps) : "unbounded (the policy may never decide from here)";
+      } else {
+        steps_text = "none (no layer applies)";
+      }
+    }
+    if (t.progress_slack > 0.0) j["progress_slack"] = t.progress_slack;
     if (o->json) {
       std::cout << j.dump(2) << "\n";
     } else if (d.cell < 0) {
@@ -53,7 +73,8 @@ void add_query_command(CLI::App& app, int& exit_code) {
                 << (t.dfa.accepting[static_cast<size_t>(d.dfa_state)] ? " (accepting)"
                     : t.dfa.sink[static_cast<size_t>(d.dfa_state)]    ? " (sink)" : "") << "\n"
                 << "layer        " << (d.layer >= 0 ? std::to_string(d.layer + 1) : std::string("none")) << "\n"
-                << "first input  " << (d.input >= 0 ? j["input"].dump() : std::string("none")) << "\n";
+                << "first input  " << (d.input >= 0 ? j["input"].dump() : std::string("none")) << "\n"
+                << "expected steps " << steps_text << "\n";
     }
     exit_code = 0;
   });

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <vector>
@@ -125,6 +126,26 @@ void add_synth_command(CLI::App& app, int& exit_code) {
     j["processes"] = options.communicator ? options.communicator->size() : 1;
     if (s.slab) j["halo_bytes_per_sweep"] = s.halo_bytes;
     j["warnings"] = s.warnings;
+    if (s.progress.applied) {  // docs/solver.md, "Steps to acceptance"
+      nlohmann::json steps_x0 = nullptr;
+      if (table.initial_state && !table.expected_steps.empty()) {
+        const InitialDecision d = initial_decision(table, *table.initial_state);
+        if (d.layer >= 0 && d.cell >= 0) {
+          const double e = table.expected_steps[static_cast<size_t>(table.index(d.layer, d.dfa_state, d.cell))];
+          if (std::isfinite(e)) steps_x0 = e;
+        }
+      }
+      j["progress"] = {{"slack", s.progress.slack},
+                       {"sweeps", s.progress.sweeps},
+                       {"evaluation_sweeps", s.progress.evaluation_sweeps},
+                       {"evaluation_certified", s.progress.evaluation_certified},
+                       {"drop", table.progress_drop},
+                       {"initial_drop", table.progress_initial_drop},
+                       {"changed_slots", s.progress.changed_slots},
+                       {"undecided_slots", s.progress.undecided_slots},
+                       {"expected_steps_at_initial_state", steps_x0},
+                       {"seconds", s.progress.seconds}};
+    }
     const PolicySummary summary = summarize_policy(table);
     add_policy_summary(j, table, summary);
     if (o->json) {
@@ -149,6 +170,15 @@ void add_synth_command(CLI::App& app, int& exit_code) {
       if (s.dp.evaluation_iterations > 0)
         std::printf("policy evaluation: %lld sweeps, %s\n", static_cast<long long>(s.dp.evaluation_iterations),
                     s.dp.evaluation_converged ? "converged" : "NOT converged");
+      if (s.progress.applied)
+        std::printf("progress (slack %.3g): %lld + %lld sweeps, %lld slots changed, %lld undecided; bound drop %.3g "
+                    "(at the cell centres %.3g)%s\n",
+                    s.progress.slack, static_cast<long long>(s.progress.sweeps),
+                    static_cast<long long>(s.progress.evaluation_sweeps), static_cast<long long>(s.progress.changed_slots),
+                    static_cast<long long>(s.progress.undecided_slots), table.progress_drop, table.progress_initial_drop,
+                    j["progress"]["expected_steps_at_initial_state"].is_number()
+                        ? (", expected steps from x0 " + std::to_string(j["progress"]["expected_steps_at_initial_state"].get<double>())).c_str()
+                        : "");
       std::printf("time %.3f s (abstraction %.3f, DFA %.3f, similarity %.3f, DP %.3f), peak memory %s\n",
                   s.seconds.total, s.seconds.abstraction, s.seconds.dfa + s.seconds.labels, s.seconds.similarity, s.seconds.dp,
                   format_bytes(j["peak_memory_bytes"].get<std::int64_t>()).c_str());

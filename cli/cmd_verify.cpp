@@ -85,6 +85,15 @@ void add_verify_command(CLI::App& app, int& exit_code) {
     j["ci_high"] = high;
     j["state_pass"] = pass;
     j["failed_states"] = failed;
+    // Steps to acceptance over the accepted runs, per initial state (null when none was accepted).
+    nlohmann::json steps_to_accept = nlohmann::json::array();
+    for (const InitialStateResult& st : r.states)
+      steps_to_accept.push_back(st.steps.count == 0 ? nlohmann::json(nullptr)
+                                                    : nlohmann::json{{"mean", st.steps.mean},
+                                                                     {"p50", st.steps.p50()},
+                                                                     {"p95", st.steps.p95()},
+                                                                     {"runs", st.steps.count}});
+    j["steps_to_accept"] = steps_to_accept;
     j["delta"] = to_json(r.delta);
     j["exit_rate"] = to_json(r.exit_rate);
     if (r.reduced)
@@ -122,6 +131,11 @@ void add_verify_command(CLI::App& app, int& exit_code) {
     } else {
       std::printf("%s: %zu initial states, %lld samples each: %s\n", o->policy.c_str(), r.states.size(),
                   static_cast<long long>(options.samples), r.pass ? "PASS" : "FAIL");
+      for (const auto& st : r.states)  // per state for a few states (a cell-centre check has thousands)
+        if (st.steps.count > 0 && r.states.size() <= 16)
+          std::printf("  x0 = %s: steps to acceptance mean %.2f, median %d, 95%% %d (%lld accepted runs)\n",
+                      to_json(st.x0).dump().c_str(), st.steps.mean, st.steps.p50(), st.steps.p95(),
+                      static_cast<long long>(st.steps.count));
       for (const auto& st : r.states)
         if (!st.pass)
           std::printf("  violated: x0 = %s bound %.6f > ci_high %.6f (empirical %.6f)\n",

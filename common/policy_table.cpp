@@ -145,6 +145,14 @@ void write_policy_file(const std::string& path, const PolicyTable& t) {
     w.array("/policy/value", t.value, {L, Q, N});
     w.array("/policy/input", t.input, {L, Q, N});
     w.array("/policy/next_layer", t.next_layer, {L, Q, N});
+    if (!t.expected_steps.empty()) w.array("/policy/expected_steps", t.expected_steps, {L, Q, N});
+    if (t.progress_slack > 0.0) {  // docs/solver.md, "Steps to acceptance"
+      w.scalar("/progress/slack", t.progress_slack);
+      w.scalar("/progress/drop", t.progress_drop);
+      w.scalar("/progress/initial_drop", t.progress_initial_drop);
+      w.scalar("/progress/sweeps", t.progress_sweeps);
+      w.scalar("/progress/evaluation_sweeps", t.progress_evaluation_sweeps);
+    }
     w.array("/result/initial_lower_bound", t.initial_lower_bound, {N});
     w.array("/result/initial_layer", t.initial_layer, {N});
     w.array("/result/initial_dfa_state", t.initial_dfa_state, {N});
@@ -294,6 +302,17 @@ void read_policy_group(const Hdf5Input& in, PolicyTable& t, const PolicyDims& d)
   t.value = in.reals("/policy/value", {d.L, d.Q, d.N}, ValueRange::probability());
   t.input = in.integers("/policy/input", {d.L, d.Q, d.N}, -1, d.M.size - 1);
   t.next_layer = in.integers("/policy/next_layer", {d.L, d.Q, d.N}, -1, d.L.size - 1);
+  // Written by the progress optimisation (docs/solver.md); absent otherwise and in older files.
+  if (in.has("/policy/expected_steps"))
+    t.expected_steps = in.reals("/policy/expected_steps", {d.L, d.Q, d.N}, ValueRange::at_least(0.0, false));
+  if (in.has("/progress/slack")) {
+    t.progress_slack = in.real("/progress/slack", ValueRange::between(0.0, 1.0));
+    t.progress_drop = in.real("/progress/drop", ValueRange::between(0.0, 1.0));
+    t.progress_initial_drop = in.real("/progress/initial_drop", ValueRange::between(0.0, 1.0));
+    const auto max64 = std::numeric_limits<std::int64_t>::max();
+    t.progress_sweeps = in.integer("/progress/sweeps", 0, max64);
+    t.progress_evaluation_sweeps = in.integer("/progress/evaluation_sweeps", 0, max64);
+  }
   t.initial_lower_bound = in.reals("/result/initial_lower_bound", {d.N}, ValueRange::probability());
   t.initial_layer = in.integers("/result/initial_layer", {d.N}, -1, d.L.size - 1);
   t.initial_dfa_state = in.integers("/result/initial_dfa_state", {d.N}, -1, d.Q.size - 1);

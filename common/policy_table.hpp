@@ -53,6 +53,12 @@ struct PolicyTable {
   // Policy, each L × Q × cells (C order), see RobustDpResult.
   std::vector<double> value;
   std::vector<std::int32_t> input, next_layer;
+  // The expected number of steps until the run is decided (accepted, or failed) under the stored
+  // policy on the abstraction, worst case over the ε-successors (docs/solver.md, "Steps to
+  // acceptance"), L × Q × cells like value: 0 at accepting q and where the layer does not exist,
+  // +inf where the policy may never decide. Empty when not computed (progress_slack = 0, older
+  // files, distributed runs).
+  std::vector<double> expected_steps;
 
   // Per cell centre x0 = x̂: the guaranteed lower bound, the layer it is
   // attained in and q̄0 = τ(q0, L(C x0)). Layer -1 where the bound is 0 or q̄0 is accepting.
@@ -74,6 +80,12 @@ struct PolicyTable {
   // interval check); −1 when no upper bound was certified; upper_iterations its sweeps.
   double gap = -1.0;
   std::int64_t upper_iterations = 0;
+  // The progress optimisation (docs/solver.md, "Steps to acceptance"): the slack η used (0: off),
+  // the unrestricted optimum's bound the re-evaluated one is compared with (largest drop over
+  // the active slots and at the cell centres' initial bounds), and the sweeps of the steps'
+  // iteration and of the re-evaluation (not in `iterations`). Absent in older files (0).
+  double progress_slack = 0.0, progress_drop = 0.0, progress_initial_drop = 0.0;
+  std::int64_t progress_sweeps = 0, progress_evaluation_sweeps = 0;
   std::string abstraction_method = "exact";  // "exact" | "separable" | "snapped" (the verifier's x̂⁺)
   // The separable mode's factor threshold, "scaled" | "tolerance" (abstraction.separable_threshold);
   // stored with the separable method only (older files: "scaled", the only one then).

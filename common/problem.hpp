@@ -114,6 +114,11 @@ struct Problem {
   double synthesis_tolerance = 1e-6;
   std::int64_t max_iterations = 10000;
   bool gauss_seidel = false;  // synthesis.sweep = "gauss-seidel" (exact mode; the fast modes sweep by input)
+  // synthesis.progress_slack η (docs/solver.md, "Steps to acceptance"): after the bound's DP,
+  // each slot keeps the actions within η of its Bellman optimum and the one with the fewest
+  // expected steps to acceptance is stored; the stored policy is evaluated again and that value
+  // is the bound. 0: today's policy and values, bit for bit.
+  double progress_slack = 1e-6;
   std::optional<Eigen::VectorXd> initial_state;
   std::optional<double> threshold;
 

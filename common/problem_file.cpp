@@ -570,7 +570,12 @@ void parse_synthesis(const Reader& r, const toml::table& root, Problem& p) {
   const auto* node = find(root, "synthesis");
   if (!node) return;
   const toml::table& t = r.table(*node, "synthesis");
-  r.check_keys(t, "synthesis", {"tolerance", "max_iterations", "initial_state", "threshold", "sweep"});
+  r.check_keys(t, "synthesis", {"tolerance", "max_iterations", "initial_state", "threshold", "sweep", "progress_slack"});
+  if (const auto* v = find(t, "progress_slack")) {  // docs/solver.md, "Steps to acceptance"
+    p.progress_slack = r.number(*v, "synthesis.progress_slack");
+    if (!(p.progress_slack >= 0.0 && p.progress_slack < 1.0))
+      r.fail_value(*v, "synthesis.progress_slack", "a number in [0, 1) (0: no progress optimisation)");
+  }
   if (const auto* v = find(t, "sweep")) {
     const std::string sweep = r.string(*v, "synthesis.sweep");
     if (sweep != "jacobi" && sweep != "gauss-seidel")

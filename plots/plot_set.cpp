@@ -3,6 +3,7 @@
 #include "common/error.hpp"
 #include "plots/bound_chart.hpp"
 #include "plots/heatmap_chart.hpp"
+#include "plots/steps_chart.hpp"
 #include "plots/switching_chart.hpp"
 #include "plots/tradeoff_chart.hpp"
 #include "plots/verification_chart.hpp"
@@ -58,6 +59,9 @@ std::vector<Figure> make_figures(const PlotInputs& in, std::vector<std::string>*
       f.script = verification_chart_script(*v, "_" + v->problem_name);
     }
     figures.push_back(std::move(f));
+    const std::string suffix = in.verifications.size() > 1 ? "_" + v->problem_name : "";
+    if (auto steps = steps_chart(*v, suffix)) figures.push_back(std::move(*steps));
+    else skip("steps_to_accept" + suffix + ": no accepted run measured (or a VERIFY.h5 from before the steps were recorded)");
   }
   if (in.verifications.empty()) skip("verification: no measurements given (--verify)");
   return figures;

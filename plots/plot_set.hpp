@@ -6,6 +6,7 @@
 //   bound_map_<name>, policy_map_<name>   per 2-D policy (heatmap_chart.hpp)
 //   tradeoff                 when a sweep is given (tradeoff_chart.hpp)
 //   verification[_<name>]    per measurement set given (verification_chart.hpp)
+//   steps_to_accept[_<name>] per measurement set with accepted runs (steps_chart.hpp)
 //
 // make_figures only computes (no gnuplot); draw_figures renders them into a
 // directory (gnuplot_driver.hpp) and throws Error when gnuplot is missing.

@@ -6,6 +6,7 @@
 
 #include "plots/figure.hpp"
 #include "plots/policy_view.hpp"
+#include "verify/steps_statistics.hpp"
 
 namespace mlsr::plots {
 
@@ -24,6 +25,49 @@ std::string vec(const Eigen::VectorXd& v) {
 }
 
 bool failed(const RunRecord& r) { return r.verification && !r.verification->pass; }
+
+}  // namespace
+
+namespace {
+
+// The steps to acceptance the verifier measured (issue #28): a table over at most 16 initial
+// states (the first ones with accepted runs), mean, median and 95th percentile.
+void steps_section(std::ostringstream& s, const VerificationData& v) {
+  if (v.steps_quantiles.empty()) return;
+  const auto m = v.x0.rows();
+  s << "Steps to acceptance (accepted runs; figure steps_to_accept):\n\n| x0 | mean | median | 95th percentile |\n|---|---|---|---|\n";
+  int shown = 0;
+  double sum = 0.0;
+  int with_runs = 0;
+  for (Eigen::Index st = 0; st < m; ++st) {
+    const auto row = static_cast<size_t>(st * steps_quantile_count);
+    if (v.steps_quantiles[row] < 0) continue;
+    sum += v.steps_mean[static_cast<size_t>(st)];
+    ++with_runs;
+    if (shown++ >= 16) continue;
+    s << "| " << vec(Eigen::VectorXd(v.x0.row(st).transpose())) << " | " << num(v.steps_mean[static_cast<size_t>(st)], 4)
+      << " | " << v.steps_quantiles[row + 50] << " | " << v.steps_quantiles[row + 95] << " |\n";
+  }
+  if (with_runs == 0) s << "| (no accepted run) | | | |\n";
+  s << "\n";
+  if (with_runs > 1) s << "Mean over the " << with_runs << " initial states with accepted runs: " << num(sum / with_runs, 4) << " steps.\n\n";
+}
+
+// The progress optimisation of the synthesis (docs/solver.md, "Steps to acceptance").
+void progress_section(std::ostringstream& s, const PolicyTable& t) {
+  if (t.progress_slack <= 0.0 || t.expected_steps.empty()) return;
+  s << "Progress optimisation: among the actions within η = " << num(t.progress_slack)
+    << " of the Bellman optimum, the fewest expected steps; the stored bound is the re-evaluated policy's, at most "
+    << num(t.progress_drop, 3) << " below the unrestricted optimum (" << t.progress_sweeps << " + "
+    << t.progress_evaluation_sweeps << " extra sweeps).";
+  if (t.initial_state) {
+    const InitialDecision d = initial_decision(t, *t.initial_state);
+    if (d.layer >= 0 && d.cell >= 0)
+      s << " Expected steps from x0 on the abstraction: "
+        << num(t.expected_steps[static_cast<size_t>(t.index(d.layer, d.dfa_state, d.cell))], 4) << ".";
+  }
+  s << "\n\n";
+}
 
 }  // namespace
 
@@ -165,7 +209,9 @@ std::string run_report(const std::vector<RunRecord>& runs, const std::vector<Ren
           s << "| " << a + 1 << "→" << b + 1 << " | " << num(v.delta(a, b)) << " | " << num(v.exit_rate(a, b))
             << " | " << num(v.exit_ci_high(a, b)) << " | " << num(v.exit_steps(a, b), 10) << " |\n";
       s << "\n";
+      steps_section(s, v);
     }
+    progress_section(s, t);
   }
   s << "## Figures\n\n";
   for (const auto& f : figures) {

@@ -29,6 +29,8 @@ VerificationData verification_data(const PolicyTable& table, const VerifyResult&
     v.ci_low.push_back(st.interval.low);
     v.ci_high.push_back(st.interval.high);
     v.state_pass.push_back(st.pass ? 1 : 0);
+    v.steps_mean.push_back(st.steps.mean);
+    v.steps_quantiles.insert(v.steps_quantiles.end(), st.steps.quantiles.begin(), st.steps.quantiles.end());
   }
   v.delta = r.delta;
   v.exit_rate = r.exit_rate;
@@ -92,6 +94,21 @@ void read_initial_states_group(const Hdf5Input& in, VerificationData& v, VerifyD
   v.state_pass = in.flags("/initial_states/pass", {d.m});
   v.outcome_names = in.strings("/initial_states/outcome_names", Extent::any("outcomes"));
   d.K.size = static_cast<std::int64_t>(v.outcome_names.size());
+  if (in.has("/initial_states/steps_quantiles")) {  // absent in files written before #28
+    ValueRange steps = ValueRange::nonnegative();
+    steps.allow_nan = true;  // no accepted run
+    const std::vector<double> summary = in.reals("/initial_states/steps_to_accept", {d.m, Extent{"", 3}}, steps);
+    v.steps_quantiles = in.integers("/initial_states/steps_quantiles", {d.m, Extent{"", steps_quantile_count}}, -1,
+                                    std::numeric_limits<std::int32_t>::max());
+    for (std::int64_t s = 0; s < d.m.size; ++s) {
+      v.steps_mean.push_back(summary[static_cast<size_t>(3 * s)]);
+      for (int k = 1; k < steps_quantile_count; ++k) {
+        const auto at = static_cast<size_t>(s * steps_quantile_count + k);
+        if (v.steps_quantiles[at] < v.steps_quantiles[at - 1])
+          in.fail("/initial_states/steps_quantiles", "decreases in row " + std::to_string(s) + "; expected percentiles in ascending order");
+      }
+    }
+  }
 }
 
 void read_exits_group(const Hdf5Input& in, VerificationData& v, VerifyDims& d) {

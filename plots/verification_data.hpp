@@ -30,6 +30,11 @@ struct VerificationData {
   Eigen::MatrixXd x0;  // m × n
   std::vector<double> lower_bound, empirical, ci_low, ci_high;
   std::vector<std::uint8_t> state_pass;
+  // Steps to acceptance over the accepted runs (verify/steps_statistics.hpp): per initial state
+  // the mean (NaN: none accepted) and the percentiles 0 … 100 (m × 101, −1: none accepted);
+  // both empty for a file written before they were measured.
+  std::vector<double> steps_mean;
+  std::vector<std::int32_t> steps_quantiles;
   Eigen::MatrixXd delta, exit_rate, exit_ci_low, exit_ci_high, exit_steps;  // L × L
   std::vector<std::string> outcome_names;
   std::vector<TrajectoryPath> trajectories;

@@ -50,6 +50,8 @@ struct Workspace {
   // from a vector by `selector` (per W slot: a V slot, or −1 for the constant 0, −2 for
   // the constant 1, which the linear part reads as 0).
   bool linear = false, affine = false;
+  // A fixed policy (evaluate_robust_policy): every sweep evaluates the stored choices (T̃^μ).
+  bool fixed = false;
   bool unit = false;  // linear part + 1 (the expected number of steps of the policy, for the interval check)
   double margin = 0.0;
   std::vector<std::int64_t> selector;
@@ -634,10 +636,35 @@ bool policy_steps_can_run(const Dfa& dfa, const RobustDpSettings& settings) {
 
 namespace {
 
+// Loads a fixed policy and its start values into the workspace (evaluate_robust_policy).
+void load_fixed_policy(Workspace& w, const FixedPolicy& policy) {
+  const auto total = static_cast<size_t>(w.L) * static_cast<size_t>(w.Q) * static_cast<size_t>(w.N);
+  ensure(policy.input && policy.next_layer && policy.input->size() == total && policy.next_layer->size() == total &&
+             (!policy.start || policy.start->size() == total),
+         "a fixed policy has L × Q × cells entries");
+  ensure(!w.communication, "a fixed policy is evaluated in one process");
+  w.fixed = true;
+  w.input_used.assign(static_cast<size_t>(w.M), 0);
+  for (std::int64_t cell = 0; cell < w.N; ++cell)
+    for (int i = 0; i < w.L; ++i)
+      for (int a = 0; a < w.A; ++a) {
+        const auto slot = static_cast<size_t>(w.at(cell, i, a));
+        if (!w.present[slot]) continue;
+        const auto k = static_cast<size_t>((static_cast<std::int64_t>(i) * w.Q + w.active_states[static_cast<size_t>(a)]) * w.N + cell);
+        const std::int32_t u = (*policy.input)[k], j = (*policy.next_layer)[k];
+        ensure(u >= 0 && u < w.M && j >= 0 && j < w.L, "a fixed policy chooses an input and a layer at every slot");
+        w.choice_input[slot] = u;
+        w.choice_layer[slot] = j;
+        w.input_used[static_cast<size_t>(u)] = 1;
+        if (policy.start) w.V[slot] = std::clamp((*policy.start)[k], 0.0, 1.0);
+      }
+}
+
 template <class Kernel>
 RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inputs, const Dfa& dfa,
                       const std::vector<EpsilonSuccessors>& successors, const Eigen::MatrixXd& delta,
-                      const LayerStructure& layers, const RobustDpSettings& settings) {
+                      const LayerStructure& layers, const RobustDpSettings& settings,
+                      const FixedPolicy* fixed = nullptr) {
   constexpr bool exact = std::is_same_v<Kernel, ExactKernel>;
   const auto start = Clock::now();
   Workspace w;
@@ -697,6 +724,7 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
           w.present[static_cast<size_t>(w.at(cell, i, a))] = 1;
           w.cell_any[static_cast<size_t>(cell)] = 1;
         }
+  if (fixed) load_fixed_policy(w, *fixed);
 
   RobustDpResult result;
   result.num_layers = w.L;
@@ -714,6 +742,7 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
   } restore_threads{most_threads};
   int current_threads = most_threads;
   auto kernel_sweep = [&](bool evaluate) {
+    evaluate = evaluate || w.fixed;  // a fixed policy: T̃^μ in place of T̃
     if (!w.linear) build_successor_minimum(w, dfa, successors);
     if (comm) comm->exchange(w.W.data(), w.L * w.A, w.W_read.data());
     if (!evaluate) {
@@ -1096,9 +1125,28 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
     }
   };
 
+  // A fixed policy's start (evaluate_robust_policy) certifies the sweeps after it only if it lies
+  // below T̃^μ of itself: a check sweep from it; where a slot decreased, the start there is lowered
+  // to the sweep's value (rounds 1–8) or to 0 (later rounds: a zero satisfies the check, and the
+  // lowering spreads to the slots that lean on it), and the check repeats; after 64 rounds the
+  // start is V ≡ 0, which always passes. The passing check is an ordinary monotone sweep.
+  auto certify_start = [&]() {
+    std::vector<double> lowered = w.V;
+    for (int round = 0; result.iterations < settings.max_iterations; ++round) {
+      if (round == 64) std::fill(lowered.begin(), lowered.end(), 0.0);
+      w.V = lowered;
+      const SweepChange change = sweep(false);
+      ++result.iterations;
+      if (change.monotone) return;
+      for (size_t k = 0; k < lowered.size(); ++k)
+        if (w.present[k] && w.difference[k] < 0.0) lowered[k] = round < 8 ? w.V[k] : 0.0;
+    }
+    std::fill(w.V.begin(), w.V.end(), 0.0);  // no sweep left: 0, below T̃^μ(0)
+  };
   if (w.A > 0) {
+    if (w.fixed && fixed->start) certify_start();
     result.certified = value_iteration();
-    if (settings.upper_bound && result.certified) upper_check();
+    if (settings.upper_bound && result.certified && !w.fixed) upper_check();
     if (!result.certified || settings.force_policy_evaluation) {
       w.input_used.assign(static_cast<size_t>(w.M), 0);
       for (size_t k = 0; k < w.present.size(); ++k)
@@ -1166,6 +1214,30 @@ RobustDpResult robust_dynamic_program(const SnappedAbstraction& abstraction, con
                                       const RobustDpSettings& settings) {
   return run_dp(abstraction, abstraction.num_cells, abstraction.num_inputs(), dfa, successors, delta, layers,
                 settings);
+}
+
+RobustDpResult evaluate_robust_policy(const Abstraction& abstraction, const Dfa& dfa,
+                                      const std::vector<EpsilonSuccessors>& successors, const Eigen::MatrixXd& delta,
+                                      const LayerStructure& layers, const RobustDpSettings& settings,
+                                      const FixedPolicy& policy) {
+  return run_dp(ExactKernel{abstraction, settings.gauss_seidel}, abstraction.num_cells(), abstraction.num_inputs(),
+                dfa, successors, delta, layers, settings, &policy);
+}
+
+RobustDpResult evaluate_robust_policy(const SeparableAbstraction& abstraction, const Dfa& dfa,
+                                      const std::vector<EpsilonSuccessors>& successors, const Eigen::MatrixXd& delta,
+                                      const LayerStructure& layers, const RobustDpSettings& settings,
+                                      const FixedPolicy& policy) {
+  return run_dp(abstraction, abstraction.num_cells, abstraction.num_inputs(), dfa, successors, delta, layers,
+                settings, &policy);
+}
+
+RobustDpResult evaluate_robust_policy(const SnappedAbstraction& abstraction, const Dfa& dfa,
+                                      const std::vector<EpsilonSuccessors>& successors, const Eigen::MatrixXd& delta,
+                                      const LayerStructure& layers, const RobustDpSettings& settings,
+                                      const FixedPolicy& policy) {
+  return run_dp(abstraction, abstraction.num_cells, abstraction.num_inputs(), dfa, successors, delta, layers,
+                settings, &policy);
 }
 
 }  // namespace mlsr

@@ -142,6 +142,16 @@ struct RobustDpResult {
   }
 };
 
+// A fixed stationary policy for evaluate_robust_policy, in the result layout L × Q × cells
+// (RobustDpResult::index): at every slot where the layer exists (and q is active) an input
+// index in [0, M) and a next layer in [0, L) allowed by the layer structure (fixed switching:
+// its rule's layer). start: the values to start from (clipped to [0, 1]); nullptr: V ≡ 0.
+struct FixedPolicy {
+  const std::vector<std::int32_t>* input = nullptr;
+  const std::vector<std::int32_t>* next_layer = nullptr;
+  const std::vector<double>* start = nullptr;
+};
+
 // Whether a DP with these settings can take policy steps at all: they are on, some active
 // DFA state lies on a cycle of active states (else the values are exact after a chain's
 // length of sweeps), and the tolerance leaves room for the margin κ (≥ 1e-9, or a κ given).
@@ -161,5 +171,27 @@ RobustDpResult robust_dynamic_program(const SnappedAbstraction& abstraction, con
                                       const std::vector<EpsilonSuccessors>& successors,
                                       const Eigen::MatrixXd& delta, const LayerStructure& layers,
                                       const RobustDpSettings& settings);
+
+// The robust value of a fixed policy (the progress optimisation's re-evaluation, docs/solver.md):
+// the same solver as robust_dynamic_program with the maximum over (û, j) replaced by the policy's
+// own choice — T̃^μ instead of T̃ — from `start`: value iteration with its extrapolation and
+// policy steps, each kept only when the next sweep is monotone. The returned values are
+// certified exactly as the DP's (a monotone last sweep: V ≤ T̃^μ V, so V ≤ the robust value of
+// μ, whatever the start); if the last sweep was not monotone (a start above T̃^μ of itself),
+// μ is evaluated from V ≡ 0 (phase 2), sound as every iterate from 0 is. No interval check
+// (settings.upper_bound is ignored); one process only. iterations counts the sweeps from the
+// start, evaluation_iterations those from 0.
+RobustDpResult evaluate_robust_policy(const Abstraction& abstraction, const Dfa& dfa,
+                                      const std::vector<EpsilonSuccessors>& successors, const Eigen::MatrixXd& delta,
+                                      const LayerStructure& layers, const RobustDpSettings& settings,
+                                      const FixedPolicy& policy);
+RobustDpResult evaluate_robust_policy(const SeparableAbstraction& abstraction, const Dfa& dfa,
+                                      const std::vector<EpsilonSuccessors>& successors, const Eigen::MatrixXd& delta,
+                                      const LayerStructure& layers, const RobustDpSettings& settings,
+                                      const FixedPolicy& policy);
+RobustDpResult evaluate_robust_policy(const SnappedAbstraction& abstraction, const Dfa& dfa,
+                                      const std::vector<EpsilonSuccessors>& successors, const Eigen::MatrixXd& delta,
+                                      const LayerStructure& layers, const RobustDpSettings& settings,
+                                      const FixedPolicy& policy);
 
 }  // namespace mlsr

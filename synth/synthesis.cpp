@@ -343,6 +343,16 @@ void synthesize_layers(Synthesis& s, const std::vector<LayerSpec>& layers, const
   } else {
     s.dp = solve_robust_dp(s, s.layers, dp);
   }
+  // The progress optimisation (docs/solver.md, "Steps to acceptance"): with the final synthesis
+  // (the one with the interval check; the layer search's candidates compare the bounds alone).
+  s.progress = ProgressSummary{};
+  if (gp.progress_slack > 0.0 && options.upper_bound && s.dp.num_cells > 0) {
+    if (s.slab)
+      s.warnings.push_back("synthesis.progress_slack is not applied in a distributed run (mpirun): the stored policy is "
+                           "the bound's own; run the synthesis in one process for the progress optimisation");
+    else
+      apply_progress_optimisation(s, dp, gp.progress_slack);
+  }
   s.seconds.dp = since(t);
   if (!s.dp.converged)
     s.warnings.push_back("value iteration stopped at max_iterations = " + std::to_string(dp.max_iterations) +
@@ -418,6 +428,13 @@ PolicyTable make_policy_table(const Synthesis& s) {
   t.policy_steps_accepted = s.dp.policy_steps_accepted;
   t.policy_steps_rejected = s.dp.policy_steps_rejected;
   t.policy_sweeps = s.dp.policy_sweeps;
+  if (s.progress.applied) {
+    t.progress_slack = s.progress.slack;
+    t.progress_drop = std::max(0.0, s.progress.drop);
+    t.progress_sweeps = s.progress.sweeps;
+    t.progress_evaluation_sweeps = s.progress.evaluation_sweeps;
+    t.expected_steps = s.progress.expected_steps;
+  }
   t.truncation_tolerance = p.truncation_tolerance;
   t.max_truncated_mass = s.max_truncated_mass;
   t.max_truncation_bound = s.max_truncation_bound;
@@ -437,6 +454,14 @@ PolicyTable make_policy_table(const Synthesis& s) {
     t.initial_lower_bound[static_cast<size_t>(cell)] = d.lower_bound;
     t.initial_layer[static_cast<size_t>(cell)] = d.layer;
     t.initial_dfa_state[static_cast<size_t>(cell)] = d.dfa_state;
+  }
+  if (s.progress.applied) {  // the drop of the headline: the unrestricted bound's initial bounds against these
+    PolicyTable unrestricted = t;
+    unrestricted.value = s.progress.bound_value;
+    for (std::int64_t cell = 0; cell < N; ++cell)
+      if (s.grid.inside[static_cast<size_t>(cell)])
+        t.progress_initial_drop = std::max(t.progress_initial_drop, initial_decision(unrestricted, unrestricted.cell_point(cell)).lower_bound -
+                                                                        t.initial_lower_bound[static_cast<size_t>(cell)]);
   }
   return t;
 }

@@ -22,6 +22,7 @@
 #include "common/policy_table.hpp"
 #include "common/problem.hpp"
 #include "synth/layer_structure.hpp"
+#include "synth/progress_policy.hpp"
 #include "synth/robust_dp.hpp"
 #include "synth/reduced_relation.hpp"
 #include "synth/similarity.hpp"
@@ -75,6 +76,7 @@ struct Synthesis {
   bool delta_overridden = false;
   LayerStructure layers;
   RobustDpResult dp;
+  ProgressSummary progress;  // the progress optimisation after the bound (synthesis.progress_slack > 0)
   std::optional<CellRange> slab;  // distributed: this rank's cells (abstraction and successors are the slab's)
   std::int64_t halo_bytes = 0;    // distributed: bytes received by all ranks per halo exchange (one per sweep)
   SynthesisTimings seconds;

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <limits>
 #include <cstdio>
 #include <string>
 
@@ -65,6 +66,37 @@ std::vector<std::int64_t> recorded_indices(const std::vector<InitialStateResult>
   return out;
 }
 
+// The steps to acceptance per initial state from the steps of this process's items
+// [first_item, first_item + item_steps.size()) (items s·n + t); a distributed run first sums
+// the whole table over the ranks (each item is simulated by exactly one rank; 0 = none).
+void steps_per_state(const std::vector<std::int32_t>& item_steps, std::int64_t first_item, std::int64_t n,
+                     Communicator* comm, std::vector<InitialStateResult>& states) {
+  const auto m = static_cast<std::int64_t>(states.size());
+  std::vector<std::int32_t> all;
+  const std::vector<std::int32_t>* steps = &item_steps;
+  if (comm) {
+    if (m * n > std::numeric_limits<int>::max())
+      throw Error("verify: " + std::to_string(m * n) + " trajectories are more than a distributed run can collect the steps of (2^31 − 1)");
+    std::vector<std::int64_t> shifted(static_cast<size_t>(m * n), 0);  // steps + 1, 0 when not accepted
+    for (size_t k = 0; k < item_steps.size(); ++k) shifted[static_cast<size_t>(first_item) + k] = item_steps[k] + 1;
+    comm->sum(shifted.data(), static_cast<int>(shifted.size()));
+    all.resize(shifted.size());
+    for (size_t k = 0; k < shifted.size(); ++k) all[k] = static_cast<std::int32_t>(shifted[k] - 1);
+    steps = &all;
+    first_item = 0;
+  }
+  std::vector<std::int32_t> accepted;
+  for (std::int64_t s = 0; s < m; ++s) {
+    accepted.clear();
+    for (std::int64_t t = 0; t < n; ++t) {
+      const std::int64_t k = s * n + t - first_item;
+      if (k < 0 || k >= static_cast<std::int64_t>(steps->size())) continue;
+      if ((*steps)[static_cast<size_t>(k)] >= 0) accepted.push_back((*steps)[static_cast<size_t>(k)]);
+    }
+    states[static_cast<size_t>(s)].steps = steps_to_accept(accepted);
+  }
+}
+
 }  // namespace
 
 VerifyResult verify_policy(const PolicyTable& table, const VerifyOptions& options) {
@@ -100,6 +132,8 @@ VerifyResult verify_policy(const PolicyTable& table, const VerifyOptions& option
   std::vector<ExitCounts> thread_counts(static_cast<size_t>(threads), ExitCounts(L));
   std::vector<std::vector<std::int64_t>> thread_outcomes(
       static_cast<size_t>(threads), std::vector<std::int64_t>(static_cast<size_t>(m * num_trajectory_outcomes), 0));
+  // Steps of each of this process's trajectories until acceptance (−1: not accepted).
+  std::vector<std::int32_t> item_steps(static_cast<size_t>(end_item - first_item), -1);
   ParallelErrors errors;
 
 #pragma omp parallel num_threads(threads)
@@ -117,6 +151,7 @@ VerifyResult verify_policy(const PolicyTable& table, const VerifyOptions& option
         RandomEngine rng = stream_engine(options.seed, static_cast<std::uint64_t>(s), static_cast<std::uint64_t>(t));
         const TrajectoryResult r = simulator->run(starts[static_cast<size_t>(s)], options.horizon, rng, counts);
         ++outcomes[s * num_trajectory_outcomes + static_cast<int>(r.outcome)];
+        if (r.success()) item_steps[static_cast<size_t>(item - first_item)] = static_cast<std::int32_t>(r.steps);
       });
     }
   }
@@ -155,6 +190,7 @@ VerifyResult verify_policy(const PolicyTable& table, const VerifyOptions& option
     e.reduction_max_ratio = maxima.back();
   }
   for (auto& st : result.states) st.successes = st.outcomes[static_cast<int>(TrajectoryOutcome::accepted)];
+  steps_per_state(item_steps, first_item, n, comm, result.states);
 
   // Per initial state: Clopper–Pearson at Bonferroni level over all initial states.
   result.state_alpha = bonferroni_alpha(options.confidence, m);

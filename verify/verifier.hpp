@@ -16,6 +16,8 @@
 // states, and pass iff bound ≤ ci_high; per (i, j) the exit counts, the exit rate and its
 // Clopper–Pearson interval (Bonferroni over the L² pairs), pass iff ci_low ≤ δ_ij; the
 // number of exits under a holding coupling (must be 0). Overall pass iff all of these.
+// Per x0 also the steps to acceptance of the accepted runs (mean, percentiles; integer
+// counts per trajectory, so also independent of the thread and process count).
 // A few trajectories are recorded in full for plots (same streams as in the run).
 #pragma once
 
@@ -28,6 +30,7 @@
 #include "common/policy_table.hpp"
 #include "verify/coupled_simulation.hpp"
 #include "verify/statistics.hpp"
+#include "verify/steps_statistics.hpp"
 
 namespace mlsr {
 
@@ -64,6 +67,7 @@ struct InitialStateResult {
   double empirical = 0.0;
   BinomialInterval interval;
   bool pass = true;
+  StepsToAccept steps;  // steps until the DFA accepted, over the accepted runs (steps_statistics.hpp)
 };
 
 struct VerifyResult {

@@ -38,8 +38,15 @@ void write_verify_file(const std::string& path, const PolicyTable& table, const 
     std::vector<std::int32_t> cell, layer, dfa_state, successes, samples, outcomes;
     std::vector<double> bound, empirical, low, high;
     std::vector<std::uint8_t> pass;
+    std::vector<double> steps_summary;  // m × 3: mean, p50, p95 (NaN: no accepted run)
+    std::vector<std::int32_t> steps_quantiles;  // m × 101
     for (std::int64_t s = 0; s < m; ++s) {
       const InitialStateResult& st = r.states[static_cast<size_t>(s)];
+      const double nan = std::numeric_limits<double>::quiet_NaN();
+      steps_summary.insert(steps_summary.end(),
+                           {st.steps.mean, st.steps.count > 0 ? static_cast<double>(st.steps.p50()) : nan,
+                            st.steps.count > 0 ? static_cast<double>(st.steps.p95()) : nan});
+      steps_quantiles.insert(steps_quantiles.end(), st.steps.quantiles.begin(), st.steps.quantiles.end());
       x0.row(s) = st.x0.transpose();
       cell.push_back(static_cast<std::int32_t>(st.cell));
       layer.push_back(st.layer);
@@ -65,6 +72,8 @@ void write_verify_file(const std::string& path, const PolicyTable& table, const 
     w.array("/initial_states/ci_high", high, {m});
     w.array("/initial_states/pass", pass, {m});
     w.array("/initial_states/outcomes", outcomes, {m, num_trajectory_outcomes});
+    w.array("/initial_states/steps_to_accept", steps_summary, {m, 3});
+    w.array("/initial_states/steps_quantiles", steps_quantiles, {m, steps_quantile_count});
     std::vector<std::string> names;
     for (int k = 0; k < num_trajectory_outcomes; ++k) names.emplace_back(trajectory_outcome_name(static_cast<TrajectoryOutcome>(k)));
     w.strings("/initial_states/outcome_names", names);
