@@ -146,6 +146,11 @@ void add_verify_command(CLI::App& app, int& exit_code) {
                     static_cast<long long>(r.exits.reduction_truncated_exits),
                     static_cast<long long>(r.exits.reduction_clamped), r.exits.reduction_max_ratio,
                     r.reduction_exit_pass && r.reduction_sound ? "" : "  VIOLATED");
+      if (!table.K.empty())
+        std::printf("  interface u = û + K (x − x̂): %lld applied inputs outside U in relation (must be 0), %lld clamped "
+                    "in all%s\n",
+                    static_cast<long long>(r.exits.input_violations), static_cast<long long>(r.exits.inputs_clamped),
+                    r.inputs_sound ? "" : "  VIOLATED");
       if (!o->output.empty()) std::printf("wrote %s\n", o->output.c_str());
     }
     if (!r.pass) {

@@ -9,6 +9,8 @@
 #include <cmath>
 #include <random>
 
+#include <nlohmann/json.hpp>
+
 #include "common/error.hpp"
 #include "common/problem.hpp"
 #include "support/test_support.hpp"
@@ -237,6 +239,41 @@ TEST(Interface, BadInputIsAClearError) {
   EXPECT_EQ(p.interface.feedback, FeedbackMode::given);
   EXPECT_EQ(p.input_space.lower(0), -0.75);
   EXPECT_EQ(p.interface.actuator.upper(0), 1.0);
+}
+
+}  // namespace
+}  // namespace mlsr
+
+namespace mlsr {
+namespace {
+
+// The command line names the relation and the interface and reports the input violations.
+TEST(Interface, CommandLineReportsShapeGainAndInputViolations) {
+  const std::string problem = test::source_path("experiments/unstable1d.toml");
+  const auto quantify = test::run_mlsr("quantify " + problem + " --json");
+  ASSERT_EQ(quantify.exit_code, 0) << quantify.err;
+  const auto q = nlohmann::json::parse(quantify.out);
+  EXPECT_EQ(q["shape"], "box");
+  EXPECT_EQ(q["box"].size(), 1u);
+  EXPECT_TRUE(q["D"].is_null());
+  EXPECT_LT(q["K"][0][0][0][0].get<double>(), 0.0);
+  EXPECT_EQ(q["margin"][0].get<double>(), 0.2);
+  const auto info = test::run_mlsr("info " + problem);
+  ASSERT_EQ(info.exit_code, 0) << info.err;
+  EXPECT_NE(info.out.find("relation     box"), std::string::npos) << info.out;
+  EXPECT_NE(info.out.find("K_ij optimised"), std::string::npos) << info.out;
+  const std::string dir = test::make_temp_dir("interface_cli");
+  ASSERT_EQ(test::run_mlsr("synth " + problem + " -o " + dir + "/p.h5").exit_code, 0);
+  const auto verify = test::run_mlsr("verify " + dir + "/p.h5 --samples 200 --json");
+  ASSERT_EQ(verify.exit_code, 0) << verify.err;
+  const auto v = nlohmann::json::parse(verify.out);
+  EXPECT_EQ(v["input_violations"], 0);
+  EXPECT_EQ(v["inputs_sound"], true);
+  EXPECT_EQ(v["pass"], true);
+  const auto ellipsoid = nlohmann::json::parse(
+      test::run_mlsr("quantify " + test::source_path("experiments/carpark1d.toml") + " --json").out);
+  EXPECT_EQ(ellipsoid["shape"], "ellipsoid");
+  EXPECT_FALSE(ellipsoid.contains("K"));
 }
 
 }  // namespace
