@@ -278,3 +278,35 @@ TEST(SimilarityBox, BadInputIsAClearError) {
 
 }  // namespace
 }  // namespace mlsr
+
+namespace mlsr {
+namespace {
+
+// The experiment files of issue 24 parse with the relation and interface their headers state.
+TEST(SimilarityBox, ExperimentFilesOfIssue24Parse) {
+  struct Expected {
+    const char* file;
+    RelationShape shape;
+    FeedbackMode feedback;
+  };
+  for (const Expected& e : {Expected{"experiments/unstable1d.toml", RelationShape::box, FeedbackMode::optimised},
+                            Expected{"experiments/unstable1d_open.toml", RelationShape::box, FeedbackMode::none},
+                            Expected{"experiments/benchmarks/bas4d_box.toml", RelationShape::box, FeedbackMode::none},
+                            Expected{"experiments/benchmarks/bas4d_imdp_reading.toml", RelationShape::box, FeedbackMode::none},
+                            Expected{"experiments/benchmarks/bas4d_imdp_reading_10.toml", RelationShape::box, FeedbackMode::none},
+                            Expected{"experiments/benchmarks/integrator_chain_2_feedback.toml", RelationShape::ellipsoid,
+                                     FeedbackMode::given},
+                            Expected{"experiments/benchmarks/integrator_chain_3_feedback.toml", RelationShape::ellipsoid,
+                                     FeedbackMode::given}}) {
+    const Problem p = load_problem(test::source_path(e.file));
+    EXPECT_EQ(p.similarity_shape, e.shape) << e.file;
+    EXPECT_EQ(p.interface.feedback, e.feedback) << e.file;
+    if (e.feedback != FeedbackMode::none) {
+      // Û lies in U shrunk by the margin.
+      EXPECT_EQ(p.input_space.upper(0), p.interface.actuator.upper(0) - p.interface.margin(0)) << e.file;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace mlsr
