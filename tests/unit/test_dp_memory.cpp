@@ -458,11 +458,19 @@ TEST(DpMemory, BoundBeforeTheBuildCoversTheBuiltSizes) {
     }
     // The abstraction counts once built (the builder checks it on its own before).
     EXPECT_EQ(before.abstraction, 0.0);
-    const std::int64_t held = method == "exact" ? s.abstraction.bytes() : method == "separable" ? s.separable.bytes() : s.snapped.bytes();
+    const std::int64_t held = method == "exact"       ? s.abstraction.bytes()
+                              : method == "separable" ? s.separable.bytes()
+                              : method == "block"     ? s.block.bytes()
+                                                      : s.snapped.bytes();
     EXPECT_GT(held, 0);
     EXPECT_EQ(built.abstraction, static_cast<double>(held));
     if (method == "separable") {
       EXPECT_EQ(built.stage_cache, (s.separable.num_stage_groups + 1.0) * s.grid.num_cells * 4 * sizeof(double));
+    } else if (method == "block") {
+      // Its work arrays: the permuted values, two stage buffers and one per shared stage key
+      // (2 × 2 inputs, B = I: the drive of block 2 is shared by 2 inputs each: 2 keys).
+      EXPECT_EQ(built.stage_cache, static_cast<double>(s.block.work_bytes(4)));
+      EXPECT_EQ(built.stage_cache, (3.0 + 2.0) * s.grid.num_cells * 4 * sizeof(double) + s.grid.num_cells * 8.0);
     } else {
       EXPECT_EQ(built.stage_cache, 0.0);
     }
