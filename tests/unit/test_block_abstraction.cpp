@@ -219,7 +219,7 @@ TEST(BlockKernel, WithinSlackOfADenseSumOfExactCellMassesAndNeverBelowTheExactRo
   for (int trial = 0; trial < 6; ++trial) {
     const bool three = trial % 2 == 1;
     const auto& blocks = three ? kThreeBlocks : kTwoBlocks;
-    const Case c = random_case(rng, blocks, three ? 5 : 4, three ? 5 : 6, trial >= 4);
+    const Case c = random_case(rng, blocks, three ? 5 : 4, three ? 4 : 6, trial >= 4);  // ≤ 3,125 or 2,401 cells: the dense sums stay short
     const int K = 1 + trial % 3;
     const BlockAbstraction s = build_block_abstraction(c.model, c.grid, c.inputs, c.tolerance, std::int64_t{1} << 32);
     ASSERT_EQ(canonical(s.blocks), canonical(blocks));
