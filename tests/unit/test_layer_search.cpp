@@ -29,7 +29,12 @@ std::string carpark_auto(const std::string& layers_auto, const std::string& extr
   std::string text = read_file(source_path("experiments/carpark1d_auto.toml"));
   const auto a = text.find("\n[layers_auto]") + 1;
   const auto b = text.find("\n[similarity]") + 1;
-  return text.substr(0, a) + layers_auto + "\n" + extra + text.substr(b);
+  text = text.substr(0, a) + layers_auto + "\n" + extra + text.substr(b);
+  // The layer search's own invariants (candidates, finals, reproduction through synth) are those
+  // of the DP's bound: without the progress optimisation after it (docs/solver.md), which lowers
+  // the final's bound by its drop.
+  const auto c = text.find("\n[synthesis]\n");
+  return c == std::string::npos ? text : text.insert(c + 13, "progress_slack = 0\n");
 }
 
 std::string error_of(const std::string& text) {
