@@ -57,8 +57,8 @@ void steps_section(std::ostringstream& s, const VerificationData& v) {
 void progress_section(std::ostringstream& s, const PolicyTable& t) {
   if (t.progress_slack <= 0.0 || t.expected_steps.empty()) return;
   s << "Progress optimisation: among the actions within η = " << num(t.progress_slack)
-    << " of the Bellman optimum, the fewest expected steps; the stored bound is the re-evaluated policy's, at most "
-    << num(t.progress_drop, 3) << " below the unrestricted optimum (" << t.progress_sweeps << " + "
+    << " of the bound (docs/solver.md), the fewest expected steps; the stored bound is the re-evaluated policy's, at most "
+    << num(t.progress_drop, 3) << " below the unrestricted bound (" << t.progress_sweeps << " + "
     << t.progress_evaluation_sweeps << " extra sweeps).";
   if (t.initial_state) {
     const InitialDecision d = initial_decision(t, *t.initial_state);
