@@ -140,7 +140,7 @@ struct Problem {
   // each slot keeps the actions within η of its Bellman optimum and the one with the fewest
   // expected steps to acceptance is stored; the stored policy is evaluated again and that value
   // is the bound. 0: today's policy and values, bit for bit.
-  double progress_slack = 1e-6;
+  double progress_slack = 0.0;  // off by default (docs/solver.md: its cost and gain as measured)
   std::optional<Eigen::VectorXd> initial_state;
   std::optional<double> threshold;
 
