@@ -116,3 +116,32 @@ TEST(CarparkSoundnessPower, RaisedValuesAreFlagged) {
 
 }  // namespace
 }  // namespace mlsr
+
+namespace mlsr {
+namespace {
+
+// The progress-optimised policy ([synthesis] progress_slack, docs/solver.md): its stored bound
+// is the re-evaluated value of the policy it stores, so the real system under that policy
+// must meet it. carpark1d is where the optimisation changes most (234 → 95 steps from x0).
+TEST(CarparkSoundness, ProgressOptimisedPolicyMeetsItsReEvaluatedBound) {
+  Problem p = load_problem(test::source_path("experiments/carpark1d.toml"));
+  p.progress_slack = 1e-6;
+  const Synthesis s = synthesize(p);
+  const PolicyTable t = make_policy_table(s);
+  ASSERT_FALSE(t.expected_steps.empty()) << "the optimisation did not run";
+  const PolicyTable plain = make_policy_table(synthesize(load_problem(test::source_path("experiments/carpark1d.toml"))));
+  ASSERT_NE(t.input, plain.input) << "the optimisation changed nothing: the check would not test it";
+  const VerifyResult r = verify_policy(t, ci_options());
+  print_summary("carpark1d, progress_slack 1e-6", t, r);
+  double max_bound = 0.0;
+  for (const auto& st : r.states) {
+    max_bound = std::max(max_bound, st.lower_bound);
+    EXPECT_TRUE(st.pass) << "x0 = " << st.x0(0) << ": bound " << st.lower_bound << " > upper confidence limit "
+                         << st.interval.high;
+  }
+  EXPECT_GT(max_bound, 0.5);
+  test::expect_sound_verification(t, r, "carpark1d progress");
+}
+
+}  // namespace
+}  // namespace mlsr
