@@ -35,6 +35,8 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(LAPACK REQUIRED)
 find_package(BLAS REQUIRED)
+# OpenSSL (Debian libssl-dev): the SHA-256 of the HDF5 files' seal (common/hdf5_seal.hpp).
+find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 # Optional: MPI (Debian libopenmpi-dev) for `mpirun -np N mlsr synth|verify|info`; the same
 # binary runs without mpirun. Only the command line (cli/) links it.
 if(MLSR_MPI)
@@ -99,7 +101,7 @@ endfunction()
 mlsr_layer(common "${MLSR_COMMON_SOURCES}")
 target_include_directories(mlsr_common ${mlsr_common_scope} ${CMAKE_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
 target_link_libraries(mlsr_common ${mlsr_common_scope} Eigen3::Eigen tomlplusplus::tomlplusplus
-  nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX mlsr_hdf5)
+  nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX mlsr_hdf5 OpenSSL::Crypto)
 
 mlsr_layer(synth "${MLSR_SYNTH_SOURCES}")
 target_link_libraries(mlsr_synth ${mlsr_synth_scope} mlsr::common mlsr_csdp)

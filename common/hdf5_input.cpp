@@ -180,8 +180,7 @@ std::int64_t Hdf5Input::integer(const std::string& name, std::int64_t lower, std
 }
 
 std::vector<std::string> Hdf5Input::strings(const std::string& name, const Extent& size) const {
-  const Hdf5DatasetInfo info = expect(name, Hdf5TypeClass::string, {size});
-  if (!info.variable_length) fail(name, "holds fixed-length strings; expected variable-length strings");
+  expect(name, Hdf5TypeClass::string, {size});
   return reader_.strings(name);
 }
 

@@ -71,7 +71,7 @@ class Hdf5Input {
   std::vector<std::uint8_t> flags(const std::string& name, const std::vector<Extent>& shape) const;  // 0 or 1
   std::int64_t integer(const std::string& name, std::int64_t lower, std::int64_t upper) const;  // rank-0
 
-  // A 1-D dataset of variable-length strings.
+  // A 1-D dataset of strings (fixed length as mlsr writes them, or variable length as h5py does).
   std::vector<std::string> strings(const std::string& name, const Extent& size) const;
 
   // Throws Error(path: name: message).

@@ -4,6 +4,7 @@
 
 #include <H5Cpp.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cstdio>
 #include <filesystem>
@@ -30,10 +31,30 @@ std::int64_t count_of(const std::vector<std::int64_t>& shape) {
 }
 
 // No modification times in object headers: the same content gives the same
-// bytes, so runs can be compared file to file.
-H5::DSetCreatPropList untimed_dataset() {
+// bytes, so runs can be compared file to file. Non-empty arrays are chunked with
+// the Fletcher-32 filter (a damaged chunk fails to read); scalars and empty
+// datasets are compact (their data lie in the object header, whose checksum the
+// 1.10 format checks).
+constexpr std::uint64_t chunk_bytes_limit = std::uint64_t{1} << 20;
+
+H5::DSetCreatPropList dataset_layout(const std::vector<std::int64_t>& shape, std::size_t element_size) {
   H5::DSetCreatPropList plist;
   H5Pset_obj_track_times(plist.getId(), false);
+  if (shape.empty() || count_of(shape) == 0) {
+    plist.setLayout(H5D_COMPACT);
+    return plist;
+  }
+  // Whole-array chunks, halved along the leading axes until one holds at most 1 MiB.
+  std::vector<hsize_t> chunk(shape.begin(), shape.end());
+  auto bytes = [&] {
+    std::uint64_t b = element_size;
+    for (auto c : chunk) b *= c;
+    return b;
+  };
+  for (std::size_t k = 0; k < chunk.size(); ++k)
+    while (bytes() > chunk_bytes_limit && chunk[k] > 1) chunk[k] = (chunk[k] + 1) / 2;
+  plist.setChunk(static_cast<int>(chunk.size()), chunk.data());
+  plist.setFletcher32();
   return plist;
 }
 
@@ -41,12 +62,36 @@ template <typename T>
 void write_array(H5::H5File& file, const std::string& path, const std::string& name, const T* data,
                  const std::vector<std::int64_t>& shape, const H5::PredType& type) {
   try {
-    H5::DataSet ds = file.createDataSet(name, type, space_of(shape), untimed_dataset());
+    H5::DataSet ds = file.createDataSet(name, type, space_of(shape), dataset_layout(shape, sizeof(T)));
     if (count_of(shape) > 0) ds.write(data, type);
   } catch (const H5::Exception& e) {
     rethrow(path, "write " + name, e);
   }
 }
+
+// A fixed-length, NUL-padded UTF-8 string type of `width` bytes (at least 1).
+H5::StrType fixed_string_type(std::size_t width) {
+  H5::StrType type(H5::PredType::C_S1, std::max<std::size_t>(width, 1));
+  type.setStrpad(H5T_STR_NULLPAD);
+  type.setCset(H5T_CSET_UTF8);
+  return type;
+}
+
+// The text of a fixed-length string of `width` bytes: up to its first NUL (NULLTERM,
+// NULLPAD) or without trailing spaces (SPACEPAD).
+std::string fixed_string_value(const char* data, std::size_t width, H5T_str_t pad) {
+  std::string v(data, width);
+  if (pad == H5T_STR_SPACEPAD) {
+    const auto end = v.find_last_not_of(' ');
+    v.resize(end == std::string::npos ? 0 : end + 1);
+  } else if (const auto nul = v.find('\0'); nul != std::string::npos) {
+    v.resize(nul);
+  }
+  return v;
+}
+
+// Strings beyond this are not read from a file (a damaged or foreign length).
+constexpr std::uint64_t string_bytes_limit = std::uint64_t{1} << 30;
 
 // A contiguous dataset must store every byte its shape needs (a damaged or
 // foreign file may claim more); chunked ones are checked by HDF5 while reading.
@@ -87,7 +132,7 @@ std::vector<T> read_array(const H5::H5File& file, const std::string& path, const
     if (shape) shape->assign(dims.begin(), dims.end());
     return out;
   } catch (const H5::Exception& e) {
-    throw Error(path + ": cannot read " + name + ": " + e.getDetailMsg());
+    throw Error(path + ": cannot read " + name + ": " + e.getDetailMsg() + "; the file is damaged");
   }
 }
 
@@ -96,7 +141,13 @@ std::vector<T> read_array(const H5::H5File& file, const std::string& path, const
 Hdf5Writer::Hdf5Writer(const std::string& path) : path_(path) {
   H5::Exception::dontPrint();
   try {
-    file_ = std::make_unique<H5::H5File>(path, H5F_ACC_TRUNC);
+    // The seal's user block, and the 1.10 format (checksummed metadata), pinned at 1.10 so
+    // that every reader built on HDF5 ≥ 1.10 (h5py, MATLAB) opens the file.
+    H5::FileCreatPropList create;
+    create.setUserblock(static_cast<hsize_t>(hdf5_seal_bytes));
+    H5::FileAccPropList access;
+    access.setLibverBounds(H5F_LIBVER_V110, H5F_LIBVER_V110);
+    file_ = std::make_unique<H5::H5File>(path, H5F_ACC_TRUNC, create, access);
   } catch (const H5::Exception& e) {
     throw Error("cannot create '" + path + "': " + e.getDetailMsg());
   }
@@ -154,13 +205,14 @@ void Hdf5Writer::array(const std::string& name, const std::vector<std::uint8_t>&
 void Hdf5Writer::strings(const std::string& name, const std::vector<std::string>& values) {
   ensure_groups(name);
   try {
-    H5::StrType type(H5::PredType::C_S1, H5T_VARIABLE);
-    const hsize_t n = values.size();
-    H5::DataSpace space(1, &n);
-    H5::DataSet ds = file_->createDataSet(name, type, space, untimed_dataset());
-    std::vector<const char*> pointers;
-    for (const auto& v : values) pointers.push_back(v.c_str());
-    if (n > 0) ds.write(pointers.data(), type);
+    std::size_t width = 1;
+    for (const auto& v : values) width = std::max(width, v.size());
+    const H5::StrType type = fixed_string_type(width);
+    std::vector<char> buffer(values.size() * width, '\0');
+    for (std::size_t k = 0; k < values.size(); ++k) std::copy(values[k].begin(), values[k].end(), buffer.begin() + static_cast<std::ptrdiff_t>(k * width));
+    const std::vector<std::int64_t> shape{static_cast<std::int64_t>(values.size())};
+    H5::DataSet ds = file_->createDataSet(name, type, space_of(shape), dataset_layout(shape, width));
+    if (!values.empty()) ds.write(buffer.data(), type);
   } catch (const H5::Exception& e) {
     rethrow(path_, "write " + name, e);
   }
@@ -178,32 +230,38 @@ void Hdf5Writer::scalar(const std::string& name, std::int64_t value) {
 
 void Hdf5Writer::attribute(const std::string& name, const std::string& value) {
   try {
-    H5::StrType type(H5::PredType::C_S1, H5T_VARIABLE);
+    const H5::StrType type = fixed_string_type(value.size());
     H5::Group root = file_->openGroup("/");
     H5::Attribute a = root.createAttribute(name, type, H5::DataSpace(H5S_SCALAR));
-    const char* text = value.c_str();
-    a.write(type, &text);
+    std::string padded = value;
+    padded.resize(std::max<std::size_t>(value.size(), 1), '\0');
+    a.write(type, padded.data());
   } catch (const H5::Exception& e) {
     rethrow(path_, "write attribute " + name, e);
   }
 }
 
 void Hdf5Writer::close() {
+  if (!file_) return;
   try {
-    if (file_) file_->close();
+    file_->close();
     file_.reset();
   } catch (const H5::Exception& e) {
     rethrow(path_, "close the file", e);
   }
+  seal_hdf5_file(path_);
 }
 
 Hdf5Reader::Hdf5Reader(const std::string& path) : path_(path) {
   H5::Exception::dontPrint();
   if (!std::filesystem::exists(path)) throw Error("cannot open '" + path + "': no such file");
+  sealed_ = check_hdf5_seal(path);  // before the library parses any byte
   try {
     file_ = std::make_unique<H5::H5File>(path, H5F_ACC_RDONLY);
   } catch (const H5::Exception& e) {
-    throw Error("cannot open '" + path + "' as HDF5: " + e.getDetailMsg() + "; expected a file written by mlsr");
+    throw Error("cannot open '" + path + "' as HDF5: " + e.getDetailMsg() +
+                (sealed_ ? "; the file is damaged" : "; the file is damaged or not written by mlsr") +
+                "; expected a file written by mlsr");
   }
 }
 
@@ -251,7 +309,7 @@ Hdf5DatasetInfo Hdf5Reader::info(const std::string& name) const {
     info.shape.assign(dims.begin(), dims.end());
     return info;
   } catch (const H5::Exception& e) {
-    throw Error(path_ + ": cannot read " + name + ": " + e.getDetailMsg());
+    throw Error(path_ + ": cannot read " + name + ": " + e.getDetailMsg() + "; the file is damaged");
   }
 }
 
@@ -291,24 +349,34 @@ std::vector<std::string> Hdf5Reader::strings(const std::string& name) const {
   try {
     if (!has(name)) throw Error(path_ + ": missing dataset " + name + "; expected a file written by mlsr");
     H5::DataSet ds = file_->openDataSet(name);
-    if (ds.getTypeClass() != H5T_STRING || !ds.getStrType().isVariableStr())
-      throw Error(path_ + ": " + name + " does not hold variable-length strings; expected variable-length strings");
+    if (ds.getTypeClass() != H5T_STRING) throw Error(path_ + ": " + name + " does not hold strings; expected strings");
     if (ds.getSpace().getSimpleExtentNdims() != 1)
       throw Error(path_ + ": " + name + " is not one-dimensional; expected a list of strings");
-    // Its own variable-length string type (ASCII or UTF-8: h5py writes UTF-8).
+    // Its own string type: fixed length (mlsr) or variable length (h5py's default), ASCII or UTF-8.
     H5::StrType type = ds.getStrType();
     hsize_t n = 0;
     ds.getSpace().getSimpleExtentDims(&n);
+    std::vector<std::string> out;
+    if (!type.isVariableStr()) {
+      const std::size_t width = type.getSize();
+      if (width == 0 || n * width > string_bytes_limit)
+        throw Error(path_ + ": " + name + " claims " + std::to_string(n) + " strings of " + std::to_string(width) +
+                    " bytes; the file is damaged");
+      std::vector<char> buffer(n * width);
+      if (n > 0) ds.read(buffer.data(), type);
+      for (hsize_t k = 0; k < n; ++k) out.push_back(fixed_string_value(buffer.data() + k * width, width, type.getStrpad()));
+      return out;
+    }
+    if (n > string_bytes_limit) throw Error(path_ + ": " + name + " claims " + std::to_string(n) + " strings; the file is damaged");
     std::vector<char*> pointers(n, nullptr);
     if (n > 0) ds.read(pointers.data(), type);
-    std::vector<std::string> out;
     for (char* p : pointers) {
       out.emplace_back(p ? p : "");
       std::free(p);
     }
     return out;
   } catch (const H5::Exception& e) {
-    throw Error(path_ + ": cannot read " + name + ": " + e.getDetailMsg());
+    throw Error(path_ + ": cannot read " + name + ": " + e.getDetailMsg() + "; the file is damaged");
   }
 }
 
@@ -331,12 +399,24 @@ std::string Hdf5Reader::attribute(const std::string& name) const {
     H5::Attribute a = root.openAttribute(name);
     if (a.getTypeClass() != H5T_STRING)
       throw Error(path_ + ": root attribute " + name + " is not a string; expected a string");
-    // Its own string type (fixed or variable length, ASCII or UTF-8, as h5py writes it).
-    std::string value;
-    a.read(a.getStrType(), value);
-    return value;
+    if (a.getSpace().getSimpleExtentNpoints() != 1)
+      throw Error(path_ + ": root attribute " + name + " holds " + std::to_string(a.getSpace().getSimpleExtentNpoints()) +
+                  " values; expected one string");
+    // Its own string type (fixed length as mlsr writes it, or variable length as h5py does; ASCII or UTF-8).
+    const H5::StrType type = a.getStrType();
+    if (type.isVariableStr()) {
+      std::string value;
+      a.read(type, value);
+      return value;
+    }
+    const std::size_t width = type.getSize();
+    if (width == 0 || width > string_bytes_limit)
+      throw Error(path_ + ": root attribute " + name + " claims " + std::to_string(width) + " bytes; the file is damaged");
+    std::vector<char> buffer(width);
+    a.read(type, buffer.data());
+    return fixed_string_value(buffer.data(), width, type.getStrpad());
   } catch (const H5::Exception& e) {
-    throw Error(path_ + ": cannot read attribute " + name + ": " + e.getDetailMsg());
+    throw Error(path_ + ": cannot read attribute " + name + ": " + e.getDetailMsg() + "; the file is damaged");
   }
 }
 

@@ -6,6 +6,17 @@
 // Every HDF5 failure becomes an mlsr::Error naming the file and the object.
 // AtomicFile writes to a temporary name in the same directory and renames on
 // commit(), so a crash or an exception never leaves a half-written file.
+//
+// Damage (docs/policy-format.md, "Damaged files"): the writer uses HDF5's 1.10 file
+// format (checksums on every metadata block), fixed-length strings (no global heap),
+// Fletcher-32 on every chunked dataset (scalars and empty datasets are compact: their
+// data lie in the checksummed object header), and seals the closed file: the first
+// hdf5_seal_bytes bytes are the HDF5 user block, holding a text line with the SHA-256
+// of the bytes after it and the file's length. The reader checks the seal before the
+// HDF5 library parses anything, so a file changed after writing (overwritten,
+// truncated, appended bytes) is refused with an Error naming the file and "damaged",
+// never handed to the library. A file that starts with the HDF5 signature has no seal
+// (older mlsr, h5py): it is read without the check.
 #pragma once
 
 #include <cstdint>
@@ -14,6 +25,8 @@
 #include <vector>
 
 #include <Eigen/Dense>
+
+#include "common/hdf5_seal.hpp"
 
 namespace H5 {
 class H5File;
@@ -34,9 +47,9 @@ class Hdf5Writer {
   void strings(const std::string& name, const std::vector<std::string>& values);
   void scalar(const std::string& name, double value);
   void scalar(const std::string& name, std::int64_t value);
-  // Attributes on the root group.
+  // Attributes on the root group (fixed-length UTF-8 strings).
   void attribute(const std::string& name, const std::string& value);
-  void close();
+  void close();  // closes and seals the file
 
  private:
   void ensure_groups(const std::string& name);
@@ -48,7 +61,7 @@ class Hdf5Writer {
 enum class Hdf5TypeClass { integer, floating, string, other };
 struct Hdf5DatasetInfo {
   Hdf5TypeClass type = Hdf5TypeClass::other;
-  bool variable_length = false;  // strings only
+  bool variable_length = false;  // strings only: variable-length (h5py's default) or fixed-length (mlsr's)
   std::vector<std::int64_t> shape;
 };
 
@@ -57,7 +70,8 @@ struct Hdf5DatasetInfo {
 // value checks against the format are the caller's (hdf5_input.hpp).
 class Hdf5Reader {
  public:
-  explicit Hdf5Reader(const std::string& path);
+  explicit Hdf5Reader(const std::string& path);  // checks the seal (check_hdf5_seal) first
+  bool sealed() const { return sealed_; }
   ~Hdf5Reader();
   const std::string& path() const { return path_; }
   bool has(const std::string& name) const;
@@ -76,6 +90,7 @@ class Hdf5Reader {
 
  private:
   std::string path_;
+  bool sealed_ = false;
   std::unique_ptr<H5::H5File> file_;
 };
 

@@ -9,6 +9,7 @@
 #include "common/grid.hpp"
 #include "common/hdf5_input.hpp"
 #include "common/hdf5_io.hpp"
+#include "common/output_condition.hpp"
 #include "common/reduction_file.hpp"
 
 namespace mlsr {
@@ -273,10 +274,24 @@ void read_layers_group(const Hdf5Input& in, PolicyTable& t, PolicyDims& d) {
   t.epsilon = in.vector("/layers/epsilon", Extent::any("L"), ValueRange::positive());
   d.L.size = t.epsilon.size();
   if (d.L.size < 1) in.fail("/layers/epsilon", "is empty; expected at least one layer");
+  for (Eigen::Index i = 1; i < t.epsilon.size(); ++i)
+    if (!(t.epsilon(i) < t.epsilon(i - 1)))
+      in.fail("/layers/epsilon", "is not strictly decreasing at index " + std::to_string(i) + "; expected ε_1 > … > ε_L");
   t.D = in.matrix("/layers/D", d.n, d.n);
+  if (const std::string why = output_condition_violation(t.C, t.D); !why.empty())
+    in.fail("/layers/D", why + "; expected a symmetric positive definite D with CᵀC ⪯ D (SPEC §5)");
   t.delta = in.matrix("/layers/delta", d.L, d.L, ValueRange::probability());
   t.r = in.matrix("/layers/r", d.L, d.L, ValueRange::at_least(0.0, false));
-  t.lambda = in.matrix("/layers/lambda", d.L, d.L);
+  // λ_ij ∈ [0, α_ij²], α_ij = ε_j / ε_i (SPEC §5; 0 for an infeasible pair), up to rounding.
+  t.lambda = in.matrix("/layers/lambda", d.L, d.L, ValueRange::nonnegative());
+  for (Eigen::Index i = 0; i < t.lambda.rows(); ++i)
+    for (Eigen::Index j = 0; j < t.lambda.cols(); ++j) {
+      const double alpha = t.epsilon(j) / t.epsilon(i);
+      if (t.lambda(i, j) > alpha * alpha * (1.0 + 1e-9))
+        in.fail("/layers/lambda", "holds " + std::to_string(t.lambda(i, j)) + " at (" + std::to_string(i) + ", " +
+                                      std::to_string(j) + "); expected λ_ij in [0, (ε_j/ε_i)²] = [0, " +
+                                      std::to_string(alpha * alpha) + "]");
+    }
   const std::vector<double> F = in.reals("/layers/F", {d.L, d.L, d.p, d.n}, ValueRange::finite());
   const auto L = d.L.size, p = d.p.size, n = d.n.size;
   for (std::int64_t ij = 0; ij < L * L; ++ij) {

@@ -142,9 +142,14 @@ inline constexpr const char* policy_file_format = "mlsr-policy-1";
 
 // Writes atomically (temporary file + rename). Throws Error.
 void write_policy_file(const std::string& path, const PolicyTable& table);
-// Reads a policy file as untrusted input: throws Error (bad input) naming the dataset
-// and what was expected for a file that is damaged or not an mlsr policy (every
-// dataset's type, shape and value range is checked, common/hdf5_input.hpp).
+// Reads a policy file as untrusted input: throws Error (bad input) naming the file and
+// "damaged" when its seal does not match (common/hdf5_seal.hpp, checked before HDF5
+// parses it), or naming the dataset and what was expected for a file that is not a
+// valid mlsr policy: each dataset's type and shape, and its values (finite; probabilities
+// in [0, 1]; indices in range; ε strictly decreasing; D symmetric positive definite with
+// CᵀC ⪯ D, common/output_condition.hpp; λ_ij in [0, (ε_j/ε_i)²]), common/hdf5_input.hpp.
+// Not checked: that the values are those a synthesis would compute (e.g. that
+// /grid/centers are the centres of the grid's cells).
 PolicyTable read_policy_file(const std::string& path);
 
 }  // namespace mlsr

@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "common/error.hpp"
+#include "common/output_condition.hpp"
 
 namespace mlsr {
 
@@ -154,13 +155,8 @@ ReductionRecord read_reduction_group(const Hdf5Reader& reader, const std::string
   }
   rel.K = g.matrix("K", mdim, n);
   rel.D = g.matrix("D", n, n);
-  if ((rel.D - rel.D.transpose()).norm() > 1e-12 * rel.D.norm() || Eigen::LLT<Eigen::MatrixXd>(rel.D).info() != Eigen::Success)
-    g.fail("D", "is not symmetric positive definite; expected D_r ≻ 0 with CᵀC ⪯ D_r");
-  {
-    const Eigen::MatrixXd Lc = Eigen::LLT<Eigen::MatrixXd>(rel.D).matrixL().solve(m.C.transpose());
-    const double ratio = Lc.size() ? std::pow(Eigen::JacobiSVD<Eigen::MatrixXd>(Lc).singularValues()(0), 2) : 0.0;
-    if (ratio > 1.0 + 1e-9) g.fail("D", "violates CᵀC ⪯ D_r (ratio " + std::to_string(ratio) + "); expected ≤ 1");
-  }
+  if (const std::string why = output_condition_violation(m.C, rel.D); !why.empty())
+    g.fail("D", why + "; expected D_r ≻ 0 with CᵀC ⪯ D_r");
   rel.epsilon = g.scalar("epsilon");
   if (rel.epsilon < 0.0) g.fail("epsilon", "is negative; expected ε_r ≥ 0");
   rel.delta = g.scalar("delta");

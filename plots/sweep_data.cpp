@@ -150,6 +150,12 @@ std::vector<SweepRow> read_sweep_file(const std::string& path) {
     rows = from_csv(text, path);
   }
   if (rows.empty()) throw Error("sweep file " + path + ": no rows");
+  // NaN would also break the sort's ordering (a damaged file must be refused, not crash).
+  for (size_t k = 0; k < rows.size(); ++k)
+    if (!std::isfinite(rows[k].epsilon) || std::isnan(rows[k].delta) || std::isnan(rows[k].r))
+      throw Error("sweep file " + path + ": row " + std::to_string(k + 1) + " has epsilon " +
+                  std::to_string(rows[k].epsilon) + ", delta " + std::to_string(rows[k].delta) +
+                  "; expected a finite epsilon and numbers (not NaN)");
   std::sort(rows.begin(), rows.end(), [](const SweepRow& a, const SweepRow& b) { return a.epsilon < b.epsilon; });
   return rows;
 }

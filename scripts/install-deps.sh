@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs every Debian package mlsr needs to build, test and draw figures
-# (python3-h5py: the tests' h5py-written corpus of damaged files).
+# (python3-h5py: the tests' h5py-written corpus of damaged files; libssl-dev: the SHA-256
+# of the HDF5 files' seal).
 # (libopenmpi-dev, openmpi-bin: the optional distributed synthesis, docs/distributed.md).
 # A no-op (no apt-get at all) when they are all present. Needs root or sudo.
 set -euo pipefail
@@ -11,6 +12,7 @@ packages=(
   libboost-random-dev libboost-math-dev libboost-iostreams-dev
   libboost-system-dev libboost-filesystem-dev
   libhdf5-dev
+  libssl-dev
   libgtest-dev
   libcli11-dev libtomlplusplus-dev nlohmann-json3-dev
   libgnuplot-iostream-dev gnuplot-nox

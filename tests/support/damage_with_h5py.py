@@ -4,8 +4,10 @@
 Usage: damage_with_h5py.py GOOD.policy.h5 GOOD.verify.h5 OUTDIR
 
 OUTDIR/rewritten.{policy,verify}.h5: the good files copied dataset by dataset by
-h5py, chunked and gzip-compressed (must be accepted). Every other file is one
-damage, named as the test expects.
+h5py, chunked and gzip-compressed, strings as h5py writes them by default (variable
+length), with no mlsr seal (must be accepted). Every other file is one damage, named
+as the test expects (the test seals those again: it checks the validation behind the
+seal).
 """
 import shutil
 import sys
@@ -17,16 +19,16 @@ import numpy as np
 def rewrite(source, target):
     with h5py.File(source, "r") as src, h5py.File(target, "w") as dst:
         for key, value in src.attrs.items():
-            dst.attrs[key] = value
+            dst.attrs[key] = value.decode() if isinstance(value, bytes) else value
 
         def copy(name, obj):
             if not isinstance(obj, h5py.Dataset):
                 return
             data = obj[()]
-            if obj.shape and obj.size > 0 and obj.dtype.kind != "O":
+            if obj.dtype.kind in "OS":
+                dst.create_dataset(name, data=obj.asstr()[()], dtype=h5py.string_dtype())
+            elif obj.shape and obj.size > 0:
                 dst.create_dataset(name, data=data, chunks=True, compression="gzip")
-            elif obj.dtype.kind == "O":
-                dst.create_dataset(name, data=data, dtype=h5py.string_dtype())
             else:
                 dst.create_dataset(name, data=data)
 
@@ -65,7 +67,7 @@ def main():
         f["/result/initial_lower_bound"][...] = b
 
     p("bound_nan", bound_nan)
-    p("ap_fixed_length", lambda f: replace(f, "/dfa/ap", np.array([b"p1", b"p2"], dtype="S2")))
+    p("ap_as_numbers", lambda f: replace(f, "/dfa/ap", np.array([1, 2], dtype=np.int32)))
     p("inside_as_bool", lambda f: replace(f, "/grid/inside", f["/grid/inside"][()].astype(bool)))
     p("missing_dfa", lambda f: f.__delitem__("/dfa"))
 

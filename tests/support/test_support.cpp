@@ -62,6 +62,11 @@ CommandResult run_command(const std::string& command) {
   return r;
 }
 
-CommandResult run_mlsr(const std::string& arguments) { return run_command(std::string(MLSR_BINARY) + " " + arguments); }
+std::string mlsr_binary() {
+  const char* other = std::getenv("MLSR_TEST_BINARY");
+  return other && *other ? other : MLSR_BINARY;
+}
+
+CommandResult run_mlsr(const std::string& arguments) { return run_command(mlsr_binary() + " " + arguments); }
 
 }  // namespace mlsr::test

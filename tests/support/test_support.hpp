@@ -19,7 +19,11 @@ struct CommandResult {
 // Runs a shell command (quoted by the caller) with stdin from /dev/null, capturing both streams.
 CommandResult run_command(const std::string& command);
 
-// Runs the built `mlsr` with the given argument string (shell-quoted by the caller).
+// The `mlsr` the tests run: the build's, or $MLSR_TEST_BINARY when set (e.g. the sanitizer
+// build's binary, to run a suite's command-line cases under it without instrumenting the tests).
+std::string mlsr_binary();
+
+// Runs `mlsr_binary()` with the given argument string (shell-quoted by the caller).
 CommandResult run_mlsr(const std::string& arguments);
 
 // A fresh empty directory under the system temp dir, removed by the caller if wanted.

@@ -5,7 +5,10 @@
 // by h5py (tests/support/damage_with_h5py.py), through `mlsr query`, `mlsr verify` and
 // `mlsr plot`: each exits 1 and names the dataset and what was expected — never exit
 // 3, a crash or an out-of-bounds read (the sanitizer build runs these too). The
-// undamaged files and an h5py rewrite of them (chunked, compressed) are accepted.
+// undamaged files and an h5py rewrite of them (chunked, compressed, no seal) are accepted.
+// The edited files are sealed again (seal_hdf5_file), so that these cases reach the
+// validation behind the seal; the seal itself is checked at the end of this file and
+// by the random corpus (test_damage_corpus.cpp).
 #include <gtest/gtest.h>
 
 #include <hdf5.h>
@@ -16,10 +19,12 @@
 #include <fstream>
 #include <functional>
 #include <limits>
+#include <sstream>
 #include <string>
 #include <vector>
 
 #include "common/error.hpp"
+#include "common/hdf5_seal.hpp"
 #include "common/policy_table.hpp"
 #include "common/problem.hpp"
 #include "support/test_support.hpp"
@@ -64,6 +69,7 @@ void edit(const std::string& path, const std::function<void(hid_t)>& change) {
   ASSERT_GE(f, 0) << path;
   change(f);
   H5Fclose(f);
+  seal_hdf5_file(path);
 }
 
 void remove_object(hid_t f, const std::string& name) { ASSERT_GE(H5Ldelete(f, name.c_str(), H5P_DEFAULT), 0) << name; }
@@ -136,7 +142,7 @@ std::vector<Damage> policy_damages() {
     return [change](const std::string& path) { edit(path, change); };
   };
   return {
-      {"truncated", [](const std::string& p) { truncate_to(p, 0.6); }, "as HDF5"},
+      {"truncated", [](const std::string& p) { truncate_to(p, 0.6); }, "is damaged: it has"},
       {"not_hdf5", [](const std::string& p) { test::write_file(p, "this is a text file, not HDF5\n"); }, "as HDF5"},
       {"foreign_hdf5",
        [](const std::string& p) {
@@ -183,6 +189,15 @@ std::vector<Damage> policy_damages() {
       {"width_zero", hdf5([](hid_t f) { set_entry(f, "/grid/widths", 0, 0.0); }), "/grid/widths holds 0"},
       {"noise_infinite", hdf5([](hid_t f) { set_entry(f, "/model/noise_std", 0, std::numeric_limits<double>::infinity()); }),
        "/model/noise_std holds inf"},
+      {"D_not_positive_definite", hdf5([](hid_t f) { set_entry(f, "/layers/D", 0, -1.0); }),
+       "/layers/D is not positive definite; expected a symmetric positive definite D with CᵀC ⪯ D"},
+      {"D_below_output_condition", hdf5([](hid_t f) { set_entry(f, "/layers/D", 0, 0.5); }),
+       "/layers/D violates CᵀC ⪯ D: λ_max(CᵀC, D) = 1.99999"},
+      {"lambda_negative", hdf5([](hid_t f) { set_entry(f, "/layers/lambda", 0, -0.1); }), "/layers/lambda holds -0.1"},
+      {"lambda_above_alpha_squared", hdf5([](hid_t f) { set_entry(f, "/layers/lambda", 1, 0.5); }),
+       "/layers/lambda holds 0.500000 at (0, 1); expected λ_ij in [0, (ε_j/ε_i)²]"},
+      {"epsilon_not_decreasing", hdf5([](hid_t f) { set_entry(f, "/layers/epsilon", 1, 0.6); }),
+       "/layers/epsilon is not strictly decreasing at index 1"},
       {"delta_wrong_shape",
        hdf5([](hid_t f) { replace<double>(f, "/layers/delta", {2, 3}, std::vector<double>(6, 0.1), H5T_NATIVE_DOUBLE); }),
        "/layers/delta has shape (2, 3); expected shape (L, L) = (2, 2)"},
@@ -212,7 +227,7 @@ std::vector<Damage> verify_damages() {
     return [change](const std::string& path) { edit(path, change); };
   };
   return {
-      {"truncated", [](const std::string& p) { truncate_to(p, 0.5); }, "as HDF5"},
+      {"truncated", [](const std::string& p) { truncate_to(p, 0.5); }, "is damaged: it has"},
       {"not_hdf5", [](const std::string& p) { test::write_file(p, std::string(4096, 'x')); }, "as HDF5"},
       {"policy_as_verify", [](const std::string& p) { fs::copy_file(corpus().policy, p, fs::copy_options::overwrite_existing); },
        "'format' is 'mlsr-policy-1'; expected 'mlsr-verify-1'"},
@@ -315,6 +330,9 @@ TEST(DamagedFiles, FilesWrittenByH5py) {
   const std::string script = test::source_path("tests/support/damage_with_h5py.py");
   const std::string command = python + " " + quoted(script) + " " + quoted(c.policy) + " " + quoted(c.verify) + " " + quoted(out);
   ASSERT_EQ(std::system(command.c_str()), 0) << command;
+  // h5py kept the seal's user block of the damaged copies but not their digest: seal them again.
+  for (const auto& entry : fs::directory_iterator(out))
+    if (entry.path().filename().string().rfind("rewritten.", 0) != 0) seal_hdf5_file(entry.path().string());
 
   // An h5py rewrite of the good files (every dataset chunked and compressed) is accepted.
   EXPECT_EQ(test::run_mlsr("query " + quoted(out + "/rewritten.policy.h5") + " --x0 5.5").exit_code, 0);
@@ -326,7 +344,7 @@ TEST(DamagedFiles, FilesWrittenByH5py) {
       {"delta_wrong_shape", "/layers/delta has shape (3, 3); expected shape (L, L) = (2, 2)"},
       {"cells_as_float", "/grid/cells holds floating-point data; expected integer data"},
       {"bound_nan", "/result/initial_lower_bound holds nan"},
-      {"ap_fixed_length", "/dfa/ap holds fixed-length strings; expected variable-length strings"},
+      {"ap_as_numbers", "/dfa/ap holds integer data; expected string data"},
       {"inside_as_bool", "/grid/inside holds non-numeric data; expected integer data"},
       {"missing_dfa", "/dfa/ap is missing"},
       {"foreign", "'format' is 'something-else-2'; expected 'mlsr-policy-1'"},
@@ -351,6 +369,111 @@ TEST(DamagedFiles, FilesWrittenByH5py) {
                             " --no-svg -o " + quoted(out + "/v_" + name);
     expect_refused(test::run_mlsr(cmd), cmd, expected);
   }
+}
+
+// --- the seal and the format (common/hdf5_seal.hpp, docs/policy-format.md) ------------
+
+std::string field_of_seal(const std::string& path, const std::string& key) {
+  const std::string head = test::read_file(path).substr(0, 512);
+  const auto at = head.find("\n" + key + " ");
+  if (at == std::string::npos) return "";
+  const auto start = at + key.size() + 2;
+  return head.substr(start, head.find('\n', start) - start);
+}
+
+TEST(DamagedFiles, TheSealIsTheSha256AndLengthOfTheFileAfterItsUserBlock) {
+  for (const std::string& path : {corpus().policy, corpus().verify}) {
+    SCOPED_TRACE(path);
+    // Independent truth: coreutils' sha256sum of the bytes after the 512-byte block.
+    const test::CommandResult r = test::run_command("(tail -c +513 " + quoted(path) + " | sha256sum)");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(field_of_seal(path, "sha256"), r.out.substr(0, 64));
+    EXPECT_EQ(field_of_seal(path, "bytes"), std::to_string(fs::file_size(path)));
+    EXPECT_EQ(test::read_file(path).rfind("mlsr-seal 1\n", 0), 0u);
+  }
+}
+
+TEST(DamagedFiles, TheWriterUsesTheChecksummedFormatFixedStringsAndFletcher32) {
+  const hid_t f = H5Fopen(corpus().policy.c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  ASSERT_GE(f, 0);
+  // Superblock version 2 or 3 (the 1.10 format): the one with checksums.
+  H5F_info2_t info;
+  ASSERT_GE(H5Fget_info2(f, &info), 0);
+  EXPECT_GE(info.super.version, 2u);
+  const hid_t fcpl = H5Fget_create_plist(f);
+  hsize_t userblock = 0;
+  H5Pget_userblock(fcpl, &userblock);
+  H5Pclose(fcpl);
+  EXPECT_EQ(userblock, 512u);
+  for (const char* name : {"/policy/value", "/policy/input", "/grid/centers", "/dfa/ap"}) {
+    SCOPED_TRACE(name);
+    const hid_t d = H5Dopen2(f, name, H5P_DEFAULT);
+    const hid_t dcpl = H5Dget_create_plist(d);
+    unsigned flags = 0, config = 0;
+    size_t nelmts = 0;
+    EXPECT_GE(H5Pget_filter_by_id2(dcpl, H5Z_FILTER_FLETCHER32, &flags, &nelmts, nullptr, 0, nullptr, &config), 0);
+    H5Pclose(dcpl);
+    H5Dclose(d);
+  }
+  const hid_t ap = H5Dopen2(f, "/dfa/ap", H5P_DEFAULT);
+  const hid_t ap_type = H5Dget_type(ap);
+  EXPECT_EQ(H5Tis_variable_str(ap_type), 0);
+  H5Tclose(ap_type);
+  H5Dclose(ap);
+  const hid_t a = H5Aopen(f, "problem", H5P_DEFAULT);
+  const hid_t a_type = H5Aget_type(a);
+  EXPECT_EQ(H5Tis_variable_str(a_type), 0);
+  H5Tclose(a_type);
+  H5Aclose(a);
+  H5Fclose(f);
+}
+
+TEST(DamagedFiles, OneChangedByteIsRefusedAsDamagedNamingTheFile) {
+  const Corpus& c = corpus();
+  const std::string body = c.dir + "/one_byte_body.policy.h5", seal = c.dir + "/one_byte_seal.policy.h5";
+  for (const std::string& p : {body, seal}) fs::copy_file(c.policy, p, fs::copy_options::overwrite_existing);
+  auto flip = [](const std::string& p, std::uintmax_t at) {
+    std::string bytes = test::read_file(p);
+    bytes[at] = static_cast<char>(bytes[at] ^ 0x10);
+    test::write_file(p, bytes);
+  };
+  flip(body, fs::file_size(body) / 2);
+  flip(seal, 20);  // inside the digest's hex digits
+  const test::CommandResult b = test::run_mlsr("query " + quoted(body) + " --x0 5.5");
+  EXPECT_EQ(b.exit_code, 1);
+  EXPECT_NE(b.err.find("'" + body + "' is damaged: its SHA-256 digest does not match"), std::string::npos) << b.err;
+  const test::CommandResult s = test::run_mlsr("verify " + quoted(seal) + " --samples 5");
+  EXPECT_EQ(s.exit_code, 1);
+  EXPECT_NE(s.err.find("'" + seal + "' is damaged"), std::string::npos) << s.err;
+  try {
+    (void)read_policy_file(body);
+    ADD_FAILURE() << "read_policy_file accepted a changed file";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.kind(), ErrorKind::bad_input);
+  }
+}
+
+TEST(DamagedFiles, H5pyReadsTheSealedFiles) {
+  const std::string python = python_with_h5py();
+  if (python.empty()) GTEST_SKIP() << "python3-h5py is not installed (scripts/install-deps.sh installs it)";
+  const PolicyTable t = read_policy_file(corpus().policy);
+  const std::string script =
+      "import h5py, sys\n"
+      "with h5py.File(sys.argv[1], 'r') as f:\n"
+      "    print(f.attrs['format'].decode(), f['/dfa/ap'].asstr()[0], repr(float(f['/result/initial_lower_bound'][7])))\n"
+      "with h5py.File(sys.argv[2], 'r') as f:\n"
+      "    print(f.attrs['format'].decode(), f['/initial_states/outcome_names'].asstr()[0])\n";
+  const std::string file = corpus().dir + "/read_sealed.py";
+  test::write_file(file, script);
+  const test::CommandResult r = test::run_command(python + " " + quoted(file) + " " + quoted(corpus().policy) + " " + quoted(corpus().verify));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::ostringstream bound;
+  bound.precision(17);
+  bound << t.initial_lower_bound[7];
+  EXPECT_NE(r.out.find("mlsr-policy-1 " + t.dfa.ap[0] + " "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("mlsr-verify-1 accepted"), std::string::npos) << r.out;
+  // The same double, printed by Python's shortest round-trip repr and by C++ at 17 digits.
+  EXPECT_DOUBLE_EQ(std::stod(r.out.substr(r.out.find(' ', r.out.find(' ') + 1) + 1)), t.initial_lower_bound[7]) << bound.str();
 }
 
 }  // namespace
