@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 
+#include "common/best_layer.hpp"
 #include "common/epsilon_labels.hpp"
 #include "common/error.hpp"
 #include "common/grid.hpp"
@@ -39,14 +40,15 @@ InitialDecision initial_decision(const PolicyTable& t, const Eigen::VectorXd& x0
     return d;
   const Eigen::VectorXd error = z - t.centers.row(d.cell).transpose();
   const double distance = std::sqrt(std::max(0.0, error.dot(t.D * error)));
-  for (int i = 0; i < t.num_layers(); ++i) {
-    if (!(distance <= t.epsilon(i)) || !t.present(i, d.cell, d.dfa_state)) continue;
-    const auto k = static_cast<size_t>(t.index(i, d.dfa_state, d.cell));
-    if (d.layer < 0 || t.value[k] > d.lower_bound) {
-      d.layer = i;
-      d.lower_bound = t.value[k];
-      d.input = t.input[k];
-    }
+  // The best layer containing (x̂, x0) (common/best_layer.hpp: ties → lowest layer).
+  BestLayer best;
+  for (int i = 0; i < t.num_layers(); ++i)
+    if (distance <= t.epsilon(i) && t.present(i, d.cell, d.dfa_state))
+      best.offer(i, t.value[static_cast<size_t>(t.index(i, d.dfa_state, d.cell))]);
+  if (best.layer >= 0) {
+    d.layer = best.layer;
+    d.lower_bound = best.value;
+    d.input = t.input[static_cast<size_t>(t.index(best.layer, d.dfa_state, d.cell))];
   }
   return d;
 }

@@ -9,6 +9,7 @@
 #include <limits>
 #include <type_traits>
 
+#include "common/best_layer.hpp"
 #include "common/error.hpp"
 #include "common/rounding_slack.hpp"
 #include "synth/gmres.hpp"
@@ -194,16 +195,13 @@ void build_selectors(Workspace& w, const Dfa& dfa, const std::vector<EpsilonSucc
             v = 0.0;
             which = -1;
           } else {
+            // The controller's layer after the step (common/best_layer.hpp: ties → lowest k).
             const int b = w.active_index[static_cast<size_t>(next)];
-            v = 0.0;
-            which = -1;
-            for (int k = 0; k <= j; ++k) {
-              const std::int64_t slot = w.at(cell, k, b);
-              if (w.present[static_cast<size_t>(slot)] && (which == -1 || w.V[static_cast<size_t>(slot)] > v)) {
-                v = w.V[static_cast<size_t>(slot)];
-                which = slot;
-              }
-            }
+            BestLayer best;
+            for (int k = 0; k <= j; ++k)
+              if (w.present[static_cast<size_t>(w.at(cell, k, b))]) best.offer(k, w.V[static_cast<size_t>(w.at(cell, k, b))]);
+            v = best.value;
+            which = best.layer < 0 ? -1 : w.at(cell, best.layer, b);
           }
           if (v < minimum) {
             minimum = v;
@@ -240,7 +238,8 @@ inline double evaluated_value(const Workspace& w, size_t slot, double expectatio
   return w.affine ? expectation - cost - w.margin : expectation;
 }
 
-// The tie-break rule (SPEC §6), the only implementation: candidates are offered in
+// The tie-break rule of the choice (û, j) (SPEC §6), the only implementation (the layer
+// after a step has its own, common/best_layer.hpp): candidates are offered in
 // input-then-layer order; one replaces the running best when it is strictly better,
 // or when it equals it and is the incumbent (the choice before this sweep) — so the
 // previous choice wins ties and otherwise the lowest (û, j) does.

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <string>
 
+#include "common/best_layer.hpp"
 #include "common/error.hpp"
 #include "verify/maximal_coupling.hpp"
 
@@ -36,7 +37,6 @@ RefinedController::RefinedController(const PolicyTable& table) : table_(table), 
       ensure(f.rows() == p && f.cols() == n, "RefinedController: F_ij has the wrong shape");
       gains_.insert(gains_.end(), f.data(), f.data() + f.size());
     }
-  for (int i = 0; i < L_; ++i) epsilon2_.push_back(table.epsilon(i) * table.epsilon(i));
   Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(table.Bw);
   if (qr.rank() == p) noise_pinv_ = table.Bw.completeOrthogonalDecomposition().pseudoInverse();
   z_.assign(static_cast<size_t>(n), 0.0);
@@ -159,19 +159,12 @@ ControllerStep RefinedController::advance_with_letter(const double* z_next, cons
     status_ = RunStatus::left_state_space;
     return step;
   }
-  // V(x̂⁺, q⁺, ≤j): the best layer k ≤ j present there (ties → lowest k).
-  int best = -1;
-  double best_value = 0.0;
-  for (int k = 0; k <= target; ++k) {
-    if (!table_.present(k, cell_, q_)) continue;
-    const double v = table_.value[static_cast<size_t>(table_.index(k, q_, cell_))];
-    if (best < 0 || v > best_value) {
-      best = k;
-      best_value = v;
-    }
-  }
-  layer_ = best;
-  if (best < 0) {
+  // V(x̂⁺, q⁺, ≤j): the best layer k ≤ j present there (common/best_layer.hpp: ties → lowest k).
+  BestLayer best;
+  for (int k = 0; k <= target; ++k)
+    if (table_.present(k, cell_, q_)) best.offer(k, table_.value[static_cast<size_t>(table_.index(k, q_, cell_))]);
+  layer_ = best.layer;
+  if (best.layer < 0) {
     status_ = RunStatus::no_layer;
     return step;
   }

@@ -89,7 +89,6 @@ class RefinedController {
   GridModel model_;
   int L_ = 0;
   std::vector<double> gains_;  // [i·L + j] blocks of p×n, column-major
-  std::vector<double> epsilon2_;
   Eigen::MatrixXd noise_pinv_;  // Bw⁺ (p×n), empty when Bw lacks full column rank
   // State.
   RunStatus status_ = RunStatus::no_layer;
