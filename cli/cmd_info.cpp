@@ -114,7 +114,10 @@ void add_info_command(CLI::App& app, int& exit_code) {
     j["num_cells"] = grid.num_cells;
     j["num_inside_cells"] = size.inside_cells;
     j["num_inputs"] = inputs.rows();
-    j["num_layers"] = problem.num_layers();
+    // [layers_auto]: the search decides (null), or its fixed count.
+    j["num_layers"] = !problem.layers_auto           ? nlohmann::json(problem.num_layers())
+                      : problem.layers_auto->count > 0 ? nlohmann::json(problem.layers_auto->count)
+                                                      : nlohmann::json(nullptr);
     if (problem.layers_auto)
       j["layers_auto"] = {{"count", problem.layers_auto->count == 0 ? nlohmann::json("auto") : nlohmann::json(problem.layers_auto->count)},
                           {"objective", problem.layers_auto->objective == LayerObjective::mean ? "mean" : "initial_state"},
@@ -122,6 +125,9 @@ void add_info_command(CLI::App& app, int& exit_code) {
     j["num_dfa_states"] = dfa.num_states;
     j["abstraction_method"] = abstraction_method_name(choice.method);
     j["abstraction_choice"] = choice.reason;
+    // The sweep the DP runs: Gauss–Seidel only in the exact mode (synth warns when it is asked for elsewhere).
+    const bool gauss_seidel = problem.gauss_seidel && choice.method == AbstractionMethod::exact;
+    j["sweep"] = gauss_seidel ? "gauss-seidel" : "jacobi";
     j["separable_threshold"] = separable_threshold_name(choice.separable);  // behind work_per_sweep.separable
     j["work_per_sweep"] = {{"exact", choice.exact_work}, {"separable", choice.separable_work},
                            {"snapped", choice.snapped_work}};
@@ -223,6 +229,12 @@ void add_info_command(CLI::App& app, int& exit_code) {
                 << "formula      " << problem.formula << " (" << dfa.num_states << " DFA states, " << active
                 << " active)\n"
                 << "abstraction  " << abstraction_method_name(choice.method) << " — " << choice.reason << "\n"
+                << "sweep        " << (gauss_seidel ? "gauss-seidel" : "jacobi")
+                << (problem.gauss_seidel && !gauss_seidel
+                        ? std::string(" (sweep = \"gauss-seidel\" applies to the exact abstraction only; the ") +
+                              abstraction_method_name(choice.method) + " mode runs Jacobi sweeps)"
+                        : std::string())
+                << "\n"
                 << "transitions  ≤ " << size.nonzeros_bound;
       if (options->build) std::cout << " (built: " << j["nonzeros"].get<std::int64_t>() << ")";
       std::cout << "\nmemory       ≤ " << format_bytes(size.bytes_bound) << " for the exact abstraction (limit "
