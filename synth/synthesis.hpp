@@ -1,5 +1,5 @@
-// The whole synthesis pipeline (SPEC §1): problem → model and grid →
-// abstraction M̂ → DFA and ε-labels → similarity quantification (D, δ_ij) →
+// The whole synthesis pipeline (SPEC §1): problem → model, grid and DFA →
+// abstraction M̂ → ε-labels and similarity quantification (D, δ_ij) →
 // multi-layered robust DP → PolicyTable (written to HDF5 by the caller).
 //
 // δ_ij come from the LMIs unless the problem overrides them

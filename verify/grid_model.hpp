@@ -1,6 +1,7 @@
 // The model, grid and labels of a PolicyTable in flat arrays for the verifier's hot
 // loop (SPEC §2–§4, §8). All vectors are in the grid frame z = Rᵀ x; matrices are
-// column-major (Eigen's layout). Nothing here allocates after construction.
+// column-major (Eigen's layout). Nothing here allocates after construction, except
+// letter() for outputs of more than 16 dimensions (its C z buffer).
 //
 // - successor(z, u, w, out):   out = A z + B û_u + a + Bw w   (u = abstract input index)
 // - project(z, center):        Π on the grid's lattice (common/cell_rule.hpp, the rule

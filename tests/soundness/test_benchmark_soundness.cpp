@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -31,6 +32,9 @@ struct BenchmarkCase {
   int every;                         // every k-th cell centre is verified
   double min_best_bound;             // the largest informative bound must exceed this
 };
+
+// ctest's log names the case (GetParam() = its name), not the struct's raw bytes.
+void PrintTo(const BenchmarkCase& c, std::ostream* os) { *os << c.name; }
 
 class BenchmarkSoundness : public ::testing::TestWithParam<BenchmarkCase> {};
 

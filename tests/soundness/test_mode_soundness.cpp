@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <ostream>
 #include <string>
 
 #include "common/problem.hpp"
@@ -61,6 +62,9 @@ epsilon = 0.4
 )",
                        "coupled2d.toml");
 }
+
+// ctest's log names the case (GetParam() = its name), not the struct's raw bytes.
+void PrintTo(const ModeCase& c, std::ostream* os) { *os << c.name; }
 
 class ModeSoundness : public ::testing::TestWithParam<ModeCase> {};
 

@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <ostream>
 #include <string>
 
 #include "common/problem.hpp"
@@ -26,6 +27,9 @@ struct SeparableCase {
   int every;         // every k-th cell centre
   SeparableThreshold threshold;
 };
+
+// ctest's log names the case (GetParam() = its name), not the struct's raw bytes.
+void PrintTo(const SeparableCase& c, std::ostream* os) { *os << c.name; }
 
 class SeparableSoundness : public ::testing::TestWithParam<SeparableCase> {};
 
