@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/error.hpp"
+#include "common/hdf5_seal.hpp"
 #include "common/policy_table.hpp"
 #include "common/problem.hpp"
 #include "support/test_support.hpp"
@@ -77,6 +78,7 @@ TEST(PolicyStepCounts, FileWithoutTheCountsReadsZero) {
        {"/convergence/policy_steps_accepted", "/convergence/policy_steps_rejected", "/convergence/policy_sweeps"})
     EXPECT_GE(H5Ldelete(f, name, H5P_DEFAULT), 0) << name;
   H5Fclose(f);
+  seal_hdf5_file(path);  // the edit broke the seal: seal it again, as if written so
   const PolicyTable t = read_policy_file(path);
   EXPECT_EQ(t.policy_steps_accepted, 0);
   EXPECT_EQ(t.policy_steps_rejected, 0);

@@ -56,6 +56,7 @@ PolicyTable make_line_table(double noise = 1.5, int switch_from_1 = 0) {
   t.delta = Eigen::MatrixXd::Zero(L, L);
   t.r = Eigen::MatrixXd::Zero(L, L);
   t.lambda = Eigen::MatrixXd::Constant(L, L, 0.5);
+  t.lambda(0, 1) = 0.1;  // λ_ij ≤ (ε_j/ε_i)² = 0.16, as the reader checks (SPEC §5)
   t.F.assign(L * L, Eigen::MatrixXd::Zero(1, 1));
   t.cover.assign(static_cast<size_t>(L * N), 1);
   for (int c = 0; c < 10; ++c) t.cover[static_cast<size_t>(N + c)] = 0;

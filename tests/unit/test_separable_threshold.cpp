@@ -23,6 +23,7 @@
 
 #include "common/abstraction_choice.hpp"
 #include "common/error.hpp"
+#include "common/hdf5_seal.hpp"
 #include "common/grid.hpp"
 #include "common/model.hpp"
 #include "common/policy_table.hpp"
@@ -178,6 +179,7 @@ TEST(SeparableThreshold, PolicyFileRecordsItAndOldFilesReadAsScaled) {
   ASSERT_GE(f, 0);
   ASSERT_GE(H5Ldelete(f, "/abstraction/separable_threshold", H5P_DEFAULT), 0);
   H5Fclose(f);
+  seal_hdf5_file(dir + "/p.h5");  // the edit broke the seal: seal it again, as if written so
   EXPECT_EQ(read_policy_file(dir + "/p.h5").separable_threshold, "scaled");
   // A value that is neither.
   t.separable_threshold = "unscaled";
