@@ -4,11 +4,13 @@
 #include <cmath>
 #include <limits>
 
+#include "common/best_layer.hpp"
 #include "common/epsilon_labels.hpp"
 #include "common/error.hpp"
 #include "common/grid.hpp"
 #include "common/hdf5_input.hpp"
 #include "common/hdf5_io.hpp"
+#include "common/output_condition.hpp"
 #include "common/reduction_file.hpp"
 
 namespace mlsr {
@@ -40,14 +42,15 @@ InitialDecision initial_decision(const PolicyTable& t, const Eigen::VectorXd& x0
   const ErrorSet set = t.error_set();
   const double gauge2 = gauge_squared(set, error);
   const double scale = std::max(z.cwiseAbs().maxCoeff(), t.centers.row(d.cell).cwiseAbs().maxCoeff());
-  for (int i = 0; i < t.num_layers(); ++i) {
-    if (!within(set, gauge2, t.epsilon(i), scale) || !t.present(i, d.cell, d.dfa_state)) continue;
-    const auto k = static_cast<size_t>(t.index(i, d.dfa_state, d.cell));
-    if (d.layer < 0 || t.value[k] > d.lower_bound) {
-      d.layer = i;
-      d.lower_bound = t.value[k];
-      d.input = t.input[k];
-    }
+  // The best layer containing (x̂, x0) (common/best_layer.hpp: ties → lowest layer).
+  BestLayer best;
+  for (int i = 0; i < t.num_layers(); ++i)
+    if (within(set, gauge2, t.epsilon(i), scale) && t.present(i, d.cell, d.dfa_state))
+      best.offer(i, t.value[static_cast<size_t>(t.index(i, d.dfa_state, d.cell))]);
+  if (best.layer >= 0) {
+    d.layer = best.layer;
+    d.lower_bound = best.value;
+    d.input = t.input[static_cast<size_t>(t.index(best.layer, d.dfa_state, d.cell))];
   }
   return d;
 }
@@ -363,10 +366,22 @@ void read_layers_group(const Hdf5Input& in, PolicyTable& t, PolicyDims& d) {
   t.epsilon = in.vector("/layers/epsilon", Extent::any("L"), ValueRange::positive());
   d.L.size = t.epsilon.size();
   if (d.L.size < 1) in.fail("/layers/epsilon", "is empty; expected at least one layer");
+  for (Eigen::Index i = 1; i < t.epsilon.size(); ++i)
+    if (!(t.epsilon(i) < t.epsilon(i - 1)))
+      in.fail("/layers/epsilon", "is not strictly decreasing at index " + std::to_string(i) + "; expected ε_1 > … > ε_L");
   read_error_set(in, t, d);
   t.delta = in.matrix("/layers/delta", d.L, d.L, ValueRange::probability());
   t.r = in.matrix("/layers/r", d.L, d.L, ValueRange::at_least(0.0, false));
-  t.lambda = in.matrix("/layers/lambda", d.L, d.L);
+  // λ_ij ∈ [0, α_ij²], α_ij = ε_j / ε_i (SPEC §5; 0 for an infeasible pair), up to rounding.
+  t.lambda = in.matrix("/layers/lambda", d.L, d.L, ValueRange::nonnegative());
+  for (Eigen::Index i = 0; i < t.lambda.rows(); ++i)
+    for (Eigen::Index j = 0; j < t.lambda.cols(); ++j) {
+      const double alpha = t.epsilon(j) / t.epsilon(i);
+      if (t.lambda(i, j) > alpha * alpha * (1.0 + 1e-9))
+        in.fail("/layers/lambda", "holds " + std::to_string(t.lambda(i, j)) + " at (" + std::to_string(i) + ", " +
+                                      std::to_string(j) + "); expected λ_ij in [0, (ε_j/ε_i)²] = [0, " +
+                                      std::to_string(alpha * alpha) + "]");
+    }
   const std::vector<double> F = in.reals("/layers/F", {d.L, d.L, d.p, d.n}, ValueRange::finite());
   const auto L = d.L.size, p = d.p.size, n = d.n.size;
   for (std::int64_t ij = 0; ij < L * L; ++ij) {

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "common/error.hpp"
+#include "common/output_condition.hpp"
 
 namespace mlsr {
 

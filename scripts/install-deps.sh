@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs every Debian package mlsr needs to build, test and draw figures
-# (python3-h5py: the tests' h5py-written corpus of damaged files).
+# (python3-h5py: the tests' h5py-written corpus of damaged files; libssl-dev: the SHA-256
+# of the HDF5 files' seal).
 # (libopenmpi-dev, openmpi-bin: the optional distributed synthesis, docs/distributed.md).
 # (python3-dev, python3-numpy, pybind11-dev, python3-pybind11, python3-pytest: the Python
 # package and its tests, docs/python.md).
@@ -13,6 +14,7 @@ packages=(
   libboost-random-dev libboost-math-dev libboost-iostreams-dev
   libboost-system-dev libboost-filesystem-dev
   libhdf5-dev
+  libssl-dev
   libgtest-dev
   libcli11-dev libtomlplusplus-dev nlohmann-json3-dev
   libgnuplot-iostream-dev gnuplot-nox

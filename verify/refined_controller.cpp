@@ -4,6 +4,7 @@
 #include <cmath>
 #include <string>
 
+#include "common/best_layer.hpp"
 #include "common/error.hpp"
 #include "verify/maximal_coupling.hpp"
 
@@ -192,19 +193,12 @@ ControllerStep RefinedController::advance_with_letter(const double* z_next, cons
     status_ = RunStatus::left_state_space;
     return step;
   }
-  // V(x̂⁺, q⁺, ≤j): the best layer k ≤ j present there (ties → lowest k).
-  int best = -1;
-  double best_value = 0.0;
-  for (int k = 0; k <= target; ++k) {
-    if (!table_.present(k, cell_, q_)) continue;
-    const double v = table_.value[static_cast<size_t>(table_.index(k, q_, cell_))];
-    if (best < 0 || v > best_value) {
-      best = k;
-      best_value = v;
-    }
-  }
-  layer_ = best;
-  if (best < 0) {
+  // V(x̂⁺, q⁺, ≤j): the best layer k ≤ j present there (common/best_layer.hpp: ties → lowest k).
+  BestLayer best;
+  for (int k = 0; k <= target; ++k)
+    if (table_.present(k, cell_, q_)) best.offer(k, table_.value[static_cast<size_t>(table_.index(k, q_, cell_))]);
+  layer_ = best.layer;
+  if (best.layer < 0) {
     status_ = RunStatus::no_layer;
     return step;
   }
