@@ -10,7 +10,6 @@
 #include "common/grid.hpp"
 #include "common/hdf5_input.hpp"
 #include "common/hdf5_io.hpp"
-#include "common/output_condition.hpp"
 #include "common/reduction_file.hpp"
 
 namespace mlsr {

@@ -171,7 +171,7 @@ void write_policy_file(const std::string& path, const PolicyTable& table);
 // parses it), or naming the dataset and what was expected for a file that is not a
 // valid mlsr policy: each dataset's type and shape, and its values (finite; probabilities
 // in [0, 1]; indices in range; ε strictly decreasing; D symmetric positive definite with
-// CᵀC ⪯ D, common/output_condition.hpp; λ_ij in [0, (ε_j/ε_i)²]), common/hdf5_input.hpp.
+// CᵀC ⪯ D, the relation's output condition in common/relation.hpp; λ_ij in [0, (ε_j/ε_i)²]), common/hdf5_input.hpp.
 // Not checked: that the values are those a synthesis would compute (e.g. that
 // /grid/centers are the centres of the grid's cells).
 PolicyTable read_policy_file(const std::string& path);

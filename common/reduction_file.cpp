@@ -7,7 +7,6 @@
 #include <sstream>
 
 #include "common/error.hpp"
-#include "common/output_condition.hpp"
 
 namespace mlsr {
 
