@@ -51,6 +51,15 @@ std::string mpirun(int processes) {
 
 using Outcome = mlsr::test::CommandResult;
 
+// The problems of these tests without the progress optimisation after the bound (docs/solver.md):
+// a distributed run does not apply it, and these tests compare the DP's values and policy with one
+// process bit for bit.
+std::string without_progress(std::string text) {
+  const auto at = text.find("\n[synthesis]\n");
+  if (at == std::string::npos) return text + "\n[synthesis]\nprogress_slack = 0\n";
+  return text.insert(at + 13, "progress_slack = 0\n");
+}
+
 // mlsr under mpirun with `processes` ranks (0: without mpirun). Two threads per run so that
 // the oversubscribed ranks do not fight over the cores more than needed.
 Outcome mlsr(int processes, const std::string& arguments) {
@@ -66,7 +75,7 @@ std::string car_park(const std::string& dir, const std::string& method) {
   EXPECT_NE(at, std::string::npos) << "experiments/carpark2d.toml has no [abstraction] section";
   text.insert(at + section.size(), "method = \"" + method + "\"\n");
   const std::string path = dir + "/carpark2d_" + method + ".toml";
-  write_file(path, text);
+  write_file(path, without_progress(text));
   return path;
 }
 
@@ -175,7 +184,7 @@ TEST(Distributed, TooManyRanksForTheGridIsOneError) {
   const std::string cells = "cells = [40, 40]";
   ASSERT_NE(text.find(cells), std::string::npos);
   text.replace(text.find(cells), cells.size(), "cells = [2, 40]");
-  write_file(dir + "/thin.toml", text);
+  write_file(dir + "/thin.toml", text);  // car_park's text: without progress already
   const Outcome r = mlsr(3, "synth " + dir + "/thin.toml -o " + dir + "/p.h5");
   EXPECT_EQ(r.exit_code, 1) << r.err;
   const std::string needle = "fewer than the 3 processes";
@@ -259,7 +268,7 @@ std::string strip(const std::string& dir, const std::string& method) {
                            "[synthesis]\n"
                            "initial_state = [-8.0, 0.0]\n";
   const std::string path = dir + "/strip_" + method + ".toml";
-  write_file(path, text);
+  write_file(path, without_progress(text));
   return path;
 }
 
@@ -272,7 +281,7 @@ std::string car_park_1d(const std::string& dir, const std::string& method) {
   if (at != std::string::npos) text.replace(at, cells.size(), "cells = [1000]");
   text += "\n[abstraction]\nmethod = \"" + method + "\"\n";
   const std::string path = dir + "/carpark1d_" + method + ".toml";
-  write_file(path, text);
+  write_file(path, without_progress(text));
   return path;
 }
 
