@@ -237,6 +237,50 @@ TEST(ProgressPolicy, SlackZeroIsTodaysPolicyBitForBit) {
   EXPECT_EQ(t.progress_slack, 0.0);
 }
 
+// The steps' iteration on a synthesis's own abstraction with the nominal labels, as the synthesis runs it.
+ProgressChoice steps_choice(const Synthesis& s, ProgressSettings settings) {
+  const Eigen::MatrixXd outputs = s.grid.centers() * s.model.C.transpose();
+  const EpsilonSuccessors nominal = epsilon_successors(s.dfa, outputs, 0.0, s.grid_problem.regions);
+  settings.step_labels = &nominal;
+  switch (s.choice.method) {
+    case AbstractionMethod::separable:
+      return progress_policy(s.separable, s.dfa, s.successors, s.delta, s.layers, s.grid.inside, s.dp, settings);
+    case AbstractionMethod::snapped:
+      return progress_policy(s.snapped, s.dfa, s.successors, s.delta, s.layers, s.grid.inside, s.dp, settings);
+    default:
+      return progress_policy(s.abstraction, s.dfa, s.successors, s.delta, s.layers, s.grid.inside, s.dp, settings);
+  }
+}
+
+// The extra DP (the steps' sweeps and the re-evaluation's) costs at most the bound's own sweeps
+// (issue #28) on the car park, whose steps (≈ 95 from x0) are the slowest measured to settle
+// (the first version took 65 + 45 = 110 sweeps against the bound's 104); and the synthesis's
+// relative steps tolerance (1e-3) makes the same choices as a steps iteration run to 1e-9.
+TEST(ProgressPolicy, ExtraSweepsAtMostTheBoundsOwnAndTheChoicesOfAConvergedSteps) {
+  const Synthesis zero = synthesize(carpark_with_slack(0.0));
+  const Synthesis on = synthesize(carpark_with_slack(1e-6));
+  ASSERT_TRUE(on.progress.applied);
+  EXPECT_GT(on.progress.changed_slots, 0);
+  EXPECT_EQ(on.progress.undecided_slots, 0);
+  EXPECT_TRUE(on.progress.evaluation_certified);
+  EXPECT_LE(on.progress.sweeps + on.progress.evaluation_sweeps, zero.dp.sweeps())
+      << on.progress.sweeps << " + " << on.progress.evaluation_sweeps << " extra sweeps";
+  ProgressSettings converged;
+  converged.slack = 1e-6;
+  converged.tolerance = 1e-9;
+  converged.max_sweeps = 5000;
+  const ProgressChoice reference = steps_choice(zero, converged);
+  ASSERT_TRUE(reference.converged);
+  EXPECT_GT(reference.sweeps, on.progress.sweeps);
+  EXPECT_EQ(on.dp.input, reference.input);
+  EXPECT_EQ(on.dp.next_layer, reference.next_layer);
+  // The stored steps at x0 are the reference's within 5 % (value iteration from below stops short).
+  const std::int64_t x0 = zero.grid.cell_of(*zero.grid_problem.initial_state);
+  const std::int64_t at = zero.dp.index(0, zero.dfa.initial, x0);
+  EXPECT_LE(on.progress.expected_steps[static_cast<size_t>(at)], reference.expected_steps[static_cast<size_t>(at)] * (1.0 + 1e-9));
+  EXPECT_GE(on.progress.expected_steps[static_cast<size_t>(at)], 0.95 * reference.expected_steps[static_cast<size_t>(at)]);
+}
+
 // Small random problems (1-D and 2-D, one or two layers, optimised and fixed switching).
 std::string random_text(std::mt19937_64& rng, int dim, const std::string& formula, int layers, bool fixed, double slack) {
   std::uniform_real_distribution<double> a(-0.6, 0.9), b(0.3, 1.0), sigma(0.3, 1.0);
