@@ -281,6 +281,25 @@ TEST(ProgressPolicy, ExtraSweepsAtMostTheBoundsOwnAndTheChoicesOfAConvergedSteps
   EXPECT_GE(on.progress.expected_steps[static_cast<size_t>(at)], 0.95 * reference.expected_steps[static_cast<size_t>(at)]);
 }
 
+// A re-evaluation that ends below its start V − 2ηS is not used: the synthesis keeps the bound's
+// own policy and values, bit for bit, and says so. On the car park at η = 1e-8 the start fails
+// its check (nominal steps against the ε-successors at the borders), is lowered, and the
+// budget's 42 evaluation sweeps end at 0.0238 at x0 (stored as the bound before this rule).
+TEST(ProgressPolicy, ReEvaluationBelowItsStartKeepsTheBoundsPolicy) {
+  const Synthesis zero = synthesize(carpark_with_slack(0.0));
+  const Synthesis tiny = synthesize(carpark_with_slack(1e-8));
+  EXPECT_FALSE(tiny.progress.applied);
+  EXPECT_GT(tiny.progress.evaluation_sweeps, 0);
+  EXPECT_EQ(tiny.dp.value, zero.dp.value);
+  EXPECT_EQ(tiny.dp.input, zero.dp.input);
+  EXPECT_EQ(tiny.dp.next_layer, zero.dp.next_layer);
+  EXPECT_EQ(tiny.dp.gap, zero.dp.gap);
+  bool warned = false;
+  for (const std::string& w : tiny.warnings) warned = warned || w.find("progress_slack is not applied") != std::string::npos;
+  EXPECT_TRUE(warned);
+  EXPECT_TRUE(make_policy_table(tiny).expected_steps.empty());
+}
+
 // Small random problems (1-D and 2-D, one or two layers, optimised and fixed switching).
 std::string random_text(std::mt19937_64& rng, int dim, const std::string& formula, int layers, bool fixed, double slack) {
   std::uniform_real_distribution<double> a(-0.6, 0.9), b(0.3, 1.0), sigma(0.3, 1.0);
