@@ -97,9 +97,13 @@ struct ProgressSummary {
 struct Synthesis;
 // After the bound's DP of a one-process synthesis (s.dp certified, its interval check done):
 // progress_policy with slack η, then the new policy's robust value by evaluate_robust_policy
-// with the DP's settings `dp` (no interval check). s.dp then holds the new policy and its
-// re-evaluated values (the bound; the gap against the same upper values); s.progress what was
-// done. Warnings in s.warnings when the steps or the evaluation did not settle.
+// with the DP's settings `dp` (no interval check), together within the bound's own sweeps B
+// (the steps ≤ max(64, ⌈B/2⌉), the re-evaluation ≤ max(32, what they left)). When the
+// re-evaluation is certified and nowhere below its start V − 2η·S (less dp.tolerance), s.dp then
+// holds the new policy and its re-evaluated values (the bound; the gap against the same upper
+// values) and s.progress.applied is set; otherwise s.dp is left as it was (the bound's own
+// policy, bit for bit) with a warning. s.progress: what was done (sweeps also when not applied).
+// Warnings in s.warnings when the steps or the evaluation did not settle.
 void apply_progress_optimisation(Synthesis& s, const RobustDpSettings& dp, double slack);
 
 }  // namespace mlsr
