@@ -1,5 +1,7 @@
 #include "synth/progress_policy.hpp"
 
+#include <omp.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -9,6 +11,7 @@
 
 #include "common/error.hpp"
 #include "synth/synthesis.hpp"
+#include "synth/thread_chooser.hpp"
 
 namespace mlsr {
 namespace {
@@ -303,6 +306,31 @@ inline bool diverging(const StepsState& st, size_t k, std::int64_t sweep, double
   return sweep >= 64 && st.change[k] >= tolerance * std::max(1.0, st.S[k]) && st.change[k] >= (1.0 - 1e-4) * st.previous_change[k];
 }
 
+// The steps sweeps' thread count, chosen per sweep by measurement as the DP's (a team of two
+// on a busy machine spends most of a steps sweep at its barriers: syscore_carpark2d's 54 steps
+// sweeps took 3.8 s with 2 threads and 0.57 s with 1 at load 9). The count before is restored.
+class SweepThreads {
+ public:
+  explicit SweepThreads(std::int64_t cells) : most_(omp_get_max_threads()), chooser_(cells >= 512 ? most_ : 1) {}
+  SweepThreads(const SweepThreads&) = delete;
+  SweepThreads& operator=(const SweepThreads&) = delete;
+  ~SweepThreads() { omp_set_num_threads(most_); }
+  template <class Sweep>
+  auto run(Sweep&& sweep) {
+    const int threads = chooser_.next();
+    if (threads != current_) omp_set_num_threads(current_ = threads);
+    const auto start = std::chrono::steady_clock::now();
+    auto result = sweep();
+    chooser_.record(threads, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
+    return result;
+  }
+
+ private:
+  int most_;
+  ThreadChooser chooser_;
+  int current_ = most_;
+};
+
 template <class Source>
 ProgressChoice choose(const Slots& s, Source& source, const Dfa& dfa, const std::vector<EpsilonSuccessors>& successors,
                       const Eigen::MatrixXd& delta, const LayerStructure& layers, const std::vector<std::uint8_t>& inside,
@@ -329,9 +357,12 @@ ProgressChoice choose(const Slots& s, Source& source, const Dfa& dfa, const std:
   const double scale = settings.cap;
   std::int64_t sweep = 0;
   double previous = -1.0, previous_ratio = -1.0;
+  SweepThreads threads(s.N);
   while (sweep < settings.max_sweeps) {
-    successor_values(s, dfa, successors, inside, kstar, nullptr, &st.S, scale, X, settings.step_labels);
-    const double change = steps_sweep(s, source, allowed, X, scale, bound, st, E);
+    const double change = threads.run([&] {
+      successor_values(s, dfa, successors, inside, kstar, nullptr, &st.S, scale, X, settings.step_labels);
+      return steps_sweep(s, source, allowed, X, scale, bound, st, E);
+    });
     ++sweep;
     if (change < settings.tolerance) {
       result.converged = true;

@@ -14,6 +14,7 @@
 #include "common/interruption.hpp"
 #include "common/rounding_slack.hpp"
 #include "synth/gmres.hpp"
+#include "synth/thread_chooser.hpp"
 
 namespace mlsr {
 namespace {
@@ -573,46 +574,6 @@ void extrapolate(Workspace& w, double rho, double theta) {
     w.V[k] = std::min(1.0, w.V[k] + theta * r / (1.0 - r) * d2);
   }
 }
-
-// The thread count of each sweep, chosen by measurement (docs/solver.md): the values
-// never depend on it, only the time does. With T > 1 threads available, sweeps 1–2 run
-// with T, sweep 3 with 1; afterwards the faster of the two (by a running mean of the
-// seconds per sweep) runs, and the other one is re-measured after 8 sweeps, then after
-// 16, 32 and 64 while the winner stays (8 again when it changes). On a busy
-// machine, where a team of T waits at every barrier for a descheduled thread, this falls
-// back to 1 thread; on a quiet one it keeps T.
-class ThreadChooser {
- public:
-  explicit ThreadChooser(int most) : most_(std::max(1, most)) {}
-  int next() {
-    if (most_ == 1) return 1;
-    ++sweep_;
-    if (sweep_ <= 2) return most_;
-    if (sweep_ == 3) return 1;
-    const int best = mean_[0] <= mean_[1] ? 1 : most_;
-    if (best != best_) {  // the winner changed: re-measure the other one soon again
-      best_ = best;
-      interval_ = 8;
-      due_ = sweep_ + interval_;
-    }
-    if (sweep_ < due_) return best;
-    // Re-measure the other count; each time the winner stays, wait twice as long (up to
-    // 64 sweeps), so that a clear loser costs a few sweeps per run, not one in eight.
-    interval_ = std::min(64, 2 * interval_);
-    due_ = sweep_ + interval_;
-    return best == 1 ? most_ : 1;
-  }
-  void record(int threads, double seconds) {
-    if (most_ == 1 || sweep_ == 1) return;  // the first sweep pays for first touches
-    double& m = mean_[threads == 1 ? 0 : 1];
-    m = m < 0.0 ? seconds : 0.5 * (m + seconds);
-  }
-
- private:
-  int most_, sweep_ = 0;
-  int best_ = 0, interval_ = 8, due_ = 0;  // the current winner, the re-measuring interval, the next re-measure
-  double mean_[2] = {-1.0, -1.0};  // seconds per sweep with 1 and with most_ threads
-};
 
 // The active DFA states (a → q) and their indices (q → a, or −1).
 void index_active_states(const Dfa& dfa, std::vector<int>& active_states, std::vector<int>& active_index) {

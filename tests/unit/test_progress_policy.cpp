@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include <nlohmann/json.hpp>
+#include <omp.h>
 
 #include "common/abstraction.hpp"
 #include "common/error.hpp"
@@ -298,6 +299,29 @@ TEST(ProgressPolicy, ReEvaluationBelowItsStartKeepsTheBoundsPolicy) {
   for (const std::string& w : tiny.warnings) warned = warned || w.find("progress_slack is not applied") != std::string::npos;
   EXPECT_TRUE(warned);
   EXPECT_TRUE(make_policy_table(tiny).expected_steps.empty());
+}
+
+// The steps sweeps choose 1 or all threads per sweep by measurement (SweepThreads), the DP's own
+// sweeps too: the result may not depend on it. The car park on 1,000 cells (≥ 512: parallel
+// loops), η = 1e-6, with 1 and with 2 threads: the same policy, steps and bound, bit for bit.
+TEST(ProgressPolicy, SameResultForOneAndTwoThreads) {
+  Problem p = carpark_with_slack(1e-6);
+  p.cells = {1000};
+  const int saved = omp_get_max_threads();
+  omp_set_num_threads(1);
+  const Synthesis one = synthesize(p);
+  omp_set_num_threads(2);
+  const Synthesis two = synthesize(p);
+  omp_set_num_threads(saved);
+  ASSERT_TRUE(one.progress.applied);
+  ASSERT_TRUE(two.progress.applied);
+  EXPECT_GT(one.progress.changed_slots, 0);
+  EXPECT_EQ(one.progress.sweeps, two.progress.sweeps);
+  EXPECT_EQ(one.progress.evaluation_sweeps, two.progress.evaluation_sweeps);
+  EXPECT_EQ(one.progress.expected_steps, two.progress.expected_steps);
+  EXPECT_EQ(one.dp.input, two.dp.input);
+  EXPECT_EQ(one.dp.next_layer, two.dp.next_layer);
+  EXPECT_EQ(one.dp.value, two.dp.value);
 }
 
 // Small random problems (1-D and 2-D, one or two layers, optimised and fixed switching).
