@@ -47,7 +47,7 @@ void add_query_command(CLI::App& app, int& exit_code) {
     // The expected steps until the run is decided under the stored policy on the abstraction (the
     // policy file's /policy/expected_steps, docs/solver.md; null when not recorded, not started, or
     // undecided: +inf). 0 when q̄0 already accepts.
-    std::string steps_text = "not recorded (progress_slack = 0, or an older or distributed synthesis)";
+    std::string steps_text = "not recorded (progress_slack = 0 or not applied, or an older or distributed synthesis)";
     j["expected_steps"] = nullptr;
     if (!t.expected_steps.empty() && d.cell >= 0 && d.dfa_state >= 0) {
       if (t.dfa.accepting[static_cast<size_t>(d.dfa_state)]) {
