@@ -547,6 +547,12 @@ void apply_progress_optimisation(Synthesis& s, const RobustDpSettings& dp, doubl
   RobustDpSettings evaluation = dp;
   evaluation.upper_bound = false;
   evaluation.force_policy_evaluation = false;
+  // The start lies within ~2ηS of the fixed point: at the DP's tolerance τ its first sweeps
+  // already count as converged, about τ/(1 − ρ) below the fixed point, before the DP's test finds
+  // a policy step worth it. So τ/10 and policy steps whenever they can run (car park, ρ ≈ 0.99,
+  // η = 1e-6: 44 sweeps and a drop of 6.9e-5 before, 19 and 1.6e-5 now; docs/solver.md).
+  evaluation.tolerance = dp.tolerance / 10.0;
+  evaluation.policy_min_remaining = 0;
   evaluation.max_iterations =
       std::min(dp.max_iterations, std::max<std::int64_t>(minimum_evaluation_sweeps, bound_sweeps - choice.sweeps));
   const RobustDpResult ev = evaluate_on(s, evaluation, FixedPolicy{&choice.input, &choice.next_layer, &start});

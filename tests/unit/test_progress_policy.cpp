@@ -255,8 +255,9 @@ ProgressChoice steps_choice(const Synthesis& s, ProgressSettings settings) {
 
 // The extra DP (the steps' sweeps and the re-evaluation's) costs at most the bound's own sweeps
 // (issue #28) on the car park, whose steps (≈ 95 from x0) are the slowest measured to settle
-// (the first version took 65 + 45 = 110 sweeps against the bound's 104); and the synthesis's
-// relative steps tolerance (1e-3) makes the same choices as a steps iteration run to 1e-9.
+// (the first version took 65 + 45 = 110 sweeps against the bound's 104), with a drop below 2e-5;
+// and the synthesis's relative steps tolerance (1e-3) makes the same choices as a steps
+// iteration run to 1e-9.
 TEST(ProgressPolicy, ExtraSweepsAtMostTheBoundsOwnAndTheChoicesOfAConvergedSteps) {
   const Synthesis zero = synthesize(carpark_with_slack(0.0));
   const Synthesis on = synthesize(carpark_with_slack(1e-6));
@@ -266,6 +267,10 @@ TEST(ProgressPolicy, ExtraSweepsAtMostTheBoundsOwnAndTheChoicesOfAConvergedSteps
   EXPECT_TRUE(on.progress.evaluation_certified);
   EXPECT_LE(on.progress.sweeps + on.progress.evaluation_sweeps, zero.dp.sweeps())
       << on.progress.sweeps << " + " << on.progress.evaluation_sweeps << " extra sweeps";
+  // The re-evaluation reaches its fixed point (a policy step at a tenth of the DP's tolerance):
+  // the initial bounds fall by at most 2e-5 (6.9e-5 when it stopped at the DP's tolerance without
+  // one), so the paper's 0.3990 at x0 = −8 stays 0.3990.
+  EXPECT_LE(make_policy_table(on).progress_initial_drop, 2e-5);
   ProgressSettings converged;
   converged.slack = 1e-6;
   converged.tolerance = 1e-9;
@@ -283,9 +288,10 @@ TEST(ProgressPolicy, ExtraSweepsAtMostTheBoundsOwnAndTheChoicesOfAConvergedSteps
 }
 
 // A re-evaluation that ends below its start V − 2ηS is not used: the synthesis keeps the bound's
-// own policy and values, bit for bit, and says so. On the car park at η = 1e-8 the start fails
-// its check (nominal steps against the ε-successors at the borders), is lowered, and the
-// budget's 42 evaluation sweeps end at 0.0238 at x0 (stored as the bound before this rule).
+// own policy and values, bit for bit, and says so. On the car park at η = 1e-8 the steps hit
+// their budget unsettled, the start fails its check and is lowered, and the budget's 42
+// evaluation sweeps end 6e-4 below it (0.0238 at x0 without the re-evaluation's policy steps,
+// stored as the bound before this rule).
 TEST(ProgressPolicy, ReEvaluationBelowItsStartKeepsTheBoundsPolicy) {
   const Synthesis zero = synthesize(carpark_with_slack(0.0));
   const Synthesis tiny = synthesize(carpark_with_slack(1e-8));
