@@ -111,6 +111,9 @@ void add_synth_command(CLI::App& app, int& exit_code) {
     if (s.choice.method == AbstractionMethod::block) {
       j["blocks"] = blocks_text(s.block.blocks);
       j["block_multiply_adds_per_sweep"] = s.block.sweep_multiply_adds(s.layers.num_layers * s.dfa.num_active());
+      // What the DP's sweeps did with zeros skipped (common/block_stage.hpp), all sweeps together.
+      j["block_multiply_adds_done"] = s.block.multiply_adds_done();
+      j["block_estimated_multiply_adds_per_sweep"] = s.choice.block_work;
     }
     j["num_dfa_states"] = s.dfa.num_states;
     j["num_layers"] = s.problem.num_layers();

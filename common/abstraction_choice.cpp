@@ -6,6 +6,7 @@
 
 #include "common/abstraction.hpp"
 #include "common/block_abstraction.hpp"
+#include "common/epsilon_labels.hpp"
 #include "common/gaussian.hpp"
 #include "common/memory.hpp"
 #include "common/separable_abstraction.hpp"
@@ -98,15 +99,16 @@ namespace {
 // The block mode's estimate, and auto's second look with it (the rule in the header).
 void consider_block(AbstractionChoice& c, AbstractionMethod requested, const LinearModel& model, const Grid& grid,
                     const Eigen::MatrixXd& inputs, double tolerance, int value_vectors, std::int64_t memory_limit_bytes,
-                    bool allow_block) {
-  const BlockEstimate e = estimate_block_abstraction(model, grid, inputs, tolerance, value_vectors);
+                    bool allow_block, const std::vector<std::uint8_t>* live) {
+  const BlockEstimate e = estimate_block_abstraction(model, grid, inputs, tolerance, value_vectors, live);
   c.blocks = blocks_text(e.blocks);
   bool some_wide = false;
   for (const auto& b : e.blocks) some_wide = some_wide || b.size() >= 2;
   c.block_applies = e.blocks.size() >= 2 && some_wide;
   if (!c.block_applies) return;
-  c.block_work = e.work;
-  c.block_seconds = e.work * block_seconds_per_multiply_add;
+  c.block_structure_work = e.work;
+  c.block_work = e.expected_work;
+  c.block_seconds = c.block_work * block_seconds_per_multiply_add;
   c.block_fits = e.bytes <= memory_limit_bytes;
   char line[400];
   if (requested != AbstractionMethod::automatic) return;
@@ -139,14 +141,28 @@ void consider_block(AbstractionChoice& c, AbstractionMethod requested, const Lin
 AbstractionChoice choose_abstraction_method(AbstractionMethod requested, const LinearModel& model, const Grid& grid,
                                             const Eigen::MatrixXd& inputs, double tolerance, int value_vectors,
                                             std::int64_t memory_limit_bytes, const SeparableOptions& separable,
-                                            bool allow_block, std::int64_t expected_sweeps) {
+                                            bool allow_block, std::int64_t expected_sweeps,
+                                            const std::vector<std::uint8_t>* live) {
   AbstractionChoice c =
       choose_abstraction_method(requested, model, grid, inputs.rows(), tolerance, value_vectors, memory_limit_bytes,
                                 is_separable(model) ? separable_stage_groups(model, inputs) : 0, separable);
   c.expected_sweeps = expected_sweeps > 0 ? expected_sweeps : auto_cyclic_sweeps;
   if (grid.dim() >= 2 && !is_separable(model))
-    consider_block(c, requested, model, grid, inputs, tolerance, value_vectors, memory_limit_bytes, allow_block);
+    consider_block(c, requested, model, grid, inputs, tolerance, value_vectors, memory_limit_bytes, allow_block, live);
   return c;
+}
+
+std::vector<std::uint8_t> live_cells(const std::vector<Region>& regions, const LinearModel& model, const Grid& grid,
+                                     const Dfa& dfa) {
+  std::vector<std::uint8_t> live(static_cast<size_t>(grid.num_cells), 0);
+#pragma omp parallel for schedule(static) if (grid.num_cells > 65536)
+  for (std::int64_t cell = 0; cell < grid.num_cells; ++cell) {
+    if (!grid.inside[static_cast<size_t>(cell)]) continue;
+    const std::uint32_t letter = letter_at(model.C * grid.center(cell), regions);
+    for (int q = 0; q < dfa.num_states && !live[static_cast<size_t>(cell)]; ++q)
+      if (dfa.is_active(q) && !dfa.sink[static_cast<size_t>(dfa.next(q, letter))]) live[static_cast<size_t>(cell)] = 1;
+  }
+  return live;
 }
 
 std::int64_t expected_dp_sweeps(const Dfa& dfa) {

@@ -27,6 +27,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include <Eigen/Dense>
 
@@ -60,7 +61,9 @@ struct AbstractionChoice {
   bool exact_fits = true;
   // The block mode (block_applies: ≥ 2 blocks, one ≥ 2-D; with the input points only).
   bool block_applies = false, block_fits = false;
-  double block_work = 0, block_seconds = 0;
+  // block_work: the estimate with zeros skipped (BlockEstimate::expected_work; = the
+  // structure's count block_structure_work when the live cells are not given).
+  double block_work = 0, block_seconds = 0, block_structure_work = 0;
   std::int64_t expected_sweeps = auto_cyclic_sweeps;  // of the DP, for the block mode's budget
   std::string blocks;                                  // blocks_text of the model's blocks
   // The separable options the estimate assumed; the synthesis builds with them.
@@ -86,7 +89,15 @@ AbstractionChoice choose_abstraction_method(AbstractionMethod requested, const L
 AbstractionChoice choose_abstraction_method(AbstractionMethod requested, const LinearModel& model, const Grid& grid,
                                             const Eigen::MatrixXd& inputs, double tolerance, int value_vectors,
                                             std::int64_t memory_limit_bytes, const SeparableOptions& separable = {},
-                                            bool allow_block = true, std::int64_t expected_sweeps = 0);
+                                            bool allow_block = true, std::int64_t expected_sweeps = 0,
+                                            const std::vector<std::uint8_t>* live_cells = nullptr);
+
+// The cells where a DP's values can be non-zero (the block mode skips the others' terms,
+// common/block_stage.hpp): inside X, and some active DFA state's successor on the letter of
+// the cell centre's output is not the sink. The ε-labels move the regions' edges by ε; this
+// is for estimates only.
+std::vector<std::uint8_t> live_cells(const std::vector<Region>& regions, const LinearModel& model, const Grid& grid,
+                                     const Dfa& dfa);
 
 // The sweeps a DP of this DFA is expected to take: with a cycle among the active states
 // auto_cyclic_sweeps; else the values are exact after the longest chain of active states,

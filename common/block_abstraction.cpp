@@ -11,6 +11,7 @@
 #include "common/error.hpp"
 #include "common/gaussian.hpp"
 #include "common/memory.hpp"
+#include "common/block_stage.hpp"
 #include "common/rounding_slack.hpp"
 
 namespace mlsr {
@@ -179,10 +180,41 @@ std::int64_t work_array_bytes(std::int64_t N, int K, const std::vector<std::vect
   return arrays * N * std::max(1, K) * static_cast<std::int64_t>(sizeof(double)) + N * static_cast<std::int64_t>(sizeof(std::int64_t));
 }
 
+// The state of `cell` on the block with coordinates `dims` (C order over them).
+std::int64_t block_state(const Grid& grid, const std::vector<int>& dims, std::int64_t cell) {
+  std::int64_t sb = 0;
+  for (int d : dims)
+    sb = sb * grid.cells[static_cast<size_t>(d)] + (cell / grid.strides[static_cast<size_t>(d)]) % grid.cells[static_cast<size_t>(d)];
+  return sb;
+}
+
+// The share of stage b's terms that zero skipping keeps (common/block_stage.hpp), estimated
+// from the live cells: stage b runs per line o (the states of the blocks before b) over the
+// source states [lo_o, hi_o) of block b between the first and the last one with a live
+// cell (0 terms for a line without one), every row assumed to spread its entries evenly
+// over the block's states. Σ_o (hi_o − lo_o) / (lines · S_b).
+double live_stage_fraction(const BlockEstimate& e, const Grid& grid, const std::vector<std::uint8_t>& live, size_t b) {
+  std::int64_t lines = 1;
+  for (size_t c = 0; c < b; ++c) lines *= e.block_cells[c];
+  const std::int64_t S = e.block_cells[b];
+  std::vector<std::int64_t> lo(static_cast<size_t>(lines), S), hi(static_cast<size_t>(lines), 0);
+  for (std::int64_t cell = 0; cell < grid.num_cells; ++cell) {
+    if (!live[static_cast<size_t>(cell)]) continue;
+    std::int64_t o = 0;
+    for (size_t c = 0; c < b; ++c) o = o * e.block_cells[c] + block_state(grid, e.blocks[c], cell);
+    const std::int64_t s = block_state(grid, e.blocks[b], cell);
+    lo[static_cast<size_t>(o)] = std::min(lo[static_cast<size_t>(o)], s);
+    hi[static_cast<size_t>(o)] = std::max(hi[static_cast<size_t>(o)], s + 1);
+  }
+  double kept = 0.0;
+  for (std::int64_t o = 0; o < lines; ++o) kept += static_cast<double>(std::max<std::int64_t>(0, hi[static_cast<size_t>(o)] - lo[static_cast<size_t>(o)]));
+  return kept / (static_cast<double>(lines) * static_cast<double>(S));
+}
+
 }  // namespace
 
 BlockEstimate estimate_block_abstraction(const LinearModel& model, const Grid& grid, const Eigen::MatrixXd& inputs,
-                                         double tolerance, int value_vectors) {
+                                         double tolerance, int value_vectors, const std::vector<std::uint8_t>* live_cells) {
   BlockEstimate e;
   e.blocks = model_blocks(model);
   std::vector<std::vector<std::int32_t>> drive_of;
@@ -207,6 +239,16 @@ BlockEstimate estimate_block_abstraction(const LinearModel& model, const Grid& g
     }
   }
   e.bytes += work_array_bytes(grid.num_cells, value_vectors, keys);
+  e.expected_work = e.work;
+  if (live_cells) {
+    ensure(static_cast<std::int64_t>(live_cells->size()) == grid.num_cells, "estimate_block_abstraction: one flag per cell");
+    e.expected_work = 0.0;
+    for (size_t b = 0; b < e.blocks.size(); ++b) {
+      e.live_fraction.push_back(live_stage_fraction(e, grid, *live_cells, b));
+      e.expected_work += static_cast<double>(e.stage_keys[b]) * static_cast<double>(grid.num_cells) * K * e.row_bound[b] *
+                         e.live_fraction.back();
+    }
+  }
   return e;
 }
 
@@ -341,117 +383,70 @@ BlockAbstraction build_block_abstraction(const LinearModel& model, const Grid& g
   return s;
 }
 
-namespace {
-
-// target[(o·S + s)·inner + i] = Σ_{e ∈ row s} p_e · source[(o·S + col_e)·inner + i], the row's
-// entries in ascending order (one chain per output entry: the same bits for any thread count).
-// Short rows (the last block: inner = K) are summed in registers; long ones by tiles.
-template <int I>
-__attribute__((always_inline)) inline void gather_fixed(const std::int32_t* cols, const double* probs, std::int32_t count,
-                                                        const double* source, double* target) {
-  double acc[I] = {};
-  for (std::int32_t e = 0; e < count; ++e) {
-    const double p = probs[e];
-    const double* x = source + static_cast<std::int64_t>(cols[e]) * I;
-    for (int i = 0; i < I; ++i) acc[i] += p * x[i];
-  }
-  for (int i = 0; i < I; ++i) target[i] = acc[i];
-}
-
-constexpr std::int64_t kTile = 128;
-
-#if defined(__x86_64__) && defined(__GNUC__)
-__attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
-#endif
-void block_stage(const TransitionMatrix& P, std::int64_t lines, std::int64_t inner, const double* source, double* target,
-                 bool parallel) {
-  const std::int64_t S = P.outerSize();
-  const std::int32_t* outer = P.outerIndexPtr();
-  const std::int32_t* cols = P.innerIndexPtr();
-  const double* probs = P.valuePtr();
-  if (inner <= 8) {
-#pragma omp parallel for schedule(static) if (parallel)
-    for (std::int64_t o = 0; o < lines; ++o) {
-      const double* src = source + o * S * inner;
-      for (std::int64_t s = 0; s < S; ++s) {
-        const std::int32_t begin = outer[s], count = outer[s + 1] - begin;
-        double* dst = target + (o * S + s) * inner;
-        switch (inner) {
-          case 1: gather_fixed<1>(cols + begin, probs + begin, count, src, dst); break;
-          case 2: gather_fixed<2>(cols + begin, probs + begin, count, src, dst); break;
-          case 3: gather_fixed<3>(cols + begin, probs + begin, count, src, dst); break;
-          case 4: gather_fixed<4>(cols + begin, probs + begin, count, src, dst); break;
-          case 5: gather_fixed<5>(cols + begin, probs + begin, count, src, dst); break;
-          case 6: gather_fixed<6>(cols + begin, probs + begin, count, src, dst); break;
-          case 7: gather_fixed<7>(cols + begin, probs + begin, count, src, dst); break;
-          default: gather_fixed<8>(cols + begin, probs + begin, count, src, dst); break;
-        }
-      }
-    }
-    return;
-  }
-  // Long rows: tiles of kTile entries, so that the window of source rows stays in cache
-  // across neighbouring outputs s.
-  const std::int64_t tiles = (inner + kTile - 1) / kTile;
-#pragma omp parallel for schedule(static) if (parallel)
-  for (std::int64_t job = 0; job < lines * tiles; ++job) {
-    const std::int64_t o = job / tiles, t0 = (job % tiles) * kTile, length = std::min(kTile, inner - t0);
-    const double* src = source + o * S * inner + t0;
-    for (std::int64_t s = 0; s < S; ++s) {
-      double acc[kTile];
-      for (std::int64_t i = 0; i < length; ++i) acc[i] = 0.0;
-      for (std::int32_t e = outer[s]; e < outer[s + 1]; ++e) {
-        const double p = probs[e];
-        const double* x = src + static_cast<std::int64_t>(cols[e]) * inner;
-        for (std::int64_t i = 0; i < length; ++i) acc[i] += p * x[i];
-      }
-      std::memcpy(target + (o * S + s) * inner + t0, acc, static_cast<size_t>(length) * sizeof(double));
-    }
-  }
-}
-
-}  // namespace
-
-void BlockAbstraction::contract(int b, int drive, const double* source, int K, double* target) const {
-  std::int64_t lines = 1, inner = K;
+std::int64_t BlockAbstraction::contract(int b, int drive, const double* source, int lanes, double* target) const {
+  std::int64_t lines = 1, inner = lanes;
   for (int c = 0; c < b; ++c) lines *= block_cells[static_cast<size_t>(c)];
   for (int c = b + 1; c < num_blocks(); ++c) inner *= block_cells[static_cast<size_t>(c)];
-  block_stage(rows[static_cast<size_t>(b)].transitions[static_cast<size_t>(drive)], lines, inner, source, target,
-              num_cells * K >= parallel_threshold);
+  const TransitionMatrix& P = rows[static_cast<size_t>(b)].transitions[static_cast<size_t>(drive)];
+  if (!skip_zeros) return block_stage_dense(P, lines, inner, source, target);
+  return block_stage(P, lines, inner, source, target, num_cells * lanes >= parallel_threshold);
+}
+
+void BlockAbstraction::allocate_work(int K) const {
+  Work& w = handle_.work;
+  const auto size = static_cast<size_t>(num_cells * K);
+  w.clear();
+  w.K = K;
+  w.values.assign(size, 0.0);
+  w.ping.assign(size, 0.0);
+  w.pong.assign(size, 0.0);
+  w.lane_of.assign(static_cast<size_t>(K), -1);
+  w.partial.resize(blocks.size());
+  w.valid.resize(blocks.size());
+  for (size_t b = 0; b < blocks.size(); ++b) {
+    w.partial[b].resize(key_shared[b].size());
+    w.valid[b].assign(key_shared[b].size(), 0);
+  }
+}
+
+// Whether `values` is the array last prepared, by content: the kept lanes bit for bit and
+// the dropped ones 0.
+bool BlockAbstraction::same_values(const double* values, int K) const {
+  const Work& w = handle_.work;
+  if (!w.valid_values) return false;
+  const bool permuted = !block_index.empty();
+  const int L = w.lanes;
+  bool same = true;
+#pragma omp parallel for schedule(static) reduction(&& : same) if (num_cells * K >= parallel_threshold)
+  for (std::int64_t cell = 0; cell < num_cells; ++cell) {
+    const double* a = values + cell * K;
+    const double* c = w.values.data() + (permuted ? block_index[static_cast<size_t>(cell)] : cell) * L;
+    for (int k = 0; k < K; ++k) {
+      const int j = w.lane_of[static_cast<size_t>(k)];
+      same = same && (j < 0 ? a[k] == 0.0 : std::memcmp(a + k, c + j, sizeof(double)) == 0);
+    }
+  }
+  return same;
 }
 
 void BlockAbstraction::prepare(const double* values, int K) const {
   Work& w = handle_.work;
-  const auto size = static_cast<size_t>(num_cells * K);
-  if (w.K != K) {
-    w.clear();
-    w.K = K;
-    w.values.assign(size, 0.0);
-    w.ping.assign(size, 0.0);
-    w.pong.assign(size, 0.0);
-    w.partial.resize(blocks.size());
-    w.valid.resize(blocks.size());
-    for (size_t b = 0; b < blocks.size(); ++b) {
-      w.partial[b].resize(key_shared[b].size());
-      w.valid[b].assign(key_shared[b].size(), 0);
-    }
-  }
+  if (w.K != K) allocate_work(K);
   // The same value array (by content) keeps the shared partial results.
-  bool same = w.valid_values;
+  if (same_values(values, K)) return;
+  // The lanes: the value vectors with a non-zero entry (a zero vector's expectation is 0).
+  std::vector<std::uint8_t> nonzero(static_cast<size_t>(K), skip_zeros ? 0 : 1);
+  for (std::int64_t i = 0; i < num_cells * K && skip_zeros; ++i)
+    if (values[i] != 0.0) nonzero[static_cast<size_t>(i % K)] = 1;
+  w.lanes = 0;
+  for (int k = 0; k < K; ++k) w.lane_of[static_cast<size_t>(k)] = nonzero[static_cast<size_t>(k)] ? w.lanes++ : -1;
+  const int L = w.lanes;
   const bool permuted = !block_index.empty();
-  for (std::int64_t cell = 0; cell < num_cells && same; ++cell) {
-    const double* a = values + cell * K;
-    const double* c = w.values.data() + (permuted ? block_index[static_cast<size_t>(cell)] : cell) * K;
-    same = std::memcmp(a, c, static_cast<size_t>(K) * sizeof(double)) == 0;
-  }
-  if (same) return;
-  if (permuted) {
 #pragma omp parallel for schedule(static) if (num_cells * K >= parallel_threshold)
-    for (std::int64_t cell = 0; cell < num_cells; ++cell)
-      std::memcpy(w.values.data() + block_index[static_cast<size_t>(cell)] * K, values + cell * K,
-                  static_cast<size_t>(K) * sizeof(double));
-  } else {
-    std::memcpy(w.values.data(), values, size * sizeof(double));
+  for (std::int64_t cell = 0; cell < num_cells; ++cell) {
+    double* to = w.values.data() + (permuted ? block_index[static_cast<size_t>(cell)] : cell) * L;
+    for (int k = 0; k < K; ++k)
+      if (w.lane_of[static_cast<size_t>(k)] >= 0) to[w.lane_of[static_cast<size_t>(k)]] = values[cell * K + k];
   }
   w.valid_values = true;
   for (auto& v : w.valid) std::fill(v.begin(), v.end(), 0);
@@ -461,6 +456,11 @@ void BlockAbstraction::expectation(int input, const double* values, int K, doubl
   Work& w = handle_.work;
   std::lock_guard<std::mutex> lock(w.mutex);
   prepare(values, K);
+  const int L = w.lanes;
+  if (L == 0) {  // every vector 0: so is every expectation
+    std::fill(out, out + num_cells * K, 0.0);
+    return;
+  }
   const auto u = static_cast<size_t>(input);
   const int B = num_blocks();
   // Start after the deepest stage kept for this input's keys (stage 1 is the deepest useful one).
@@ -484,21 +484,31 @@ void BlockAbstraction::expectation(int input, const double* values, int K, doubl
     } else {
       target = source == w.ping.data() ? w.pong.data() : w.ping.data();
     }
-    contract(b, drive_index[static_cast<size_t>(b)][u], source, K, target);
+    handle_.multiply_adds += contract(b, drive_index[static_cast<size_t>(b)][u], source, L, target);
     if (b >= 1 && key_shared[static_cast<size_t>(b)][key]) w.valid[static_cast<size_t>(b)][key] = 1;
     source = target;
   }
-  // Back to cell order; source cells not inside X have no row.
+  // Back to cell order and all K vectors; source cells not inside X have no row.
   const bool permuted = !block_index.empty();
 #pragma omp parallel for schedule(static) if (num_cells * K >= parallel_threshold)
   for (std::int64_t cell = 0; cell < num_cells; ++cell) {
+    double* to = out + cell * K;
     if (!all_inside && !inside[static_cast<size_t>(cell)]) {
-      std::fill(out + cell * K, out + (cell + 1) * K, 0.0);
+      std::fill(to, to + K, 0.0);
       continue;
     }
-    std::memcpy(out + cell * K, source + (permuted ? block_index[static_cast<size_t>(cell)] : cell) * K,
-                static_cast<size_t>(K) * sizeof(double));
+    const double* from = source + (permuted ? block_index[static_cast<size_t>(cell)] : cell) * L;
+    for (int k = 0; k < K; ++k) {
+      const int j = w.lane_of[static_cast<size_t>(k)];
+      to[k] = j < 0 ? 0.0 : from[j];
+    }
   }
+}
+
+double BlockAbstraction::multiply_adds_done() const {
+  Work& w = handle_.work;
+  std::lock_guard<std::mutex> lock(w.mutex);
+  return static_cast<double>(handle_.multiply_adds);
 }
 
 double BlockAbstraction::sweep_multiply_adds(int K) const {

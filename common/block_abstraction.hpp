@@ -69,11 +69,19 @@ struct BlockEstimate {
   std::vector<AbstractionSize> sizes;
   std::vector<double> row_bound;
   std::int64_t bytes = 0;   // the block rows plus the work arrays for K vectors
-  double work = 0.0;        // multiply-adds per sweep, at most
+  double work = 0.0;        // multiply-adds per sweep, at most (every term, no zero skipped)
+  // With live cells given: per block the share of its stage's terms that zero skipping keeps
+  // (live_stage_fraction in the .cpp), and the work with them: the estimate auto uses.
+  // Without: empty, and expected_work = work.
+  std::vector<double> live_fraction;
+  double expected_work = 0.0;
   int largest_block = 0;    // index of the block with the largest row tables
 };
+// live_cells (optional, one flag per cell): the cells where a DP's values can be non-zero
+// (live_cells in common/abstraction_choice.hpp).
 BlockEstimate estimate_block_abstraction(const LinearModel& model, const Grid& grid, const Eigen::MatrixXd& inputs,
-                                         double tolerance, int value_vectors);
+                                         double tolerance, int value_vectors,
+                                         const std::vector<std::uint8_t>* live_cells = nullptr);
 
 struct BlockAbstraction {
   Eigen::MatrixXd inputs;  // Û: inputs × m
@@ -97,6 +105,9 @@ struct BlockAbstraction {
   double slack = 0.0;
   std::int64_t parallel_threshold = 1 << 14;  // N·K below which the contraction runs serially
   std::int64_t workspace_cells = 0;           // num_cells (the DP's buffers)
+  // Skip zero values (common/block_stage.hpp) and zero value vectors: the same bits, less
+  // work. false: every term of every vector (the reference the tests compare with).
+  bool skip_zeros = true;
 
   int num_inputs() const { return static_cast<int>(inputs.rows()); }
   int num_blocks() const { return static_cast<int>(blocks.size()); }
@@ -104,14 +115,20 @@ struct BlockAbstraction {
   std::int64_t bytes() const;  // the block rows and the index (not the work arrays)
   std::int64_t work_bytes(int K) const;  // the work arrays for K vectors
   void expectation(int input, const double* values, int K, double* out, double* scratch) const;
-  // Multiply-adds of one sweep (every input once) with K vectors, the shared stages once.
+  // Multiply-adds of one sweep (every input once) with K vectors, the shared stages once,
+  // no zero skipped: the structure's figure (an upper bound of what a sweep does).
   double sweep_multiply_adds(int K) const;
+  // The multiply-adds expectation() has done on this object so far, and on the object it
+  // was copied from before (zeros skipped; the same for any thread count).
+  double multiply_adds_done() const;
 
  private:
   struct Work {
     void clear() {
       K = 0;
       valid_values = false;
+      lanes = 0;
+      lane_of.clear();
       values.clear();
       ping.clear();
       pong.clear();
@@ -121,22 +138,28 @@ struct BlockAbstraction {
     std::mutex mutex;
     int K = 0;
     bool valid_values = false;
-    std::vector<double> values;  // block-major copy of the value array last seen
+    int lanes = 0;                // the value vectors kept (the non-zero ones)
+    std::vector<int> lane_of;     // [k]: the lane of vector k, or −1 (all zero)
+    std::vector<double> values;   // block-major copy of the value array last seen, its lanes only
     std::vector<double> ping, pong;
     std::vector<std::vector<std::vector<double>>> partial;  // [b][key] (shared keys only)
     std::vector<std::vector<std::uint8_t>> valid;           // [b][key]
   };
-  struct WorkHandle {  // a copy of the abstraction starts with empty work arrays
+  struct WorkHandle {  // a copy of the abstraction starts with empty work arrays (and the count so far)
     WorkHandle() = default;
-    WorkHandle(const WorkHandle&) {}
-    WorkHandle& operator=(const WorkHandle&) {
+    WorkHandle(const WorkHandle& other) : multiply_adds(other.multiply_adds) {}
+    WorkHandle& operator=(const WorkHandle& other) {
       work.clear();
+      multiply_adds = other.multiply_adds;
       return *this;
     }
     Work work;
+    std::int64_t multiply_adds = 0;  // done by expectation(), guarded by work.mutex
   };
+  void allocate_work(int K) const;
+  bool same_values(const double* values, int K) const;
   void prepare(const double* values, int K) const;
-  void contract(int b, int drive, const double* source, int K, double* target) const;
+  std::int64_t contract(int b, int drive, const double* source, int lanes, double* target) const;
   mutable WorkHandle handle_;
 };
 
