@@ -438,6 +438,8 @@ void BlockAbstraction::prepare(const double* values, int K) const {
   std::vector<std::uint8_t> nonzero(static_cast<size_t>(K), skip_zeros ? 0 : 1);
   for (std::int64_t i = 0; i < num_cells * K && skip_zeros; ++i)
     if (values[i] != 0.0) nonzero[static_cast<size_t>(i % K)] = 1;
+  // (Padding the lanes to whole vector registers, 7 → 8, was measured: 5 % more CPU time on
+  // a bas4d-shaped grid, so the lanes are the non-zero vectors only.)
   w.lanes = 0;
   for (int k = 0; k < K; ++k) w.lane_of[static_cast<size_t>(k)] = nonzero[static_cast<size_t>(k)] ? w.lanes++ : -1;
   const int L = w.lanes;

@@ -47,10 +47,15 @@ struct StateRange {
   std::int32_t lo = 0, hi = 0;
 };
 
+// On the bits (the sign dropped: −0 counts as 0), so that the scan vectorises.
 __attribute__((always_inline)) inline bool any_nonzero(const double* x, std::int64_t length) {
-  bool any = false;
-  for (std::int64_t i = 0; i < length; ++i) any |= x[i] != 0.0;
-  return any;
+  std::uint64_t bits = 0;
+  for (std::int64_t i = 0; i < length; ++i) {
+    std::uint64_t b;
+    std::memcpy(&b, x + i, sizeof b);
+    bits |= b << 1;
+  }
+  return bits != 0;
 }
 
 __attribute__((always_inline)) inline StateRange nonzero_states(const double* src, std::int64_t S, std::int64_t stride, std::int64_t length) {

@@ -9,7 +9,9 @@
 //    outside a box (as a safety DP's) with some value vectors all zero, 1 and 2 threads,
 //    the values changed in place between calls;
 //  - the whole block DP (two layers, three DFAs) gives the same bits either way and skips
-//    work (multiply_adds_done below the structure's count).
+//    work (multiply_adds_done below the structure's count);
+//  - the estimate with live cells: all live = the structure's count, none = 0, a box of
+//    live cells a share of it.
 #include <gtest/gtest.h>
 #include <omp.h>
 
@@ -168,6 +170,36 @@ TEST(BlockKernel, SkippingZerosIsTheReferenceKernelBitForBit) {
     EXPECT_EQ(reference.multiply_adds_done(), 3 * fast.sweep_multiply_adds(K))
         << "the reference does every term of the structure's count, three sweeps";
   }
+}
+
+TEST(BlockEstimate, LiveCellsScaleTheWorkAndAllLiveIsTheStructuresCount) {
+  std::mt19937_64 rng(21);
+  const Case c = block_case(rng, {{0, 2}, {1, 3}}, 4, 7);
+  const int K = 3;
+  std::vector<std::uint8_t> all(static_cast<size_t>(c.grid.num_cells), 1), box(all.size(), 0), none(all.size(), 0);
+  for (std::int64_t x = 0; x < c.grid.num_cells; ++x)
+    box[static_cast<size_t>(x)] = std::abs(c.grid.center(x)(0)) <= 1.0 && std::abs(c.grid.center(x)(1)) <= 1.0;
+  const BlockEstimate plain = estimate_block_abstraction(c.model, c.grid, c.inputs, 1e-6, K);
+  const BlockEstimate every = estimate_block_abstraction(c.model, c.grid, c.inputs, 1e-6, K, &all);
+  const BlockEstimate some = estimate_block_abstraction(c.model, c.grid, c.inputs, 1e-6, K, &box);
+  const BlockEstimate dead = estimate_block_abstraction(c.model, c.grid, c.inputs, 1e-6, K, &none);
+  EXPECT_EQ(plain.expected_work, plain.work);
+  EXPECT_TRUE(plain.live_fraction.empty());
+  EXPECT_DOUBLE_EQ(every.expected_work, every.work);
+  ASSERT_EQ(some.live_fraction.size(), 2u);
+  // |centre| ≤ 1 holds for 3 of the 7 cells per axis: stage 0 keeps the range of x1's 3 values
+  // (3/7 of block 0's states), stage 1 the 3 of 7 lines live × 3/7 of each line (9/49).
+  EXPECT_NEAR(some.live_fraction[0], 3.0 / 7.0, 1e-12);
+  EXPECT_NEAR(some.live_fraction[1], 9.0 / 49.0, 1e-12);
+  EXPECT_LT(some.expected_work, 0.7 * some.work);
+  EXPECT_EQ(dead.expected_work, 0.0);
+  // And the kernel on values live in that box does less than the structure's count.
+  BlockAbstraction s = build_block_abstraction(c.model, c.grid, c.inputs, 1e-6, std::int64_t{1} << 32);
+  std::vector<double> v = safe_set_values(rng, c, K, -1), out(v.size()), scratch(v.size());
+  for (int u = 0; u < s.num_inputs(); ++u) s.expectation(u, v.data(), K, out.data(), scratch.data());
+  std::printf("estimate %.4g (structure %.4g), done in one sweep %.4g\n", some.expected_work, some.work,
+              s.multiply_adds_done());
+  EXPECT_LT(s.multiply_adds_done(), s.sweep_multiply_adds(K));
 }
 
 // 4-D, blocks {x1, x3} {x2, x4} (test_block_synthesis.cpp's problem, two layers).
