@@ -12,8 +12,9 @@
 //             chosen by abstraction.separable_threshold, G stage groups;
 //             estimate_separable_work)
 //   snapped   N_ext·Σ(2h_d+1)·K + N·M·K;
-//   block     N·K·Σ_b G_b·Π_{d∈b} w_d                  (G_b stage keys of block b;
-//             estimate_block_abstraction).
+//   block     N·K·Σ_b G_b·r_b·ℓ_b                      (G_b stage keys of block b, r_b ≤
+//             Π_{d∈b} w_d entries per row, ℓ_b the share of the terms zero skipping keeps,
+//             from live_cells; estimate_block_abstraction's expected_work).
 // Seconds per sweep = work × the mode's measured seconds per multiply-add (one thread,
 // whole DP sweeps including the candidate fold; docs/abstraction-modes.md, "auto").
 // auto (the default) takes the cheaper tight mode (exact when it fits in memory;

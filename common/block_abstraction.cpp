@@ -8,10 +8,10 @@
 #include <numeric>
 #include <sstream>
 
+#include "common/block_stage.hpp"
 #include "common/error.hpp"
 #include "common/gaussian.hpp"
 #include "common/memory.hpp"
-#include "common/block_stage.hpp"
 #include "common/rounding_slack.hpp"
 
 namespace mlsr {

@@ -28,6 +28,11 @@
 // Rounding: stage b sums ≤ w_b weights of |b| factors each; slack =
 // contraction_rounding_slack(w, |b|) (common/rounding_slack.hpp).
 //
+// Zero skipping (skip_zeros, the default): the value vectors that are 0 everywhere are left
+// out of the contraction's lanes, and each stage skips the source states that are 0
+// (common/block_stage.hpp). Values ≥ 0 and masses ≥ 0 make both exact: the results are the
+// bits of the every-term kernel (skip_zeros = false). multiply_adds_done() counts the work.
+//
 // Contract of expectation(u, values, K, out, scratch) (as the separable mode's):
 //   values: N × K (cell-major, K vectors interleaved), entries in [0, 1], 0 at cells not
 //   inside X; out: N × K, E[v](x̂, û_u), 0 at source cells not inside X; scratch unused
