@@ -22,6 +22,7 @@
 #include "common/grid.hpp"
 #include "common/model.hpp"
 #include "common/problem.hpp"
+#include "synth/reduction_composition.hpp"
 #include "synth/similarity.hpp"
 #include "synth/similarity_query.hpp"
 #include "synth/synthesis.hpp"
@@ -61,51 +62,84 @@ struct Options {
   std::optional<double> reduction_budget;
 };
 
-// With a [reduction]: the reduced-order relation next to the grid layers (SPEC §12).
+// With a [reduction]: the reduced-order relation next to the grid layers (SPEC §12), quantified
+// and composed by the library (synth/reduction_composition.hpp).
 struct ReductionReport {
   const ReducedModel* model = nullptr;
-  ReducedRelation relation;
-  Box interface_inputs;
-  double seconds = 0.0;
+  ReductionQuantification q;
 };
 
-void add_reduction_json(nlohmann::json& j, const ReductionReport& r, const Eigen::MatrixXd& grid_delta) {
+nlohmann::json output_set_json(const OutputSet& o) {
+  if (!o.is_box) return o.radius;
+  return std::vector<double>(o.radii.data(), o.radii.data() + o.radii.size());
+}
+
+std::string output_set_text(const OutputSet& o) {
+  std::ostringstream s;
+  s << std::setprecision(6);
+  if (!o.is_box) {
+    s << o.radius;
+  } else {
+    s << "box(";
+    for (Eigen::Index k = 0; k < o.radii.size(); ++k) s << (k ? ", " : "") << o.radii(k);
+    s << ")";
+  }
+  return s.str();
+}
+
+void add_reduction_json(nlohmann::json& j, const ReductionReport& r) {
+  const ReducedRelation& rel = r.q.relation;
   nlohmann::json red;
   red["method"] = r.model->method;
-  red["epsilon"] = r.relation.epsilon;
-  red["delta"] = r.relation.delta;
-  red["lambda"] = r.relation.lambda;
-  red["D"] = matrix_json(r.relation.D);
-  red["K"] = matrix_json(r.relation.K);
+  red["shape"] = relation_shape_name(rel.shape);
+  red["epsilon"] = rel.epsilon;
+  red["delta"] = rel.delta;
+  red["lambda"] = rel.lambda;
+  if (rel.shape == RelationShape::box) {
+    red["D"] = nullptr;
+    red["box"] = std::vector<double>(rel.box.data(), rel.box.data() + rel.box.size());
+  } else {
+    red["D"] = matrix_json(rel.D);
+  }
+  red["K"] = matrix_json(rel.K);
   red["Q"] = matrix_json(r.model->Q);
   red["P"] = matrix_json(r.model->P);
   red["c"] = std::vector<double>(r.model->c.data(), r.model->c.data() + r.model->c.size());
-  red["truncation_radius"] = r.relation.truncation_radius;
-  red["truncated_rank"] = r.relation.truncation_basis.cols();
-  red["vertices"] = 1L << r.relation.generators.cols();
-  red["sdp_solves"] = r.relation.sdp_solves;
-  red["interface_input_lower"] = std::vector<double>(r.interface_inputs.lower.data(), r.interface_inputs.lower.data() + r.interface_inputs.lower.size());
-  red["interface_input_upper"] = std::vector<double>(r.interface_inputs.upper.data(), r.interface_inputs.upper.data() + r.interface_inputs.upper.size());
-  red["composed_delta"] = matrix_json((grid_delta.array() + r.relation.delta).min(1.0).matrix());
-  red["seconds"] = r.seconds;
+  red["truncation_radius"] = rel.truncation_radius;
+  red["truncated_rank"] = rel.truncation_basis.cols();
+  red["vertices"] = rel.shape == RelationShape::box ? nlohmann::json(nullptr) : nlohmann::json(1L << rel.generators.cols());
+  red["sdp_solves"] = rel.sdp_solves;
+  const Box& U = r.q.interface_inputs;
+  red["interface_input_lower"] = std::vector<double>(U.lower.data(), U.lower.data() + U.lower.size());
+  red["interface_input_upper"] = std::vector<double>(U.upper.data(), U.upper.data() + U.upper.size());
+  red["composed_delta"] = matrix_json(r.q.composed_delta);
+  nlohmann::json outputs = nlohmann::json::array();
+  for (const OutputSet& o : r.q.composed_outputs) outputs.push_back(output_set_json(o));
+  red["composed_output"] = outputs;
+  red["seconds"] = r.q.seconds;
   j["reduction"] = red;
 }
 
-void print_reduction(std::ostringstream& out, const ReductionReport& r, const std::vector<double>& epsilon,
-                     const Eigen::MatrixXd& grid_delta) {
-  const int L = static_cast<int>(epsilon.size());
+void print_reduction(std::ostringstream& out, const ReductionReport& r) {
+  const ReducedRelation& rel = r.q.relation;
+  const Eigen::Index L = r.q.composed_delta.rows();
   out << "reduction (" << r.model->method << ", r = " << r.model->reduced_dim() << " of n = " << r.model->full_dim()
-      << "): epsilon_r = " << r.relation.epsilon << ", delta_r = " << r.relation.delta << " (truncation radius "
-      << r.relation.truncation_radius << " on " << r.relation.truncation_basis.cols() << " Gaussian directions, "
-      << (1L << r.relation.generators.cols()) << " vertices, " << r.relation.sdp_solves << " SDPs, " << r.seconds
-      << " s)\nP =\n" << r.model->P << "\nc = " << r.model->c.transpose() << "\nQ = " << r.model->Q << "\nK_r = "
-      << r.relation.K << "\nD_r =\n" << r.relation.D << "\nU_r (inputs of the grid, U shrunk by the interface) = ["
-      << r.interface_inputs.lower.transpose() << "] .. [" << r.interface_inputs.upper.transpose() << "]\n";
-  out << "composed (output precision epsilon_r + epsilon_i, per-step failure delta_ij + delta_r):\n  epsilon:";
-  for (double e : epsilon) out << " " << e + r.relation.epsilon;
+      << ", " << relation_shape_name(rel.shape) << "): epsilon_r = " << rel.epsilon << ", delta_r = " << rel.delta
+      << " (truncation radius " << rel.truncation_radius << " on " << rel.truncation_basis.cols()
+      << " Gaussian directions, ";
+  if (rel.shape == RelationShape::box) out << rel.generators.cols() << " generators";
+  else out << (1L << rel.generators.cols()) << " vertices";
+  out << ", " << rel.sdp_solves << " SDPs, " << r.q.seconds << " s)\nP =\n" << r.model->P << "\nc = "
+      << r.model->c.transpose() << "\nQ = " << r.model->Q << "\nK_r = " << rel.K;
+  if (rel.shape == RelationShape::box) out << "\nw_r (|e_k| <= epsilon_r w_k) = " << rel.box.transpose();
+  else out << "\nD_r =\n" << rel.D;
+  out << "\nU_r (inputs of the grid, U shrunk by the interface) = [" << r.q.interface_inputs.lower.transpose()
+      << "] .. [" << r.q.interface_inputs.upper.transpose() << "]\n";
+  out << "composed (output set of layer i with R_r's, per-step failure delta_ij + delta_r):\n  output radius:";
+  for (const OutputSet& o : r.q.composed_outputs) out << " " << output_set_text(o);
   out << "\n  delta (row = from-layer):\n";
-  for (int i = 0; i < L; ++i) {
-    for (int k = 0; k < L; ++k) out << std::setw(14) << std::min(1.0, grid_delta(i, k) + r.relation.delta);
+  for (Eigen::Index i = 0; i < L; ++i) {
+    for (Eigen::Index k = 0; k < L; ++k) out << std::setw(14) << r.q.composed_delta(i, k);
     out << "\n";
   }
 }
@@ -117,17 +151,9 @@ void run_layers(const Options& options, const Problem& problem, const LinearMode
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   std::optional<ReductionReport> reduction;
-  if (reduced) {
-    const auto t = std::chrono::steady_clock::now();
-    Problem budgeted = problem;
-    if (options.reduction_budget) budgeted.reduction->truncation = *options.reduction_budget;
-    ReductionReport rep;
-    rep.model = &reduced->model;
-    rep.relation = quantify_reduction(budgeted, reduced->model, reduced->grid_problem, model, result.D, input.epsilon.front());
-    rep.interface_inputs = interface_input_box(budgeted, reduced->model, rep.relation);
-    rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
-    reduction = rep;
-  }
+  if (reduced)
+    reduction = ReductionReport{&reduced->model,
+                                quantify_and_compose(problem, *reduced, model, result, input.epsilon, options.reduction_budget)};
   for (const std::string& warning : result.warnings) std::cerr << "mlsr: warning: " << warning << "\n";
   const Eigen::MatrixXd& R = model.frame;
   const bool box = result.shape == RelationShape::box;
@@ -168,7 +194,7 @@ void run_layers(const Options& options, const Problem& problem, const LinearMode
     j["D_given"] = problem.D.has_value();
     j["warnings"] = result.warnings;
     j["seconds"] = seconds;
-    if (reduction) add_reduction_json(j, *reduction, result.delta);
+    if (reduction) add_reduction_json(j, *reduction);
     std::cout << j.dump(2) << "\n";
     return;
   }
@@ -193,7 +219,7 @@ void run_layers(const Options& options, const Problem& problem, const LinearMode
   table("r", result.r);
   table("lambda", result.lambda);
   out << "(" << seconds << " s)\n";
-  if (reduction) print_reduction(out, *reduction, input.epsilon, result.delta);
+  if (reduction) print_reduction(out, *reduction);
   std::cout << out.str();
 }
 

@@ -272,7 +272,7 @@ void parse_reduction(const Reader& r, const toml::table& root, Problem& p) {
   const auto* node = find(root, "reduction");
   if (!node) return;
   const toml::table& t = r.table(*node, "reduction");
-  r.check_keys(t, "reduction", {"projection", "dimension", "offset", "truncation", "interface_share", "cover_epsilon"});
+  r.check_keys(t, "reduction", {"projection", "dimension", "offset", "truncation", "interface_share", "cover_epsilon", "shape"});
   const int n = p.state_dim();
   ReductionSpec spec;
   const auto* projection = find(t, "projection");
@@ -321,6 +321,11 @@ void parse_reduction(const Reader& r, const toml::table& root, Problem& p) {
     spec.cover_epsilon = r.number(*cover, "reduction.cover_epsilon");
     if (!(*spec.cover_epsilon > 0.0))
       r.fail_value(*cover, "reduction.cover_epsilon", "a grid-layer precision ε > 0 (at least layer 1's epsilon)");
+  }
+  if (const auto* shape = find(t, "shape")) {
+    const auto parsed = parse_relation_shape(r.string(*shape, "reduction.shape"));
+    if (!parsed) r.fail_value(*shape, "reduction.shape", "\"ellipsoid\" (the default) or \"box\"");
+    spec.shape = *parsed;
   }
   p.reduction = spec;
 }
@@ -512,7 +517,8 @@ void parse_similarity_shape(const Reader& r, const toml::table& t, Problem& p) {
   const auto* shape_node = find(t, "shape");
   if (box && p.reduction)
     r.fail(shape_node, "similarity.shape", "is \"box\" with [reduction]; a box for the grid layers of a reduced model is "
-                                           "not supported yet; expected \"ellipsoid\" with [reduction]");
+                                           "not supported yet; expected \"ellipsoid\" with [reduction] (R_r itself can be a box: "
+                                           "reduction.shape = \"box\")");
   if (box && p.layers_auto)
     r.fail(shape_node, "similarity.shape", "is \"box\" with [layers_auto]; the layer search quantifies ellipsoids only; "
                                            "expected [[layers]] with shape = \"box\", or \"ellipsoid\"");
@@ -608,7 +614,8 @@ void parse_interface(const Reader& r, const toml::table& root, Problem& p) {
   }
   if (p.reduction)
     r.fail(feedback, "interface.feedback", "is set with [reduction]; the reduced relation has its own interface "
-                                           "(SPEC §12); expected no [interface] with [reduction]");
+                                           "(SPEC §12: u = u_r + Q x_r + K_r e, K_r optimised with R_r, its share of U "
+                                           "reduction.interface_share); expected no [interface] with [reduction]");
   if (p.layers_auto)
     r.fail(feedback, "interface.feedback", "is set with [layers_auto]; expected [[layers]] with feedback");
   if (!margin)

@@ -24,6 +24,7 @@
 #include <Eigen/Dense>
 
 #include "common/box.hpp"
+#include "common/relation.hpp"
 
 namespace mlsr {
 
@@ -43,6 +44,9 @@ struct ReductionSpec {
   // layer's ellipsoid); default: layer 1's ε. Lets one quantification serve every layer set
   // with ε_1 ≤ cover_epsilon ([layers_auto], docs/reduction.md).
   std::optional<double> cover_epsilon;
+  // The shape of R_r's unit error set (SPEC §15): "ellipsoid" (default, eᵀ D_r e ≤ ε_r²) or
+  // "box" (|e_k| ≤ ε_r w_k, quantified by one LP; docs/reduction.md).
+  RelationShape shape = RelationShape::ellipsoid;
 };
 
 struct ReducedModel {
@@ -84,16 +88,19 @@ ModelSpec reduced_model_spec(const ReducedModel& model);
 // and verify.initial_states reduced by P⁺(x0 − c), and no [reduction].
 Problem reduced_grid_problem(const Problem& problem, const ReducedModel& model);
 
-// The reduced-order relation R_r = {(x_r, x) : eᵀ D e ≤ ε²}, e = x − P x_r − c, and how it
-// was obtained. The disturbance set of d is the zonotope
+// The reduced-order relation R_r = {(x_r, x) : e ∈ ε S}, e = x − P x_r − c, S the unit error
+// set of common/relation.hpp (ellipsoid {eᵀ D e ≤ 1} or box {|e_k| ≤ w_k}), and how it was
+// obtained. The disturbance set of d is the zonotope
 //   d ∈ centre + generators · [−1, 1]^g,
 // the truncated Gaussian part is G = {truncation_basis · s : |s_l| ≤ truncation_radius}
 // with P((I − PP⁺)Bw w ∉ G) = δ (exact: the coordinates s are independent standard normals).
 struct ReducedRelation {
+  RelationShape shape = RelationShape::ellipsoid;
   double epsilon = 0.0;      // ε_r (0: R_r = {e = 0}, the reduction is exact)
   double delta = 0.0;        // δ_r
-  double lambda = 0.0;       // of the invariance LMI
-  Eigen::MatrixXd D;         // D_r (n×n), D_r ⪰ CᵀC
+  double lambda = 0.0;       // of the invariance LMI (ellipsoid; 0 for a box)
+  Eigen::MatrixXd D;         // D_r (n×n), D_r ⪰ CᵀC (ellipsoid; empty for a box)
+  Eigen::VectorXd box;       // w (n), w > 0, Σ_l |C_kl| w_l ≤ 1 (box; empty for an ellipsoid)
   Eigen::MatrixXd K;         // K_r (m×n)
   Eigen::VectorXd centre;    // of the disturbance zonotope (n)
   Eigen::MatrixXd generators;         // n×g
@@ -102,11 +109,16 @@ struct ReducedRelation {
   Eigen::VectorXd reduced_lower, reduced_upper;  // the box of x_r the vertices cover
   Eigen::VectorXd input_lower, input_upper;      // the box of u_r the vertices cover
   int sdp_solves = 0;
+
+  // The relation's unit error set S (one membership rule, output set and input excursion).
+  ErrorSet error_set() const {
+    return shape == RelationShape::box ? ErrorSet::box_set(box) : ErrorSet::ellipsoid(D);
+  }
 };
 
-// e ∈ R_r (eᵀ D e ≤ ε²), with a rounding allowance of 1e-10 relative to the size of the
+// e ∈ R_r (e ∈ ε S by the relation's one membership rule), with a rounding allowance of 1e-10 relative to the size of the
 // state (so that the exact case ε_r = 0 accepts an e that is 0 up to rounding). Also the
-// squared D-norm as `distance2` for statistics.
+// squared gauge ‖e‖²_S as `distance2` for statistics.
 bool in_reduced_relation(const ReducedRelation& relation, const Eigen::VectorXd& e, double state_scale,
                          double* distance2 = nullptr);
 
@@ -122,6 +134,13 @@ struct ReductionRecord {
   double cover_epsilon = 0.0;                // the largest grid-layer ε the relation's box covers
   Eigen::MatrixXd cover_D;                   // with the ellipsoid of this D (grid layers', grid frame)
 };
+
+// Composition of the grid layers with R_r (SPEC §12, §15), the one place of the rule:
+// - output precision: the output set of grid layer i (C_r(ε_i S), grid_set) ⊕ that of R_r
+//   (C(ε_r S_r)); without a relation the grid set itself;
+// - per-step failure: min(1, δ_ij + δ_r) (union bound); without a relation δ_ij.
+OutputSet composed_output_set(const OutputSet& grid_set, const ReducedRelation* relation, const Eigen::MatrixXd& C);
+Eigen::MatrixXd composed_delta(const Eigen::MatrixXd& grid_delta, const ReducedRelation* relation);
 
 // δ_r = P(some |s_l| > z) = 1 − (1 − 2Φ(−z))^k for k independent standard normals,
 // rounded up. 0 when k = 0.

@@ -19,7 +19,12 @@ void write_reduction_group(Hdf5Writer& w, const ReductionRecord& r) {
   w.vector("/reduction/c", m.c);
   w.matrix("/reduction/Q", m.Q);
   w.matrix("/reduction/K", rel.K);
-  w.matrix("/reduction/D", rel.D);
+  if (rel.shape == RelationShape::box) {  // an ellipsoid's file is as before (no /reduction/shape)
+    w.strings("/reduction/shape", {relation_shape_name(rel.shape)});
+    w.vector("/reduction/box", rel.box);
+  } else {
+    w.matrix("/reduction/D", rel.D);
+  }
   w.scalar("/reduction/epsilon", rel.epsilon);
   w.scalar("/reduction/delta", rel.delta);
   w.scalar("/reduction/lambda", rel.lambda);
@@ -155,10 +160,22 @@ ReductionRecord read_reduction_group(const Hdf5Reader& reader, const std::string
     m.method = method.empty() ? "" : method[0];
   }
   rel.K = g.matrix("K", mdim, n);
-  rel.D = g.matrix("D", n, n);
-  if ((rel.D - rel.D.transpose()).norm() > 1e-12 * rel.D.norm() || Eigen::LLT<Eigen::MatrixXd>(rel.D).info() != Eigen::Success)
-    g.fail("D", "is not symmetric positive definite; expected D_r ≻ 0 with CᵀC ⪯ D_r");
-  {
+  if (reader.has("/reduction/shape")) {  // absent in files written before box relations: an ellipsoid
+    const auto names = reader.strings("/reduction/shape");
+    const auto shape = parse_relation_shape(names.empty() ? std::string() : names[0]);
+    if (!shape) g.fail("shape", "is not \"ellipsoid\" or \"box\"");
+    rel.shape = *shape;
+  }
+  if (rel.shape == RelationShape::box) {
+    rel.box = g.vector("box", n);
+    if (!(rel.box.array() > 0.0).all()) g.fail("box", "has a half-width ≤ 0; expected w_r > 0");
+    const double ratio = output_condition_ratio(m.C, ErrorSet::box_set(rel.box));
+    if (!satisfies_output_condition(ratio))
+      g.fail("box", "violates Σ_l |C_kl| w_l ≤ 1 (ratio " + std::to_string(ratio) + "); expected ≤ 1");
+  } else {
+    rel.D = g.matrix("D", n, n);
+    if ((rel.D - rel.D.transpose()).norm() > 1e-12 * rel.D.norm() || Eigen::LLT<Eigen::MatrixXd>(rel.D).info() != Eigen::Success)
+      g.fail("D", "is not symmetric positive definite; expected D_r ≻ 0 with CᵀC ⪯ D_r");
     const double ratio = output_condition_ratio(m.C, rel.D);
     if (!satisfies_output_condition(ratio)) g.fail("D", "violates CᵀC ⪯ D_r (ratio " + std::to_string(ratio) + "); expected ≤ 1");
   }

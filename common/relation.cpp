@@ -106,6 +106,17 @@ OutputSet enlarged(const OutputSet& set, double radius) {
   return o;
 }
 
+OutputSet minkowski_sum(const OutputSet& a, const OutputSet& b) {
+  if (!b.is_box) return enlarged(a, b.radius);
+  if (!a.is_box) return enlarged(b, a.radius);
+  ensure(a.radii.size() == b.radii.size(), "minkowski_sum: output sets of different dimension");
+  OutputSet o;
+  o.is_box = true;
+  o.radii.resize(a.radii.size());
+  for (Eigen::Index k = 0; k < a.radii.size(); ++k) o.radii(k) = (a.radii(k) + b.radii(k)) * (1.0 + 1e-15);  // rounded up
+  return o;
+}
+
 double input_excursion(const ErrorSet& set, double epsilon, const Eigen::RowVectorXd& row) {
   if (set.shape == RelationShape::box) return epsilon * row.cwiseAbs().dot(set.box.transpose());
   const Eigen::MatrixXd D_inverse = set.D.ldlt().solve(Eigen::MatrixXd::Identity(set.D.rows(), set.D.cols()));

@@ -77,6 +77,10 @@ OutputSet output_set(const ErrorSet& set, const Eigen::MatrixXd& C, double epsil
 // A composed precision (R_r with a grid layer, SPEC §12/§15): the output set enlarged by
 // a 2-norm ball of `radius` (a box is enlarged by `radius` per output: it holds the ball).
 OutputSet enlarged(const OutputSet& set, double radius);
+// The Minkowski sum a ⊕ b, over-approximated where the shapes differ (SPEC §15): ball ⊕ ball is
+// the ball of the summed radii; a box and anything is the box of the summed per-output radii (a
+// ball of radius ρ counts as ρ per output). Sound: only larger, so the ε-labels only lower values.
+OutputSet minkowski_sum(const OutputSet& a, const OutputSet& b);
 
 // max_{e ∈ εS} |row · e| (see above).
 double input_excursion(const ErrorSet& set, double epsilon, const Eigen::RowVectorXd& row);

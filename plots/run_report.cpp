@@ -26,6 +26,24 @@ std::string vec(const Eigen::VectorXd& v) {
 
 bool failed(const RunRecord& r) { return r.verification && !r.verification->pass; }
 
+// The layers' relation and interface (SPEC §15), and R_r with a reduction (SPEC §12).
+std::string relation_line(const PolicyTable& t) {
+  std::ostringstream s;
+  if (t.shape == RelationShape::box) s << "box |x − x̂|_k ≤ ε_i w_k, w = " << vec(t.box) << " (grid frame)";
+  else s << "ellipsoid (x − x̂)ᵀ D (x − x̂) ≤ ε_i² (shared D)";
+  if (t.K.empty()) {
+    s << "; interface u = û";
+  } else {
+    s << "; interface u = û + K_ij (x − x̂), margin " << vec(t.input_margin);
+  }
+  if (t.reduction) {
+    const ReducedRelation& rel = t.reduction->relation;
+    s << "; reduced-order relation R_r: " << relation_shape_name(rel.shape) << ", ε_r = " << num(rel.epsilon)
+      << ", δ_r = " << num(rel.delta) << ", interface u = u_r + Q x_r + K_r e";
+  }
+  return s.str();
+}
+
 }  // namespace
 
 namespace {
@@ -177,6 +195,7 @@ std::string run_report(const std::vector<RunRecord>& runs, const std::vector<Ren
       s << (i ? "; " : "") << "ε_" << i + 1 << " = " << num(t.epsilon(i)) << " on " << cover << " cells";
     }
     s << "; switching " << (t.optimised_switching ? "optimised" : "fixed (problem rules)") << "\n";
+    s << "- relation of every layer: " << relation_line(t) << "\n";
     s << "- synthesis: " << t.iterations << " value-iteration sweeps, " << (t.converged ? "converged" : "NOT converged")
       << " (residual " << num(t.residual, 3) << "), " << num(r.synthesis_seconds, 3) << " s\n";
     for (const auto& w : r.warnings) s << "- warning: " << w << "\n";

@@ -18,6 +18,7 @@
 #include "python/bindings.hpp"
 #include "synth/layer_search.hpp"
 #include "synth/similarity.hpp"
+#include "synth/reduction_composition.hpp"
 #include "synth/synthesis.hpp"
 
 namespace mlsr::python {
@@ -78,10 +79,33 @@ py::dict problem_info(const Problem& p) {
   return d;
 }
 
+// R_r and the composed numbers (synth/reduction_composition.hpp), as `mlsr quantify --json`'s "reduction".
+py::dict reduction_dict(const Problem& p, const GridSetup& g, const LayerSimilarity& s, const std::vector<double>& eps) {
+  const ReducedSetup reduced = reduced_setup(p);
+  const ReductionQuantification q = long_call([&] { return quantify_and_compose(p, reduced, g.model, s, eps); });
+  py::dict d;
+  d["method"] = reduced.model.method;
+  d["shape"] = relation_shape_name(q.relation.shape);
+  d["epsilon"] = q.relation.epsilon;
+  d["delta"] = q.relation.delta;
+  if (q.relation.shape == RelationShape::box) d["box"] = q.relation.box;
+  else d["D"] = q.relation.D;
+  d["K"] = q.relation.K;
+  d["P"] = reduced.model.P;
+  d["c"] = reduced.model.c;
+  d["interface_input_lower"] = q.interface_inputs.lower;
+  d["interface_input_upper"] = q.interface_inputs.upper;
+  d["composed_delta"] = q.composed_delta;
+  py::list outputs;
+  for (const OutputSet& o : q.composed_outputs) {
+    if (o.is_box) outputs.append(o.radii);
+    else outputs.append(o.radius);
+  }
+  d["composed_output"] = outputs;
+  return d;
+}
+
 py::dict quantify_problem(const Problem& p) {
-  if (p.reduction)
-    throw Error(p.source_path + ": mlsr.quantify of a problem with [reduction] is not available in Python yet; "
-                "`mlsr quantify` reports it, and mlsr.synthesize's policy holds the composed δ (policy.delta)");
   if (p.layers_auto)
     throw Error(p.source_path + ": [layers_auto] has no layers to quantify; run mlsr.tune first");
   const GridSetup g = grid_setup(p);
@@ -106,6 +130,7 @@ py::dict quantify_problem(const Problem& p) {
   d["F"] = F;
   d["abstraction_method"] = abstraction_method_name(choice.method);
   d["warnings"] = s.warnings;
+  if (p.reduction) d["reduction"] = reduction_dict(p, g, s, eps);  // the grid layers' own δ above, composed here
   return d;
 }
 

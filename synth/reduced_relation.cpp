@@ -6,12 +6,10 @@
 #include <limits>
 #include <random>
 #include <sstream>
-#include <cstdio>
-#include <cstdlib>
 
 #include "common/error.hpp"
-#include "synth/golden_section.hpp"
-#include "synth/sdp_solver.hpp"
+#include "synth/invariant_ellipsoid.hpp"
+#include "synth/reduced_relation_box.hpp"
 #include "synth/similarity.hpp"
 #include "synth/similarity_check.hpp"
 
@@ -21,7 +19,6 @@ namespace {
 constexpr double dropped_generator_threshold = 1e-12;  // relative to the largest generator / centre
 constexpr int max_generators = 12;                      // 4096 vertices
 constexpr double margins[] = {1e-9, 1e-7, 1e-5, 1e-3};
-constexpr double ellipsoid_bound = 1e3;                 // X ⪯ κ I in normalised units
 constexpr int golden_iterations = 12;
 constexpr int candidates_checked = 5;
 
@@ -30,13 +27,6 @@ std::string text(double v) {
   s.precision(6);
   s << v;
   return s.str();
-}
-
-Eigen::MatrixXd symmetric_unit(Eigen::Index size, Eigen::Index i, Eigen::Index j) {
-  Eigen::MatrixXd m = Eigen::MatrixXd::Zero(size, size);
-  m(i, j) = 1.0;
-  m(j, i) = 1.0;
-  return m;
 }
 
 // ‖M‖_D, the norm induced by eᵀDe: ‖Lᵀ M L⁻ᵀ‖₂ with D = L Lᵀ.
@@ -64,128 +54,8 @@ double core_epsilon(const ReducedModel& m, const ReducedRelation& rel, const Dis
   return rel.epsilon - rho / (1.0 - kappa);
 }
 
-struct Candidate {
-  bool has_point = false;
-  double lambda = 0.0, objective = std::numeric_limits<double>::infinity();
-  Eigen::MatrixXd X, Y;  // normalised units
-};
-
-// One SDP for fixed λ over (X, Y, t) with the vertices scaled by 1/scale.
-Candidate solve_fixed_lambda(const ReducedModel& m, const Eigen::MatrixXd& vertices, double lambda, double margin,
-                             const Eigen::VectorXd& input_excursion) {
-  const Eigen::Index n = m.A.rows(), mu = m.B.cols(), q = m.C.rows();
-  std::vector<std::pair<Eigen::Index, Eigen::Index>> x_entries;
-  for (Eigen::Index a = 0; a < n; ++a)
-    for (Eigen::Index b = a; b < n; ++b) x_entries.emplace_back(a, b);
-  const int num_x = static_cast<int>(x_entries.size());
-  const int num_y = static_cast<int>(mu * n);
-  const int t_index = num_x + num_y;
-  SdpProblem problem;
-  problem.num_variables = t_index + 1;
-  problem.objective = Eigen::VectorXd::Zero(problem.num_variables);
-  problem.objective(t_index) = 1.0;
-
-  const Eigen::Index size = 2 * n + 1;
-  std::vector<std::pair<int, Eigen::MatrixXd>> shared;
-  for (int k = 0; k < num_x; ++k) {
-    const Eigen::MatrixXd E = symmetric_unit(n, x_entries[k].first, x_entries[k].second);
-    Eigen::MatrixXd term = Eigen::MatrixXd::Zero(size, size);
-    term.topLeftCorner(n, n) = lambda * E;
-    const Eigen::MatrixXd AE = m.A * E;
-    term.bottomLeftCorner(n, n) = AE;
-    term.topRightCorner(n, n) = AE.transpose();
-    term.bottomRightCorner(n, n) = E;
-    shared.emplace_back(k, std::move(term));
-  }
-  for (Eigen::Index i = 0; i < mu; ++i)
-    for (Eigen::Index l = 0; l < n; ++l) {
-      // Y(i, l): B Y has column l equal to B(:, i) Y(i, l).
-      Eigen::MatrixXd term = Eigen::MatrixXd::Zero(size, size);
-      for (Eigen::Index k = 0; k < n; ++k) {
-        term(n + 1 + k, l) = m.B(k, i);
-        term(l, n + 1 + k) = m.B(k, i);
-      }
-      shared.emplace_back(num_x + static_cast<int>(i * n + l), std::move(term));
-    }
-  for (Eigen::Index v = 0; v < vertices.cols(); ++v) {
-    LmiBlock block;
-    block.constant = Eigen::MatrixXd::Zero(size, size);
-    block.constant(n, n) = 1.0 - lambda;
-    block.constant.block(n + 1, n, n, 1) = vertices.col(v);
-    block.constant.block(n, n + 1, 1, n) = vertices.col(v).transpose();
-    block.constant.diagonal().array() -= margin;
-    block.terms = shared;
-    problem.blocks.push_back(std::move(block));
-  }
-  {  // t I − C X Cᵀ ⪰ margin I
-    LmiBlock block;
-    block.constant = -margin * Eigen::MatrixXd::Identity(q, q);
-    for (int k = 0; k < num_x; ++k)
-      block.terms.emplace_back(k, -m.C * symmetric_unit(n, x_entries[k].first, x_entries[k].second) * m.C.transpose());
-    block.terms.emplace_back(t_index, Eigen::MatrixXd::Identity(q, q));
-    problem.blocks.push_back(std::move(block));
-  }
-  // max over R_r of |K_k e| ≤ k_k: [[k_k², Y_k], [Y_kᵀ, X]] ⪰ 0 (Y_k the k-th row of Y).
-  for (Eigen::Index i = 0; i < mu; ++i) {
-    if (!std::isfinite(input_excursion(i))) continue;
-    LmiBlock block;
-    const Eigen::Index bs = n + 1;
-    block.constant = Eigen::MatrixXd::Zero(bs, bs);
-    block.constant(0, 0) = input_excursion(i) * input_excursion(i);
-    for (int k = 0; k < num_x; ++k) {
-      Eigen::MatrixXd term = Eigen::MatrixXd::Zero(bs, bs);
-      term.bottomRightCorner(n, n) = symmetric_unit(n, x_entries[k].first, x_entries[k].second);
-      block.terms.emplace_back(k, std::move(term));
-    }
-    for (Eigen::Index l = 0; l < n; ++l) {
-      Eigen::MatrixXd term = Eigen::MatrixXd::Zero(bs, bs);
-      term(0, 1 + l) = 1.0;
-      term(1 + l, 0) = 1.0;
-      block.terms.emplace_back(num_x + static_cast<int>(i * n + l), std::move(term));
-    }
-    block.constant.diagonal().array() -= margin;
-    problem.blocks.push_back(std::move(block));
-  }
-  {  // κ I − X ⪰ 0 keeps unobserved directions bounded
-    LmiBlock block;
-    block.constant = ellipsoid_bound * Eigen::MatrixXd::Identity(n, n);
-    for (int k = 0; k < num_x; ++k)
-      block.terms.emplace_back(k, -symmetric_unit(n, x_entries[k].first, x_entries[k].second));
-    problem.blocks.push_back(std::move(block));
-  }
-  const SdpSolution solution = solve_sdp(problem);
-  if (std::getenv("MLSR_DEBUG_REDUCTION")) {
-    std::fprintf(stderr, "lambda %.4f margin %g status %s obj %g\n", lambda, margin, to_string(solution.status).c_str(), solution.objective);
-    if (solution.status == SdpStatus::solved || solution.status == SdpStatus::inaccurate) {
-      double worst = 1e300;
-      for (const auto& b : problem.blocks) {
-        Eigen::MatrixXd G = b.constant;
-        for (const auto& [k, T] : b.terms) G += solution.y(k) * T;
-        worst = std::min(worst, Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(G).eigenvalues().minCoeff());
-      }
-      std::fprintf(stderr, "   min eig over blocks at the solver point: %g\n", worst);
-    }
-  }
-  Candidate c;
-  c.lambda = lambda;
-  // Only converged points: an inaccurate one can claim a spuriously small t and win the λ search.
-  if (solution.status != SdpStatus::solved) return c;
-  c.X = Eigen::MatrixXd(n, n);
-  for (int k = 0; k < num_x; ++k) {
-    c.X(x_entries[k].first, x_entries[k].second) = solution.y(k);
-    c.X(x_entries[k].second, x_entries[k].first) = solution.y(k);
-  }
-  c.Y = Eigen::MatrixXd(mu, n);
-  for (Eigen::Index i = 0; i < mu; ++i)
-    for (Eigen::Index l = 0; l < n; ++l) c.Y(i, l) = solution.y(num_x + static_cast<int>(i * n + l));
-  if (Eigen::LLT<Eigen::MatrixXd>(c.X).info() != Eigen::Success) return c;
-  c.has_point = true;
-  c.objective = std::max(0.0, solution.y(t_index));
-  return c;
-}
-
 // From a candidate (normalised by `scale`) to (D, K, ε); then the re-check.
-bool certify(const ReducedModel& m, const Candidate& c, double scale, ReducedRelation& rel, std::string& failure) {
+bool certify(const ReducedModel& m, const EllipsoidCandidate& c, double scale, ReducedRelation& rel, std::string& failure) {
   if (!c.has_point) return false;
   const Eigen::MatrixXd X = c.X * (scale * scale);
   const Eigen::LLT<Eigen::MatrixXd> llt(X);
@@ -283,6 +153,8 @@ DisturbanceZonotope disturbance_zonotope(const ReducedModel& m, const Box& reduc
 
 ReducedRelation quantify_reduced_relation(const ReducedModel& m, const Box& reduced_box, const Box& input_box,
                                           double truncation_budget, const ReducedRelationOptions& options) {
+  if (options.shape == RelationShape::box)
+    return quantify_reduced_box(m, reduced_box, input_box, truncation_budget, options);
   const std::string where = options.source + ": [reduction]";
   ReducedRelation rel;
   rel.reduced_lower = reduced_box.lower;
@@ -341,37 +213,21 @@ ReducedRelation quantify_reduced_relation(const ReducedModel& m, const Box& redu
       (options.interface_share > 0.0 ? options.interface_share : std::numeric_limits<double>::infinity()) *
       0.5 * (input_box.upper - input_box.lower) / scale;
 
-  const int grid = std::max(1, options.lambda_grid);
-  const double step = 1.0 / (grid + 1);
-  std::vector<Candidate> candidates;
-  int best = -1;
-  for (int k = 1; k <= grid; ++k) {
-    Candidate c = solve_fixed_lambda(m, vertices, step * k, margins[0], input_excursion);
-    ++rel.sdp_solves;
-    if (c.has_point && (best < 0 || c.objective < candidates[static_cast<size_t>(best)].objective))
-      best = static_cast<int>(candidates.size());
-    candidates.push_back(std::move(c));
-  }
-  if (best < 0)
+  InvariantEllipsoidProblem sdp;
+  sdp.A = m.A;
+  sdp.B = m.B;
+  sdp.C = m.C;
+  sdp.vertices = vertices;
+  sdp.excursion = input_excursion;
+  sdp.lambda_grid = options.lambda_grid;
+  sdp.golden_iterations = golden_iterations;
+  const std::vector<EllipsoidCandidate> candidates = invariant_ellipsoid_search(sdp, margins[0], rel.sdp_solves);
+  if (candidates.empty() || !candidates.front().has_point)
     throw Error(where + ": the reduction LMI is infeasible for every λ: no ellipsoid of the error e = x − P x_r − c "
                 "is invariant under its disturbance set (the mismatches over the box of x_r and U plus the truncated "
                 "noise); what would work: a projection P closer to an invariant subspace of A (AP ≈ PA_r), a smaller "
                 "[state_space] box of x_r, a larger reduction.truncation budget, a larger reduction.interface_share (room for K_r e "
-                "inside U), or an A + BK_r that can be made contractive");
-  {
-    const double best_lambda = candidates[static_cast<size_t>(best)].lambda;
-    double low = std::max(best_lambda - step, 1e-6), high = std::min(best_lambda + step, 1.0 - 1e-6);
-    auto evaluate = [&](double lambda) {
-      Candidate c = solve_fixed_lambda(m, vertices, lambda, margins[0], input_excursion);
-      ++rel.sdp_solves;
-      const double value = c.has_point ? c.objective : std::numeric_limits<double>::infinity();
-      candidates.push_back(std::move(c));
-      return value;
-    };
-    golden_section_search(low, high, golden_iterations, evaluate);
-  }
-  std::stable_sort(candidates.begin(), candidates.end(),
-                   [](const Candidate& a, const Candidate& b) { return a.objective < b.objective; });
+                "inside U), shape = \"box\", or an A + BK_r that can be made contractive");
   std::string failure = "no candidate passed the re-check";
   for (const double margin : margins) {
     for (size_t c = 0; c < candidates.size() && c < static_cast<size_t>(candidates_checked); ++c) {
@@ -380,7 +236,7 @@ ReducedRelation quantify_reduced_relation(const ReducedModel& m, const Box& redu
         if (certify(m, candidates[c], scale, rel, failure)) return rel;
         continue;
       }
-      const Candidate backed_off = solve_fixed_lambda(m, vertices, candidates[c].lambda, margin, input_excursion);
+      const EllipsoidCandidate backed_off = invariant_ellipsoid_at(sdp, candidates[c].lambda, margin);
       ++rel.sdp_solves;
       if (certify(m, backed_off, scale, rel, failure)) return rel;
     }
@@ -390,6 +246,7 @@ ReducedRelation quantify_reduced_relation(const ReducedModel& m, const Box& redu
 }
 
 ReducedRelationCheck check_reduced_relation(const ReducedModel& m, const ReducedRelation& rel, int boundary_samples) {
+  if (rel.shape == RelationShape::box) return check_reduced_box(m, rel, boundary_samples);
   ReducedRelationCheck check;
   auto fail = [&check](std::string reason) {
     check.passed = false;
@@ -424,46 +281,13 @@ ReducedRelationCheck check_reduced_relation(const ReducedModel& m, const Reduced
     return check;
   }
   if (!(rel.lambda > 0.0 && rel.lambda < 1.0)) return fail("λ outside (0, 1)");
-  const Eigen::MatrixXd DM = rel.D * M;
-  check.min_eigenvalue = std::numeric_limits<double>::infinity();
-  Eigen::MatrixXd block = Eigen::MatrixXd::Zero(2 * n + 1, 2 * n + 1);
-  for (Eigen::Index v = 0; v < vertices.cols(); ++v) {
-    const Eigen::VectorXd Dv = rel.D * vertices.col(v);
-    block.setZero();
-    block.topLeftCorner(n, n) = rel.lambda * rel.D;
-    block(n, n) = (1.0 - rel.lambda) * eps * eps;
-    block.bottomLeftCorner(n, n) = DM;
-    block.topRightCorner(n, n) = DM.transpose();
-    block.block(n + 1, n, n, 1) = Dv;
-    block.block(n, n + 1, 1, n) = Dv.transpose();
-    block.bottomRightCorner(n, n) = rel.D;
-    const BlockEigen e = block_eigen(block);
-    check.min_eigenvalue = std::min(check.min_eigenvalue, e.min_eigenvalue);
-    if (e.min_eigenvalue < -e.slack)
-      return fail("invariance LMI violated at a disturbance vertex: minimum eigenvalue " + text(e.min_eigenvalue));
-  }
-  // Sampled implication on the boundary eᵀDe = ε²: ‖M e + v‖_D ≤ ε for every vertex.
-  const Eigen::MatrixXd L = llt.matrixL();
-  const Eigen::MatrixXd L_inv_t = L.transpose().triangularView<Eigen::Upper>().solve(Eigen::MatrixXd::Identity(n, n));
-  std::mt19937_64 generator(20240522);
-  std::normal_distribution<double> normal;
-  for (int s = 0; s < boundary_samples + 2 * static_cast<int>(n); ++s) {
-    Eigen::VectorXd u(n);
-    if (s < 2 * n) {
-      u = Eigen::VectorXd::Unit(n, s / 2) * (s % 2 ? -1.0 : 1.0);
-    } else {
-      for (Eigen::Index k = 0; k < n; ++k) u(k) = normal(generator);
-    }
-    if (u.norm() == 0.0) continue;
-    const Eigen::VectorXd e = eps * (L_inv_t * u.normalized());
-    const Eigen::VectorXd image = M * e;
-    for (Eigen::Index v = 0; v < vertices.cols(); ++v) {
-      const Eigen::VectorXd next = image + vertices.col(v);
-      check.worst_ratio = std::max(check.worst_ratio, std::sqrt(std::max(0.0, next.dot(rel.D * next))) / eps);
-    }
-  }
-  if (check.worst_ratio > 1.0 + 1e-9)
-    return fail("invariance violated on a boundary sample: ‖e⁺‖_D / ε_r = " + text(check.worst_ratio));
+  // The λ-LMI at every vertex and the sampled implication on eᵀDe = ε² (similarity_check.hpp).
+  const InvarianceCheck invariance = check_ellipsoid_invariance(
+      rel.D, M, vertices, rel.lambda, (1.0 - rel.lambda) * eps * eps, eps,
+      ellipsoid_boundary_points(rel.D, eps, {}, boundary_samples, 20240522));
+  check.min_eigenvalue = invariance.min_eigenvalue;
+  check.worst_ratio = invariance.worst_ratio;
+  if (!invariance.passed) return fail(invariance.reason);
   check.passed = true;
   return check;
 }

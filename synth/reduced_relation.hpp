@@ -35,6 +35,7 @@ struct ReducedRelationOptions {
   // The largest |K_r,k e| over R_r as a share of U's half-width per input (an LMI
   // constraint, so that U shrunk by the interface keeps most of U); 0: no limit.
   double interface_share = 0.5;
+  RelationShape shape = RelationShape::ellipsoid;  // box: quantify_reduced_box (reduced_relation_box.hpp)
   std::string source = "<problem>";  // prefixes error messages
 };
 
@@ -61,7 +62,8 @@ struct ReducedRelationCheck {
   std::string reason;
 };
 
-// Solver-independent re-check of a relation's claim (see the header comment).
+// Solver-independent re-check of a relation's claim (see the header comment); a box R_r is
+// checked by check_reduced_box (reduced_relation_box.hpp).
 ReducedRelationCheck check_reduced_relation(const ReducedModel& model, const ReducedRelation& relation,
                                             int boundary_samples = 256);
 

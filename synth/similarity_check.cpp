@@ -49,6 +49,74 @@ Eigen::MatrixXd deviation_vertices(const Eigen::VectorXd& cell_widths) {
   return vertices;
 }
 
+std::vector<Eigen::VectorXd> ellipsoid_boundary_points(const Eigen::MatrixXd& D, double epsilon,
+                                                       const std::vector<Eigen::VectorXd>& directions, int samples,
+                                                       std::uint64_t seed) {
+  const Eigen::Index n = D.rows();
+  const Eigen::LLT<Eigen::MatrixXd> cholesky(D);
+  if (cholesky.info() != Eigen::Success) throw Error("ellipsoid_boundary_points: D is not positive definite");
+  const Eigen::MatrixXd L = cholesky.matrixL();
+  const Eigen::MatrixXd L_inverse_transpose =
+      L.transpose().triangularView<Eigen::Upper>().solve(Eigen::MatrixXd::Identity(n, n));
+  std::vector<Eigen::VectorXd> units;
+  for (Eigen::Index k = 0; k < n; ++k) {
+    units.push_back(Eigen::VectorXd::Unit(n, k));
+    units.push_back(-Eigen::VectorXd::Unit(n, k));
+  }
+  units.insert(units.end(), directions.begin(), directions.end());
+  std::mt19937_64 generator(seed);
+  std::normal_distribution<double> normal;
+  for (int s = 0; s < samples; ++s) {
+    Eigen::VectorXd u(n);
+    for (Eigen::Index k = 0; k < n; ++k) u(k) = normal(generator);
+    if (u.norm() > 0.0) units.push_back(u.normalized());
+  }
+  std::vector<Eigen::VectorXd> points;
+  points.reserve(units.size());
+  for (const Eigen::VectorXd& u : units) points.push_back(epsilon * (L_inverse_transpose * u));
+  return points;
+}
+
+InvarianceCheck check_ellipsoid_invariance(const Eigen::MatrixXd& D, const Eigen::MatrixXd& M,
+                                           const Eigen::MatrixXd& shifts, double lambda, double corner,
+                                           double target, const std::vector<Eigen::VectorXd>& boundary_points) {
+  InvarianceCheck check;
+  const Eigen::Index n = D.rows();
+  const Eigen::MatrixXd DM = D * M;
+  check.min_eigenvalue = std::numeric_limits<double>::infinity();
+  Eigen::MatrixXd block = Eigen::MatrixXd::Zero(2 * n + 1, 2 * n + 1);
+  for (Eigen::Index v = 0; v < shifts.cols(); ++v) {
+    const Eigen::VectorXd Dv = D * shifts.col(v);
+    block.setZero();
+    block.topLeftCorner(n, n) = lambda * D;
+    block(n, n) = corner;
+    block.bottomLeftCorner(n, n) = DM;
+    block.topRightCorner(n, n) = DM.transpose();
+    block.block(n + 1, n, n, 1) = Dv;
+    block.block(n, n + 1, 1, n) = Dv.transpose();
+    block.bottomRightCorner(n, n) = D;
+    const BlockEigen eigen = block_eigen(block);
+    check.min_eigenvalue = std::min(check.min_eigenvalue, eigen.min_eigenvalue);
+    if (eigen.min_eigenvalue < -eigen.slack) {
+      check.reason = describe("invariance (contraction) LMI violated at a vertex: minimum eigenvalue", eigen.min_eigenvalue);
+      return check;
+    }
+  }
+  for (const Eigen::VectorXd& e : boundary_points) {
+    const Eigen::VectorXd image = M * e;
+    for (Eigen::Index v = 0; v < shifts.cols(); ++v) {
+      const Eigen::VectorXd next = image + shifts.col(v);
+      check.worst_ratio = std::max(check.worst_ratio, std::sqrt(std::max(0.0, next.dot(D * next))) / target);
+    }
+  }
+  if (check.worst_ratio > 1.0 + sample_tolerance) {
+    check.reason = describe("invariance (contraction) violated on a boundary sample: |e+|_D / target =", check.worst_ratio);
+    return check;
+  }
+  check.passed = true;
+  return check;
+}
+
 PairCheck check_pair(const SimilarityInput& system, const Eigen::MatrixXd& D,
                      double epsilon_from, double epsilon_to, const Eigen::MatrixXd& F,
                      double lambda, double r, int boundary_samples) {
@@ -82,69 +150,35 @@ PairCheck check_pair(const SimilarityInput& system, const Eigen::MatrixXd& D,
   if (input_eigen.min_eigenvalue < -input_eigen.slack)
     return fail(describe("input-bound LMI violated: minimum eigenvalue", input_eigen.min_eigenvalue));
 
-  // Contraction, for every vertex β of B.
+  // Contraction, for every vertex β of B (e⁺ = M x − β: the shifts are −β, the same symmetric set).
   const Eigen::MatrixXd closed_loop = system.A + system.Bw * F;
-  const Eigen::MatrixXd DM = D * closed_loop;
   const Eigen::MatrixXd vertices = deviation_vertices(system.cell_widths);
-  check.min_eigenvalue_contraction = std::numeric_limits<double>::infinity();
-  Eigen::MatrixXd block = Eigen::MatrixXd::Zero(2 * n + 1, 2 * n + 1);
-  for (Eigen::Index v = 0; v < vertices.cols(); ++v) {
-    const Eigen::VectorXd Dbeta = D * vertices.col(v);
-    block.setZero();
-    block.topLeftCorner(n, n) = lambda * D;
-    block(n, n) = (alpha2 - lambda) * epsilon_from * epsilon_from;
-    block.bottomLeftCorner(n, n) = DM;
-    block.topRightCorner(n, n) = DM.transpose();
-    block.block(n + 1, n, n, 1) = Dbeta;
-    block.block(n, n + 1, 1, n) = Dbeta.transpose();
-    block.bottomRightCorner(n, n) = D;
-    const BlockEigen eigen = block_eigen(block);
-    check.min_eigenvalue_contraction = std::min(check.min_eigenvalue_contraction, eigen.min_eigenvalue);
-    if (eigen.min_eigenvalue < -eigen.slack)
-      return fail(describe("contraction LMI violated at a vertex: minimum eigenvalue",
-                           eigen.min_eigenvalue));
-  }
-
-  // Sampled implications on {x : xᵀDx = ε_i²}: x = ε_i L⁻ᵀ u with ‖u‖ = 1.
-  std::vector<Eigen::VectorXd> directions;
-  for (Eigen::Index k = 0; k < n; ++k) {
-    directions.push_back(Eigen::VectorXd::Unit(n, k));
-    directions.push_back(-Eigen::VectorXd::Unit(n, k));
-  }
-  const Eigen::MatrixXd L = cholesky.matrixL();
-  const Eigen::MatrixXd L_inverse_transpose =
-      L.transpose().triangularView<Eigen::Upper>().solve(Eigen::MatrixXd::Identity(n, n));
+  std::vector<Eigen::VectorXd> extra;
   {
     // The direction of the largest shift, where the input bound is tight.
+    const Eigen::MatrixXd L = cholesky.matrixL();
+    const Eigen::MatrixXd L_inverse_transpose =
+        L.transpose().triangularView<Eigen::Upper>().solve(Eigen::MatrixXd::Identity(n, n));
     Eigen::JacobiSVD<Eigen::MatrixXd> svd(F * L_inverse_transpose, Eigen::ComputeFullV);
-    directions.push_back(svd.matrixV().col(0));
-    directions.push_back(-svd.matrixV().col(0));
+    extra.push_back(svd.matrixV().col(0));
+    extra.push_back(-svd.matrixV().col(0));
   }
-  std::mt19937_64 generator(20240521);  // fixed: the check is reproducible
-  std::normal_distribution<double> normal;
-  for (int s = 0; s < boundary_samples; ++s) {
-    Eigen::VectorXd u(n);
-    for (Eigen::Index k = 0; k < n; ++k) u(k) = normal(generator);
-    if (u.norm() > 0.0) directions.push_back(u.normalized());
-  }
-  const double target = alpha * epsilon_from;
-  for (const Eigen::VectorXd& u : directions) {
-    const Eigen::VectorXd x = epsilon_from * (L_inverse_transpose * u);
+  const std::vector<Eigen::VectorXd> points =
+      ellipsoid_boundary_points(D, epsilon_from, extra, boundary_samples, 20240521);  // fixed: reproducible
+  const InvarianceCheck invariance = check_ellipsoid_invariance(
+      D, closed_loop, -vertices, lambda, (alpha2 - lambda) * epsilon_from * epsilon_from, alpha * epsilon_from, points);
+  check.min_eigenvalue_contraction = invariance.min_eigenvalue;
+  check.worst_contraction_ratio = invariance.worst_ratio;
+  if (!invariance.passed) return fail(invariance.reason);
+
+  // The input bound's implication on the same boundary points.
+  for (const Eigen::VectorXd& x : points) {
     const double shift = (F * x).norm();
     const double input_ratio = r > 0.0 ? shift / r : (shift > 0.0 ? std::numeric_limits<double>::infinity() : 0.0);
     check.worst_input_ratio = std::max(check.worst_input_ratio, input_ratio);
-    const Eigen::VectorXd image = closed_loop * x;
-    for (Eigen::Index v = 0; v < vertices.cols(); ++v) {
-      const Eigen::VectorXd next = image - vertices.col(v);
-      const double ratio = std::sqrt(std::max(0.0, next.dot(D * next))) / target;
-      check.worst_contraction_ratio = std::max(check.worst_contraction_ratio, ratio);
-    }
   }
   if (check.worst_input_ratio > 1.0 + sample_tolerance)
     return fail(describe("input bound violated on a boundary sample: |F x| / r =", check.worst_input_ratio));
-  if (check.worst_contraction_ratio > 1.0 + sample_tolerance)
-    return fail(describe("contraction violated on a boundary sample: |x+|_D / (alpha eps) =",
-                         check.worst_contraction_ratio));
   check.passed = true;
   return check;
 }

@@ -16,7 +16,9 @@
 // eigenvalue cannot be told from 0 in double precision.
 #pragma once
 
+#include <cstdint>
 #include <string>
+#include <vector>
 
 #include <Eigen/Dense>
 
@@ -44,6 +46,27 @@ BlockEigen block_eigen(const Eigen::MatrixXd& block);
 
 // The 2ⁿ vertices of box[−g/2, g/2] as columns (duplicates removed where g_d = 0).
 Eigen::MatrixXd deviation_vertices(const Eigen::VectorXd& cell_widths);
+
+// The λ-LMI certificate of ellipsoid invariance, the one implementation used by the grid
+// pairs (check_pair) and R_r (check_reduced_relation): for every column v of `shifts`
+//   [[λ D, 0, Mᵀ D], [0, corner, vᵀ D], [D M, D v, D]] ⪰ 0   (λ_min ≥ −block_eigen's slack)
+// (with corner = ε_to² − λ ε_from² it says eᵀDe ≤ ε_from² ⇒ ‖M e + v‖_D ≤ ε_to), and on every
+// boundary point e: ‖M e + v‖_D ≤ target·(1 + 1e-9) for every v (the implication, sampled).
+struct InvarianceCheck {
+  bool passed = false;
+  double min_eigenvalue = 0.0;  // worst over the shifts
+  double worst_ratio = 0.0;     // max ‖M e + v‖_D / target over the boundary points
+  std::string reason;           // empty when passed
+};
+InvarianceCheck check_ellipsoid_invariance(const Eigen::MatrixXd& D, const Eigen::MatrixXd& M,
+                                           const Eigen::MatrixXd& shifts, double lambda, double corner,
+                                           double target, const std::vector<Eigen::VectorXd>& boundary_points);
+
+// Points e = ε L⁻ᵀ u of the boundary {eᵀ D e = ε²} (D = L Lᵀ): u = ±e_k for every axis, then the
+// given `directions` (unit vectors), then `samples` seeded Gaussian directions, normalised.
+std::vector<Eigen::VectorXd> ellipsoid_boundary_points(const Eigen::MatrixXd& D, double epsilon,
+                                                       const std::vector<Eigen::VectorXd>& directions, int samples,
+                                                       std::uint64_t seed);
 
 PairCheck check_pair(const SimilarityInput& system, const Eigen::MatrixXd& D,
                      double epsilon_from, double epsilon_to, const Eigen::MatrixXd& F,

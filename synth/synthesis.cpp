@@ -106,6 +106,7 @@ ReducedRelation quantify_reduction(const Problem& problem, const ReducedModel& m
   ReducedRelationOptions options;
   options.source = problem.source_path;
   options.interface_share = problem.reduction->interface_share;
+  options.shape = problem.reduction->shape;
   return quantify_reduced_relation(model, reduced_box, problem.input_space, problem.reduction->truncation, options);
 }
 
@@ -113,7 +114,7 @@ Box interface_input_box(const Problem& problem, const ReducedModel& model, const
   const Eigen::Index m = model.B.cols();
   const Eigen::VectorXd x_mid = 0.5 * (relation.reduced_lower + relation.reduced_upper);
   const Eigen::VectorXd x_half = 0.5 * (relation.reduced_upper - relation.reduced_lower);
-  const ErrorSet relation_set = ErrorSet::ellipsoid(relation.D);
+  const ErrorSet relation_set = relation.error_set();
   Box box = problem.input_space;
   for (Eigen::Index k = 0; k < m; ++k) {
     const double q_mid = model.Q.row(k).dot(x_mid);
@@ -289,8 +290,6 @@ void synthesize_layers(Synthesis& s, const std::vector<LayerSpec>& layers, const
   for (std::int64_t cell = rows.first; cell < rows.end; ++cell) centers.row(cell - rows.first) = s.grid.center(cell).transpose();
   const Eigen::MatrixXd outputs = centers * s.model.C.transpose();
   centers.resize(0, 0);
-  // With a reduction the output precision is ε_r + ε_i (SPEC §12).
-  const double epsilon_reduction = s.reduction ? s.reduction->relation.epsilon : 0.0;
   if (s.reduction && !gp.layers.empty() && gp.layers.front().epsilon > s.reduction->cover_epsilon)
     throw Error(s.problem.source_path + ": key 'reduction.cover_epsilon': the relation covers grid layers up to ε = " +
                 std::to_string(s.reduction->cover_epsilon) + ", below layer 1's epsilon = " +
@@ -305,12 +304,16 @@ void synthesize_layers(Synthesis& s, const std::vector<LayerSpec>& layers, const
   s.seconds.similarity = since(t);
 
   t = Clock::now();
-  // The relation's output set C(ε_i S) (a ball of radius ε_i for the ellipsoid; SPEC §15).
+  // The relation's output set C(ε_i S) (a ball of radius ε_i for the ellipsoid; SPEC §15),
+  // composed with R_r's with a reduction (ε_i + ε_r for two ellipsoids; SPEC §12).
   const ErrorSet label_set = s.similarity.shape == RelationShape::box ? ErrorSet::box_set(s.similarity.box)
                                                                       : ErrorSet::ellipsoid(Eigen::MatrixXd());
   for (const auto& layer : gp.layers)
     s.successors.push_back(epsilon_successors(
-        s.dfa, outputs, enlarged(output_set(label_set, s.model.C, layer.epsilon), epsilon_reduction), gp.regions));
+        s.dfa, outputs,
+        composed_output_set(output_set(label_set, s.model.C, layer.epsilon),
+                            s.reduction ? &s.reduction->relation : nullptr, s.reduction ? s.reduction->model.C : s.model.C),
+        gp.regions));
   s.layers = make_layer_structure(gp, s.model, s.grid, s.dfa);
   s.seconds.labels += since(t);
   s.warnings = s.similarity.warnings;
@@ -336,7 +339,7 @@ void synthesize_layers(Synthesis& s, const std::vector<LayerSpec>& layers, const
                   "with; expected [similarity] D fixed (or the same layer 1)", ErrorKind::internal);
     // Per-step failure δ_ij + δ_r (union bound); the grid layers' own δ is kept for the verifier.
     s.reduction->grid_delta = s.delta;
-    s.delta = (s.delta.array() + s.reduction->relation.delta).min(1.0).matrix();
+    s.delta = composed_delta(s.delta, &s.reduction->relation);
   }
 
   t = Clock::now();

@@ -12,7 +12,7 @@ ReducedController::ReducedController(const PolicyTable& table)
     : table_(table),
       m_((ensure(table.reduction.has_value(), "ReducedController needs a policy with /reduction"), table.reduction->model)),
       rel_(table.reduction->relation),
-      rel_set_(ErrorSet::ellipsoid(table.reduction->relation.D)),
+      rel_set_(table.reduction->relation.error_set()),
       grid_(table) {
   const Eigen::Index n = m_.full_dim(), r = m_.reduced_dim();
   const Eigen::MatrixXd complement = Eigen::MatrixXd::Identity(n, n) - m_.P * m_.P_pinv;

@@ -81,3 +81,27 @@ def test_not_a_dict_is_an_input_error():
 
 def test_input_error_is_a_value_error():
     assert issubclass(mlsr.InputError, ValueError)
+
+
+def test_quantify_of_a_reduction_is_the_command_lines(tmp_path):
+    """mlsr.quantify accepts [reduction] problems (the library's quantify_and_compose) and
+    reports what `mlsr quantify --json` reports: R_r, its shape, and the composed numbers."""
+    from conftest import cli_json
+    for shape in ("ellipsoid", "box"):
+        text = open(experiment("benchmarks/bas4d_reduced.toml")).read()
+        text = text.replace("truncation = 1e-4", f'truncation = 1e-4\nshape = "{shape}"')
+        path = tmp_path / f"b4r_{shape}.toml"
+        path.write_text(text)
+        q = mlsr.quantify(mlsr.Problem.from_file(str(path)))
+        cli = cli_json("quantify", str(path))
+        r = q["reduction"]
+        assert r["shape"] == shape == cli["reduction"]["shape"]
+        assert r["epsilon"] == pytest.approx(cli["reduction"]["epsilon"], rel=1e-12)
+        assert r["delta"] == cli["reduction"]["delta"]
+        composed = np.asarray(r["composed_delta"])
+        assert composed == pytest.approx(np.minimum(1.0, np.asarray(q["delta"]) + r["delta"]), abs=1e-15)
+        if shape == "box":
+            assert len(r["box"]) == 4 and r["composed_output"][0] == pytest.approx(
+                cli["reduction"]["composed_output"][0], rel=1e-12)
+        else:
+            assert r["composed_output"][0] == pytest.approx(0.02 + r["epsilon"], rel=1e-12)

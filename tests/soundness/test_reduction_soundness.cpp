@@ -79,5 +79,49 @@ TEST(ReductionSoundness, ShrunkEpsilonIsFlagged) {
   EXPECT_FALSE(r.pass);
 }
 
+// The same with R_r a box (SPEC §15, [reduction] shape = "box"; synth/reduced_relation_box.hpp):
+// verified on the full 7-D model with the exit, truncated-exit and clamp counts, and its power.
+TEST(ReductionSoundness, BoxReducedPolicyHoldsOnTheFullModel) {
+  Problem p = small_bas7d();
+  p.reduction->shape = RelationShape::box;
+  const PolicyTable t = make_policy_table(synthesize(p));
+  ASSERT_TRUE(t.reduction.has_value());
+  ASSERT_EQ(t.reduction->relation.shape, RelationShape::box);
+  const VerifyResult r = verify_policy(t, options());
+  std::printf("bas7d reduced, box R_r: ε_r = %.3g, δ_r = %.2g, w_r(1) = %.4f\n", t.reduction->relation.epsilon,
+              t.reduction->relation.delta, t.reduction->relation.box(0));
+  int informative = 0;
+  for (const auto& s : r.states) {
+    std::printf("  x0_1 = %.2f: bound %.4f, empirical %.4f [%.4f, %.4f]%s\n", s.x0(0), s.lower_bound, s.empirical,
+                s.interval.low, s.interval.high, s.pass ? "" : " VIOLATED");
+    EXPECT_TRUE(s.pass);
+    informative += s.lower_bound > 0.2;
+  }
+  std::printf("  R_r: %lld exits of %lld steps, %lld with the truncation holding, %lld clamped, %lld input violations, "
+              "max ratio %.4f\n",
+              static_cast<long long>(r.exits.reduction_exits), static_cast<long long>(r.exits.reduction_steps),
+              static_cast<long long>(r.exits.reduction_truncated_exits),
+              static_cast<long long>(r.exits.reduction_clamped), static_cast<long long>(r.exits.input_violations),
+              r.exits.reduction_max_ratio);
+  EXPECT_GE(informative, 5) << "the check must not be vacuous";
+  EXPECT_TRUE(r.reduction_exit_pass);
+  EXPECT_TRUE(r.reduction_sound);
+  EXPECT_EQ(r.exits.reduction_truncated_exits, 0);
+  EXPECT_EQ(r.exits.reduction_clamped, 0);
+  EXPECT_EQ(r.exits.input_violations, 0);
+  EXPECT_GT(r.exits.reduction_steps, 10000);
+  EXPECT_GT(r.exits.reduction_max_ratio, 0.02);  // the relation is exercised
+  test::expect_sound_verification(t, r, "bas7d_reduced (box R_r)");
+
+  // Power: the box shrunk below what the run reaches is flagged.
+  PolicyTable shrunk = t;
+  shrunk.reduction->relation.epsilon *= 0.5 * r.exits.reduction_max_ratio;
+  const VerifyResult b = verify_policy(shrunk, options());
+  std::printf("  box × %.3g: %lld exits with the truncation holding\n", 0.5 * r.exits.reduction_max_ratio,
+              static_cast<long long>(b.exits.reduction_truncated_exits));
+  EXPECT_GT(b.exits.reduction_truncated_exits, 0);
+  EXPECT_FALSE(b.pass);
+}
+
 }  // namespace
 }  // namespace mlsr

@@ -118,16 +118,73 @@ TEST(Interface, GivenGainIsTheClosedLoopAndItsExcursionIsChecked) {
   closed.A = sys.A + sys.B * sys.K;
   closed.feedback = FeedbackMode::none;
   EXPECT_NEAR(quantify_layers(closed).delta(1, 1), far.delta(1, 1), 1e-15);
-  // The ellipsoid refuses an optimised gain with the keys named.
+  // The ellipsoid with an optimised gain refuses a given D, naming the keys.
   SimilarityInput e = integrator(FeedbackMode::optimised);
   e.shape = RelationShape::ellipsoid;
   e.box.reset();
+  e.D = Eigen::Matrix2d::Identity();
   try {
     quantify_layers(e);
     ADD_FAILURE() << "accepted";
   } catch (const Error& error) {
-    EXPECT_NE(std::string(error.what()).find("shape = \"box\""), std::string::npos) << error.what();
+    EXPECT_NE(std::string(error.what()).find("[similarity] D"), std::string::npos) << error.what();
+    EXPECT_NE(std::string(error.what()).find("feedback = \"given\""), std::string::npos) << error.what();
   }
+}
+
+// feedback = "optimised" with the ellipsoid (X = ε² D⁻¹, Y = K X; invariant_ellipsoid.hpp): on the
+// double integrator layer 1's self-pair gets δ ≈ 0 with F ≈ 0, checked here without the solver:
+// random points of R_1 (boundary included) and every deviation vertex map into R_1 under
+// A + B K, and |K e| ≤ margin on R_1 (the closed form ε √(K D⁻¹ Kᵀ) and sampled boundary points).
+TEST(Interface, OptimisedEllipsoidGainKeepsTheEllipsoidIndependentOfTheSolver) {
+  SimilarityInput sys = integrator(FeedbackMode::optimised);
+  sys.shape = RelationShape::ellipsoid;
+  sys.box.reset();
+  // The smallest ε of a doubling sequence whose self-pair has δ ≈ 0 (the warning names the radius).
+  LayerSimilarity with;
+  double eps = 0.05;
+  for (; eps < 2.0; eps *= 2.0) {
+    sys.epsilon = {eps};
+    with = quantify_layers(sys);
+    if (with.delta(0, 0) < 1e-6) break;
+  }
+  ASSERT_LT(eps, 2.0) << "no ε up to 1.6 with δ ≈ 0";
+  SimilarityInput open = sys;
+  open.feedback = FeedbackMode::none;
+  const LayerSimilarity without = quantify_layers(open);
+  std::printf("double integrator ellipsoid ε = %g: δ_11 %.3g with the optimised K, %.3g with u = û (%s)\n", eps,
+              with.delta(0, 0), without.delta(0, 0), with.warnings.empty() ? "" : with.warnings.front().c_str());
+  ASSERT_EQ(with.K.size(), 1u);
+  EXPECT_GT(without.delta(0, 0), 1e-3);  // the gain is what helps
+  const Eigen::MatrixXd& K = with.K[0][0];
+  const Eigen::MatrixXd& D = with.D;
+  EXPECT_LE(eps * std::sqrt((K * D.inverse() * K.transpose())(0, 0)), 0.5);
+  const Eigen::MatrixXd M = sys.A + sys.B * K;  // F ≈ 0: check the gain alone
+  const Eigen::LLT<Eigen::MatrixXd> llt(D);
+  const Eigen::MatrixXd L_inv_t = Eigen::MatrixXd(llt.matrixU()).inverse();
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> normal;
+  double worst = 0.0, excursion = 0.0;
+  for (int s = 0; s < 20000; ++s) {
+    const Eigen::Vector2d direction(normal(rng), normal(rng));
+    const double radius = s % 2 ? 1.0 : std::sqrt(std::abs(normal(rng)) / 3.0);
+    const Eigen::Vector2d x = eps * std::min(radius, 1.0) * (L_inv_t * direction.normalized());
+    excursion = std::max(excursion, std::abs((K * x)(0)));
+    for (const double b0 : {-0.01, 0.01})
+      for (const double b1 : {-0.01, 0.01}) {
+        const Eigen::Vector2d next = M * x - Eigen::Vector2d(b0, b1);
+        worst = std::max(worst, std::sqrt(next.dot(D * next)) / eps);
+      }
+  }
+  EXPECT_LE(worst, 1.0 + 1e-6);
+  EXPECT_GT(worst, 0.5);  // the samples reach the boundary region: the test can fail
+  EXPECT_LE(excursion, 0.5);
+  // Power: the same K scaled up leaves the margin: the given path refuses the layer (δ = 1).
+  SimilarityInput too_fast = sys;
+  too_fast.feedback = FeedbackMode::given;
+  too_fast.K = K * (0.5 / excursion) * 1.5;
+  too_fast.D = D;
+  EXPECT_EQ(quantify_layers(too_fast).delta(0, 0), 1.0);
 }
 
 // A 1-D open-loop unstable system, x⁺ = 1.05 x + 0.5 u + 0.2 w, driven from −1 into [1.2, 1.8]
