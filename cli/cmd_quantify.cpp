@@ -272,6 +272,9 @@ void run_inverse(const Options& options, const Problem& problem, const Similarit
   if (input.shape == RelationShape::box)
     throw Error(problem.source_path + ": --inverse-delta is the ellipsoid's query; with [similarity] shape = \"box\" "
                 "use --sweep (the box's self-pair δ over ε)");
+  if (input.feedback != FeedbackMode::none)
+    throw Error(problem.source_path + ": --inverse-delta is the query of u = û; with [interface] feedback use --sweep "
+                "(the self-pair δ over ε through the interface, as the synthesis quantifies it)");
   const double epsilon_from = input.epsilon[static_cast<std::size_t>(options.from_layer - 1)];
   const Eigen::MatrixXd D = input.D ? *input.D : compute_weighting_matrix(input, input.epsilon.front());
   const InverseQueryResult result =

@@ -72,6 +72,25 @@ std::vector<SweepPoint> sweep_self_pair(const SimilarityInput& system,
     SweepPoint point;
     point.epsilon = epsilon;
     point.r = std::numeric_limits<double>::infinity();
+    if (system.feedback != FeedbackMode::none) {  // through the interface (similarity_interface.hpp), as the synthesis
+      LayerSimilarity layer;
+      try {
+        layer = quantify_layers(single);
+      } catch (const Error& error) {
+        if (error.kind() != ErrorKind::bad_input) throw;
+        points.push_back(point);  // no gain within the margin at this ε: infeasible
+        continue;
+      }
+      point.feasible = layer.delta(0, 0) < 1.0;
+      if (point.feasible) {
+        point.delta = layer.delta(0, 0);
+        point.r = layer.r(0, 0);
+        point.lambda = layer.lambda(0, 0);
+      }
+      point.D = layer.D;
+      points.push_back(point);
+      continue;
+    }
     if (system.shape == RelationShape::box) {  // the box's own pair (similarity_box.hpp), one w for every ε
       const PairSimilarity pair = quantify_box_pair(single, box_widths(single), epsilon, epsilon);
       point.feasible = pair.feasible;

@@ -46,7 +46,8 @@ struct SweepPoint {
 std::vector<double> sweep_epsilons(double minimum, double maximum, int points);
 
 // Uses system.A, Bw, C, cell_widths, lambda_grid and system.D (if given).
-// An ε for which no D can be computed is reported infeasible, not thrown.
+// An ε for which no D can be computed is reported infeasible, not thrown. With an interface
+// (system.feedback ≠ none) each ε is quantified through it (quantify_layers), as the synthesis does.
 std::vector<SweepPoint> sweep_self_pair(const SimilarityInput& system,
                                         const std::vector<double>& epsilons);
 

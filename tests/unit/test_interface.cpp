@@ -17,6 +17,7 @@
 #include "support/verify_checks.hpp"
 #include "synth/similarity.hpp"
 #include "synth/similarity_box.hpp"
+#include "synth/similarity_query.hpp"
 #include "synth/synthesis.hpp"
 #include "verify/verifier.hpp"
 
@@ -185,6 +186,10 @@ TEST(Interface, OptimisedEllipsoidGainKeepsTheEllipsoidIndependentOfTheSolver) {
   too_fast.K = K * (0.5 / excursion) * 1.5;
   too_fast.D = D;
   EXPECT_EQ(quantify_layers(too_fast).delta(0, 0), 1.0);
+  // The trade-off sweep (mlsr quantify --sweep, mlsr run's figure) goes through the interface too.
+  const std::vector<SweepPoint> sweep = sweep_self_pair(sys, {eps});
+  ASSERT_EQ(sweep.size(), 1u);
+  EXPECT_EQ(sweep[0].delta, with.delta(0, 0));
 }
 
 // A 1-D open-loop unstable system, x⁺ = 1.05 x + 0.5 u + 0.2 w, driven from −1 into [1.2, 1.8]
