@@ -660,88 +660,152 @@ void load_fixed_policy(Workspace& w, const FixedPolicy& policy) {
       }
 }
 
+// One run of the DP (run_dp below): the workspace and its stages, each a member function with
+// its contract. The stages run in this order (run()):
+//   allocate          the workspace for L × active DFA states × cells, the kernel's buffers
+//   certify_start     (a fixed policy with start values only) lowers the start until a sweep
+//                     from it is monotone
+//   value_iteration   phase 1: sweeps from V ≡ 0, with extrapolation and policy steps, each
+//                     kept only when the next sweep is monotone; returns `certified`
+//   upper_check       (settings.upper_bound) the interval check: U′ ≥ the optimal value
+//   policy_evaluation (not certified, or forced) phase 2: the stored policy from V ≡ 0
+//   write_result      the values, choices and U′ by (layer, DFA state, cell)
+// The numbers and their order of operations are those of the single function this replaced.
 template <class Kernel>
-RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inputs, const Dfa& dfa,
-                      const std::vector<EpsilonSuccessors>& successors, const Eigen::MatrixXd& delta,
-                      const LayerStructure& layers, const RobustDpSettings& settings,
-                      const FixedPolicy* fixed = nullptr) {
-  constexpr bool exact = std::is_same_v<Kernel, ExactKernel>;
-  const auto start = Clock::now();
-  Workspace w;
-  w.L = layers.num_layers;
-  w.Q = dfa.num_states;
-  w.N = num_cells;
-  w.M = num_inputs;
-  w.min_parallel_cells = settings.min_parallel_cells;
-  w.communication = settings.communication;
-  ensure(static_cast<int>(successors.size()) == w.L, "one Q⁺ table per layer");
-  ensure(delta.rows() == w.L && delta.cols() == w.L, "δ is L × L");
-  index_active_states(dfa, w.active_states, w.active_index);
-  w.A = static_cast<int>(w.active_states.size());
-  const auto size = static_cast<size_t>(w.N * w.L * w.A);
-  w.V.assign(size, 0.0);
-  w.V_next.assign(size, 0.0);
-  w.W.assign(size, 0.0);
-  w.difference.assign(size, 0.0);
-  w.previous_difference.assign(size, 0.0);
-  w.choice_input.assign(size, -1);
-  w.choice_layer.assign(size, -1);
-  w.present.assign(size, 0);
-  w.cell_any.assign(static_cast<size_t>(w.N), 0);
-  // Policy steps need reproducible sums over whole axis-0 rows (DpCommunication::sum_rows).
-  const std::int64_t row_cells = settings.row_cells > 0 ? settings.row_cells : std::max<std::int64_t>(w.N, 1);
-  const bool policy_steps = policy_steps_can_run(dfa, settings) && w.N > 0 && w.N % row_cells == 0 &&
-                            (!settings.communication || settings.row_cells > 0);
-  if (policy_steps) {
-    w.selector.assign(size, -1);
-    w.frozen.assign(size, 0);
-    w.input_used.assign(static_cast<size_t>(w.M), 0);
-  }
-  if (settings.extrapolate || settings.upper_bound || policy_steps) {
-    w.saved_V.assign(size, 0.0);
-    w.saved_input.assign(size, -1);
-    w.saved_layer.assign(size, -1);
-  }
-  const DpCommunication* comm = settings.communication;
-  if (comm) w.W_read.assign(static_cast<size_t>(comm->read_cells * w.L * w.A), 0.0);
-  FastBuffers buffers;
-  if constexpr (exact) {
-    ensure(!comm || !kernel.gauss_seidel, "a distributed DP runs Jacobi sweeps");
-    if (!kernel.gauss_seidel) w.best.assign(size, -1.0);
-  } else {
-    w.inside = &kernel.inside;
-    if constexpr (!std::is_same_v<Kernel, SnappedAbstraction>) w.best.assign(size, -1.0);  // separable, block
-    std::int64_t rows = w.N;
-    if constexpr (std::is_same_v<Kernel, SnappedAbstraction>) rows = kernel.workspace_cells;
-    if constexpr (!std::is_same_v<Kernel, SnappedAbstraction>) rows = std::max(rows, kernel.workspace_cells);  // a slab's read rows
-    buffers.expectation.assign(static_cast<size_t>(rows * w.L * w.A), 0.0);
-    buffers.scratch.assign(static_cast<size_t>(rows * w.L * w.A), 0.0);
-  }
-  for (std::int64_t cell = 0; cell < w.N; ++cell)
-    for (int i = 0; i < w.L; ++i)
-      for (int a = 0; a < w.A; ++a)
-        if (layers.present(i, cell, w.active_states[static_cast<size_t>(a)])) {
-          w.present[static_cast<size_t>(w.at(cell, i, a))] = 1;
-          w.cell_any[static_cast<size_t>(cell)] = 1;
-        }
-  if (fixed) load_fixed_policy(w, *fixed);
+class DpRun {
+ public:
+  static constexpr bool exact = std::is_same_v<Kernel, ExactKernel>;
 
-  RobustDpResult result;
-  result.num_layers = w.L;
-  result.num_states = w.Q;
-  result.num_cells = w.N;
+  DpRun(const Kernel& the_kernel, std::int64_t the_num_cells, int the_num_inputs, const Dfa& the_dfa,
+        const std::vector<EpsilonSuccessors>& the_successors, const Eigen::MatrixXd& the_delta,
+        const LayerStructure& the_layers, const RobustDpSettings& the_settings, const FixedPolicy* the_fixed)
+      : kernel(the_kernel),
+        num_cells(the_num_cells),
+        num_inputs(the_num_inputs),
+        dfa(the_dfa),
+        successors(the_successors),
+        delta(the_delta),
+        layers(the_layers),
+        settings(the_settings),
+        fixed(the_fixed),
+        start(Clock::now()) {}
+  DpRun(const DpRun&) = delete;  // the GMRES operator's callbacks hold `this`
+  DpRun& operator=(const DpRun&) = delete;
 
-  const int most_threads = omp_get_max_threads();
-  ThreadChooser chooser(settings.adaptive_threads && w.N >= w.min_parallel_cells ? most_threads : 1);
-  // The chosen count stays in force between sweeps too (extrapolation, checks, policy steps,
-  // the interval check): on a busy machine each region run with the full team can wait a
-  // scheduler time slice for its descheduled thread. Restored when the DP returns or throws.
-  struct RestoreThreads {
-    int count;
-    ~RestoreThreads() { omp_set_num_threads(count); }
-  } restore_threads{most_threads};
-  int current_threads = most_threads;
-  auto kernel_sweep = [&](bool evaluate) {
+  RobustDpResult run() {
+    allocate();
+    if (w.A > 0) {
+      if (w.fixed && fixed->start) certify_start();
+      result.certified = value_iteration();
+      if (settings.upper_bound && result.certified && !w.fixed) upper_check();
+      if (!result.certified || settings.force_policy_evaluation) {
+        w.input_used.assign(static_cast<size_t>(w.M), 0);
+        for (size_t k = 0; k < w.present.size(); ++k)
+          if (w.present[k] && w.choice_input[k] >= 0) w.input_used[static_cast<size_t>(w.choice_input[k])] = 1;
+        policy_evaluation();
+      } else {
+        result.evaluation_converged = true;
+      }
+    } else {
+      result.converged = result.evaluation_converged = result.certified = true;
+    }
+    write_result();
+    return std::move(result);
+  }
+
+ private:
+  // Phase 1's pending check: the sweep after an extrapolation or a policy step decides it.
+  enum class Pending { none, extrapolation, policy };
+
+  // The state of phase 1 between its sweeps (value_iteration and its helpers).
+  struct IterationState {
+    bool certified = true;
+    Pending checking = Pending::none;
+    double theta = 0.0, previous_change = -1.0, previous_ratio = -1.0;
+    int plain = 0;  // plain monotone sweeps since the last extrapolation check (or restore)
+    std::int64_t policy_wait = 0, policy_backoff = 8;  // sweeps until a policy step may be taken again
+    // The changes of the last consecutive plain monotone sweeps (reset by every check): the rate
+    // of value iteration alone, (d_k / d_{k−4})^{1/4}, decides whether a policy step is worth it.
+    static constexpr int run_window = 5;
+    double run[run_window] = {};
+    int run_count = 0;
+  };
+
+  // Sizes the workspace (every slot absent, V ≡ 0), the buffers of the kernel, of policy
+  // steps and of save/restore; marks the present slots; loads a fixed policy; sets up the
+  // thread choice and the GMRES operator of policy steps.
+  void allocate() {
+    w.L = layers.num_layers;
+    w.Q = dfa.num_states;
+    w.N = num_cells;
+    w.M = num_inputs;
+    w.min_parallel_cells = settings.min_parallel_cells;
+    w.communication = settings.communication;
+    ensure(static_cast<int>(successors.size()) == w.L, "one Q⁺ table per layer");
+    ensure(delta.rows() == w.L && delta.cols() == w.L, "δ is L × L");
+    index_active_states(dfa, w.active_states, w.active_index);
+    w.A = static_cast<int>(w.active_states.size());
+    const auto size = static_cast<size_t>(w.N * w.L * w.A);
+    w.V.assign(size, 0.0);
+    w.V_next.assign(size, 0.0);
+    w.W.assign(size, 0.0);
+    w.difference.assign(size, 0.0);
+    w.previous_difference.assign(size, 0.0);
+    w.choice_input.assign(size, -1);
+    w.choice_layer.assign(size, -1);
+    w.present.assign(size, 0);
+    w.cell_any.assign(static_cast<size_t>(w.N), 0);
+    // Policy steps need reproducible sums over whole axis-0 rows (DpCommunication::sum_rows).
+    row_cells = settings.row_cells > 0 ? settings.row_cells : std::max<std::int64_t>(w.N, 1);
+    policy_steps = policy_steps_can_run(dfa, settings) && w.N > 0 && w.N % row_cells == 0 &&
+                   (!settings.communication || settings.row_cells > 0);
+    if (policy_steps) {
+      w.selector.assign(size, -1);
+      w.frozen.assign(size, 0);
+      w.input_used.assign(static_cast<size_t>(w.M), 0);
+    }
+    if (settings.extrapolate || settings.upper_bound || policy_steps) {
+      w.saved_V.assign(size, 0.0);
+      w.saved_input.assign(size, -1);
+      w.saved_layer.assign(size, -1);
+    }
+    comm = settings.communication;
+    if (comm) w.W_read.assign(static_cast<size_t>(comm->read_cells * w.L * w.A), 0.0);
+    if constexpr (exact) {
+      ensure(!comm || !kernel.gauss_seidel, "a distributed DP runs Jacobi sweeps");
+      if (!kernel.gauss_seidel) w.best.assign(size, -1.0);
+    } else {
+      w.inside = &kernel.inside;
+      if constexpr (!std::is_same_v<Kernel, SnappedAbstraction>) w.best.assign(size, -1.0);  // separable, block
+      std::int64_t buffer_rows = w.N;
+      if constexpr (std::is_same_v<Kernel, SnappedAbstraction>) buffer_rows = kernel.workspace_cells;
+      if constexpr (!std::is_same_v<Kernel, SnappedAbstraction>)
+        buffer_rows = std::max(buffer_rows, kernel.workspace_cells);  // a slab's read rows
+      buffers.expectation.assign(static_cast<size_t>(buffer_rows * w.L * w.A), 0.0);
+      buffers.scratch.assign(static_cast<size_t>(buffer_rows * w.L * w.A), 0.0);
+    }
+    for (std::int64_t cell = 0; cell < w.N; ++cell)
+      for (int i = 0; i < w.L; ++i)
+        for (int a = 0; a < w.A; ++a)
+          if (layers.present(i, cell, w.active_states[static_cast<size_t>(a)])) {
+            w.present[static_cast<size_t>(w.at(cell, i, a))] = 1;
+            w.cell_any[static_cast<size_t>(cell)] = 1;
+          }
+    if (fixed) load_fixed_policy(w, *fixed);
+
+    result.num_layers = w.L;
+    result.num_states = w.Q;
+    result.num_cells = w.N;
+    chooser = ThreadChooser(settings.adaptive_threads && w.N >= w.min_parallel_cells ? most_threads : 1);
+    rows = policy_steps ? w.N / row_cells : 0;
+    kappa = settings.policy_margin != 0.0 ? settings.policy_margin : 1e-3 * settings.tolerance;
+    step_margin = kappa;
+    set_up_linear_operator();
+  }
+
+  // One sweep of the kernel: T̃ (or T̃^μ when `evaluate` or the policy is fixed; the linear
+  // part when w.linear) from V into V_next, then V ↔ V_next; the change it made.
+  SweepChange kernel_sweep(bool evaluate) {
     evaluate = evaluate || w.fixed;  // a fixed policy: T̃^μ in place of T̃
     if (!w.linear) build_successor_minimum(w, dfa, successors);
     if (comm) comm->exchange(w.W.data(), w.L * w.A, w.W_read.data());
@@ -755,8 +819,10 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
                  : sweep_exact_by_input(w, kernel.abstraction, delta, layers, evaluate);
     else
       return sweep_fast(w, kernel, buffers, delta, layers, evaluate);
-  };
-  auto sweep = [&](bool evaluate) {
+  }
+
+  // kernel_sweep between interruption checks, with the measured thread count.
+  SweepChange sweep(bool evaluate) {
     check_interruption();  // between sweeps: a stop leaves no half-updated values behind
     const int threads = chooser.next();
     if (threads != current_threads) omp_set_num_threads(current_threads = threads);
@@ -766,9 +832,11 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
     const SweepChange change = kernel_sweep(evaluate);
     chooser.record(threads, std::chrono::duration<double>(Clock::now() - sweep_start).count());
     return change;
-  };
-  auto report = [&](const char* what, std::int64_t sweeps, double residual, Clock::time_point phase_start,
-                    Clock::time_point& last_report) {
+  }
+
+  // With settings.progress, a line on stderr at most once a second after a phase's first 2 s.
+  void report(const char* what, std::int64_t sweeps, double residual, Clock::time_point phase_start,
+              Clock::time_point& last_report) const {
     if (!settings.progress) return;
     const auto now = Clock::now();
     if (now - phase_start > std::chrono::seconds(2) && now - last_report > std::chrono::seconds(1)) {
@@ -776,28 +844,26 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
                    residual, std::chrono::duration<double>(now - start).count());
       last_report = now;
     }
-  };
+  }
 
-  auto save = [&]() {
+  // The certified state (values and choices) kept while a candidate is checked.
+  void save() {
     w.saved_V = w.V;  // same sizes: no allocation after the first time
     w.saved_input = w.choice_input;
     w.saved_layer = w.choice_layer;
-  };
-  auto restore = [&]() {
+  }
+  void restore() {
     w.V = w.saved_V;
     w.choice_input = w.saved_input;
     w.choice_layer = w.saved_layer;
-  };
+  }
   // The convergence rate for the upper candidate: the largest of the last `recent` ratios of
   // two consecutive monotone sweeps' changes (an estimate of the slowest mode's rate).
-  constexpr int recent = 8;
-  double ratios[recent] = {};
-  int ratio_count = 0;
-  auto rate_estimate = [&]() {
+  double rate_estimate() const {
     double r = 0.0;
     for (int k = 0; k < std::min(ratio_count, recent); ++k) r = std::max(r, ratios[k]);
     return r;
-  };
+  }
 
   // Policy steps (docs/solver.md). At a certified point V with choices μ (greedy for the
   // values before the last sweep), the policy's linear evaluation with the selectors of V
@@ -808,12 +874,9 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
   // check (kept if monotone, else the saved certified state comes back). Sums go per
   // axis-0 row, rows ascending (sum_rows when distributed), so that every decision is
   // the same for every thread and process count.
-  Gmres gmres;
-  std::vector<double> row_partials;
-  const std::int64_t rows = policy_steps ? w.N / row_cells : 0;
-  const double kappa = settings.policy_margin != 0.0 ? settings.policy_margin : 1e-3 * settings.tolerance;
-  double step_margin = kappa;  // κ of the current step
-  auto linear_sweep = [&](const std::vector<double>& x, std::vector<double>& y, bool affine) {
+  //
+  // y ← the linear part applied to x (affine: with b), by one policy-only sweep.
+  void linear_sweep(const std::vector<double>& x, std::vector<double>& y, bool affine) {
     w.linear = true;
     w.affine = affine;
     w.margin = step_margin;
@@ -821,21 +884,37 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
     sweep(true);  // V_next ← the linear part; then V ↔ V_next
     std::swap(y, w.V);
     w.linear = w.affine = false;
-  };
-  GmresOperator op;
-  // Passes over the vectors are short next to a sweep: threaded only from 64 × the sweep's threshold.
-  op.min_parallel = 64 * w.min_parallel_cells * w.L * w.A;
-  op.apply = [&](const std::vector<double>& v, std::vector<double>& y) { linear_sweep(v, y, false); };
-  bool unit_rhs = false;  // the residual of φ = Aφ + 1 instead of x = A x + b
-  op.residual = [&](const std::vector<double>& x, std::vector<double>& r) {
-    w.unit = unit_rhs;
-    linear_sweep(x, r, !unit_rhs);
-    w.unit = false;
-    const auto n = static_cast<std::int64_t>(r.size());
+  }
+
+  // The GMRES operator of policy steps: products, residuals, row-ordered dot products and
+  // sup norms over the workspace slots (reduced over the ranks).
+  void set_up_linear_operator() {
+    // Passes over the vectors are short next to a sweep: threaded only from 64 × the sweep's threshold.
+    op.min_parallel = 64 * w.min_parallel_cells * w.L * w.A;
+    op.apply = [this](const std::vector<double>& v, std::vector<double>& y) { linear_sweep(v, y, false); };
+    op.residual = [this](const std::vector<double>& x, std::vector<double>& r) {
+      w.unit = unit_rhs;
+      linear_sweep(x, r, !unit_rhs);
+      w.unit = false;
+      const auto n = static_cast<std::int64_t>(r.size());
 #pragma omp parallel for schedule(static) if (n >= op.min_parallel)
-    for (std::int64_t k = 0; k < n; ++k) r[static_cast<size_t>(k)] -= x[static_cast<size_t>(k)];
-  };
-  op.dots = [&](const std::vector<double>* const* vectors, int count, const std::vector<double>& v, double* out) {
+      for (std::int64_t k = 0; k < n; ++k) r[static_cast<size_t>(k)] -= x[static_cast<size_t>(k)];
+    };
+    op.dots = [this](const std::vector<double>* const* vectors, int count, const std::vector<double>& v,
+                     double* out) { row_ordered_dots(vectors, count, v, out); };
+    op.sup_norm = [this](const std::vector<double>& v) {
+      double m = 0.0;
+      const auto n = static_cast<std::int64_t>(v.size());
+#pragma omp parallel for reduction(max : m) schedule(static) if (n >= op.min_parallel)
+      for (std::int64_t k = 0; k < n; ++k) m = std::max(m, std::abs(v[static_cast<size_t>(k)]));
+      global_max(w, &m, 1);
+      return m;
+    };
+  }
+
+  // out[i] = vectors[i] · v, summed per axis-0 row and then over the rows in ascending order.
+  void row_ordered_dots(const std::vector<double>* const* vectors, int count, const std::vector<double>& v,
+                        double* out) {
     if (row_partials.size() < static_cast<size_t>(rows * count)) row_partials.resize(static_cast<size_t>(rows * count));
     const std::int64_t per_row = row_cells * w.L * w.A;
 #pragma omp parallel for schedule(static) if (w.N >= w.min_parallel_cells)
@@ -854,17 +933,10 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
     for (int i = 0; i < count; ++i) out[i] = 0.0;
     for (std::int64_t row = 0; row < rows; ++row)
       for (int i = 0; i < count; ++i) out[i] += row_partials[static_cast<size_t>(row * count + i)];
-  };
-  op.sup_norm = [&](const std::vector<double>& v) {
-    double m = 0.0;
-    const auto n = static_cast<std::int64_t>(v.size());
-#pragma omp parallel for reduction(max : m) schedule(static) if (n >= op.min_parallel)
-    for (std::int64_t k = 0; k < n; ++k) m = std::max(m, std::abs(v[static_cast<size_t>(k)]));
-    global_max(w, &m, 1);
-    return m;
-  };
-  std::vector<double> candidate;
-  auto linearise_at_V = [&]() {
+  }
+
+  // Fixes the selectors of V and the inputs the current choices use (the same on every rank).
+  void linearise_at_V() {
     build_selectors(w, dfa, successors);
     std::fill(w.input_used.begin(), w.input_used.end(), std::uint8_t{0});
     for (size_t k = 0; k < w.present.size(); ++k)
@@ -874,11 +946,11 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
       global_max(w, used.data(), w.M);
       for (int u = 0; u < w.M; ++u) w.input_used[static_cast<size_t>(u)] = used[static_cast<size_t>(u)] > 0.0 ? 1 : 0;
     }
-  };
+  }
+
   // Replaces V by a candidate (the caller saved the certified state); false when the budget
   // left no room for it (V is then the saved state again).
-  double step_taken_at = 0.0;  // the last sweep's change when the latest policy step was taken
-  auto policy_step = [&](double last_change) {
+  bool policy_step(double last_change) {
     step_taken_at = last_change;
     const std::int64_t budget = std::min(settings.policy_max_sweeps, settings.max_iterations - result.iterations - 1);
     if (budget < 2) return false;
@@ -904,123 +976,128 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
       w.V[static_cast<size_t>(k)] = w.present[static_cast<size_t>(k)] ? std::clamp(candidate[static_cast<size_t>(k)], 0.0, 1.0) : 0.0;
     std::fill(w.V_next.begin(), w.V_next.end(), 0.0);
     return true;
-  };
+  }
 
   // Phase 1: value iteration from V ≡ 0 with extrapolation and policy steps that are kept
-  // only when the next sweep is monotone. `certified`: the current values and choices came
-  // out of a monotone sweep (V ≤ T̃^μ(V) up to the certificate of docs/solver.md).
-  enum class Pending { none, extrapolation, policy };
-  bool ended_by_policy_step = false;  // the last phase-1 sweep was the check of a policy step
-  auto value_iteration = [&]() {
+  // only when the next sweep is monotone. Returns `certified`: the current values and choices
+  // came out of a monotone sweep (V ≤ T̃^μ(V) up to the certificate of docs/solver.md).
+  bool value_iteration() {
     const auto phase_start = Clock::now();
     auto last_report = phase_start;
-    bool certified = true;
-    Pending checking = Pending::none;
-    double theta = settings.extrapolation_damping, previous_change = -1.0, previous_ratio = -1.0;
-    int plain = 0;  // plain monotone sweeps since the last extrapolation check (or restore)
-    std::int64_t policy_wait = 0, policy_backoff = 8;  // sweeps until a policy step may be taken again
-    // The changes of the last consecutive plain monotone sweeps (reset by every check): the rate
-    // of value iteration alone, (d_k / d_{k−4})^{1/4}, decides whether a policy step is worth it.
-    constexpr int run_window = 5;
-    double run[run_window] = {};
-    int run_count = 0;
+    IterationState s;
+    s.theta = settings.extrapolation_damping;
     while (result.iterations < settings.max_iterations) {
       const SweepChange change = sweep(false);
       ++result.iterations;
       report("value iteration", result.iterations, change.change, phase_start, last_report);
-      if (policy_wait > 0) --policy_wait;
-      if (checking == Pending::extrapolation) {
-        checking = Pending::none;
-        plain = 0;
-        previous_change = previous_ratio = -1.0;
-        if (!change.monotone) {
-          // T̃(V_ext) fell below V_ext somewhere: V_ext is not certified; back to the
-          // last certified values, with a smaller step next time.
-          ++result.extrapolations_rejected;
-          run_count = 0;
-          restore();
-          theta *= 0.5;
-          continue;
-        }
-        ++result.extrapolations_accepted;
-        run_count = 0;
-        theta = std::min(settings.extrapolation_damping, 2.0 * theta);
-      } else if (checking == Pending::policy) {
-        checking = Pending::none;
-        plain = 0;
-        previous_change = previous_ratio = -1.0;
-        if (!change.monotone) {
-          // The candidate is not below T̃ of itself somewhere (a selector flipped, the solve
-          // was not accurate enough, or the margin was too small): back to the certified state,
-          // and more value iteration before the next try.
-          ++result.policy_steps_rejected;
-          run_count = 0;
-          restore();
-          policy_wait = policy_backoff;
-          policy_backoff *= 2;
-          continue;
-        }
-        ++result.policy_steps_accepted;
-        run_count = 0;
-        ended_by_policy_step = true;
-      } else {
-        ++plain;
-        ended_by_policy_step = false;
-        if (change.monotone) {
-          run[run_count % run_window] = change.change;
-          ++run_count;
-        } else {
-          run_count = 0;
-        }
-      }
-      certified = change.monotone;
+      if (s.policy_wait > 0) --s.policy_wait;
+      if (!settle_pending_check(s, change)) continue;
+      s.certified = change.monotone;
       result.residual = change.change;
       if (change.change < settings.tolerance) {
         result.converged = true;
         break;
       }
-      const double ratio = previous_change > 0.0 ? change.change / previous_change : -1.0;
-      if (certified && ratio > 0.0) ratios[ratio_count++ % recent] = ratio;
-      previous_change = change.change;
-      // A policy step costs tens of sweeps (and a longer interval check): it is taken when value
-      // iteration would still need more than policy_min_remaining sweeps at the recent rate ρ
-      // of the last plain sweeps (log(τ/change)/log ρ), and again right after a kept one.
-      bool slow = false;
-      if (run_count >= run_window) {
-        const double first = run[(run_count - run_window) % run_window], last = run[(run_count - 1) % run_window];
-        const double rho = first > 0.0 ? std::pow(last / first, 1.0 / (run_window - 1)) : 0.0;
-        slow = rho >= 1.0 || (rho > 0.0 && std::log(settings.tolerance / last) / std::log(rho) >
-                                               static_cast<double>(settings.policy_min_remaining));
-      }
-      if (policy_steps && certified && policy_wait == 0 && change.change < settings.policy_start &&
-          (ended_by_policy_step || slow) &&
-          result.iterations + 2 < settings.max_iterations) {
-        save();
-        if (policy_step(change.change)) {
-          checking = Pending::policy;
-          previous_ratio = -1.0;
-          continue;
-        }
-        restore();
-      }
-      if (settings.extrapolate && certified && plain >= 2 && ratio > 0.0 && ratio < 1.0 && previous_ratio > 0.0 &&
-          std::abs(ratio - previous_ratio) <= settings.extrapolation_ratio_spread * (1.0 - ratio) &&
+      const double ratio = s.previous_change > 0.0 ? change.change / s.previous_change : -1.0;
+      if (s.certified && ratio > 0.0) ratios[ratio_count++ % recent] = ratio;
+      s.previous_change = change.change;
+      if (try_policy_step(s, change)) continue;
+      if (settings.extrapolate && s.certified && s.plain >= 2 && ratio > 0.0 && ratio < 1.0 && s.previous_ratio > 0.0 &&
+          std::abs(ratio - s.previous_ratio) <= settings.extrapolation_ratio_spread * (1.0 - ratio) &&
           result.iterations < settings.max_iterations) {
         save();
-        extrapolate(w, ratio, theta);
-        checking = Pending::extrapolation;
+        extrapolate(w, ratio, s.theta);
+        s.checking = Pending::extrapolation;
       }
-      previous_ratio = ratio;
+      s.previous_ratio = ratio;
     }
     // A step is only taken with a sweep left for its check (the condition above), so this
     // guard does not fire today; it keeps the invariant local.
-    if (checking != Pending::none) restore();
+    if (s.checking != Pending::none) restore();
     if (settings.progress && result.policy_steps_accepted + result.policy_steps_rejected > 0)
       std::fprintf(stderr, "mlsr: policy steps: %lld kept, %lld refused, %lld of the %lld sweeps\n",
                    static_cast<long long>(result.policy_steps_accepted), static_cast<long long>(result.policy_steps_rejected),
                    static_cast<long long>(result.policy_sweeps), static_cast<long long>(result.iterations));
-    return certified;
-  };
+    return s.certified;
+  }
+
+  // The sweep `change` just made decides the pending extrapolation or policy step (kept when
+  // it was monotone, else the certified state is restored); without one it is a plain sweep.
+  // False when a candidate was refused (the iteration goes on from the restored state).
+  bool settle_pending_check(IterationState& s, const SweepChange& change) {
+    if (s.checking == Pending::extrapolation) {
+      s.checking = Pending::none;
+      s.plain = 0;
+      s.previous_change = s.previous_ratio = -1.0;
+      if (!change.monotone) {
+        // T̃(V_ext) fell below V_ext somewhere: V_ext is not certified; back to the
+        // last certified values, with a smaller step next time.
+        ++result.extrapolations_rejected;
+        s.run_count = 0;
+        restore();
+        s.theta *= 0.5;
+        return false;
+      }
+      ++result.extrapolations_accepted;
+      s.run_count = 0;
+      s.theta = std::min(settings.extrapolation_damping, 2.0 * s.theta);
+    } else if (s.checking == Pending::policy) {
+      s.checking = Pending::none;
+      s.plain = 0;
+      s.previous_change = s.previous_ratio = -1.0;
+      if (!change.monotone) {
+        // The candidate is not below T̃ of itself somewhere (a selector flipped, the solve
+        // was not accurate enough, or the margin was too small): back to the certified state,
+        // and more value iteration before the next try.
+        ++result.policy_steps_rejected;
+        s.run_count = 0;
+        restore();
+        s.policy_wait = s.policy_backoff;
+        s.policy_backoff *= 2;
+        return false;
+      }
+      ++result.policy_steps_accepted;
+      s.run_count = 0;
+      ended_by_policy_step = true;
+    } else {
+      ++s.plain;
+      ended_by_policy_step = false;
+      if (change.monotone) {
+        s.run[s.run_count % IterationState::run_window] = change.change;
+        ++s.run_count;
+      } else {
+        s.run_count = 0;
+      }
+    }
+    return true;
+  }
+
+  // A policy step costs tens of sweeps (and a longer interval check): it is taken when value
+  // iteration would still need more than policy_min_remaining sweeps at the recent rate ρ
+  // of the last plain sweeps (log(τ/change)/log ρ), and again right after a kept one.
+  // True when a step replaced V (its check is pending).
+  bool try_policy_step(IterationState& s, const SweepChange& change) {
+    constexpr int run_window = IterationState::run_window;
+    bool slow = false;
+    if (s.run_count >= run_window) {
+      const double first = s.run[(s.run_count - run_window) % run_window], last = s.run[(s.run_count - 1) % run_window];
+      const double rho = first > 0.0 ? std::pow(last / first, 1.0 / (run_window - 1)) : 0.0;
+      slow = rho >= 1.0 || (rho > 0.0 && std::log(settings.tolerance / last) / std::log(rho) >
+                                             static_cast<double>(settings.policy_min_remaining));
+    }
+    if (policy_steps && s.certified && s.policy_wait == 0 && change.change < settings.policy_start &&
+        (ended_by_policy_step || slow) &&
+        result.iterations + 2 < settings.max_iterations) {
+      save();
+      if (policy_step(change.change)) {
+        s.checking = Pending::policy;
+        s.previous_ratio = -1.0;
+        return true;
+      }
+      restore();
+    }
+    return false;
+  }
 
   // The upper bound (interval check, docs/solver.md). A start U_0 above the certified
   // values V is built from the convergence so far: with d the last sweep's change and ρ the
@@ -1040,7 +1117,7 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
   //
   // From U_0 = min(1, V + margin) (V the saved certified values), sweeps of T̂ until one
   // increases no slot, at most `rounds`; U′ and the gap are stored when one passes.
-  auto upper_sweeps_from = [&](const std::vector<double>& margin, int rounds) {
+  void upper_sweeps_from(const std::vector<double>& margin, int rounds) {
 #pragma omp parallel for schedule(static) if (w.N >= w.min_parallel_cells)
     for (size_t k = 0; k < w.V.size(); ++k) w.V[k] = std::min(1.0, w.saved_V[k] + margin[k]);
     w.upper = true;
@@ -1050,8 +1127,9 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
       result.upper_certified = change.antitone;
     }
     w.upper = false;
-  };
-  auto upper_check = [&]() {
+  }
+
+  void upper_check() {
     // U_0 = min(1, V + c·d⁺ + τ·(1 + depth)), d the last phase-1 change; U_{r+1} = T̂U_r.
     std::vector<double>& margin = result.upper_value;  // a buffer until U′ is stored
     margin.assign(w.V.size(), 0.0);
@@ -1072,28 +1150,7 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
       if (w.present[k])
         margin[k] += c * std::max(w.difference[k], 0.0) + settings.tolerance * (1.0 + depth[k % static_cast<size_t>(w.A)]);
     upper_sweeps_from(margin, settings.upper_rounds);
-    if (!result.upper_certified && ended_by_policy_step) {
-      // Where the step's move does not have the error's shape (a slot the step left alone but
-      // below the fixed point), the second start adds η·φ, φ ≈ the expected number of steps of
-      // the policy (φ = Aφ + 1 of the last linearisation, solved roughly): then
-      // T̂(V + ηφ) ≈ V + (T̃V − V) + η(φ − 1) + slack stays below V + ηφ wherever the policy's
-      // choice is the maximiser; the sweeps smooth the rest. Linearised at the certified
-      // values and choices (the first start's sweeps replaced both).
-      restore();
-      linearise_at_V();
-      std::fill(candidate.begin(), candidate.end(), 0.0);
-      unit_rhs = true;
-      GmresSettings gs;
-      gs.restart = settings.policy_restart;
-      gs.max_products = settings.upper_rounds;
-      gs.target = 0.25;
-      result.upper_iterations += gmres.solve(op, gs, candidate).products;
-      unit_rhs = false;
-      const double eta = 4.0 * result.residual;
-      for (size_t k = 0; k < w.V.size(); ++k)
-        if (w.present[k]) margin[k] += eta * std::max(candidate[k], 0.0);
-      upper_sweeps_from(margin, settings.upper_rounds);
-    }
+    if (!result.upper_certified && ended_by_policy_step) upper_sweeps_from_expected_steps(margin);
     result.upper_value.clear();
     if (result.upper_certified) {
       double gap = 0.0;
@@ -1105,11 +1162,34 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
     }
     restore();
     std::fill(w.V_next.begin(), w.V_next.end(), 0.0);
-  };
+  }
+
+  // Where the step's move does not have the error's shape (a slot the step left alone but
+  // below the fixed point), the second start adds η·φ, φ ≈ the expected number of steps of
+  // the policy (φ = Aφ + 1 of the last linearisation, solved roughly): then
+  // T̂(V + ηφ) ≈ V + (T̃V − V) + η(φ − 1) + slack stays below V + ηφ wherever the policy's
+  // choice is the maximiser; the sweeps smooth the rest. Linearised at the certified
+  // values and choices (the first start's sweeps replaced both).
+  void upper_sweeps_from_expected_steps(std::vector<double>& margin) {
+    restore();
+    linearise_at_V();
+    std::fill(candidate.begin(), candidate.end(), 0.0);
+    unit_rhs = true;
+    GmresSettings gs;
+    gs.restart = settings.policy_restart;
+    gs.max_products = settings.upper_rounds;
+    gs.target = 0.25;
+    result.upper_iterations += gmres.solve(op, gs, candidate).products;
+    unit_rhs = false;
+    const double eta = 4.0 * result.residual;
+    for (size_t k = 0; k < w.V.size(); ++k)
+      if (w.present[k]) margin[k] += eta * std::max(candidate[k], 0.0);
+    upper_sweeps_from(margin, settings.upper_rounds);
+  }
 
   // Fallback phase 2 (not reached when phase 1 ends with a monotone sweep): evaluation
   // of the stored stationary policy alone from V ≡ 0, monotone from below.
-  auto policy_evaluation = [&]() {
+  void policy_evaluation() {
     std::fill(w.V.begin(), w.V.end(), 0.0);
     std::fill(w.V_next.begin(), w.V_next.end(), 0.0);
     const auto phase_start = Clock::now();
@@ -1124,14 +1204,14 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
         break;
       }
     }
-  };
+  }
 
   // A fixed policy's start (evaluate_robust_policy) certifies the sweeps after it only if it lies
   // below T̃^μ of itself: a check sweep from it; where a slot decreased, the start there is lowered
   // to the sweep's value (rounds 1–8) or to 0 (later rounds: a zero satisfies the check, and the
   // lowering spreads to the slots that lean on it), and the check repeats; after 64 rounds the
   // start is V ≡ 0, which always passes. The passing check is an ordinary monotone sweep.
-  auto certify_start = [&]() {
+  void certify_start() {
     std::vector<double> lowered = w.V;
     for (int round = 0; result.iterations < settings.max_iterations; ++round) {
       if (round == 64) std::fill(lowered.begin(), lowered.end(), 0.0);
@@ -1143,52 +1223,96 @@ RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inpu
         if (w.present[k] && w.difference[k] < 0.0) lowered[k] = round < 8 ? w.V[k] : 0.0;
     }
     std::fill(w.V.begin(), w.V.end(), 0.0);  // no sweep left: 0, below T̃^μ(0)
-  };
-  if (w.A > 0) {
-    if (w.fixed && fixed->start) certify_start();
-    result.certified = value_iteration();
-    if (settings.upper_bound && result.certified && !w.fixed) upper_check();
-    if (!result.certified || settings.force_policy_evaluation) {
-      w.input_used.assign(static_cast<size_t>(w.M), 0);
-      for (size_t k = 0; k < w.present.size(); ++k)
-        if (w.present[k] && w.choice_input[k] >= 0) w.input_used[static_cast<size_t>(w.choice_input[k])] = 1;
-      policy_evaluation();
-    } else {
-      result.evaluation_converged = true;
-    }
-  } else {
-    result.converged = result.evaluation_converged = result.certified = true;
   }
 
-  const auto total = static_cast<size_t>(w.L) * static_cast<size_t>(w.Q) * static_cast<size_t>(w.N);
-  result.value.assign(total, 0.0);
-  result.input.assign(total, -1);
-  result.next_layer.assign(total, -1);
-  std::vector<double> upper_slots;  // U′ by workspace slot
-  if (result.upper_certified) {
-    upper_slots.swap(result.upper_value);
-    result.upper_value.assign(total, 0.0);
-  }
-  for (int i = 0; i < w.L; ++i) {
-    for (int q = 0; q < w.Q; ++q) {
-      const int a = w.active_index[static_cast<size_t>(q)];
-      for (std::int64_t cell = 0; cell < w.N; ++cell) {
-        const auto out = static_cast<size_t>(result.index(i, q, cell));
-        if (dfa.accepting[static_cast<size_t>(q)]) {
-          result.value[out] = 1.0;
-          if (result.upper_certified) result.upper_value[out] = 1.0;
-        } else if (a >= 0 && w.present[static_cast<size_t>(w.at(cell, i, a))]) {
-          const auto slot = static_cast<size_t>(w.at(cell, i, a));
-          result.value[out] = w.V[slot];
-          result.input[out] = w.choice_input[slot];
-          result.next_layer[out] = w.choice_layer[slot];
-          if (result.upper_certified) result.upper_value[out] = upper_slots[slot];
+  // The result by (layer, DFA state, cell): 1 at accepting states, the workspace's values and
+  // choices at present slots, 0 and −1 elsewhere; U′ the same way when it was certified.
+  void write_result() {
+    const auto total = static_cast<size_t>(w.L) * static_cast<size_t>(w.Q) * static_cast<size_t>(w.N);
+    result.value.assign(total, 0.0);
+    result.input.assign(total, -1);
+    result.next_layer.assign(total, -1);
+    std::vector<double> upper_slots;  // U′ by workspace slot
+    if (result.upper_certified) {
+      upper_slots.swap(result.upper_value);
+      result.upper_value.assign(total, 0.0);
+    }
+    for (int i = 0; i < w.L; ++i) {
+      for (int q = 0; q < w.Q; ++q) {
+        const int a = w.active_index[static_cast<size_t>(q)];
+        for (std::int64_t cell = 0; cell < w.N; ++cell) {
+          const auto out = static_cast<size_t>(result.index(i, q, cell));
+          if (dfa.accepting[static_cast<size_t>(q)]) {
+            result.value[out] = 1.0;
+            if (result.upper_certified) result.upper_value[out] = 1.0;
+          } else if (a >= 0 && w.present[static_cast<size_t>(w.at(cell, i, a))]) {
+            const auto slot = static_cast<size_t>(w.at(cell, i, a));
+            result.value[out] = w.V[slot];
+            result.input[out] = w.choice_input[slot];
+            result.next_layer[out] = w.choice_layer[slot];
+            if (result.upper_certified) result.upper_value[out] = upper_slots[slot];
+          }
         }
       }
     }
+    result.seconds = std::chrono::duration<double>(Clock::now() - start).count();
   }
-  result.seconds = std::chrono::duration<double>(Clock::now() - start).count();
-  return result;
+
+  // The inputs of the run.
+  const Kernel& kernel;
+  std::int64_t num_cells;
+  int num_inputs;
+  const Dfa& dfa;
+  const std::vector<EpsilonSuccessors>& successors;
+  const Eigen::MatrixXd& delta;
+  const LayerStructure& layers;
+  const RobustDpSettings& settings;
+  const FixedPolicy* fixed;
+  Clock::time_point start;
+
+  Workspace w;
+  FastBuffers buffers;
+  RobustDpResult result;
+  const DpCommunication* comm = nullptr;
+  std::int64_t row_cells = 1;
+  bool policy_steps = false;  // policy steps can run on this problem (policy_steps_can_run and the rows)
+
+  // The chosen count stays in force between sweeps too (extrapolation, checks, policy steps,
+  // the interval check): on a busy machine each region run with the full team can wait a
+  // scheduler time slice for its descheduled thread. Restored when the DP returns or throws.
+  struct RestoreThreads {
+    int count;
+    ~RestoreThreads() { omp_set_num_threads(count); }
+  };
+  int most_threads = omp_get_max_threads();
+  ThreadChooser chooser{1};
+  RestoreThreads restore_threads{most_threads};
+  int current_threads = most_threads;
+
+  static constexpr int recent = 8;  // rate_estimate's window
+  double ratios[recent] = {};
+  int ratio_count = 0;
+
+  // Policy steps and the second start of the interval check.
+  Gmres gmres;
+  GmresOperator op;
+  std::vector<double> row_partials;
+  std::int64_t rows = 0;    // axis-0 rows of row_cells cells (policy steps only)
+  double kappa = 0.0;       // the policy-evaluation margin κ
+  double step_margin = 0.0;  // κ of the current step
+  bool unit_rhs = false;    // the residual of φ = Aφ + 1 instead of x = A x + b
+  std::vector<double> candidate;
+  double step_taken_at = 0.0;  // the last sweep's change when the latest policy step was taken
+  bool ended_by_policy_step = false;  // the last phase-1 sweep was the check of a policy step
+};
+
+template <class Kernel>
+RobustDpResult run_dp(const Kernel& kernel, std::int64_t num_cells, int num_inputs, const Dfa& dfa,
+                      const std::vector<EpsilonSuccessors>& successors, const Eigen::MatrixXd& delta,
+                      const LayerStructure& layers, const RobustDpSettings& settings,
+                      const FixedPolicy* fixed = nullptr) {
+  DpRun<Kernel> run(kernel, num_cells, num_inputs, dfa, successors, delta, layers, settings, fixed);
+  return run.run();
 }
 
 }  // namespace
