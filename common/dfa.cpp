@@ -457,6 +457,39 @@ Dfa build_dfa(const std::string& formula, const std::vector<std::string>& ap) {
   return build_dfa(parsed, ap);
 }
 
+namespace {
+
+// Sinks: the states that cannot reach acceptance (backward reachability).
+void mark_sinks(Dfa& dfa) {
+  const int letters = dfa.num_letters();
+  std::vector<std::vector<int>> predecessors(dfa.num_states);
+  for (int q = 0; q < dfa.num_states; ++q)
+    for (int letter = 0; letter < letters; ++letter) {
+      const int t = dfa.next(q, static_cast<std::uint32_t>(letter));
+      if (predecessors[t].empty() || predecessors[t].back() != q) predecessors[t].push_back(q);
+    }
+  std::vector<std::uint8_t> reaches(dfa.num_states, 0);
+  std::vector<int> stack;
+  for (int q = 0; q < dfa.num_states; ++q)
+    if (dfa.accepting[q]) {
+      reaches[q] = 1;
+      stack.push_back(q);
+    }
+  while (!stack.empty()) {
+    const int q = stack.back();
+    stack.pop_back();
+    for (int p : predecessors[q])
+      if (!reaches[p]) {
+        reaches[p] = 1;
+        stack.push_back(p);
+      }
+  }
+  dfa.sink.resize(dfa.num_states);
+  for (int q = 0; q < dfa.num_states; ++q) dfa.sink[q] = !reaches[q];
+}
+
+}  // namespace
+
 Dfa build_dfa(const Formula& formula, const std::vector<std::string>& ap) {
   check_ap(ap);
   check_co_safe(formula, to_string(formula));
@@ -546,31 +579,7 @@ Dfa build_dfa(const Formula& formula, const std::vector<std::string>& ap) {
           number[cls[table[static_cast<std::size_t>(rep) * reduced_letters + reduce[letter]]]];
   }
 
-  // Sinks: states that cannot reach acceptance (backward reachability).
-  std::vector<std::vector<int>> predecessors(dfa.num_states);
-  for (int q = 0; q < dfa.num_states; ++q)
-    for (int letter = 0; letter < letters; ++letter) {
-      const int t = dfa.next(q, static_cast<std::uint32_t>(letter));
-      if (predecessors[t].empty() || predecessors[t].back() != q) predecessors[t].push_back(q);
-    }
-  std::vector<std::uint8_t> reaches(dfa.num_states, 0);
-  std::vector<int> stack;
-  for (int q = 0; q < dfa.num_states; ++q)
-    if (dfa.accepting[q]) {
-      reaches[q] = 1;
-      stack.push_back(q);
-    }
-  while (!stack.empty()) {
-    const int q = stack.back();
-    stack.pop_back();
-    for (int p : predecessors[q])
-      if (!reaches[p]) {
-        reaches[p] = 1;
-        stack.push_back(p);
-      }
-  }
-  dfa.sink.resize(dfa.num_states);
-  for (int q = 0; q < dfa.num_states; ++q) dfa.sink[q] = !reaches[q];
+  mark_sinks(dfa);
   return dfa;
 }
 

@@ -101,106 +101,131 @@ static void write_interface(Hdf5Writer& w, const PolicyTable& t) {
   w.vector("/inputs/upper", t.input_upper);
 }
 
+namespace {
+
+// The writer's groups, in the order they are written (the file's layout: docs/policy-format.md).
+void write_model_and_grid(Hdf5Writer& w, const PolicyTable& t) {
+  const std::int64_t N = t.num_cells();
+  w.matrix("/model/A", t.A);
+  w.matrix("/model/B", t.B);
+  w.matrix("/model/C", t.C);
+  w.matrix("/model/Bw", t.Bw);
+  w.vector("/model/offset", t.offset);
+  w.vector("/model/noise_std", t.noise_std);
+  w.matrix("/model/frame", t.frame);
+  w.vector("/model/state_lower", t.state_lower);
+  w.vector("/model/state_upper", t.state_upper);
+
+  w.vector("/grid/lower", t.grid_lower);
+  w.vector("/grid/upper", t.grid_upper);
+  w.vector("/grid/widths", t.widths);
+  w.array("/grid/cells", t.cells, {static_cast<std::int64_t>(t.cells.size())});
+  w.array("/grid/inside", t.inside, {N});
+  w.matrix("/grid/centers", t.centers);
+  w.matrix("/inputs/points", t.inputs);
+}
+
+void write_dfa_and_regions(Hdf5Writer& w, const PolicyTable& t) {
+  const auto Q = static_cast<std::int64_t>(t.num_states());
+  w.strings("/dfa/ap", t.dfa.ap);
+  w.strings("/dfa/formula", {t.dfa.formula});
+  w.array("/dfa/transitions", to_int32(t.dfa.transitions), {Q, static_cast<std::int64_t>(t.dfa.num_letters())});
+  w.scalar("/dfa/initial", static_cast<std::int64_t>(t.dfa.initial));
+  w.array("/dfa/accepting", t.dfa.accepting, {Q});
+  w.array("/dfa/sink", t.dfa.sink, {Q});
+  std::vector<std::string> names;
+  for (const auto& r : t.regions) names.push_back(r.name);
+  w.strings("/regions/names", names);
+  w.matrix("/regions/lower", region_bounds(t.regions, false, static_cast<int>(t.C.rows())));
+  w.matrix("/regions/upper", region_bounds(t.regions, true, static_cast<int>(t.C.rows())));
+}
+
+void write_layers(Hdf5Writer& w, const PolicyTable& t) {
+  const auto L = static_cast<std::int64_t>(t.num_layers());
+  const auto Q = static_cast<std::int64_t>(t.num_states());
+  const std::int64_t N = t.num_cells();
+  w.vector("/layers/epsilon", t.epsilon);
+  w.strings("/layers/shape", {relation_shape_name(t.shape)});
+  if (t.shape == RelationShape::box) w.vector("/layers/box", t.box);
+  else w.matrix("/layers/D", t.D);
+  w.matrix("/layers/delta", t.delta);
+  w.matrix("/layers/r", t.r);
+  w.matrix("/layers/lambda", t.lambda);
+  const auto p = t.Bw.cols(), n = t.A.rows();
+  std::vector<double> F;
+  for (std::int64_t i = 0; i < L; ++i)
+    for (std::int64_t j = 0; j < L; ++j) {
+      const Eigen::MatrixXd& f = t.gain(static_cast<int>(i), static_cast<int>(j));
+      for (Eigen::Index a = 0; a < p; ++a)
+        for (Eigen::Index b = 0; b < n; ++b) F.push_back(f(a, b));
+    }
+  w.array("/layers/F", F, {L, L, p, n});
+  if (!t.K.empty()) write_interface(w, t);
+  w.array("/layers/cover", t.cover, {L, N});
+  w.array("/layers/dfa_states", t.state_present, {L, Q});
+  w.scalar("/layers/optimised_switching", static_cast<std::int64_t>(t.optimised_switching));
+}
+
+void write_policy_and_result(Hdf5Writer& w, const PolicyTable& t) {
+  const auto L = static_cast<std::int64_t>(t.num_layers());
+  const auto Q = static_cast<std::int64_t>(t.num_states());
+  const std::int64_t N = t.num_cells();
+  w.array("/policy/value", t.value, {L, Q, N});
+  w.array("/policy/input", t.input, {L, Q, N});
+  w.array("/policy/next_layer", t.next_layer, {L, Q, N});
+  if (!t.expected_steps.empty()) w.array("/policy/expected_steps", t.expected_steps, {L, Q, N});
+  if (t.progress_slack > 0.0) {  // docs/solver.md, "Steps to acceptance"
+    w.scalar("/progress/slack", t.progress_slack);
+    w.scalar("/progress/drop", t.progress_drop);
+    w.scalar("/progress/initial_drop", t.progress_initial_drop);
+    w.scalar("/progress/sweeps", t.progress_sweeps);
+    w.scalar("/progress/evaluation_sweeps", t.progress_evaluation_sweeps);
+  }
+  w.array("/result/initial_lower_bound", t.initial_lower_bound, {N});
+  w.array("/result/initial_layer", t.initial_layer, {N});
+  w.array("/result/initial_dfa_state", t.initial_dfa_state, {N});
+}
+
+void write_convergence_and_abstraction(Hdf5Writer& w, const PolicyTable& t) {
+  w.scalar("/convergence/iterations", t.iterations);
+  w.scalar("/convergence/converged", static_cast<std::int64_t>(t.converged));
+  w.scalar("/convergence/residual", t.residual);
+  w.scalar("/convergence/evaluation_iterations", t.evaluation_iterations);
+  w.scalar("/convergence/evaluation_converged", static_cast<std::int64_t>(t.evaluation_converged));
+  w.scalar("/convergence/evaluation_residual", t.evaluation_residual);
+  w.scalar("/convergence/seconds", t.synthesis_seconds);
+  w.scalar("/convergence/certified", static_cast<std::int64_t>(t.certified));
+  w.scalar("/convergence/extrapolations_accepted", t.extrapolations_accepted);
+  w.scalar("/convergence/extrapolations_rejected", t.extrapolations_rejected);
+  w.scalar("/convergence/policy_steps_accepted", t.policy_steps_accepted);
+  w.scalar("/convergence/policy_steps_rejected", t.policy_steps_rejected);
+  w.scalar("/convergence/policy_sweeps", t.policy_sweeps);
+  w.scalar("/convergence/gap", t.gap);
+  w.scalar("/convergence/upper_iterations", t.upper_iterations);
+  w.strings("/abstraction/method", {t.abstraction_method});
+  if (t.abstraction_method == "separable") w.strings("/abstraction/separable_threshold", {t.separable_threshold});
+  if (t.abstraction_method == "block") w.strings("/abstraction/blocks", {t.abstraction_blocks});
+  w.scalar("/abstraction/tolerance", t.truncation_tolerance);
+  w.scalar("/abstraction/max_truncated_mass", t.max_truncated_mass);
+  w.scalar("/abstraction/dropped_mass_bound", t.max_truncation_bound);
+}
+
+}  // namespace
+
 void write_policy_file(const std::string& path, const PolicyTable& t) {
   AtomicFile atomic(path);
   {
     Hdf5Writer w(atomic.path());
-    const auto L = static_cast<std::int64_t>(t.num_layers());
-    const auto Q = static_cast<std::int64_t>(t.num_states());
-    const std::int64_t N = t.num_cells();
     w.attribute("mlsr_version", t.mlsr_version);
     w.attribute("problem", t.problem_text);
     w.attribute("problem_name", t.problem_name);
     w.attribute("format", policy_file_format);
 
-    w.matrix("/model/A", t.A);
-    w.matrix("/model/B", t.B);
-    w.matrix("/model/C", t.C);
-    w.matrix("/model/Bw", t.Bw);
-    w.vector("/model/offset", t.offset);
-    w.vector("/model/noise_std", t.noise_std);
-    w.matrix("/model/frame", t.frame);
-    w.vector("/model/state_lower", t.state_lower);
-    w.vector("/model/state_upper", t.state_upper);
-
-    w.vector("/grid/lower", t.grid_lower);
-    w.vector("/grid/upper", t.grid_upper);
-    w.vector("/grid/widths", t.widths);
-    w.array("/grid/cells", t.cells, {static_cast<std::int64_t>(t.cells.size())});
-    w.array("/grid/inside", t.inside, {N});
-    w.matrix("/grid/centers", t.centers);
-    w.matrix("/inputs/points", t.inputs);
-
-    w.strings("/dfa/ap", t.dfa.ap);
-    w.strings("/dfa/formula", {t.dfa.formula});
-    w.array("/dfa/transitions", to_int32(t.dfa.transitions), {Q, static_cast<std::int64_t>(t.dfa.num_letters())});
-    w.scalar("/dfa/initial", static_cast<std::int64_t>(t.dfa.initial));
-    w.array("/dfa/accepting", t.dfa.accepting, {Q});
-    w.array("/dfa/sink", t.dfa.sink, {Q});
-    std::vector<std::string> names;
-    for (const auto& r : t.regions) names.push_back(r.name);
-    w.strings("/regions/names", names);
-    w.matrix("/regions/lower", region_bounds(t.regions, false, static_cast<int>(t.C.rows())));
-    w.matrix("/regions/upper", region_bounds(t.regions, true, static_cast<int>(t.C.rows())));
-
-    w.vector("/layers/epsilon", t.epsilon);
-    w.strings("/layers/shape", {relation_shape_name(t.shape)});
-    if (t.shape == RelationShape::box) w.vector("/layers/box", t.box);
-    else w.matrix("/layers/D", t.D);
-    w.matrix("/layers/delta", t.delta);
-    w.matrix("/layers/r", t.r);
-    w.matrix("/layers/lambda", t.lambda);
-    const auto p = t.Bw.cols(), n = t.A.rows();
-    std::vector<double> F;
-    for (std::int64_t i = 0; i < L; ++i)
-      for (std::int64_t j = 0; j < L; ++j) {
-        const Eigen::MatrixXd& f = t.gain(static_cast<int>(i), static_cast<int>(j));
-        for (Eigen::Index a = 0; a < p; ++a)
-          for (Eigen::Index b = 0; b < n; ++b) F.push_back(f(a, b));
-      }
-    w.array("/layers/F", F, {L, L, p, n});
-    if (!t.K.empty()) write_interface(w, t);
-    w.array("/layers/cover", t.cover, {L, N});
-    w.array("/layers/dfa_states", t.state_present, {L, Q});
-    w.scalar("/layers/optimised_switching", static_cast<std::int64_t>(t.optimised_switching));
-
-    w.array("/policy/value", t.value, {L, Q, N});
-    w.array("/policy/input", t.input, {L, Q, N});
-    w.array("/policy/next_layer", t.next_layer, {L, Q, N});
-    if (!t.expected_steps.empty()) w.array("/policy/expected_steps", t.expected_steps, {L, Q, N});
-    if (t.progress_slack > 0.0) {  // docs/solver.md, "Steps to acceptance"
-      w.scalar("/progress/slack", t.progress_slack);
-      w.scalar("/progress/drop", t.progress_drop);
-      w.scalar("/progress/initial_drop", t.progress_initial_drop);
-      w.scalar("/progress/sweeps", t.progress_sweeps);
-      w.scalar("/progress/evaluation_sweeps", t.progress_evaluation_sweeps);
-    }
-    w.array("/result/initial_lower_bound", t.initial_lower_bound, {N});
-    w.array("/result/initial_layer", t.initial_layer, {N});
-    w.array("/result/initial_dfa_state", t.initial_dfa_state, {N});
-
-    w.scalar("/convergence/iterations", t.iterations);
-    w.scalar("/convergence/converged", static_cast<std::int64_t>(t.converged));
-    w.scalar("/convergence/residual", t.residual);
-    w.scalar("/convergence/evaluation_iterations", t.evaluation_iterations);
-    w.scalar("/convergence/evaluation_converged", static_cast<std::int64_t>(t.evaluation_converged));
-    w.scalar("/convergence/evaluation_residual", t.evaluation_residual);
-    w.scalar("/convergence/seconds", t.synthesis_seconds);
-    w.scalar("/convergence/certified", static_cast<std::int64_t>(t.certified));
-    w.scalar("/convergence/extrapolations_accepted", t.extrapolations_accepted);
-    w.scalar("/convergence/extrapolations_rejected", t.extrapolations_rejected);
-    w.scalar("/convergence/policy_steps_accepted", t.policy_steps_accepted);
-    w.scalar("/convergence/policy_steps_rejected", t.policy_steps_rejected);
-    w.scalar("/convergence/policy_sweeps", t.policy_sweeps);
-    w.scalar("/convergence/gap", t.gap);
-    w.scalar("/convergence/upper_iterations", t.upper_iterations);
-    w.strings("/abstraction/method", {t.abstraction_method});
-    if (t.abstraction_method == "separable") w.strings("/abstraction/separable_threshold", {t.separable_threshold});
-    if (t.abstraction_method == "block") w.strings("/abstraction/blocks", {t.abstraction_blocks});
-    w.scalar("/abstraction/tolerance", t.truncation_tolerance);
-    w.scalar("/abstraction/max_truncated_mass", t.max_truncated_mass);
-    w.scalar("/abstraction/dropped_mass_bound", t.max_truncation_bound);
-
+    write_model_and_grid(w, t);
+    write_dfa_and_regions(w, t);
+    write_layers(w, t);
+    write_policy_and_result(w, t);
+    write_convergence_and_abstraction(w, t);
     w.scalar("/verify/samples", t.verify.samples);
     w.scalar("/verify/horizon", t.verify.horizon);
     w.scalar("/verify/seed", static_cast<std::int64_t>(t.verify.seed));

@@ -98,10 +98,11 @@ std::int64_t estimate_separable_bytes(const Grid& grid, const LinearModel& model
   return static_cast<std::int64_t>(std::min(bytes, 4.0e18));
 }
 
-SeparableAbstraction build_separable_abstraction(const LinearModel& model, const Grid& grid,
-                                                 const Eigen::MatrixXd& inputs, double tolerance,
-                                                 std::int64_t memory_limit_bytes, std::optional<CellRange> rows,
-                                                 SeparableOptions options) {
+namespace {
+
+// Refuses a model whose A is not diagonal in the grid frame and a size above the memory limit.
+void check_separable_applies(const LinearModel& model, const Grid& grid, const Eigen::MatrixXd& inputs,
+                             double tolerance, std::int64_t memory_limit_bytes) {
   if (!is_separable(model)) {
     double largest = 0.0;
     for (Eigen::Index r = 0; r < model.A.rows(); ++r)
@@ -116,35 +117,18 @@ SeparableAbstraction build_separable_abstraction(const LinearModel& model, const
   if (estimate > memory_limit_bytes)
     throw Error("the separable abstraction needs up to " + format_bytes(estimate) + ", above the memory limit of " +
                 format_bytes(memory_limit_bytes) + "; use fewer cells or inputs, or raise --memory-limit");
+}
 
+// The 1-D factors per (u, d, k): kept range, masses, in-box mass and dropped mass (in_box,
+// dropped per factor row); rows of inputs with bitwise the same drive(d) are shared.
+void build_factor_rows(SeparableAbstraction& s, const LinearModel& model, const Grid& grid,
+                       const Eigen::MatrixXd& inputs, std::vector<double>& in_box, std::vector<double>& dropped,
+                       std::vector<int>& max_count) {
   const int n = grid.dim();
   const auto M = static_cast<int>(inputs.rows());
-  const CellRange range = rows.value_or(CellRange{0, grid.num_cells});
-  const std::int64_t row_cells = slab_row_cells(grid.cells);
-  ensure(range.first >= 0 && range.first <= range.end && range.end <= grid.num_cells &&
-             range.first % row_cells == 0 && range.end % row_cells == 0,
-         "a separable slab is whole axis-0 rows of the grid");
-  SeparableAbstraction s;
-  s.inputs = inputs;
-  s.tolerance = tolerance;
-  s.state_dim = n;
-  s.num_cells = range.size();
-  s.cells = grid.cells;
-  s.strides = grid.strides;
-  s.inside.assign(grid.inside.begin() + range.first, grid.inside.begin() + range.end);
-  s.all_inside = std::all_of(s.inside.begin(), s.inside.end(), [](std::uint8_t b) { return b != 0; });
-  s.first_row = range.first / row_cells;
-  s.slab_rows = range.size() / row_cells;
-
-  s.axis_tolerance.resize(static_cast<size_t>(n));
-  for (int d = 0; d < n; ++d)
-    s.axis_tolerance[static_cast<size_t>(d)] = separable_factor_threshold(grid, model, tolerance, d, options);
-
   // Per (u, d, k): kept range, in-box mass and dropped mass of the 1-D factor. The rows of
   // (u, d) depend on u only through drive(d): inputs with the same drive bitwise share them.
-  std::vector<double> in_box, dropped;
   AxisFactors axis;
-  std::vector<int> max_count(static_cast<size_t>(n), 0);
   std::vector<double> drives;  // (u, d) → drive(d), for the sharing
   for (int u = 0; u < M; ++u) {
     const Eigen::VectorXd drive = model.B * inputs.row(u).transpose() + model.offset;
@@ -173,7 +157,11 @@ SeparableAbstraction build_separable_abstraction(const LinearModel& model, const
       }
     }
   }
-  // The blocks of band_block_rows outputs, once per distinct row set.
+}
+
+// The band blocks of band_block_rows outputs, once per distinct row set.
+void build_band_blocks(SeparableAbstraction& s, const Grid& grid, int M) {
+  const int n = grid.dim();
   constexpr int R = SeparableAbstraction::band_block_rows;
   for (int u = 0; u < M; ++u)
     for (int d = 0; d < n; ++d) {
@@ -207,7 +195,10 @@ SeparableAbstraction build_separable_abstraction(const LinearModel& model, const
         }
       }
     }
-  // Stage groups: the same rows on every axis ≥ 1.
+}
+
+// Stage groups: the inputs with the same rows on every axis ≥ 1 share their stages.
+void build_stage_groups(SeparableAbstraction& s, const SeparableOptions& options, int n, int M) {
   s.share_stages = options.share_stages && n > 1;
   s.stage_group.assign(static_cast<size_t>(M), -1);
   for (int u = 0; u < M; ++u) {
@@ -219,11 +210,14 @@ SeparableAbstraction build_separable_abstraction(const LinearModel& model, const
     }
     if (s.stage_group[static_cast<size_t>(u)] < 0) s.stage_group[static_cast<size_t>(u)] = s.num_stage_groups++;
   }
-  s.slack = contraction_rounding_slack(std::vector<std::int64_t>(max_count.begin(), max_count.end()));
-  // The axis-0 rows the slab's factors reach (all rows for the whole grid).
+}
+
+// The axis-0 rows the slab's factors reach (all rows for the whole grid).
+void find_read_rows(SeparableAbstraction& s, const Grid& grid, int M, bool slab) {
+  const int n = grid.dim();
   s.read_first_row = 0;
   s.read_rows = grid.cells[0];
-  if (rows) {
+  if (slab) {
     std::int64_t lo = s.first_row, hi = s.first_row;
     bool any = false;
     for (int u = 0; u < M; ++u)
@@ -237,9 +231,13 @@ SeparableAbstraction build_separable_abstraction(const LinearModel& model, const
     s.read_first_row = lo;
     s.read_rows = hi - lo;
   }
-  s.workspace_cells = std::max(s.num_cells, s.read_rows * row_cells);
+}
 
-  // Truncation per row (cell, u): in_box − kept = Π in_box_d − Π kept_d ≤ Σ_d dropped_d.
+// Truncation per row (cell, u): in_box − kept = Π in_box_d − Π kept_d ≤ Σ_d dropped_d; the
+// maxima over the slab's rows.
+void record_truncation(SeparableAbstraction& s, const Grid& grid, const CellRange& range, int M,
+                       const std::vector<double>& in_box, const std::vector<double>& dropped) {
+  const int n = grid.dim();
   double worst_mass = 0.0, worst_bound = 0.0;
 #pragma omp parallel for reduction(max : worst_mass, worst_bound) schedule(static) if (range.size() * M > 100000)
   for (std::int64_t row = 0; row < range.size() * M; ++row) {
@@ -261,6 +259,50 @@ SeparableAbstraction build_separable_abstraction(const LinearModel& model, const
   }
   s.max_truncated_mass = worst_mass;
   s.max_truncation_bound = worst_bound;
+}
+
+}  // namespace
+
+SeparableAbstraction build_separable_abstraction(const LinearModel& model, const Grid& grid,
+                                                 const Eigen::MatrixXd& inputs, double tolerance,
+                                                 std::int64_t memory_limit_bytes, std::optional<CellRange> rows,
+                                                 SeparableOptions options) {
+  check_separable_applies(model, grid, inputs, tolerance, memory_limit_bytes);
+
+  const int n = grid.dim();
+  const auto M = static_cast<int>(inputs.rows());
+  const CellRange range = rows.value_or(CellRange{0, grid.num_cells});
+  const std::int64_t row_cells = slab_row_cells(grid.cells);
+  ensure(range.first >= 0 && range.first <= range.end && range.end <= grid.num_cells &&
+             range.first % row_cells == 0 && range.end % row_cells == 0,
+         "a separable slab is whole axis-0 rows of the grid");
+  SeparableAbstraction s;
+  s.inputs = inputs;
+  s.tolerance = tolerance;
+  s.state_dim = n;
+  s.num_cells = range.size();
+  s.cells = grid.cells;
+  s.strides = grid.strides;
+  s.inside.assign(grid.inside.begin() + range.first, grid.inside.begin() + range.end);
+  s.all_inside = std::all_of(s.inside.begin(), s.inside.end(), [](std::uint8_t b) { return b != 0; });
+  s.first_row = range.first / row_cells;
+  s.slab_rows = range.size() / row_cells;
+
+  s.axis_tolerance.resize(static_cast<size_t>(n));
+  for (int d = 0; d < n; ++d)
+    s.axis_tolerance[static_cast<size_t>(d)] = separable_factor_threshold(grid, model, tolerance, d, options);
+
+  // Per (u, d, k): kept range, in-box mass and dropped mass of the 1-D factor.
+  std::vector<double> in_box, dropped;
+  std::vector<int> max_count(static_cast<size_t>(n), 0);
+  build_factor_rows(s, model, grid, inputs, in_box, dropped, max_count);
+  build_band_blocks(s, grid, M);
+  build_stage_groups(s, options, n, M);
+  s.slack = contraction_rounding_slack(std::vector<std::int64_t>(max_count.begin(), max_count.end()));
+  find_read_rows(s, grid, M, rows.has_value());
+  s.workspace_cells = std::max(s.num_cells, s.read_rows * row_cells);
+
+  record_truncation(s, grid, range, M, in_box, dropped);
   return s;
 }
 

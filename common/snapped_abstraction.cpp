@@ -51,28 +51,31 @@ std::int64_t estimate_snapped_bytes(const Grid& grid, const LinearModel& model, 
   return static_cast<std::int64_t>(std::min(bytes, 4.0e18));
 }
 
-SnappedAbstraction build_snapped_abstraction(const LinearModel& model, const Grid& grid,
-                                             const Eigen::MatrixXd& inputs, double tolerance,
-                                             std::int64_t memory_limit_bytes, std::optional<CellRange> rows) {
+namespace {
+
+// The lattice index of Π(A x̂ + B û + a) per (cell, input), in grid rows; true where it is
+// within h_d of the grid on every axis (G can be nonzero only there).
+struct LatticeTargets {
+  const Grid& grid;
+  const std::vector<int>& halo;
+  Eigen::MatrixXd drives;  // B û + a per input (rows)
+  Eigen::MatrixXd moved;   // A x̂ per cell (rows)
+  bool operator()(std::int64_t cell, int u, std::int64_t* t) const {
+    bool near = true;
+    for (int d = 0; d < grid.dim(); ++d) {
+      const double nominal = moved(cell, d) + drives(u, d);
+      t[d] = lattice_cell(nominal, grid.axis(d));
+      near = near && t[d] >= -halo[static_cast<size_t>(d)] &&
+             t[d] <= grid.cells[static_cast<size_t>(d)] - 1 + halo[static_cast<size_t>(d)];
+    }
+    return near;
+  }
+};
+
+// The 1-D kernels G_d on ±h_d cells, the truncation bound of their tails and the slack of
+// the convolution's rounding.
+void build_kernels(SnappedAbstraction& s, const LinearModel& model, const Grid& grid, double tolerance) {
   const int n = grid.dim();
-  const auto M = static_cast<int>(inputs.rows());
-  const CellRange range = rows.value_or(CellRange{0, grid.num_cells});
-  const std::int64_t row_cells = slab_row_cells(grid.cells);
-  ensure(range.first >= 0 && range.first <= range.end && range.end <= grid.num_cells &&
-             range.first % row_cells == 0 && range.end % row_cells == 0,
-         "a snapped slab is whole axis-0 rows of the grid");
-  const std::int64_t estimate = estimate_snapped_bytes(grid, model, M, tolerance, 1, range);
-  if (estimate > memory_limit_bytes)
-    throw Error("the snapped abstraction needs at least " + format_bytes(estimate) + ", above the memory limit of " +
-                format_bytes(memory_limit_bytes) + "; use fewer cells or inputs, or raise --memory-limit");
-  SnappedAbstraction s;
-  s.inputs = inputs;
-  s.tolerance = tolerance;
-  s.state_dim = n;
-  s.num_cells = range.size();
-  s.first_cell = range.first;
-  s.cells = grid.cells;
-  s.inside.assign(grid.inside.begin() + range.first, grid.inside.begin() + range.end);
   std::vector<std::int64_t> terms;
   for (int d = 0; d < n; ++d) {
     const double ratio = grid.widths(d) / model.noise_std(d);
@@ -87,20 +90,14 @@ SnappedAbstraction build_snapped_abstraction(const LinearModel& model, const Gri
   }
   s.slack = contraction_rounding_slack(terms);
 
-  // Lattice index of Π(A x̂ + B û + a) per (cell, input); G is only needed there, and only
-  // where it can be nonzero (within h_d of the grid): the extended grid covers that range.
-  const Eigen::MatrixXd drives = (inputs * model.B.transpose()).rowwise() + model.offset.transpose();
-  const Eigen::MatrixXd moved = grid.centers() * model.A.transpose();  // A x̂ per cell (rows)
-  auto lattice_target = [&](std::int64_t cell, int u, std::int64_t* t) {
-    bool near = true;
-    for (int d = 0; d < n; ++d) {
-      const double nominal = moved(cell, d) + drives(u, d);
-      t[d] = lattice_cell(nominal, grid.axis(d));
-      near = near && t[d] >= -s.halo[static_cast<size_t>(d)] &&
-             t[d] <= grid.cells[static_cast<size_t>(d)] - 1 + s.halo[static_cast<size_t>(d)];
-    }
-    return near;
-  };
+}
+
+// The extended grid (the targets' range on every axis), the values the slab reads (axis-0
+// rows within h_0 of its targets; all rows for the whole grid) and the convolution's
+// workspace and strides. Returns the first axis-0 row read.
+std::int64_t size_extended_grid(SnappedAbstraction& s, const Grid& grid, const LatticeTargets& lattice_target,
+                                const CellRange& range, int M, bool slab, std::int64_t row_cells) {
+  const int n = grid.dim();
   std::vector<std::int64_t> lo(static_cast<size_t>(n), std::numeric_limits<std::int64_t>::max()),
       hi(static_cast<size_t>(n), std::numeric_limits<std::int64_t>::min());
   std::vector<std::int64_t> t(static_cast<size_t>(n));
@@ -122,7 +119,7 @@ SnappedAbstraction build_snapped_abstraction(const LinearModel& model, const Gri
   }
   // The values the slab's G reads: axis-0 rows within h_0 of its targets, on the grid.
   std::int64_t read_begin = 0, read_end = grid.cells[0];
-  if (rows) {
+  if (slab) {
     read_begin = std::clamp<std::int64_t>(s.extended_first[0] - s.halo[0], 0, grid.cells[0]);
     read_end = std::clamp<std::int64_t>(s.extended_first[0] + s.extended_cells[0] + s.halo[0], read_begin,
                                         grid.cells[0]);
@@ -147,10 +144,14 @@ SnappedAbstraction build_snapped_abstraction(const LinearModel& model, const Gri
   for (int d = n - 2; d >= 0; --d)
     s.extended_strides[static_cast<size_t>(d)] =
         s.extended_strides[static_cast<size_t>(d + 1)] * s.extended_cells[static_cast<size_t>(d + 1)];
+  return read_begin;
+}
 
-  // target(x̂, û): the extended index of Π(A x̂ + B û + a), or −1 (beyond: value 0).
+// target(x̂, û): the extended index of Π(A x̂ + B û + a), or −1 (beyond: value 0).
+void fill_targets(SnappedAbstraction& s, const Grid& grid, const LatticeTargets& lattice_target,
+                  const CellRange& range, int M, std::int64_t axis0_shift) {
+  const int n = grid.dim();
   s.target.assign(static_cast<size_t>(range.size() * M), -1);
-  const std::int64_t axis0_shift = rows ? read_begin : 0;  // lattice_target is in grid rows
 #pragma omp parallel for schedule(static) if (range.size() * M > 100000)
   for (std::int64_t row = 0; row < range.size(); ++row) {
     const std::int64_t cell = range.first + row;
@@ -171,6 +172,42 @@ SnappedAbstraction build_snapped_abstraction(const LinearModel& model, const Gri
       s.target[static_cast<size_t>(row * M + u)] = static_cast<std::int32_t>(index);
     }
   }
+}
+
+}  // namespace
+
+SnappedAbstraction build_snapped_abstraction(const LinearModel& model, const Grid& grid,
+                                             const Eigen::MatrixXd& inputs, double tolerance,
+                                             std::int64_t memory_limit_bytes, std::optional<CellRange> rows) {
+  const int n = grid.dim();
+  const auto M = static_cast<int>(inputs.rows());
+  const CellRange range = rows.value_or(CellRange{0, grid.num_cells});
+  const std::int64_t row_cells = slab_row_cells(grid.cells);
+  ensure(range.first >= 0 && range.first <= range.end && range.end <= grid.num_cells &&
+             range.first % row_cells == 0 && range.end % row_cells == 0,
+         "a snapped slab is whole axis-0 rows of the grid");
+  const std::int64_t estimate = estimate_snapped_bytes(grid, model, M, tolerance, 1, range);
+  if (estimate > memory_limit_bytes)
+    throw Error("the snapped abstraction needs at least " + format_bytes(estimate) + ", above the memory limit of " +
+                format_bytes(memory_limit_bytes) + "; use fewer cells or inputs, or raise --memory-limit");
+  SnappedAbstraction s;
+  s.inputs = inputs;
+  s.tolerance = tolerance;
+  s.state_dim = n;
+  s.num_cells = range.size();
+  s.first_cell = range.first;
+  s.cells = grid.cells;
+  s.inside.assign(grid.inside.begin() + range.first, grid.inside.begin() + range.end);
+  build_kernels(s, model, grid, tolerance);
+  // Lattice index of Π(A x̂ + B û + a) per (cell, input); G is only needed there, and only
+  // where it can be nonzero (within h_d of the grid): the extended grid covers that range.
+  const LatticeTargets lattice_target{grid, s.halo,
+                                      (inputs * model.B.transpose()).rowwise() + model.offset.transpose(),
+                                      grid.centers() * model.A.transpose()};
+  const std::int64_t read_begin = size_extended_grid(s, grid, lattice_target, range, M, rows.has_value(), row_cells);
+
+  const std::int64_t axis0_shift = rows ? read_begin : 0;  // lattice_target is in grid rows
+  fill_targets(s, grid, lattice_target, range, M, axis0_shift);
   return s;
 }
 
