@@ -125,36 +125,13 @@ SdpStatus status_of(int code) {
 
 }  // namespace
 
-SdpSolution solve_sdp(const SdpProblem& problem, const SdpOptions& options) {
-  validate(problem);
+namespace {
+
+// The constraint matrices: one linked list of sparse blocks per variable (k of them), in
+// increasing block order, upper-triangle entries only (CSDP's layout, 1-based).
+struct constraintmatrix* constraint_lists(const SdpProblem& problem) {
   const int num_blocks = static_cast<int>(problem.blocks.size());
   const int k = problem.num_variables;
-  int n = 0;
-  for (const auto& block : problem.blocks) n += static_cast<int>(block.constant.rows());
-
-  // C = −constant, dense per block, column-major with 1-based ijtok.
-  struct blockmatrix C;
-  C.nblocks = num_blocks;
-  C.blocks = allocate_array<struct blockrec>(static_cast<std::size_t>(num_blocks) + 1);
-  for (int b = 1; b <= num_blocks; ++b) {
-    const Eigen::MatrixXd& constant = problem.blocks[static_cast<std::size_t>(b - 1)].constant;
-    const int size = static_cast<int>(constant.rows());
-    C.blocks[b].blockcategory = MATRIX;
-    C.blocks[b].blocksize = size;
-    C.blocks[b].data.mat = allocate_array<double>(static_cast<std::size_t>(size) * size);
-    for (int i = 1; i <= size; ++i)
-      for (int j = 1; j <= size; ++j) {
-        // Symmetrise from the upper triangle, as documented.
-        const double value = i <= j ? constant(i - 1, j - 1) : constant(j - 1, i - 1);
-        C.blocks[b].data.mat[ijtok(i, j, size)] = -value;
-      }
-  }
-
-  double* a = allocate_array<double>(static_cast<std::size_t>(k) + 1);
-  for (int i = 1; i <= k; ++i) a[i] = problem.objective(i - 1);
-
-  // One linked list of sparse blocks per variable, in increasing block order,
-  // upper-triangle entries only.
   auto* constraints = allocate_array<struct constraintmatrix>(static_cast<std::size_t>(k) + 1);
   for (int b = num_blocks; b >= 1; --b) {  // prepend, so lists end up ascending
     const LmiBlock& block = problem.blocks[static_cast<std::size_t>(b - 1)];
@@ -197,6 +174,40 @@ SdpSolution solve_sdp(const SdpProblem& problem, const SdpOptions& options) {
       constraints[variable + 1].blocks = sparse;
     }
   }
+  return constraints;
+}
+
+}  // namespace
+
+SdpSolution solve_sdp(const SdpProblem& problem, const SdpOptions& options) {
+  validate(problem);
+  const int num_blocks = static_cast<int>(problem.blocks.size());
+  const int k = problem.num_variables;
+  int n = 0;
+  for (const auto& block : problem.blocks) n += static_cast<int>(block.constant.rows());
+
+  // C = −constant, dense per block, column-major with 1-based ijtok.
+  struct blockmatrix C;
+  C.nblocks = num_blocks;
+  C.blocks = allocate_array<struct blockrec>(static_cast<std::size_t>(num_blocks) + 1);
+  for (int b = 1; b <= num_blocks; ++b) {
+    const Eigen::MatrixXd& constant = problem.blocks[static_cast<std::size_t>(b - 1)].constant;
+    const int size = static_cast<int>(constant.rows());
+    C.blocks[b].blockcategory = MATRIX;
+    C.blocks[b].blocksize = size;
+    C.blocks[b].data.mat = allocate_array<double>(static_cast<std::size_t>(size) * size);
+    for (int i = 1; i <= size; ++i)
+      for (int j = 1; j <= size; ++j) {
+        // Symmetrise from the upper triangle, as documented.
+        const double value = i <= j ? constant(i - 1, j - 1) : constant(j - 1, i - 1);
+        C.blocks[b].data.mat[ijtok(i, j, size)] = -value;
+      }
+  }
+
+  double* a = allocate_array<double>(static_cast<std::size_t>(k) + 1);
+  for (int i = 1; i <= k; ++i) a[i] = problem.objective(i - 1);
+
+  auto* constraints = constraint_lists(problem);
 
   SdpSolution solution;
   {

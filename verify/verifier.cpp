@@ -100,6 +100,103 @@ void steps_per_state(const std::vector<std::int32_t>& item_steps, std::int64_t f
 
 }  // namespace
 
+namespace {
+
+// Over the processes: integer sums and maxima of the exit counts and outcomes, as over the threads.
+void reduce_over_processes(VerifyResult& result, Communicator& comm) {
+  ExitCounts& e = result.exits;
+  std::vector<std::int64_t> sums;
+  for (const auto* v : {&e.steps, &e.exits, &e.coupled_exits}) sums.insert(sums.end(), v->begin(), v->end());
+  for (std::int64_t x : {e.total_steps, e.reduction_steps, e.reduction_exits, e.reduction_truncated_exits,
+                         e.reduction_clamped, e.input_violations, e.inputs_clamped})
+    sums.push_back(x);
+  for (const auto& st : result.states) sums.insert(sums.end(), st.outcomes, st.outcomes + num_trajectory_outcomes);
+  comm.sum(sums.data(), static_cast<int>(sums.size()));
+  std::vector<double> maxima(e.max_coupled_ratio);
+  maxima.push_back(e.reduction_max_ratio);
+  comm.max(maxima.data(), static_cast<int>(maxima.size()));
+  size_t at = 0;
+  for (auto* v : {&e.steps, &e.exits, &e.coupled_exits})
+    for (auto& x : *v) x = sums[at++];
+  for (std::int64_t* x : {&e.total_steps, &e.reduction_steps, &e.reduction_exits, &e.reduction_truncated_exits,
+                          &e.reduction_clamped, &e.input_violations, &e.inputs_clamped})
+    *x = sums[at++];
+  for (auto& st : result.states)
+    for (int k = 0; k < num_trajectory_outcomes; ++k) st.outcomes[k] = sums[at++];
+  std::copy(maxima.begin(), maxima.end() - 1, e.max_coupled_ratio.begin());
+  e.reduction_max_ratio = maxima.back();
+}
+
+// Per initial state: Clopper–Pearson at Bonferroni level over all m initial states.
+void judge_initial_states(VerifyResult& result, const VerifyOptions& options, std::int64_t m) {
+  result.state_alpha = bonferroni_alpha(options.confidence, m);
+  for (auto& st : result.states) {
+    st.empirical = static_cast<double>(st.successes) / static_cast<double>(st.samples);
+    st.interval = clopper_pearson(st.successes, st.samples, result.state_alpha);
+    st.pass = bound_consistent(st.lower_bound, st.interval);
+    result.states_pass = result.states_pass && st.pass;
+  }
+}
+
+// Exit rates per (i, j) against δ_ij (Bonferroni over the L² pairs, and the reduction's);
+// the soundness flags of the coupling, the reduction and the interface; the verdict.
+void judge_exit_rates(VerifyResult& result, const PolicyTable& table, const VerifyOptions& options) {
+  const int L = table.num_layers();
+  result.reduced = table.reduction.has_value();
+  result.exit_alpha = bonferroni_alpha(options.confidence, static_cast<std::int64_t>(L) * L + (result.reduced ? 1 : 0));
+  result.delta = result.reduced ? table.reduction->grid_delta : table.delta;
+  result.exit_rate = Eigen::MatrixXd::Zero(L, L);
+  result.exit_ci_low = Eigen::MatrixXd::Zero(L, L);
+  result.exit_ci_high = Eigen::MatrixXd::Ones(L, L);
+  result.exit_pass.assign(static_cast<size_t>(L * L), 1);
+  for (int i = 0; i < L; ++i)
+    for (int j = 0; j < L; ++j) {
+      const auto k = static_cast<size_t>(i * L + j);
+      const std::int64_t steps = result.exits.steps[k], exits = result.exits.exits[k];
+      const BinomialInterval ci = clopper_pearson(exits, steps, result.exit_alpha);
+      result.exit_rate(i, j) = steps > 0 ? static_cast<double>(exits) / static_cast<double>(steps) : 0.0;
+      result.exit_ci_low(i, j) = ci.low;
+      result.exit_ci_high(i, j) = ci.high;
+      const bool ok = exit_rate_consistent(result.delta(i, j), ci);
+      result.exit_pass[k] = ok;
+      result.exits_pass = result.exits_pass && ok;
+      if (result.exits.coupled_exits[k] > 0) result.coupling_sound = false;
+    }
+  if (result.reduced) {
+    const ExitCounts& e = result.exits;
+    result.reduction_delta = table.reduction->relation.delta;
+    const BinomialInterval ci = clopper_pearson(e.reduction_exits, e.reduction_steps, result.exit_alpha);
+    result.reduction_exit_rate =
+        e.reduction_steps > 0 ? static_cast<double>(e.reduction_exits) / static_cast<double>(e.reduction_steps) : 0.0;
+    result.reduction_ci_low = ci.low;
+    result.reduction_ci_high = ci.high;
+    result.reduction_exit_pass = exit_rate_consistent(result.reduction_delta, ci);
+    result.reduction_sound = e.reduction_truncated_exits == 0 && e.reduction_clamped == 0;
+  }
+  result.inputs_sound = result.exits.input_violations == 0;  // the interface kept u in U (SPEC §15)
+  result.pass = result.states_pass && result.exits_pass && result.coupling_sound && result.reduction_exit_pass &&
+                result.reduction_sound && result.inputs_sound;
+}
+
+// Recorded trajectories: the same streams as in the run, replayed serially.
+void record_trajectories(VerifyResult& result, const PolicyTable& table, const std::vector<RunStart>& starts,
+                         const VerifyOptions& options) {
+  const int L = table.num_layers();
+  const std::int64_t n = options.samples;
+  CoupledSimulator simulator(table);
+  ExitCounts scratch(L);
+  for (const std::int64_t s : recorded_indices(result.states, options.recorded_states))
+    for (std::int64_t t = 0; t < std::min<std::int64_t>(options.recorded_trajectories, n); ++t) {
+      RandomEngine rng = stream_engine(options.seed, static_cast<std::uint64_t>(s), static_cast<std::uint64_t>(t));
+      TrajectoryRecord record;
+      simulator.run(starts[static_cast<size_t>(s)], options.horizon, rng, scratch, &record);
+      result.trajectories.push_back(std::move(record));
+      result.trajectory_state.push_back(s);
+    }
+}
+
+}  // namespace
+
 VerifyResult verify_policy(const PolicyTable& table, const VerifyOptions& options) {
   check_options(options);
   const auto started = std::chrono::steady_clock::now();
@@ -167,91 +264,15 @@ VerifyResult verify_policy(const PolicyTable& table, const VerifyOptions& option
     for (const auto& o : thread_outcomes)
       for (int k = 0; k < num_trajectory_outcomes; ++k) st.outcomes[k] += o[static_cast<size_t>(s * num_trajectory_outcomes + k)];
   }
-  if (comm) {
-    // Over the processes: integer sums and maxima, as over the threads.
-    ExitCounts& e = result.exits;
-    std::vector<std::int64_t> sums;
-    for (const auto* v : {&e.steps, &e.exits, &e.coupled_exits}) sums.insert(sums.end(), v->begin(), v->end());
-    for (std::int64_t x : {e.total_steps, e.reduction_steps, e.reduction_exits, e.reduction_truncated_exits,
-                           e.reduction_clamped, e.input_violations, e.inputs_clamped})
-      sums.push_back(x);
-    for (const auto& st : result.states) sums.insert(sums.end(), st.outcomes, st.outcomes + num_trajectory_outcomes);
-    comm->sum(sums.data(), static_cast<int>(sums.size()));
-    std::vector<double> maxima(e.max_coupled_ratio);
-    maxima.push_back(e.reduction_max_ratio);
-    comm->max(maxima.data(), static_cast<int>(maxima.size()));
-    size_t at = 0;
-    for (auto* v : {&e.steps, &e.exits, &e.coupled_exits})
-      for (auto& x : *v) x = sums[at++];
-    for (std::int64_t* x : {&e.total_steps, &e.reduction_steps, &e.reduction_exits, &e.reduction_truncated_exits,
-                            &e.reduction_clamped, &e.input_violations, &e.inputs_clamped})
-      *x = sums[at++];
-    for (auto& st : result.states)
-      for (int k = 0; k < num_trajectory_outcomes; ++k) st.outcomes[k] = sums[at++];
-    std::copy(maxima.begin(), maxima.end() - 1, e.max_coupled_ratio.begin());
-    e.reduction_max_ratio = maxima.back();
-  }
+  if (comm) reduce_over_processes(result, *comm);
   for (auto& st : result.states) st.successes = st.outcomes[static_cast<int>(TrajectoryOutcome::accepted)];
   steps_per_state(item_steps, first_item, n, comm, result.states);
 
-  // Per initial state: Clopper–Pearson at Bonferroni level over all initial states.
-  result.state_alpha = bonferroni_alpha(options.confidence, m);
-  for (auto& st : result.states) {
-    st.empirical = static_cast<double>(st.successes) / static_cast<double>(st.samples);
-    st.interval = clopper_pearson(st.successes, st.samples, result.state_alpha);
-    st.pass = bound_consistent(st.lower_bound, st.interval);
-    result.states_pass = result.states_pass && st.pass;
-  }
+  judge_initial_states(result, options, m);
 
-  // Exit rates per (i, j): Bonferroni over the L² pairs.
-  result.reduced = table.reduction.has_value();
-  result.exit_alpha = bonferroni_alpha(options.confidence, static_cast<std::int64_t>(L) * L + (result.reduced ? 1 : 0));
-  result.delta = result.reduced ? table.reduction->grid_delta : table.delta;
-  result.exit_rate = Eigen::MatrixXd::Zero(L, L);
-  result.exit_ci_low = Eigen::MatrixXd::Zero(L, L);
-  result.exit_ci_high = Eigen::MatrixXd::Ones(L, L);
-  result.exit_pass.assign(static_cast<size_t>(L * L), 1);
-  for (int i = 0; i < L; ++i)
-    for (int j = 0; j < L; ++j) {
-      const auto k = static_cast<size_t>(i * L + j);
-      const std::int64_t steps = result.exits.steps[k], exits = result.exits.exits[k];
-      const BinomialInterval ci = clopper_pearson(exits, steps, result.exit_alpha);
-      result.exit_rate(i, j) = steps > 0 ? static_cast<double>(exits) / static_cast<double>(steps) : 0.0;
-      result.exit_ci_low(i, j) = ci.low;
-      result.exit_ci_high(i, j) = ci.high;
-      const bool ok = exit_rate_consistent(result.delta(i, j), ci);
-      result.exit_pass[k] = ok;
-      result.exits_pass = result.exits_pass && ok;
-      if (result.exits.coupled_exits[k] > 0) result.coupling_sound = false;
-    }
-  if (result.reduced) {
-    const ExitCounts& e = result.exits;
-    result.reduction_delta = table.reduction->relation.delta;
-    const BinomialInterval ci = clopper_pearson(e.reduction_exits, e.reduction_steps, result.exit_alpha);
-    result.reduction_exit_rate =
-        e.reduction_steps > 0 ? static_cast<double>(e.reduction_exits) / static_cast<double>(e.reduction_steps) : 0.0;
-    result.reduction_ci_low = ci.low;
-    result.reduction_ci_high = ci.high;
-    result.reduction_exit_pass = exit_rate_consistent(result.reduction_delta, ci);
-    result.reduction_sound = e.reduction_truncated_exits == 0 && e.reduction_clamped == 0;
-  }
-  result.inputs_sound = result.exits.input_violations == 0;  // the interface kept u in U (SPEC §15)
-  result.pass = result.states_pass && result.exits_pass && result.coupling_sound && result.reduction_exit_pass &&
-                result.reduction_sound && result.inputs_sound;
+  judge_exit_rates(result, table, options);
 
-  // Recorded trajectories: the same streams as in the run, replayed serially.
-  {
-    CoupledSimulator simulator(table);
-    ExitCounts scratch(L);
-    for (const std::int64_t s : recorded_indices(result.states, options.recorded_states))
-      for (std::int64_t t = 0; t < std::min<std::int64_t>(options.recorded_trajectories, n); ++t) {
-        RandomEngine rng = stream_engine(options.seed, static_cast<std::uint64_t>(s), static_cast<std::uint64_t>(t));
-        TrajectoryRecord record;
-        simulator.run(starts[static_cast<size_t>(s)], options.horizon, rng, scratch, &record);
-        result.trajectories.push_back(std::move(record));
-        result.trajectory_state.push_back(s);
-      }
-  }
+  record_trajectories(result, table, starts, options);
   result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   if (options.progress)
     std::fprintf(stderr, "mlsr verify: %lld initial states × %lld samples, %lld coupled steps, %d threads, %.2f s\n",
