@@ -17,6 +17,7 @@
 #include "common/cell_rule.hpp"
 #include "common/dfa.hpp"
 #include "common/problem.hpp"
+#include "common/reduction.hpp"
 
 namespace mlsr {
 

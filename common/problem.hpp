@@ -13,7 +13,7 @@
 #include <Eigen/Dense>
 
 #include "common/box.hpp"
-#include "common/reduction.hpp"
+#include "common/reduction_spec.hpp"
 #include "common/relation.hpp"
 
 namespace mlsr {

@@ -5,7 +5,8 @@
 #include <memory>
 
 #include "common/error.hpp"
-#include "synth/synthesis.hpp"
+#include "synth/synthesis_dp.hpp"
+#include "synth/synthesis_state.hpp"
 
 namespace mlsr {
 namespace {
@@ -124,22 +125,18 @@ std::function<void(const double*, std::int64_t, int, double*)> make_row_sum(Comm
 void run_distributed_dp(Synthesis& s, const RobustDpSettings& settings, Communicator& comm) {
   ensure(s.slab.has_value(), "distributed DP without a slab");
   const CellRange slab = *s.slab;
-  CellRange read;
-  switch (s.choice.method) {
-    case AbstractionMethod::snapped:
-      read = {s.snapped.read_first, s.snapped.read_first + s.snapped.read_cells};
-      break;
-    case AbstractionMethod::exact:
-      read = {s.abstraction.column_offset, s.abstraction.column_offset + s.abstraction.read_cells};
-      break;
-    case AbstractionMethod::separable: {
-      const std::int64_t row_cells = slab_row_cells(s.grid.cells);
-      read = {s.separable.read_first_row * row_cells, (s.separable.read_first_row + s.separable.read_rows) * row_cells};
-      break;
-    }
-    default:
-      ensure(false, "distributed DP: an abstraction method was chosen");
-  }
+  const CellRange read = std::visit(
+      Overloaded{[](const SnappedAbstraction& a) { return CellRange{a.read_first, a.read_first + a.read_cells}; },
+                 [](const Abstraction& a) { return CellRange{a.column_offset, a.column_offset + a.read_cells}; },
+                 [&](const SeparableAbstraction& a) {
+                   const std::int64_t row_cells = slab_row_cells(s.grid.cells);
+                   return CellRange{a.read_first_row * row_cells, (a.read_first_row + a.read_rows) * row_cells};
+                 },
+                 [](const BlockAbstraction&) {
+                   ensure(false, "distributed DP: the block mode runs in one process");
+                   return CellRange{};
+                 }},
+      s.abstraction);
   const SlabExchange x = plan_slab_exchange(comm, slab, read);
   const int K = s.layers.num_layers * std::max(s.dfa.num_active(), 0);
   s.halo_bytes = x.halo_cells * K * static_cast<std::int64_t>(sizeof(double));
@@ -166,8 +163,6 @@ void run_distributed_dp(Synthesis& s, const RobustDpSettings& settings, Communic
   // search): the slab's abstraction and ε-successors are freed before rank 0 gathers the
   // whole grid's arrays, so that its peak stays that of the DP.
   s.abstraction = Abstraction{};
-  s.snapped = SnappedAbstraction{};
-  s.separable = SeparableAbstraction{};
   std::vector<EpsilonSuccessors>().swap(s.successors);
 
   std::vector<std::int64_t> slabs(static_cast<size_t>(2 * comm.size()));

@@ -218,27 +218,27 @@ DpMemoryInput dp_memory_input(const Synthesis& s, int layers, const SynthesisOpt
                                      layers, options);
   if (built) {
     const std::int64_t row_cells = std::max<std::int64_t>(slab_row_cells(s.grid.cells), 1);
-    switch (in.method) {
-      case AbstractionMethod::separable:
-        in.workspace_cells = s.separable.workspace_cells;
-        in.stage_groups = s.separable.share_stages ? s.separable.num_stage_groups : 0;
-        in.stage_cells = s.separable.read_rows * row_cells;
-        if (s.slab) in.read_cells = s.separable.read_rows * row_cells;
-        in.abstraction_bytes = s.separable.bytes();
-        break;
-      case AbstractionMethod::block:
-        in.block_work_bytes = s.block.work_bytes(std::max(1, layers * in.active_states));
-        in.abstraction_bytes = s.block.bytes();
-        break;
-      case AbstractionMethod::snapped:
-        in.workspace_cells = s.snapped.workspace_cells;
-        if (s.slab) in.read_cells = s.snapped.read_cells;
-        in.abstraction_bytes = s.snapped.bytes();
-        break;
-      default:
-        if (s.slab) in.read_cells = s.abstraction.read_cells;
-        in.abstraction_bytes = s.abstraction.bytes();
-    }
+    std::visit(Overloaded{[&](const SeparableAbstraction& a) {
+                            in.workspace_cells = a.workspace_cells;
+                            in.stage_groups = a.share_stages ? a.num_stage_groups : 0;
+                            in.stage_cells = a.read_rows * row_cells;
+                            if (s.slab) in.read_cells = a.read_rows * row_cells;
+                            in.abstraction_bytes = a.bytes();
+                          },
+                          [&](const BlockAbstraction& a) {
+                            in.block_work_bytes = a.work_bytes(std::max(1, layers * in.active_states));
+                            in.abstraction_bytes = a.bytes();
+                          },
+                          [&](const SnappedAbstraction& a) {
+                            in.workspace_cells = a.workspace_cells;
+                            if (s.slab) in.read_cells = a.read_cells;
+                            in.abstraction_bytes = a.bytes();
+                          },
+                          [&](const Abstraction& a) {
+                            if (s.slab) in.read_cells = a.read_cells;
+                            in.abstraction_bytes = a.bytes();
+                          }},
+               s.abstraction);
   }
   // The labels of these layers, once synthesize_layers has built them: their own sizes.
   bool labelled = static_cast<int>(s.successors.size()) == layers && s.layers.num_layers == layers;

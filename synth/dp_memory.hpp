@@ -38,7 +38,7 @@
 #include "common/model.hpp"
 #include "common/problem.hpp"
 #include "common/slab_partition.hpp"
-#include "synth/synthesis.hpp"
+#include "synth/synthesis_state.hpp"
 
 namespace mlsr {
 

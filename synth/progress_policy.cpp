@@ -430,22 +430,22 @@ namespace {
 ProgressChoice progress_choice(const Synthesis& s, const ProgressSettings& settings) {
   switch (s.choice.method) {
     case AbstractionMethod::separable:
-      return progress_policy(s.separable, s.dfa, s.successors, s.delta, s.layers, s.grid.inside, s.dp, settings);
+      return progress_policy(s.separable(), s.dfa, s.successors, s.delta, s.layers, s.grid.inside, s.dp, settings);
     case AbstractionMethod::snapped:
-      return progress_policy(s.snapped, s.dfa, s.successors, s.delta, s.layers, s.grid.inside, s.dp, settings);
+      return progress_policy(s.snapped(), s.dfa, s.successors, s.delta, s.layers, s.grid.inside, s.dp, settings);
     default:
-      return progress_policy(s.abstraction, s.dfa, s.successors, s.delta, s.layers, s.grid.inside, s.dp, settings);
+      return progress_policy(s.exact(), s.dfa, s.successors, s.delta, s.layers, s.grid.inside, s.dp, settings);
   }
 }
 
 RobustDpResult evaluate_on(const Synthesis& s, const RobustDpSettings& settings, const FixedPolicy& policy) {
   switch (s.choice.method) {
     case AbstractionMethod::separable:
-      return evaluate_robust_policy(s.separable, s.dfa, s.successors, s.delta, s.layers, settings, policy);
+      return evaluate_robust_policy(s.separable(), s.dfa, s.successors, s.delta, s.layers, settings, policy);
     case AbstractionMethod::snapped:
-      return evaluate_robust_policy(s.snapped, s.dfa, s.successors, s.delta, s.layers, settings, policy);
+      return evaluate_robust_policy(s.snapped(), s.dfa, s.successors, s.delta, s.layers, settings, policy);
     default:
-      return evaluate_robust_policy(s.abstraction, s.dfa, s.successors, s.delta, s.layers, settings, policy);
+      return evaluate_robust_policy(s.exact(), s.dfa, s.successors, s.delta, s.layers, settings, policy);
   }
 }
 

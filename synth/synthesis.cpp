@@ -136,36 +136,62 @@ Box interface_input_box(const Problem& problem, const ReducedModel& model, const
   return box;
 }
 
-Synthesis prepare_synthesis(const Problem& problem, const SynthesisOptions& options) {
-  const auto start = Clock::now();
-  Synthesis s;
-  s.problem = problem;
-  std::optional<ReducedSetup> reduced;
+namespace {
+
+// stored_entries, max_truncated_mass and max_truncation_bound of the built abstraction.
+void record_abstraction_figures(Synthesis& s) {
+  std::visit(Overloaded{[&](const Abstraction& a) {
+                          s.stored_entries = a.nonzeros();
+                          s.max_truncated_mass = a.max_truncated_mass();
+                          s.max_truncation_bound = a.max_truncation_bound();
+                        },
+                        [&](const SeparableAbstraction& a) {
+                          s.stored_entries = a.factor_entries();
+                          s.max_truncated_mass = a.max_truncated_mass;
+                          s.max_truncation_bound = a.max_truncation_bound;
+                        },
+                        [&](const SnappedAbstraction& a) {
+                          s.stored_entries = static_cast<std::int64_t>(a.target.size());
+                          // Per-entry truncation is not tracked; the union bound is the only figure.
+                          s.max_truncated_mass = a.max_truncation_bound;
+                          s.max_truncation_bound = a.max_truncation_bound;
+                        },
+                        [&](const BlockAbstraction& a) {
+                          s.stored_entries = a.stored_entries();
+                          s.max_truncated_mass = a.max_truncated_mass;
+                          s.max_truncation_bound = a.max_truncation_bound;
+                        }},
+             s.abstraction);
+}
+
+}  // namespace
+
+GridSetup grid_setup(const Problem& problem) {
+  GridSetup g;
   try {  // a model or grid that cannot be abstracted is reported with the file it came from
-    if (problem.reduction) reduced = reduced_setup(problem);
-    s.grid_problem = reduced ? reduced->grid_problem : problem;
-    s.model = grid_linear_model(s.grid_problem, reduced.has_value());
-    s.grid = make_grid(s.grid_problem, s.model);
+    if (problem.reduction) g.reduced = reduced_setup(problem);
+    g.grid_problem = g.reduced ? g.reduced->grid_problem : problem;
+    g.model = grid_linear_model(g.grid_problem, g.reduced.has_value());
+    g.grid = make_grid(g.grid_problem, g.model);
   } catch (const Error& e) {
     throw Error(problem.source_path + ": " + e.what(), e.kind());
   }
+  return g;
+}
+
+namespace {
+
+// The slab of this rank (distributed) and the abstraction method: auto sees the memory of all
+// ranks together (the choice is the same on every rank), and never picks the one-process block
+// mode under mpirun.
+void choose_method(Synthesis& s, std::int64_t limit, Communicator* comm) {
   const Problem& gp = s.grid_problem;
-
-  auto t = Clock::now();
-  s.dfa = problem_dfa(gp);
-  s.seconds.dfa = since(t);
-
-  // The abstraction first: a refused method or size is reported before the ε-labels' work.
-  t = Clock::now();
-  const std::int64_t limit = memory_limit(options);
-  Communicator* comm = options.communicator;
   if (comm) {
     if (gp.gauss_seidel)
       throw Error(gp.source_path + ": key 'synthesis.sweep': \"gauss-seidel\" is serial; a distributed run "
                   "(mpirun) needs \"jacobi\" (the default)");
     s.slab = slab_of(s.grid.cells, comm->rank(), comm->size());
   }
-  // auto sees the memory of all ranks together (the choice is the same on every rank).
   s.choice = problem_abstraction_choice(gp, s.model, s.grid, s.dfa, comm ? limit * comm->size() : limit);
   if (comm && comm->size() > 1 && s.choice.method == AbstractionMethod::block &&
       gp.abstraction_method == AbstractionMethod::automatic) {
@@ -176,72 +202,67 @@ Synthesis prepare_synthesis(const Problem& problem, const SynthesisOptions& opti
     if (s.choice.reason.find(forbidden) != std::string::npos)
       s.choice.reason.replace(s.choice.reason.find(forbidden), forbidden.size(), why);
   }
-  if (reduced) {
-    // The reduction needs the grid layers' D (the box of x_r it covers) and fixes Û
-    // (U shrunk by the interface) before the abstraction is built.
-    const auto ts = Clock::now();
-    if (gp.layers.empty())
-      throw Error(problem.source_path + ": [reduction] needs [[layers]] or [layers_auto] (the layer search)");
-    s.similarity = quantify_layers(similarity_input(gp, s.model, s.grid, s.choice.method));
-    ReductionRecord record;
-    record.model = reduced->model;
-    record.cover_epsilon = problem.reduction->cover_epsilon.value_or(gp.layers.front().epsilon);
-    record.cover_D = s.similarity.D;
-    record.relation = quantify_reduction(problem, reduced->model, gp, s.model, s.similarity.D, record.cover_epsilon);
-    record.input_lower = problem.input_space.lower;
-    record.input_upper = problem.input_space.upper;
-    s.grid_problem.input_space = interface_input_box(problem, reduced->model, record.relation);
-    s.reduction = std::move(record);
-    s.seconds.similarity = since(ts);
-    if (options.progress)
-      std::fprintf(stderr, "mlsr: reduction (%s, r = %d): ε_r = %.6g, δ_r = %.3g, %d SDPs, %.2f s\n",
-                   reduced->model.method.c_str(), reduced->model.reduced_dim(), s.reduction->relation.epsilon,
-                   s.reduction->relation.delta, s.reduction->relation.sdp_solves, s.seconds.similarity);
-  }
-  s.inputs = make_input_points(gp.input_space, gp.input_points);
-  // The DP's own arrays come on top of the abstraction; refuse before anything large is
-  // allocated (with bounds of the fast modes' buffers; again below with the built
-  // abstraction's own sizes, and in synthesize_layers for the layers and settings used).
-  check_dp_memory(s, dp_memory_input(s, gp.num_layers(), options, false), limit);
+}
+
+// With a [reduction]: the grid layers' similarity (its D fixes the box of x_r the reduction
+// covers), the reduction's relation, and Û (U shrunk by the interface) in s.grid_problem —
+// all before the abstraction is built.
+void quantify_reduction_stage(Synthesis& s, const Problem& problem, const ReducedSetup& reduced,
+                              const SynthesisOptions& options) {
+  const Problem& gp = s.grid_problem;
+  const auto ts = Clock::now();
+  if (gp.layers.empty())
+    throw Error(problem.source_path + ": [reduction] needs [[layers]] or [layers_auto] (the layer search)");
+  s.similarity = quantify_layers(similarity_input(gp, s.model, s.grid, s.choice.method));
+  ReductionRecord record;
+  record.model = reduced.model;
+  record.cover_epsilon = problem.reduction->cover_epsilon.value_or(gp.layers.front().epsilon);
+  record.cover_D = s.similarity.D;
+  record.relation = quantify_reduction(problem, reduced.model, gp, s.model, s.similarity.D, record.cover_epsilon);
+  record.input_lower = problem.input_space.lower;
+  record.input_upper = problem.input_space.upper;
+  s.grid_problem.input_space = interface_input_box(problem, reduced.model, record.relation);
+  s.reduction = std::move(record);
+  s.seconds.similarity = since(ts);
+  if (options.progress)
+    std::fprintf(stderr, "mlsr: reduction (%s, r = %d): ε_r = %.6g, δ_r = %.3g, %d SDPs, %.2f s\n",
+                 reduced.model.method.c_str(), reduced.model.reduced_dim(), s.reduction->relation.epsilon,
+                 s.reduction->relation.delta, s.reduction->relation.sdp_solves, s.seconds.similarity);
+}
+
+// The abstraction of s.choice.method (errors name the method) and its figures, summed or
+// maximised over the ranks when distributed.
+void build_chosen_abstraction(Synthesis& s, std::int64_t limit, Communicator* comm) {
+  const Problem& gp = s.grid_problem;
   const double tolerance = gp.truncation_tolerance;
   try {
     switch (s.choice.method) {
       case AbstractionMethod::separable:
-        s.separable = build_separable_abstraction(s.model, s.grid, s.inputs, tolerance, limit, s.slab, s.choice.separable);
-        s.stored_entries = s.separable.factor_entries();
-        s.max_truncated_mass = s.separable.max_truncated_mass;
-        s.max_truncation_bound = s.separable.max_truncation_bound;
+        s.abstraction = build_separable_abstraction(s.model, s.grid, s.inputs, tolerance, limit, s.slab, s.choice.separable);
         break;
       case AbstractionMethod::block:
         if (comm && comm->size() > 1)
           throw Error("the block mode runs in one process (mpirun -np " + std::to_string(comm->size()) +
                       "); run it without mpirun, or use \"exact\", \"snapped\" or \"auto\"");
-        s.block = build_block_abstraction(s.model, s.grid, s.inputs, tolerance, limit);
-        s.stored_entries = s.block.stored_entries();
-        s.max_truncated_mass = s.block.max_truncated_mass;
-        s.max_truncation_bound = s.block.max_truncation_bound;
+        s.abstraction = build_block_abstraction(s.model, s.grid, s.inputs, tolerance, limit);
         break;
       case AbstractionMethod::snapped:
-        s.snapped = build_snapped_abstraction(s.model, s.grid, s.inputs, tolerance, limit, s.slab);
-        s.stored_entries = static_cast<std::int64_t>(s.snapped.target.size());
-        // Per-entry truncation is not tracked; the union bound is the only figure.
-        s.max_truncated_mass = s.snapped.max_truncation_bound;
-        s.max_truncation_bound = s.snapped.max_truncation_bound;
+        s.abstraction = build_snapped_abstraction(s.model, s.grid, s.inputs, tolerance, limit, s.slab);
         break;
       default:
         s.abstraction = build_abstraction(s.model, s.grid, s.inputs, tolerance, limit, s.slab);
-        s.stored_entries = s.abstraction.nonzeros();
-        s.max_truncated_mass = s.abstraction.max_truncated_mass();
-        s.max_truncation_bound = s.abstraction.max_truncation_bound();
     }
+    record_abstraction_figures(s);
   } catch (const Error& e) {
     throw Error(gp.source_path + ": abstraction.method = \"" + abstraction_method_name(s.choice.method) +
                     "\": " + e.what(),
                 e.kind());
   }
-  check_dp_memory(s, dp_memory_input(s, gp.num_layers(), options, true), limit);
+}
+
+// The figures of the whole abstraction: the maxima and the sum over the slabs.
+void reduce_abstraction_figures(Synthesis& s, Communicator* comm) {
   if (comm) {
-    // The figures of the whole abstraction: the maxima and the sum over the slabs.
     double maxima[2] = {s.max_truncated_mass, s.max_truncation_bound};
     comm->max(maxima, 2);
     s.max_truncated_mass = maxima[0];
@@ -249,6 +270,38 @@ Synthesis prepare_synthesis(const Problem& problem, const SynthesisOptions& opti
     // Each rank stores its slab's rows (exact, snapped); the separable factors are whole on every rank.
     if (s.choice.method != AbstractionMethod::separable) comm->sum(&s.stored_entries, 1);
   }
+}
+
+}  // namespace
+
+Synthesis prepare_synthesis(const Problem& problem, const SynthesisOptions& options) {
+  const auto start = Clock::now();
+  Synthesis s;
+  s.problem = problem;
+  GridSetup setup = grid_setup(problem);
+  s.grid_problem = std::move(setup.grid_problem);
+  s.model = std::move(setup.model);
+  s.grid = std::move(setup.grid);
+  const Problem& gp = s.grid_problem;
+
+  auto t = Clock::now();
+  s.dfa = problem_dfa(gp);
+  s.seconds.dfa = since(t);
+
+  // The abstraction first: a refused method or size is reported before the ε-labels' work.
+  t = Clock::now();
+  const std::int64_t limit = memory_limit(options);
+  Communicator* comm = options.communicator;
+  choose_method(s, limit, comm);
+  if (setup.reduced) quantify_reduction_stage(s, problem, *setup.reduced, options);
+  s.inputs = make_input_points(gp.input_space, gp.input_points);
+  // The DP's own arrays come on top of the abstraction; refuse before anything large is
+  // allocated (with bounds of the fast modes' buffers; again below with the built
+  // abstraction's own sizes, and in synthesize_layers for the layers and settings used).
+  check_dp_memory(s, dp_memory_input(s, gp.num_layers(), options, false), limit);
+  build_chosen_abstraction(s, limit, comm);
+  check_dp_memory(s, dp_memory_input(s, gp.num_layers(), options, true), limit);
+  reduce_abstraction_figures(s, comm);
   s.seconds.abstraction = since(t);
   if (options.progress)
     std::fprintf(stderr, "mlsr: abstraction (%s): %lld cells × %d inputs, %lld stored entries, %.2f s\n",
@@ -259,18 +312,115 @@ Synthesis prepare_synthesis(const Problem& problem, const SynthesisOptions& opti
   return s;
 }
 
-RobustDpResult solve_robust_dp(const Synthesis& s, const LayerStructure& layers, const RobustDpSettings& settings) {
-  switch (s.choice.method) {
-    case AbstractionMethod::separable:
-      return robust_dynamic_program(s.separable, s.dfa, s.successors, s.delta, layers, settings);
-    case AbstractionMethod::snapped:
-      return robust_dynamic_program(s.snapped, s.dfa, s.successors, s.delta, layers, settings);
-    case AbstractionMethod::block:
-      return robust_dynamic_program(s.block, s.dfa, s.successors, s.delta, layers, settings);
-    default:
-      return robust_dynamic_program(s.abstraction, s.dfa, s.successors, s.delta, layers, settings);
+namespace {
+
+// The outputs C x̂ of the cell centres whose ε-labels this process computes (all cells, or
+// the slab's when distributed).
+Eigen::MatrixXd labelled_outputs(const Synthesis& s) {
+  const CellRange rows = s.slab.value_or(CellRange{0, s.grid.num_cells});
+  Eigen::MatrixXd centers(rows.size(), s.grid.dim());
+  for (std::int64_t cell = rows.first; cell < rows.end; ++cell) centers.row(cell - rows.first) = s.grid.center(cell).transpose();
+  return centers * s.model.C.transpose();
+}
+
+// s.delta: the similarity's δ, or the problem's override (with a warning wherever it is below
+// the computed one); with a reduction plus δ_r (union bound), the grid layers' own δ kept.
+void set_delta(Synthesis& s) {
+  const Problem& gp = s.grid_problem;
+  s.delta = s.similarity.delta;
+  if (gp.delta_override) {
+    s.delta = *gp.delta_override;
+    s.delta_overridden = true;
+    for (int i = 0; i < gp.num_layers(); ++i)
+      for (int j = 0; j < gp.num_layers(); ++j)
+        if (s.delta(i, j) < s.similarity.delta(i, j) - 1e-12) {
+          char m[256];
+          std::snprintf(m, sizeof m,
+                        "similarity.delta[%d][%d] = %.6g overrides the computed δ = %.6g: the bound is then "
+                        "only as valid as the override",
+                        i + 1, j + 1, s.delta(i, j), s.similarity.delta(i, j));
+          s.warnings.emplace_back(m);
+        }
+  }
+  if (s.reduction) {
+    // The relation's box of x_r was enlarged by the ellipsoid of this D: the layers must use it.
+    if (s.similarity.D.rows() != s.reduction->cover_D.rows() || !(s.similarity.D == s.reduction->cover_D))
+      throw Error(s.problem.source_path + ": the grid layers' D differs from the D the reduction was quantified "
+                  "with; expected [similarity] D fixed (or the same layer 1)", ErrorKind::internal);
+    // Per-step failure δ_ij + δ_r (union bound); the grid layers' own δ is kept for the verifier.
+    s.reduction->grid_delta = s.delta;
+    s.delta = (s.delta.array() + s.reduction->relation.delta).min(1.0).matrix();
   }
 }
+
+// The DP's settings for this problem and these options; warns where a sweep asked for does
+// not apply, and turns the optional policy steps off when only they do not fit in memory.
+RobustDpSettings dp_settings(Synthesis& s, const SynthesisOptions& options) {
+  const Problem& gp = s.grid_problem;
+  RobustDpSettings dp;
+  dp.tolerance = gp.synthesis_tolerance;
+  dp.max_iterations = options.max_iterations > 0 ? options.max_iterations : gp.max_iterations;
+  dp.progress = options.progress;
+  // Gauss–Seidel is the exact mode's sweep; the fast modes sweep by input (Jacobi).
+  dp.gauss_seidel = gp.gauss_seidel && s.choice.method == AbstractionMethod::exact;
+  if (gp.gauss_seidel && !dp.gauss_seidel)
+    s.warnings.push_back(std::string("sweep = \"gauss-seidel\" applies to the exact abstraction only; the ") +
+                         abstraction_method_name(s.choice.method) + " mode (" +
+                         (gp.abstraction_method == AbstractionMethod::automatic
+                              ? std::string("chosen by abstraction.method = \"auto\"")
+                              : "abstraction.method = \"" + std::string(abstraction_method_name(s.choice.method)) + "\"") +
+                         ") runs Jacobi sweeps");
+  dp.extrapolate = options.extrapolate;
+  dp.force_policy_evaluation = options.force_policy_evaluation;
+  dp.upper_bound = options.upper_bound;
+  dp.policy_steps = options.policy_steps;
+  dp.row_cells = slab_row_cells(s.grid.cells);  // the reproducible sums of policy steps (whole axis-0 rows)
+  // The memory of this DP (the layers may differ from those of prepare_synthesis). The
+  // policy steps are optional: when only their GMRES basis does not fit they are turned
+  // off (value iteration and extrapolation alone: more sweeps, the same certificate).
+  const std::int64_t limit = memory_limit(options);
+  const DpMemoryInput in = dp_memory_input(s, gp.num_layers(), options, true);
+  check_dp_memory(s, in, limit);
+  const DpMemory m = dp_memory(in);
+  double over = dp.policy_steps && m.total() > static_cast<double>(limit) ? 1.0 : 0.0;
+  // Every rank must take the same decision (the steps' sums are collective).
+  if (options.communicator) options.communicator->max(&over, 1);
+  if (over > 0.0) {
+    dp.policy_steps = false;
+    s.warnings.push_back("policy steps are off: with them the dynamic program needs about " + describe_dp_memory(m) +
+                         (s.slab ? " in this process" : "") + ", above the memory limit of " + format_bytes(limit) +
+                         (s.slab ? " in at least one process" : "") + "; value iteration runs without them (" +
+                         format_bytes(static_cast<std::int64_t>(m.without_policy_steps())) +
+                         "; more sweeps, the same certified bound); " + memory_limit_option(m.total()) +
+                         " would allow them");
+  }
+  return dp;
+}
+
+// The DP (distributed over the slabs, or in one process), then the progress optimisation of
+// the final synthesis (docs/solver.md, "Steps to acceptance"; the layer search's candidates,
+// without the interval check, compare the bounds alone).
+void solve_layers_dp(Synthesis& s, const RobustDpSettings& dp, const SynthesisOptions& options) {
+  const Problem& gp = s.grid_problem;
+  if (s.slab) {
+    run_distributed_dp(s, dp, *options.communicator);
+  } else {
+    s.dp = solve_robust_dp(s, s.layers, dp);
+  }
+  s.progress = ProgressSummary{};
+  if (gp.progress_slack > 0.0 && options.upper_bound && s.dp.num_cells > 0) {
+    if (s.slab)
+      s.warnings.push_back("synthesis.progress_slack is not applied in a distributed run (mpirun): the stored policy is "
+                           "the bound's own; run the synthesis in one process for the progress optimisation");
+    else
+      apply_progress_optimisation(s, dp, gp.progress_slack);
+  }
+  if (!s.dp.converged)
+    s.warnings.push_back("value iteration stopped at max_iterations = " + std::to_string(dp.max_iterations) +
+                         " (residual " + std::to_string(s.dp.residual) + "); the bound is valid but may be loose");
+}
+
+}  // namespace
 
 void synthesize_layers(Synthesis& s, const std::vector<LayerSpec>& layers, const SynthesisOptions& options,
                        const LayerSimilarity* similarity) {
@@ -284,11 +434,7 @@ void synthesize_layers(Synthesis& s, const std::vector<LayerSpec>& layers, const
   s.seconds.labels = s.seconds.similarity = s.seconds.dp = 0.0;
   auto t = Clock::now();
   // Distributed: the ε-labels of this rank's slab only (cell_rows).
-  const CellRange rows = s.slab.value_or(CellRange{0, s.grid.num_cells});
-  Eigen::MatrixXd centers(rows.size(), s.grid.dim());
-  for (std::int64_t cell = rows.first; cell < rows.end; ++cell) centers.row(cell - rows.first) = s.grid.center(cell).transpose();
-  const Eigen::MatrixXd outputs = centers * s.model.C.transpose();
-  centers.resize(0, 0);
+  const Eigen::MatrixXd outputs = labelled_outputs(s);
   // With a reduction the output precision is ε_r + ε_i (SPEC §12).
   const double epsilon_reduction = s.reduction ? s.reduction->relation.epsilon : 0.0;
   if (s.reduction && !gp.layers.empty() && gp.layers.front().epsilon > s.reduction->cover_epsilon)
@@ -314,90 +460,12 @@ void synthesize_layers(Synthesis& s, const std::vector<LayerSpec>& layers, const
   s.layers = make_layer_structure(gp, s.model, s.grid, s.dfa);
   s.seconds.labels += since(t);
   s.warnings = s.similarity.warnings;
-  s.delta = s.similarity.delta;
-  if (gp.delta_override) {
-    s.delta = *gp.delta_override;
-    s.delta_overridden = true;
-    for (int i = 0; i < gp.num_layers(); ++i)
-      for (int j = 0; j < gp.num_layers(); ++j)
-        if (s.delta(i, j) < s.similarity.delta(i, j) - 1e-12) {
-          char m[256];
-          std::snprintf(m, sizeof m,
-                        "similarity.delta[%d][%d] = %.6g overrides the computed δ = %.6g: the bound is then "
-                        "only as valid as the override",
-                        i + 1, j + 1, s.delta(i, j), s.similarity.delta(i, j));
-          s.warnings.emplace_back(m);
-        }
-  }
-  if (s.reduction) {
-    // The relation's box of x_r was enlarged by the ellipsoid of this D: the layers must use it.
-    if (s.similarity.D.rows() != s.reduction->cover_D.rows() || !(s.similarity.D == s.reduction->cover_D))
-      throw Error(s.problem.source_path + ": the grid layers' D differs from the D the reduction was quantified "
-                  "with; expected [similarity] D fixed (or the same layer 1)", ErrorKind::internal);
-    // Per-step failure δ_ij + δ_r (union bound); the grid layers' own δ is kept for the verifier.
-    s.reduction->grid_delta = s.delta;
-    s.delta = (s.delta.array() + s.reduction->relation.delta).min(1.0).matrix();
-  }
+  set_delta(s);
 
   t = Clock::now();
-  RobustDpSettings dp;
-  dp.tolerance = gp.synthesis_tolerance;
-  dp.max_iterations = options.max_iterations > 0 ? options.max_iterations : gp.max_iterations;
-  dp.progress = options.progress;
-  // Gauss–Seidel is the exact mode's sweep; the fast modes sweep by input (Jacobi).
-  dp.gauss_seidel = gp.gauss_seidel && s.choice.method == AbstractionMethod::exact;
-  if (gp.gauss_seidel && !dp.gauss_seidel)
-    s.warnings.push_back(std::string("sweep = \"gauss-seidel\" applies to the exact abstraction only; the ") +
-                         abstraction_method_name(s.choice.method) + " mode (" +
-                         (gp.abstraction_method == AbstractionMethod::automatic
-                              ? std::string("chosen by abstraction.method = \"auto\"")
-                              : "abstraction.method = \"" + std::string(abstraction_method_name(s.choice.method)) + "\"") +
-                         ") runs Jacobi sweeps");
-  dp.extrapolate = options.extrapolate;
-  dp.force_policy_evaluation = options.force_policy_evaluation;
-  dp.upper_bound = options.upper_bound;
-  dp.policy_steps = options.policy_steps;
-  dp.row_cells = slab_row_cells(s.grid.cells);  // the reproducible sums of policy steps (whole axis-0 rows)
-  {
-    // The memory of this DP (the layers may differ from those of prepare_synthesis). The
-    // policy steps are optional: when only their GMRES basis does not fit they are turned
-    // off (value iteration and extrapolation alone: more sweeps, the same certificate).
-    const std::int64_t limit = memory_limit(options);
-    const DpMemoryInput in = dp_memory_input(s, gp.num_layers(), options, true);
-    check_dp_memory(s, in, limit);
-    const DpMemory m = dp_memory(in);
-    double over = dp.policy_steps && m.total() > static_cast<double>(limit) ? 1.0 : 0.0;
-    // Every rank must take the same decision (the steps' sums are collective).
-    if (options.communicator) options.communicator->max(&over, 1);
-    if (over > 0.0) {
-      dp.policy_steps = false;
-      s.warnings.push_back("policy steps are off: with them the dynamic program needs about " + describe_dp_memory(m) +
-                           (s.slab ? " in this process" : "") + ", above the memory limit of " + format_bytes(limit) +
-                           (s.slab ? " in at least one process" : "") + "; value iteration runs without them (" +
-                           format_bytes(static_cast<std::int64_t>(m.without_policy_steps())) +
-                           "; more sweeps, the same certified bound); " + memory_limit_option(m.total()) +
-                           " would allow them");
-    }
-  }
-  if (s.slab) {
-    run_distributed_dp(s, dp, *options.communicator);
-  } else {
-    s.dp = solve_robust_dp(s, s.layers, dp);
-  }
-  // The progress optimisation (docs/solver.md, "Steps to acceptance"): with the final synthesis
-  // (the one with the interval check; the layer search's candidates compare the bounds alone).
-  s.progress = ProgressSummary{};
-  if (gp.progress_slack > 0.0 && options.upper_bound && s.dp.num_cells > 0) {
-    if (s.slab)
-      s.warnings.push_back("synthesis.progress_slack is not applied in a distributed run (mpirun): the stored policy is "
-                           "the bound's own; run the synthesis in one process for the progress optimisation");
-    else
-      apply_progress_optimisation(s, dp, gp.progress_slack);
-  }
+  const RobustDpSettings dp = dp_settings(s, options);
+  solve_layers_dp(s, dp, options);
   s.seconds.dp = since(t);
-  if (!s.dp.converged)
-    s.warnings.push_back("value iteration stopped at max_iterations = " + std::to_string(dp.max_iterations) +
-                         " (residual " + std::to_string(s.dp.residual) + "); the bound is valid but may be loose");
   s.seconds.total = s.seconds.preparation + since(start);
 }
 
@@ -412,8 +480,10 @@ Synthesis synthesize(const Problem& problem, const SynthesisOptions& options) {
   return s;
 }
 
-PolicyTable make_policy_table(const Synthesis& s) {
-  PolicyTable t;
+namespace {
+
+// The model, the grid and the abstraction method of the table.
+void record_model_and_grid(PolicyTable& t, const Synthesis& s) {
   const Problem& p = s.problem;
   t.mlsr_version = version_string;
   t.problem_text = p.source_text;
@@ -436,7 +506,12 @@ PolicyTable make_policy_table(const Synthesis& s) {
   t.inputs = s.inputs;
   t.abstraction_method = abstraction_method_name(s.choice.method);
   t.separable_threshold = separable_threshold_name(s.choice.separable);
-  if (s.choice.method == AbstractionMethod::block) t.abstraction_blocks = blocks_text(s.block.blocks);
+  if (s.choice.method == AbstractionMethod::block) t.abstraction_blocks = blocks_text(s.block().blocks);
+}
+
+// The DFA, the layers, their relation (D, shape, box, the interface's K_ij) and δ, r, λ, F.
+void record_layers(PolicyTable& t, const Synthesis& s) {
+  const Problem& p = s.problem;
   t.dfa = s.dfa;
   t.regions = p.regions;
   const int L = p.num_layers();
@@ -461,6 +536,11 @@ PolicyTable make_policy_table(const Synthesis& s) {
     t.cover.insert(t.cover.end(), s.layers.cell_present[static_cast<size_t>(i)].begin(), s.layers.cell_present[static_cast<size_t>(i)].end());
     t.state_present.insert(t.state_present.end(), s.layers.state_present[static_cast<size_t>(i)].begin(), s.layers.state_present[static_cast<size_t>(i)].end());
   }
+}
+
+// The DP's values, choices and solver figures (and the progress optimisation's).
+void record_dp(PolicyTable& t, const Synthesis& s) {
+  const Problem& p = s.problem;
   t.optimised_switching = p.switching_mode == SwitchingMode::optimal;
   t.value = s.dp.value;
   t.input = s.dp.input;
@@ -486,15 +566,11 @@ PolicyTable make_policy_table(const Synthesis& s) {
     t.progress_evaluation_sweeps = s.progress.evaluation_sweeps;
     t.expected_steps = s.progress.expected_steps;
   }
-  t.truncation_tolerance = p.truncation_tolerance;
-  t.max_truncated_mass = s.max_truncated_mass;
-  t.max_truncation_bound = s.max_truncation_bound;
-  t.synthesis_seconds = s.seconds.total;
-  t.reduction = s.reduction;
-  t.verify = p.verify;
-  t.initial_state = p.initial_state;
-  t.threshold = p.threshold;
+}
 
+// The per-cell initial bounds (initial_decision), and with the progress optimisation the
+// largest drop of an initial bound against the unrestricted bound's.
+void record_initial_bounds(PolicyTable& t, const Synthesis& s) {
   const std::int64_t N = s.grid.num_cells;
   t.initial_lower_bound.assign(static_cast<size_t>(N), 0.0);
   t.initial_layer.assign(static_cast<size_t>(N), -1);
@@ -514,6 +590,26 @@ PolicyTable make_policy_table(const Synthesis& s) {
         t.progress_initial_drop = std::max(t.progress_initial_drop, initial_decision(unrestricted, unrestricted.cell_point(cell)).lower_bound -
                                                                         t.initial_lower_bound[static_cast<size_t>(cell)]);
   }
+}
+
+}  // namespace
+
+PolicyTable make_policy_table(const Synthesis& s) {
+  PolicyTable t;
+  const Problem& p = s.problem;
+  record_model_and_grid(t, s);
+  record_layers(t, s);
+  record_dp(t, s);
+  t.truncation_tolerance = p.truncation_tolerance;
+  t.max_truncated_mass = s.max_truncated_mass;
+  t.max_truncation_bound = s.max_truncation_bound;
+  t.synthesis_seconds = s.seconds.total;
+  t.reduction = s.reduction;
+  t.verify = p.verify;
+  t.initial_state = p.initial_state;
+  t.threshold = p.threshold;
+
+  record_initial_bounds(t, s);
   return t;
 }
 

@@ -7,82 +7,23 @@
 // claim, not a computed guarantee).
 #pragma once
 
-#include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
-#include "common/abstraction.hpp"
 #include "common/abstraction_choice.hpp"
-#include "common/communicator.hpp"
-#include "common/slab_partition.hpp"
 #include "common/dfa.hpp"
-#include "common/epsilon_labels.hpp"
 #include "common/grid.hpp"
 #include "common/model.hpp"
 #include "common/policy_table.hpp"
 #include "common/problem.hpp"
-#include "synth/layer_structure.hpp"
-#include "synth/progress_policy.hpp"
-#include "synth/robust_dp.hpp"
 #include "synth/reduced_relation.hpp"
 #include "synth/similarity.hpp"
 #include "synth/similarity_query.hpp"
+#include "synth/synthesis_dp.hpp"
+#include "synth/synthesis_state.hpp"
 
 namespace mlsr {
-
-struct SynthesisOptions {
-  std::int64_t memory_limit_bytes = 0;  // 0: default (80 % of RAM)
-  bool progress = false;                // progress lines on stderr
-  // DP solver switches (docs/solver.md); the defaults are the certified solver with
-  // extrapolation. Benchmarks and tests turn them off to compare with the old solver.
-  bool extrapolate = true;
-  bool force_policy_evaluation = false;
-  bool policy_steps = true;  // GMRES policy steps (RobustDpSettings::policy_steps)
-  std::int64_t max_iterations = 0;      // 0: the problem's synthesis.max_iterations
-  // The interval check (a certified upper bound and the gap, docs/solver.md). The layer
-  // search turns it off for its candidates and on for the winner's final synthesis.
-  bool upper_bound = true;
-  // A distributed run (docs/distributed.md; not owned): this rank builds and solves its slab
-  // only; memory_limit_bytes is then per rank. After synthesize only rank 0 holds the whole
-  // value and policy arrays (dp); the other ranks' dp arrays are empty.
-  Communicator* communicator = nullptr;
-};
-
-struct SynthesisTimings {
-  double abstraction = 0, dfa = 0, similarity = 0, dp = 0, total = 0;
-  double labels = 0;       // ε-labels and layer structure
-  double preparation = 0;  // prepare_synthesis (model, grid, DFA, abstraction)
-};
-
-struct Synthesis {
-  Problem problem;
-  // The problem of the grid: `problem` itself, or with a [reduction] the problem of x_r
-  // (reduced_grid_problem, Û in U shrunk by the interface's worst case).
-  Problem grid_problem;
-  std::optional<ReductionRecord> reduction;
-  LinearModel model;
-  Grid grid;
-  AbstractionChoice choice;            // the method used (never auto) and why
-  Abstraction abstraction;             // exact mode (empty otherwise)
-  SeparableAbstraction separable;      // separable mode
-  SnappedAbstraction snapped;          // snapped mode
-  BlockAbstraction block;              // block mode
-  Eigen::MatrixXd inputs;              // Û
-  std::int64_t stored_entries = 0;     // transitions (exact) or factor / kernel entries
-  double max_truncated_mass = 0.0, max_truncation_bound = 0.0;
-  Dfa dfa;
-  std::vector<EpsilonSuccessors> successors;  // per layer
-  LayerSimilarity similarity;
-  Eigen::MatrixXd delta;  // used by the DP (computed or overridden)
-  bool delta_overridden = false;
-  LayerStructure layers;
-  RobustDpResult dp;
-  ProgressSummary progress;  // the progress optimisation after the bound (synthesis.progress_slack > 0)
-  std::optional<CellRange> slab;  // distributed: this rank's cells (abstraction and successors are the slab's)
-  std::int64_t halo_bytes = 0;    // distributed: bytes received by all ranks per halo exchange (one per sweep)
-  SynthesisTimings seconds;
-  std::vector<std::string> warnings;
-};
 
 // The DFA for a problem: its formula over its region names. Throws Error.
 Dfa problem_dfa(const Problem& problem);
@@ -105,6 +46,17 @@ struct ReducedSetup {
   Problem grid_problem;
 };
 ReducedSetup reduced_setup(const Problem& problem);
+
+// The grid of a problem — with a [reduction] that of the reduced model x_r (U not yet shrunk
+// by the interface) — its linear model and grid: the first stage of prepare_synthesis, also
+// what `mlsr info` sizes. Errors name the problem file.
+struct GridSetup {
+  Problem grid_problem;
+  LinearModel model;
+  Grid grid;
+  std::optional<ReducedSetup> reduced;  // with a [reduction]
+};
+GridSetup grid_setup(const Problem& problem);
 // The model of the grid (full or reduced) with errors naming the reduction when reduced.
 LinearModel grid_linear_model(const Problem& grid_problem, bool reduced);
 
@@ -130,10 +82,6 @@ Synthesis prepare_synthesis(const Problem& problem, const SynthesisOptions& opti
 // the DP. Sets s.problem.layers = layers. seconds.total = abstraction + these stages.
 void synthesize_layers(Synthesis& s, const std::vector<LayerSpec>& layers, const SynthesisOptions& options = {},
                        const LayerSimilarity* similarity = nullptr);
-
-// The robust DP (SPEC §6) on the abstraction of s's method with s's DFA, ε-successors and δ,
-// for `layers` (s.layers, or a slab's cut of them in a distributed run).
-RobustDpResult solve_robust_dp(const Synthesis& s, const LayerStructure& layers, const RobustDpSettings& settings);
 
 // The ε–δ trade-off of `mlsr run`: the self-pair δ(ε) (sweep_self_pair) of the
 // synthesis's own similarity_input — as `mlsr quantify --sweep` builds it, so with

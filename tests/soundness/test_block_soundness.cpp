@@ -57,7 +57,7 @@ TEST(BlockSoundness, BoundsAndExitRatesHoldOnTheRealSystem) {
   const Problem p = coupled_3d_two_blocks();
   const Synthesis s = synthesize(p);
   ASSERT_EQ(s.choice.method, AbstractionMethod::block);
-  ASSERT_EQ(s.block.num_blocks(), 2);
+  ASSERT_EQ(s.block().num_blocks(), 2);
   const PolicyTable t = make_policy_table(s);
   EXPECT_EQ(t.abstraction_method, "block");
   const VerifyResult r = verify_policy(t, test::soundness_verify_options(97, 20261220, 1000));

@@ -43,11 +43,11 @@ TEST_P(SeparableSoundness, BoundsAndExitRatesHoldOnTheRealSystem) {
   ASSERT_EQ(s.choice.method, AbstractionMethod::separable);
   // The 2-D structure is really used: shared stages, and the scaled threshold above the tolerance.
   if (c.threshold == SeparableThreshold::scaled) {
-    ASSERT_GT(s.separable.axis_tolerance[0], p.truncation_tolerance);
+    ASSERT_GT(s.separable().axis_tolerance[0], p.truncation_tolerance);
   } else {
-    ASSERT_EQ(s.separable.axis_tolerance[0], p.truncation_tolerance);
+    ASSERT_EQ(s.separable().axis_tolerance[0], p.truncation_tolerance);
   }
-  ASSERT_LT(s.separable.num_stage_groups, s.separable.num_inputs());
+  ASSERT_LT(s.separable().num_stage_groups, s.separable().num_inputs());
   const PolicyTable t = make_policy_table(s);
   const VerifyResult r = verify_policy(t, test::soundness_verify_options(c.every, 20261218, 1000));
   // Bounds strictly between 0 and 1: the check has something to refute.

@@ -165,7 +165,7 @@ TEST(BlockSynthesis, OnADiagonalProblemBlockEqualsSeparable) {
   const Synthesis separable = synthesize(parse_problem(separable_text, "separable.toml"));
   ASSERT_EQ(block.choice.method, AbstractionMethod::block);
   ASSERT_EQ(separable.choice.method, AbstractionMethod::separable);
-  EXPECT_EQ(block.block.num_blocks(), 5);
+  EXPECT_EQ(block.block().num_blocks(), 5);
   double worst = 0.0, largest = 0.0;
   for (size_t k = 0; k < block.dp.value.size(); ++k) {
     worst = std::max(worst, std::abs(block.dp.value[k] - separable.dp.value[k]));
@@ -236,10 +236,10 @@ TEST(BlockSynthesis, DpMemoryCountsTheWorkArrays) {
   const DpMemoryInput before = dp_memory_input(s, 2, SynthesisOptions{}, false);
   const DpMemoryInput after = dp_memory_input(s, 2, SynthesisOptions{}, true);
   const int LA = 2 * s.dfa.num_active();
-  EXPECT_EQ(after.block_work_bytes, s.block.work_bytes(LA));
+  EXPECT_EQ(after.block_work_bytes, s.block().work_bytes(LA));
   EXPECT_GE(before.block_work_bytes, after.block_work_bytes);
   EXPECT_GE(after.block_work_bytes, 3 * s.grid.num_cells * LA * static_cast<std::int64_t>(sizeof(double)));
-  EXPECT_EQ(after.abstraction_bytes, s.block.bytes());
+  EXPECT_EQ(after.abstraction_bytes, s.block().bytes());
   EXPECT_GE(dp_memory(after).stage_cache, static_cast<double>(after.block_work_bytes));
 }
 

@@ -150,7 +150,7 @@ TEST(CellRule, GridPolicyTableVerifierAndSnappedTargetsAgree) {
 
   // The snapped abstraction's target of (x̂, û) is the lattice cell of A x̂ + B û + a.
   ASSERT_EQ(s.choice.method, AbstractionMethod::snapped);
-  const SnappedAbstraction& sn = s.snapped;
+  const SnappedAbstraction& sn = s.snapped();
   const Eigen::MatrixXd drives = (s.inputs * s.model.B.transpose()).rowwise() + s.model.offset.transpose();
   const Eigen::MatrixXd moved = grid.centers() * s.model.A.transpose();
   int targets = 0;

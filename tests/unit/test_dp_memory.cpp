@@ -236,8 +236,8 @@ TEST(DpMemory, PolicyStepsAreDroppedWhenOnlyTheirBasisDoesNotFit) {
   const Synthesis prepared = prepare_synthesis(problem);
   const DpMemory m = dp_memory(dp_memory_input(prepared, problem.num_layers(), SynthesisOptions{}, true));
   ASSERT_GT(m.policy_steps, 0.0);
-  ASSERT_GT(static_cast<double>(prepared.snapped.bytes()), 0.0);
-  ASSERT_LT(static_cast<double>(prepared.snapped.bytes()), 0.5 * m.without_policy_steps());
+  ASSERT_GT(static_cast<double>(prepared.snapped().bytes()), 0.0);
+  ASSERT_LT(static_cast<double>(prepared.snapped().bytes()), 0.5 * m.without_policy_steps());
   const double between = 0.5 * (m.without_policy_steps() + m.total());
 
   // In process: without a limit the default rule takes policy steps; between the two
@@ -293,7 +293,7 @@ TEST(DpMemory, AbstractionAndDpTogetherAreCheckedAgainstTheLimit) {
   const Problem problem = load_problem(path);
   const Synthesis prepared = prepare_synthesis(problem);
   const DpMemory m = dp_memory(dp_memory_input(prepared, problem.num_layers(), SynthesisOptions{}, true));
-  const double abstraction = static_cast<double>(prepared.abstraction.bytes());
+  const double abstraction = static_cast<double>(prepared.exact().bytes());
   ASSERT_EQ(m.abstraction, abstraction);
   const double dp_alone = m.without_policy_steps() - abstraction;
   // The builder refuses on its own bound of the abstraction: the limit must be above it too.
@@ -458,18 +458,18 @@ TEST(DpMemory, BoundBeforeTheBuildCoversTheBuiltSizes) {
     }
     // The abstraction counts once built (the builder checks it on its own before).
     EXPECT_EQ(before.abstraction, 0.0);
-    const std::int64_t held = method == "exact"       ? s.abstraction.bytes()
-                              : method == "separable" ? s.separable.bytes()
-                              : method == "block"     ? s.block.bytes()
-                                                      : s.snapped.bytes();
+    const std::int64_t held = method == "exact"       ? s.exact().bytes()
+                              : method == "separable" ? s.separable().bytes()
+                              : method == "block"     ? s.block().bytes()
+                                                      : s.snapped().bytes();
     EXPECT_GT(held, 0);
     EXPECT_EQ(built.abstraction, static_cast<double>(held));
     if (method == "separable") {
-      EXPECT_EQ(built.stage_cache, (s.separable.num_stage_groups + 1.0) * s.grid.num_cells * 4 * sizeof(double));
+      EXPECT_EQ(built.stage_cache, (s.separable().num_stage_groups + 1.0) * s.grid.num_cells * 4 * sizeof(double));
     } else if (method == "block") {
       // Its work arrays: the permuted values, two stage buffers and one per shared stage key
       // (2 × 2 inputs, B = I: the drive of block 2 is shared by 2 inputs each: 2 keys).
-      EXPECT_EQ(built.stage_cache, static_cast<double>(s.block.work_bytes(4)));
+      EXPECT_EQ(built.stage_cache, static_cast<double>(s.block().work_bytes(4)));
       EXPECT_EQ(built.stage_cache, (3.0 + 2.0) * s.grid.num_cells * 4 * sizeof(double) + s.grid.num_cells * 8.0);
     } else {
       EXPECT_EQ(built.stage_cache, 0.0);

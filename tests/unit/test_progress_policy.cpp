@@ -50,8 +50,13 @@ std::string chain_text(double slack, const std::string& method = "exact") {
 // The synthesis's stages by hand with a given δ (no similarity quantification: the chain's A = 1
 // and the random problems' coarse cells have no invariant relation), the bound's DP with the
 // synthesis's settings, and with slack > 0 the progress optimisation of the synthesis itself.
-Synthesis manual_synthesis(const std::string& text, const Eigen::MatrixXd& delta, double slack) {
-  Synthesis s;
+// The exact rows are kept beside the synthesis's own abstraction: the dense checks read them in every mode.
+struct ManualSynthesis : Synthesis {
+  Abstraction exact_rows;
+};
+
+ManualSynthesis manual_synthesis(const std::string& text, const Eigen::MatrixXd& delta, double slack) {
+  ManualSynthesis s;
   s.problem = s.grid_problem = parse_problem(text);
   s.model = make_linear_model(s.problem.model);
   s.grid = make_grid(s.problem, s.model);
@@ -60,10 +65,11 @@ Synthesis manual_synthesis(const std::string& text, const Eigen::MatrixXd& delta
                                                                                   : s.problem.abstraction_method;
   const double tol = s.problem.truncation_tolerance;
   const std::int64_t limit = std::int64_t{1} << 32;
-  if (s.choice.method == AbstractionMethod::separable) s.separable = build_separable_abstraction(s.model, s.grid, s.inputs, tol, limit);
-  else if (s.choice.method == AbstractionMethod::snapped) s.snapped = build_snapped_abstraction(s.model, s.grid, s.inputs, tol, limit);
   // The dense checks below read the exact rows (in every mode).
-  s.abstraction = build_abstraction(s.model, s.grid, s.inputs, tol, limit);
+  s.exact_rows = build_abstraction(s.model, s.grid, s.inputs, tol, limit);
+  if (s.choice.method == AbstractionMethod::separable) s.abstraction = build_separable_abstraction(s.model, s.grid, s.inputs, tol, limit);
+  else if (s.choice.method == AbstractionMethod::snapped) s.abstraction = build_snapped_abstraction(s.model, s.grid, s.inputs, tol, limit);
+  else s.abstraction = s.exact_rows;
   s.dfa = problem_dfa(s.problem);
   s.layers = make_layer_structure(s.problem, s.model, s.grid, s.dfa);
   const Eigen::MatrixXd outputs = s.grid.centers() * s.model.C.transpose();
@@ -83,10 +89,10 @@ Eigen::MatrixXd no_delta() { return Eigen::MatrixXd::Zero(1, 1); }
 // Independent robust evaluation on the exact abstraction (plain loops, cost δ_ij alone, from
 // V ≡ 0 to 1e-14): of the fixed policy (input, next_layer), or with optimise = true the optimum
 // over all (u, j) — the least fixed points of T_δ^μ and T_δ.
-std::vector<double> dense_value(const Synthesis& s, const std::vector<std::int32_t>& input,
+std::vector<double> dense_value(const ManualSynthesis& s, const std::vector<std::int32_t>& input,
                                 const std::vector<std::int32_t>& next_layer, bool optimise) {
   const RobustDpResult& r = s.dp;
-  const int L = r.num_layers, Q = r.num_states, M = s.abstraction.num_inputs();
+  const int L = r.num_layers, Q = r.num_states, M = s.exact_rows.num_inputs();
   const std::int64_t N = r.num_cells;
   std::vector<double> V(r.value.size(), 0.0);
   for (size_t k = 0; k < V.size(); ++k)
@@ -102,7 +108,7 @@ std::vector<double> dense_value(const Synthesis& s, const std::vector<std::int32
   };
   auto candidate = [&](int i, int q, std::int64_t c, int u, int j) {
     double sum = 0.0;
-    for (TransitionMatrix::InnerIterator it(s.abstraction.transitions[static_cast<size_t>(u)], c); it; ++it) {
+    for (TransitionMatrix::InnerIterator it(s.exact_rows.transitions[static_cast<size_t>(u)], c); it; ++it) {
       const auto next_states = s.successors[static_cast<size_t>(j)].at(it.col(), q);
       double worst = next_states.empty() ? 0.0 : 1.0;
       for (std::int32_t q2 : next_states) worst = std::min(worst, v_at(it.col(), q2, j));
@@ -167,7 +173,7 @@ RobustDpResult slow_bound(const RobustDpResult& bound) {
 }
 
 TEST(ProgressPolicy, ChainTakesTheFastActionInEveryMode) {
-  const Synthesis exact = manual_synthesis(chain_text(0.0), no_delta(), 0.0);
+  const ManualSynthesis exact = manual_synthesis(chain_text(0.0), no_delta(), 0.0);
   ASSERT_FALSE(exact.progress.applied);
   const std::int64_t N = exact.grid.num_cells;
   std::vector<std::uint8_t> active_cell(static_cast<size_t>(N));
@@ -178,19 +184,19 @@ TEST(ProgressPolicy, ChainTakesTheFastActionInEveryMode) {
   const std::vector<double> slow_value = dense_value(exact, slow.input, slow.next_layer, false);
   const std::vector<double> optimum = dense_value(exact, exact.dp.input, exact.dp.next_layer, true);
   for (size_t k = 0; k < optimum.size(); ++k) ASSERT_NEAR(slow_value[k], optimum[k], 1e-9) << "slot " << k;
-  const std::vector<double> slow_steps = chain_steps(exact.abstraction, slow.input, N, active_cell);
+  const std::vector<double> slow_steps = chain_steps(exact.exact_rows, slow.input, N, active_cell);
   ProgressSettings settings;
   settings.slack = 1e-6;
   for (const char* method : {"exact", "separable", "snapped"}) {
-    const Synthesis s = manual_synthesis(chain_text(0.0, method), no_delta(), 0.0);
+    const ManualSynthesis s = manual_synthesis(chain_text(0.0, method), no_delta(), 0.0);
     const RobustDpResult mode_slow = slow_bound(s.dp);
     ProgressChoice c;
     if (std::string(method) == "exact")
-      c = progress_policy(s.abstraction, s.dfa, s.successors, s.delta, s.layers, s.grid.inside, mode_slow, settings);
+      c = progress_policy(s.exact_rows, s.dfa, s.successors, s.delta, s.layers, s.grid.inside, mode_slow, settings);
     else if (std::string(method) == "separable")
-      c = progress_policy(s.separable, s.dfa, s.successors, s.delta, s.layers, s.grid.inside, mode_slow, settings);
+      c = progress_policy(s.separable(), s.dfa, s.successors, s.delta, s.layers, s.grid.inside, mode_slow, settings);
     else
-      c = progress_policy(s.snapped, s.dfa, s.successors, s.delta, s.layers, s.grid.inside, mode_slow, settings);
+      c = progress_policy(s.snapped(), s.dfa, s.successors, s.delta, s.layers, s.grid.inside, mode_slow, settings);
     EXPECT_TRUE(c.converged) << method;
     EXPECT_EQ(c.undecided_slots, 0) << method;
     // The fast input where it saves a step: from the centres 0.25 + 0.5k with k even, 8 − x̂ has
@@ -198,7 +204,7 @@ TEST(ProgressPolicy, ChainTakesTheFastActionInEveryMode) {
     // and the bound's choice stays). The route takes about half the steps.
     for (std::int64_t cell = 0; cell < 15; cell += 2) EXPECT_EQ(c.input[static_cast<size_t>(cell)], 1) << method << " cell " << cell;
     EXPECT_GE(c.changed_slots, 8) << method;
-    const std::vector<double> fast_steps = chain_steps(exact.abstraction, c.input, N, active_cell);
+    const std::vector<double> fast_steps = chain_steps(exact.exact_rows, c.input, N, active_cell);
     EXPECT_LT(fast_steps[0], 0.6 * slow_steps[0]) << method;
     // The recorded expected steps are the policy's own (the dense count; the snapped kernel is
     // another abstraction of the same chain).
@@ -289,7 +295,7 @@ TEST(ProgressPolicy, ReEvaluatedBoundIsTheStoredPolicysValueAndNeverAboveTheOpti
     const std::string text = random_text(rng, 1 + (trial / 2) % 2, formulas[trial % 4], layers, trial % 4 == 3 && layers > 1, slack);
     Eigen::MatrixXd delta = Eigen::MatrixXd::Zero(layers, layers);
     if (layers > 1) delta << 0.002, 0.01, 0.03, 0.001;
-    const Synthesis s = manual_synthesis(text, delta, slack);
+    const ManualSynthesis s = manual_synthesis(text, delta, slack);
     ASSERT_TRUE(s.progress.applied) << trial;
     changed += s.progress.changed_slots > 0 ? 1 : 0;
     const std::vector<double> truth = dense_value(s, s.dp.input, s.dp.next_layer, false);
