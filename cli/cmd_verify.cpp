@@ -17,14 +17,178 @@
 
 namespace mlsr::cli {
 
+namespace {
+
+struct VerifyCommandOptions {
+  std::string policy, output;
+  std::int64_t samples = 0, horizon = 0, seed = -1;
+  int threads = 0, every = 1;
+  bool json = false;
+};
+
+// Per initial state: x0, bound, empirical rate, interval, verdict and steps to acceptance.
+void add_initial_states_json(nlohmann::json& j, const VerifyResult& r) {
+  nlohmann::json x0 = nlohmann::json::array(), bound = x0, empirical = x0, low = x0, high = x0, pass = x0, failed = x0;
+  for (size_t s = 0; s < r.states.size(); ++s) {
+    const InitialStateResult& st = r.states[s];
+    x0.push_back(to_json(st.x0));
+    bound.push_back(st.lower_bound);
+    empirical.push_back(st.empirical);
+    low.push_back(st.interval.low);
+    high.push_back(st.interval.high);
+    pass.push_back(st.pass);
+    if (!st.pass) failed.push_back(s);
+  }
+  j["initial_states"] = x0;
+  j["lower_bound"] = bound;
+  j["empirical"] = empirical;
+  j["ci_low"] = low;
+  j["ci_high"] = high;
+  j["state_pass"] = pass;
+  j["failed_states"] = failed;
+  // Steps to acceptance over the accepted runs, per initial state (null when none was accepted).
+  nlohmann::json steps_to_accept = nlohmann::json::array();
+  for (const InitialStateResult& st : r.states)
+    steps_to_accept.push_back(st.steps.count == 0 ? nlohmann::json(nullptr)
+                                                  : nlohmann::json{{"mean", st.steps.mean},
+                                                                   {"p50", st.steps.p50()},
+                                                                   {"p95", st.steps.p95()},
+                                                                   {"runs", st.steps.count}});
+  j["steps_to_accept"] = steps_to_accept;
+}
+
+// The exit rates per pair of layers (and the reduction's) against δ.
+void add_exits_json(nlohmann::json& j, const VerifyResult& r, int L) {
+  j["delta"] = to_json(r.delta);
+  j["exit_rate"] = to_json(r.exit_rate);
+  if (r.reduced)
+    j["reduction"] = {{"delta", r.reduction_delta},
+                      {"exit_rate", r.reduction_exit_rate},
+                      {"exit_ci_low", r.reduction_ci_low},
+                      {"exit_ci_high", r.reduction_ci_high},
+                      {"steps", r.exits.reduction_steps},
+                      {"exits", r.exits.reduction_exits},
+                      {"exits_with_truncation_held", r.exits.reduction_truncated_exits},
+                      {"clamped_inputs_in_relation", r.exits.reduction_clamped},
+                      {"max_ratio", r.exits.reduction_max_ratio},
+                      {"pass", r.reduction_exit_pass && r.reduction_sound}};
+  j["exit_ci_low"] = to_json(r.exit_ci_low);
+  j["exit_ci_high"] = to_json(r.exit_ci_high);
+  nlohmann::json steps = nlohmann::json::array(), exits = steps, coupled = steps;
+  for (int a = 0; a < L; ++a) {
+    nlohmann::json rs = nlohmann::json::array(), re = rs, rc = rs;
+    for (int b = 0; b < L; ++b) {
+      const auto k = static_cast<size_t>(a * L + b);
+      rs.push_back(r.exits.steps[k]);
+      re.push_back(r.exits.exits[k]);
+      rc.push_back(r.exits.coupled_exits[k]);
+    }
+    steps.push_back(rs);
+    exits.push_back(re);
+    coupled.push_back(rc);
+  }
+  j["exit_steps"] = steps;
+  j["exit_counts"] = exits;
+  j["coupled_exits"] = coupled;
+}
+
+nlohmann::json verify_json(const PolicyTable& table, const VerifyOptions& options, const VerifyResult& r,
+                           const std::string& output) {
+  const int L = table.num_layers();
+  nlohmann::json j;
+  j["pass"] = r.pass;
+  j["states_pass"] = r.states_pass;
+  j["exits_pass"] = r.exits_pass;
+  j["coupling_sound"] = r.coupling_sound;
+  j["samples"] = options.samples;
+  j["seed"] = options.seed;
+  j["horizon"] = options.horizon;
+  j["confidence"] = options.confidence;
+  j["threads"] = r.threads;
+  j["seconds"] = r.seconds;
+  j["total_steps"] = r.exits.total_steps;
+  j["input_violations"] = r.exits.input_violations;  // applied inputs outside U in relation (must be 0)
+  j["inputs_clamped"] = r.exits.inputs_clamped;
+  j["inputs_sound"] = r.inputs_sound;
+  if (!output.empty()) j["output"] = output;
+  add_initial_states_json(j, r);
+  add_exits_json(j, r, L);
+  return j;
+}
+
+void print_verify_text(const PolicyTable& table, const VerifyOptions& options, const VerifyResult& r,
+                       const VerifyCommandOptions& command) {
+  const VerifyCommandOptions* o = &command;
+  const int L = table.num_layers();
+  std::printf("%s: %zu initial states, %lld samples each: %s\n", o->policy.c_str(), r.states.size(),
+              static_cast<long long>(options.samples), r.pass ? "PASS" : "FAIL");
+  for (const auto& st : r.states)  // per state for a few states (a cell-centre check has thousands)
+    if (st.steps.count > 0 && r.states.size() <= 16)
+      std::printf("  x0 = %s: steps to acceptance mean %.2f, median %d, 95%% %d (%lld accepted runs)\n",
+                  to_json(st.x0).dump().c_str(), st.steps.mean, st.steps.p50(), st.steps.p95(),
+                  static_cast<long long>(st.steps.count));
+  for (const auto& st : r.states)
+    if (!st.pass)
+      std::printf("  violated: x0 = %s bound %.6f > ci_high %.6f (empirical %.6f)\n",
+                  to_json(st.x0).dump().c_str(), st.lower_bound, st.interval.high, st.empirical);
+  for (int a = 0; a < L; ++a)
+    for (int b = 0; b < L; ++b) {
+      const auto k = static_cast<size_t>(a * L + b);
+      std::printf("  exits %d→%d: %lld of %lld steps, rate %.6f [%.6f, %.6f], δ %.6f%s%s\n", a + 1, b + 1,
+                  static_cast<long long>(r.exits.exits[k]), static_cast<long long>(r.exits.steps[k]),
+                  r.exit_rate(a, b), r.exit_ci_low(a, b), r.exit_ci_high(a, b), r.delta(a, b),
+                  r.exit_pass[k] ? "" : "  VIOLATED",
+                  r.exits.coupled_exits[k] > 0 ? "  (exits under a holding coupling!)" : "");
+    }
+  if (r.reduced)
+    std::printf("  reduction R_r: %lld exits of %lld steps, rate %.6f [%.6f, %.6f], δ_r %.3g, %lld with the "
+                "truncation holding, %lld clamped inputs in relation, max ‖e⁺‖/ε_r %.4f%s\n",
+                static_cast<long long>(r.exits.reduction_exits), static_cast<long long>(r.exits.reduction_steps),
+                r.reduction_exit_rate, r.reduction_ci_low, r.reduction_ci_high, r.reduction_delta,
+                static_cast<long long>(r.exits.reduction_truncated_exits),
+                static_cast<long long>(r.exits.reduction_clamped), r.exits.reduction_max_ratio,
+                r.reduction_exit_pass && r.reduction_sound ? "" : "  VIOLATED");
+  if (!table.K.empty())
+    std::printf("  interface u = û + K (x − x̂): %lld applied inputs outside U in relation (must be 0), %lld clamped "
+                "in all%s\n",
+                static_cast<long long>(r.exits.input_violations), static_cast<long long>(r.exits.inputs_clamped),
+                r.inputs_sound ? "" : "  VIOLATED");
+  if (!o->output.empty()) std::printf("wrote %s\n", o->output.c_str());
+}
+
+// Runs the check; 2 when a guarantee was violated, else 0.
+int run_verify(const VerifyCommandOptions& command) {
+  const VerifyCommandOptions* o = &command;
+  const PolicyTable table = read_policy_file(o->policy);
+  VerifyOptions options = default_verify_options(table);
+  if (o->samples > 0) options.samples = o->samples;
+  if (o->seed >= 0) options.seed = static_cast<std::uint64_t>(o->seed);
+  if (o->horizon > 0) options.horizon = o->horizon;
+  options.threads = o->threads;
+  options.every = o->every;
+  // Under mpirun the initial states are split over the processes (docs/distributed.md);
+  // every rank ends with the whole result; rank 0 prints and writes.
+  options.communicator = communicator();
+  options.progress = is_root();
+  const VerifyResult r = verify_policy(table, options);
+  if (!is_root()) return r.pass ? 0 : 2;
+  if (!o->output.empty()) write_verify_file(o->output, table, r);
+
+  if (o->json)
+    std::cout << verify_json(table, options, r, o->output).dump(2) << "\n";
+  else
+    print_verify_text(table, options, r, command);
+  if (!r.pass) {
+    std::cerr << "mlsr verify: a guarantee was violated\n";
+    return 2;
+  }
+  return 0;
+}
+
+}  // namespace
+
 void add_verify_command(CLI::App& app, int& exit_code) {
-  struct Options {
-    std::string policy, output;
-    std::int64_t samples = 0, horizon = 0, seed = -1;
-    int threads = 0, every = 1;
-    bool json = false;
-  };
-  auto o = std::make_shared<Options>();
+  auto o = std::make_shared<VerifyCommandOptions>();
   auto* sub = app.add_subcommand("verify", "Monte-Carlo check of a policy's guarantees on the real system");
   sub->add_option("POLICY", o->policy, "policy file (HDF5, from `mlsr synth`)")->required();
   sub->add_option("-o,--output", o->output, "write the measurements to this file (HDF5)");
@@ -35,142 +199,8 @@ void add_verify_command(CLI::App& app, int& exit_code) {
   sub->add_option("--every", o->every, "check every K-th cell centre (default 1)")->check(CLI::PositiveNumber);
   sub->add_flag("--json", o->json, "print one JSON object on stdout");
   sub->callback([o, &exit_code] {
-    const PolicyTable table = read_policy_file(o->policy);
-    VerifyOptions options = default_verify_options(table);
-    if (o->samples > 0) options.samples = o->samples;
-    if (o->seed >= 0) options.seed = static_cast<std::uint64_t>(o->seed);
-    if (o->horizon > 0) options.horizon = o->horizon;
-    options.threads = o->threads;
-    options.every = o->every;
-    // Under mpirun the initial states are split over the processes (docs/distributed.md);
-    // every rank ends with the whole result; rank 0 prints and writes.
-    options.communicator = communicator();
-    options.progress = is_root();
-    const VerifyResult r = verify_policy(table, options);
-    if (!is_root()) {
-      if (!r.pass) exit_code = 2;
-      return;
-    }
-    if (!o->output.empty()) write_verify_file(o->output, table, r);
-
-    const int L = table.num_layers();
-    nlohmann::json j;
-    j["pass"] = r.pass;
-    j["states_pass"] = r.states_pass;
-    j["exits_pass"] = r.exits_pass;
-    j["coupling_sound"] = r.coupling_sound;
-    j["samples"] = options.samples;
-    j["seed"] = options.seed;
-    j["horizon"] = options.horizon;
-    j["confidence"] = options.confidence;
-    j["threads"] = r.threads;
-    j["seconds"] = r.seconds;
-    j["total_steps"] = r.exits.total_steps;
-    j["input_violations"] = r.exits.input_violations;  // applied inputs outside U in relation (must be 0)
-    j["inputs_clamped"] = r.exits.inputs_clamped;
-    j["inputs_sound"] = r.inputs_sound;
-    if (!o->output.empty()) j["output"] = o->output;
-    nlohmann::json x0 = nlohmann::json::array(), bound = x0, empirical = x0, low = x0, high = x0, pass = x0, failed = x0;
-    for (size_t s = 0; s < r.states.size(); ++s) {
-      const InitialStateResult& st = r.states[s];
-      x0.push_back(to_json(st.x0));
-      bound.push_back(st.lower_bound);
-      empirical.push_back(st.empirical);
-      low.push_back(st.interval.low);
-      high.push_back(st.interval.high);
-      pass.push_back(st.pass);
-      if (!st.pass) failed.push_back(s);
-    }
-    j["initial_states"] = x0;
-    j["lower_bound"] = bound;
-    j["empirical"] = empirical;
-    j["ci_low"] = low;
-    j["ci_high"] = high;
-    j["state_pass"] = pass;
-    j["failed_states"] = failed;
-    // Steps to acceptance over the accepted runs, per initial state (null when none was accepted).
-    nlohmann::json steps_to_accept = nlohmann::json::array();
-    for (const InitialStateResult& st : r.states)
-      steps_to_accept.push_back(st.steps.count == 0 ? nlohmann::json(nullptr)
-                                                    : nlohmann::json{{"mean", st.steps.mean},
-                                                                     {"p50", st.steps.p50()},
-                                                                     {"p95", st.steps.p95()},
-                                                                     {"runs", st.steps.count}});
-    j["steps_to_accept"] = steps_to_accept;
-    j["delta"] = to_json(r.delta);
-    j["exit_rate"] = to_json(r.exit_rate);
-    if (r.reduced)
-      j["reduction"] = {{"delta", r.reduction_delta},
-                        {"exit_rate", r.reduction_exit_rate},
-                        {"exit_ci_low", r.reduction_ci_low},
-                        {"exit_ci_high", r.reduction_ci_high},
-                        {"steps", r.exits.reduction_steps},
-                        {"exits", r.exits.reduction_exits},
-                        {"exits_with_truncation_held", r.exits.reduction_truncated_exits},
-                        {"clamped_inputs_in_relation", r.exits.reduction_clamped},
-                        {"max_ratio", r.exits.reduction_max_ratio},
-                        {"pass", r.reduction_exit_pass && r.reduction_sound}};
-    j["exit_ci_low"] = to_json(r.exit_ci_low);
-    j["exit_ci_high"] = to_json(r.exit_ci_high);
-    nlohmann::json steps = nlohmann::json::array(), exits = steps, coupled = steps;
-    for (int a = 0; a < L; ++a) {
-      nlohmann::json rs = nlohmann::json::array(), re = rs, rc = rs;
-      for (int b = 0; b < L; ++b) {
-        const auto k = static_cast<size_t>(a * L + b);
-        rs.push_back(r.exits.steps[k]);
-        re.push_back(r.exits.exits[k]);
-        rc.push_back(r.exits.coupled_exits[k]);
-      }
-      steps.push_back(rs);
-      exits.push_back(re);
-      coupled.push_back(rc);
-    }
-    j["exit_steps"] = steps;
-    j["exit_counts"] = exits;
-    j["coupled_exits"] = coupled;
-
-    if (o->json) {
-      std::cout << j.dump(2) << "\n";
-    } else {
-      std::printf("%s: %zu initial states, %lld samples each: %s\n", o->policy.c_str(), r.states.size(),
-                  static_cast<long long>(options.samples), r.pass ? "PASS" : "FAIL");
-      for (const auto& st : r.states)  // per state for a few states (a cell-centre check has thousands)
-        if (st.steps.count > 0 && r.states.size() <= 16)
-          std::printf("  x0 = %s: steps to acceptance mean %.2f, median %d, 95%% %d (%lld accepted runs)\n",
-                      to_json(st.x0).dump().c_str(), st.steps.mean, st.steps.p50(), st.steps.p95(),
-                      static_cast<long long>(st.steps.count));
-      for (const auto& st : r.states)
-        if (!st.pass)
-          std::printf("  violated: x0 = %s bound %.6f > ci_high %.6f (empirical %.6f)\n",
-                      to_json(st.x0).dump().c_str(), st.lower_bound, st.interval.high, st.empirical);
-      for (int a = 0; a < L; ++a)
-        for (int b = 0; b < L; ++b) {
-          const auto k = static_cast<size_t>(a * L + b);
-          std::printf("  exits %d→%d: %lld of %lld steps, rate %.6f [%.6f, %.6f], δ %.6f%s%s\n", a + 1, b + 1,
-                      static_cast<long long>(r.exits.exits[k]), static_cast<long long>(r.exits.steps[k]),
-                      r.exit_rate(a, b), r.exit_ci_low(a, b), r.exit_ci_high(a, b), r.delta(a, b),
-                      r.exit_pass[k] ? "" : "  VIOLATED",
-                      r.exits.coupled_exits[k] > 0 ? "  (exits under a holding coupling!)" : "");
-        }
-      if (r.reduced)
-        std::printf("  reduction R_r: %lld exits of %lld steps, rate %.6f [%.6f, %.6f], δ_r %.3g, %lld with the "
-                    "truncation holding, %lld clamped inputs in relation, max ‖e⁺‖/ε_r %.4f%s\n",
-                    static_cast<long long>(r.exits.reduction_exits), static_cast<long long>(r.exits.reduction_steps),
-                    r.reduction_exit_rate, r.reduction_ci_low, r.reduction_ci_high, r.reduction_delta,
-                    static_cast<long long>(r.exits.reduction_truncated_exits),
-                    static_cast<long long>(r.exits.reduction_clamped), r.exits.reduction_max_ratio,
-                    r.reduction_exit_pass && r.reduction_sound ? "" : "  VIOLATED");
-      if (!table.K.empty())
-        std::printf("  interface u = û + K (x − x̂): %lld applied inputs outside U in relation (must be 0), %lld clamped "
-                    "in all%s\n",
-                    static_cast<long long>(r.exits.input_violations), static_cast<long long>(r.exits.inputs_clamped),
-                    r.inputs_sound ? "" : "  VIOLATED");
-      if (!o->output.empty()) std::printf("wrote %s\n", o->output.c_str());
-    }
-    if (!r.pass) {
-      std::cerr << "mlsr verify: a guarantee was violated\n";
-      exit_code = 2;
-    }
+    const int code = run_verify(*o);
+    if (code != 0) exit_code = code;
   });
 }
 
