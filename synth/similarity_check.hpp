@@ -12,8 +12,11 @@
 //   ‖(A + Bw F) x − β‖_D ≤ α ε_i  ∀β      (contraction).
 // The LMIs are the certificate (they imply the implications on the whole
 // ellipsoid); the sampled implications guard against a wrong LMI assembly.
-// The rounding slack is 64·n·u·‖block‖ (u = unit roundoff): below it an
-// eigenvalue cannot be told from 0 in double precision.
+// The rounding slack of each block is block_eigen's: 64·s·u·‖block‖_F, with s the block's
+// own size (n + p for the input-bound block, 2n + 1 for the contraction block, not the state
+// dimension n), u = 2⁻⁵³ the unit roundoff and the Frobenius norm of the block; below it an
+// eigenvalue cannot be told from 0 in double precision. The sampled implications pass up to a
+// relative 1e-9 (sample_tolerance in similarity_check.cpp).
 #pragma once
 
 #include <string>
