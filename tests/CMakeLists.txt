@@ -60,3 +60,11 @@ add_test(NAME install.consumer
   COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${CMAKE_BINARY_DIR} -DSOURCE_DIR=${CMAKE_SOURCE_DIR}
     -DMLSR=$<TARGET_FILE:mlsr> -DCXX=${CMAKE_CXX_COMPILER} -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/check_installed.cmake)
 set_tests_properties(install.consumer PROPERTIES LABELS install TIMEOUT 900)
+
+# Issue #26: no function longer than 100 lines in common/, synth/, verify/, cli/ and python/
+# (scripts/function_lengths.py lists them; its EXEMPT table names the few allowed, with why).
+find_program(MLSR_PYTHON3 NAMES python3 HINTS /usr/bin)
+if(MLSR_PYTHON3)
+  add_test(NAME unit.function_lengths COMMAND ${MLSR_PYTHON3} ${CMAKE_SOURCE_DIR}/scripts/function_lengths.py ${CMAKE_SOURCE_DIR})
+  set_tests_properties(unit.function_lengths PROPERTIES LABELS unit TIMEOUT 60)
+endif()
