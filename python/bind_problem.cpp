@@ -34,37 +34,21 @@ struct ThreadsFor {
   ~ThreadsFor() { omp_set_num_threads(previous); }
 };
 
-// The grid problem and model of a problem (reduced when it has a [reduction]), errors
-// naming the file, as `mlsr info` reports them.
-struct GridSetup {
-  Problem problem;
-  LinearModel model;
-  Grid grid;
-};
-GridSetup grid_setup(const Problem& loaded) {
-  try {
-    GridSetup g;
-    g.problem = loaded.reduction ? reduced_setup(loaded).grid_problem : loaded;
-    g.model = grid_linear_model(g.problem, loaded.reduction.has_value());
-    g.grid = make_grid(g.problem, g.model);
-    return g;
-  } catch (const Error& e) {
-    throw Error(loaded.source_path + ": " + e.what(), e.kind());
-  }
-}
+// The grid of a problem (reduced when it has a [reduction]), errors naming the file: the
+// library's grid_setup (synth/synthesis.hpp), as `mlsr info` and the synthesis use it.
 
 py::dict problem_info(const Problem& p) {
   const GridSetup g = grid_setup(p);
-  const Eigen::MatrixXd inputs = make_input_points(g.problem.input_space, g.problem.input_points);
+  const Eigen::MatrixXd inputs = make_input_points(g.grid_problem.input_space, g.grid_problem.input_points);
   const Dfa dfa = problem_dfa(p);
-  const AbstractionSize size = estimate_abstraction_size(g.grid, g.model, inputs.rows(), g.problem.truncation_tolerance);
-  const AbstractionChoice choice = problem_abstraction_choice(g.problem, g.model, g.grid, dfa);
+  const AbstractionSize size = estimate_abstraction_size(g.grid, g.model, inputs.rows(), g.grid_problem.truncation_tolerance);
+  const AbstractionChoice choice = problem_abstraction_choice(g.grid_problem, g.model, g.grid, dfa);
   py::dict d;
   d["name"] = p.name;
   d["state_dimension"] = p.state_dim();
   d["grid_dimension"] = p.grid_dim();
   d["input_dimension"] = p.input_dim();
-  d["cells"] = g.problem.cells;
+  d["cells"] = g.grid_problem.cells;
   d["num_cells"] = g.grid.num_cells;
   d["inside_cells"] = size.inside_cells;
   d["num_inputs"] = inputs.rows();
@@ -86,8 +70,8 @@ py::dict quantify_problem(const Problem& p) {
     throw Error(p.source_path + ": [layers_auto] has no layers to quantify; run mlsr.tune first");
   const GridSetup g = grid_setup(p);
   const Dfa dfa = problem_dfa(p);
-  const AbstractionChoice choice = problem_abstraction_choice(g.problem, g.model, g.grid, dfa);
-  const SimilarityInput input = similarity_input(g.problem, g.model, g.grid, choice.method);
+  const AbstractionChoice choice = problem_abstraction_choice(g.grid_problem, g.model, g.grid, dfa);
+  const SimilarityInput input = similarity_input(g.grid_problem, g.model, g.grid, choice.method);
   const LayerSimilarity s = long_call([&] { return quantify_layers(input); });
   py::dict d;
   std::vector<double> eps;
