@@ -151,7 +151,20 @@ def strip_template_heads(head):
 
 def function_name(head):
     """The qualified name before a head's parameter list: `Foo::bar`, `operator()`."""
-    values = [t[1] for t in head]
+    values = []
+    k = 0
+    raw = [t[1] for t in head]
+    while k < len(raw):  # `__attribute__((…))` and `alignas(…)` are not the parameter list
+        if raw[k] in ("__attribute__", "alignas", "__declspec") and k + 1 < len(raw) and raw[k + 1] == "(":
+            depth, k = 0, k + 1
+            while k < len(raw):
+                depth += (raw[k] == "(") - (raw[k] == ")")
+                k += 1
+                if depth == 0:
+                    break
+            continue
+        values.append(raw[k])
+        k += 1
     depth = 0
     for k, v in enumerate(values):
         if v == "(" and depth == 0 and k > 0:
