@@ -21,8 +21,7 @@ a type, an initialiser (`= {`, `T x{…}`, a constructor's `member{…}`), or a 
 initialiser's `}`). Inside a function only lambdas (`[…](…) … {` or `[…] {`) open another
 function; local classes are not looked into. A file the scan cannot balance is an error.
 
-EXEMPT lists the functions allowed to stay longer, each with its reason (today two, in a file
-another branch changes at the same time).
+EXEMPT lists the functions allowed to stay longer, each with its reason (today none).
 """
 
 import argparse
@@ -37,10 +36,6 @@ LIMIT = 100
 # (file relative to ROOT, function name) -> why it may stay longer. Keep this short, and empty
 # once each is split.
 EXEMPT: dict = {
-    ("synth/reduced_relation.cpp", "solve_fixed_lambda"):
-        "changed on another branch (relations) at the same time; split at that merge",
-    ("synth/reduced_relation.cpp", "quantify_reduced_relation"):
-        "changed on another branch (relations) at the same time; split at that merge",
 }
 
 QUALIFIERS = {"const", "noexcept", "override", "final", "mutable", "constexpr", "try",

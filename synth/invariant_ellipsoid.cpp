@@ -21,11 +21,38 @@ Eigen::MatrixXd symmetric_unit(Eigen::Index size, Eigen::Index i, Eigen::Index j
 }
 
 
+// The input excursion's blocks: max over the set of |K_i e| ≤ k_i is [[k_i², Y_i], [Y_iᵀ, X]] ⪰ 0
+// (Y_i the i-th row of Y = K X), one block per input with a finite k_i.
+void add_excursion_blocks(SdpProblem& problem, const InvariantEllipsoidProblem& m,
+                          const std::vector<std::pair<Eigen::Index, Eigen::Index>>& x_entries, double margin) {
+  const Eigen::Index n = m.A.rows(), mu = m.B.cols();
+  const int num_x = static_cast<int>(x_entries.size());
+  for (Eigen::Index i = 0; i < mu; ++i) {
+    if (!std::isfinite(m.excursion(i))) continue;
+    LmiBlock block;
+    const Eigen::Index bs = n + 1;
+    block.constant = Eigen::MatrixXd::Zero(bs, bs);
+    block.constant(0, 0) = m.excursion(i) * m.excursion(i);
+    for (int k = 0; k < num_x; ++k) {
+      Eigen::MatrixXd term = Eigen::MatrixXd::Zero(bs, bs);
+      term.bottomRightCorner(n, n) = symmetric_unit(n, x_entries[k].first, x_entries[k].second);
+      block.terms.emplace_back(k, std::move(term));
+    }
+    for (Eigen::Index l = 0; l < n; ++l) {
+      Eigen::MatrixXd term = Eigen::MatrixXd::Zero(bs, bs);
+      term(0, 1 + l) = 1.0;
+      term(1 + l, 0) = 1.0;
+      block.terms.emplace_back(num_x + static_cast<int>(i * n + l), std::move(term));
+    }
+    block.constant.diagonal().array() -= margin;
+    problem.blocks.push_back(std::move(block));
+  }
+}
+
 }  // namespace
 
 EllipsoidCandidate invariant_ellipsoid_at(const InvariantEllipsoidProblem& m, double lambda, double margin) {
   const Eigen::MatrixXd& vertices = m.vertices;
-  const Eigen::VectorXd& input_excursion = m.excursion;
   const Eigen::Index n = m.A.rows(), mu = m.B.cols(), q = m.C.rows();
   std::vector<std::pair<Eigen::Index, Eigen::Index>> x_entries;
   for (Eigen::Index a = 0; a < n; ++a)
@@ -78,27 +105,7 @@ EllipsoidCandidate invariant_ellipsoid_at(const InvariantEllipsoidProblem& m, do
     block.terms.emplace_back(t_index, Eigen::MatrixXd::Identity(q, q));
     problem.blocks.push_back(std::move(block));
   }
-  // max over R_r of |K_k e| ≤ k_k: [[k_k², Y_k], [Y_kᵀ, X]] ⪰ 0 (Y_k the k-th row of Y).
-  for (Eigen::Index i = 0; i < mu; ++i) {
-    if (!std::isfinite(input_excursion(i))) continue;
-    LmiBlock block;
-    const Eigen::Index bs = n + 1;
-    block.constant = Eigen::MatrixXd::Zero(bs, bs);
-    block.constant(0, 0) = input_excursion(i) * input_excursion(i);
-    for (int k = 0; k < num_x; ++k) {
-      Eigen::MatrixXd term = Eigen::MatrixXd::Zero(bs, bs);
-      term.bottomRightCorner(n, n) = symmetric_unit(n, x_entries[k].first, x_entries[k].second);
-      block.terms.emplace_back(k, std::move(term));
-    }
-    for (Eigen::Index l = 0; l < n; ++l) {
-      Eigen::MatrixXd term = Eigen::MatrixXd::Zero(bs, bs);
-      term(0, 1 + l) = 1.0;
-      term(1 + l, 0) = 1.0;
-      block.terms.emplace_back(num_x + static_cast<int>(i * n + l), std::move(term));
-    }
-    block.constant.diagonal().array() -= margin;
-    problem.blocks.push_back(std::move(block));
-  }
+  add_excursion_blocks(problem, m, x_entries, margin);
   {  // κ I − X ⪰ 0 keeps unobserved directions bounded
     LmiBlock block;
     block.constant = ellipsoid_bound * Eigen::MatrixXd::Identity(n, n);

@@ -76,8 +76,11 @@ struct ExactSource {
   }
 };
 
-struct SeparableSource {
-  const SeparableAbstraction& abs;
+// The separable and block modes share the contract of expectation(u, values, K, out, scratch)
+// (common/separable_abstraction.hpp, common/block_abstraction.hpp).
+template <class FastAbstraction>
+struct FastSource {
+  const FastAbstraction& abs;
   std::vector<double> scratch, buffer;  // the contraction's rows (≥ the grid's)
   const double* x = nullptr;
   int K = 0;
@@ -434,7 +437,16 @@ ProgressChoice progress_policy(const SeparableAbstraction& abstraction, const Df
                                const LayerStructure& layers, const std::vector<std::uint8_t>& inside,
                                const RobustDpResult& bound, const ProgressSettings& settings) {
   const Slots s = make_slots(dfa, layers, abstraction.num_cells, abstraction.num_inputs());
-  SeparableSource source{abstraction, {}, {}, nullptr, 0};
+  FastSource<SeparableAbstraction> source{abstraction, {}, {}, nullptr, 0};
+  return choose(s, source, dfa, successors, delta, layers, inside, bound, settings);
+}
+
+ProgressChoice progress_policy(const BlockAbstraction& abstraction, const Dfa& dfa,
+                               const std::vector<EpsilonSuccessors>& successors, const Eigen::MatrixXd& delta,
+                               const LayerStructure& layers, const std::vector<std::uint8_t>& inside,
+                               const RobustDpResult& bound, const ProgressSettings& settings) {
+  const Slots s = make_slots(dfa, layers, abstraction.num_cells, abstraction.num_inputs());
+  FastSource<BlockAbstraction> source{abstraction, {}, {}, nullptr, 0};
   return choose(s, source, dfa, successors, delta, layers, inside, bound, settings);
 }
 
@@ -469,6 +481,8 @@ ProgressChoice progress_choice(const Synthesis& s, const ProgressSettings& setti
       return progress_policy(s.separable(), s.dfa, s.successors, s.delta, s.layers, s.grid.inside, s.dp, settings);
     case AbstractionMethod::snapped:
       return progress_policy(s.snapped(), s.dfa, s.successors, s.delta, s.layers, s.grid.inside, s.dp, settings);
+    case AbstractionMethod::block:
+      return progress_policy(s.block(), s.dfa, s.successors, s.delta, s.layers, s.grid.inside, s.dp, settings);
     default:
       return progress_policy(s.exact(), s.dfa, s.successors, s.delta, s.layers, s.grid.inside, s.dp, settings);
   }
@@ -480,6 +494,8 @@ RobustDpResult evaluate_on(const Synthesis& s, const RobustDpSettings& settings,
       return evaluate_robust_policy(s.separable(), s.dfa, s.successors, s.delta, s.layers, settings, policy);
     case AbstractionMethod::snapped:
       return evaluate_robust_policy(s.snapped(), s.dfa, s.successors, s.delta, s.layers, settings, policy);
+    case AbstractionMethod::block:
+      return evaluate_robust_policy(s.block(), s.dfa, s.successors, s.delta, s.layers, settings, policy);
     default:
       return evaluate_robust_policy(s.exact(), s.dfa, s.successors, s.delta, s.layers, settings, policy);
   }

@@ -32,6 +32,7 @@
 #include <vector>
 
 #include "common/abstraction.hpp"
+#include "common/block_abstraction.hpp"
 #include "common/dfa.hpp"
 #include "common/epsilon_labels.hpp"
 #include "common/separable_abstraction.hpp"
@@ -71,6 +72,10 @@ ProgressChoice progress_policy(const SeparableAbstraction& abstraction, const Df
                                const LayerStructure& layers, const std::vector<std::uint8_t>& inside,
                                const RobustDpResult& bound, const ProgressSettings& settings);
 ProgressChoice progress_policy(const SnappedAbstraction& abstraction, const Dfa& dfa,
+                               const std::vector<EpsilonSuccessors>& successors, const Eigen::MatrixXd& delta,
+                               const LayerStructure& layers, const std::vector<std::uint8_t>& inside,
+                               const RobustDpResult& bound, const ProgressSettings& settings);
+ProgressChoice progress_policy(const BlockAbstraction& abstraction, const Dfa& dfa,
                                const std::vector<EpsilonSuccessors>& successors, const Eigen::MatrixXd& delta,
                                const LayerStructure& layers, const std::vector<std::uint8_t>& inside,
                                const RobustDpResult& bound, const ProgressSettings& settings);

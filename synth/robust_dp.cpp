@@ -1327,6 +1327,15 @@ RobustDpResult evaluate_robust_policy(const SeparableAbstraction& abstraction, c
                 settings, &policy);
 }
 
+RobustDpResult evaluate_robust_policy(const BlockAbstraction& abstraction, const Dfa& dfa,
+                                      const std::vector<EpsilonSuccessors>& successors, const Eigen::MatrixXd& delta,
+                                      const LayerStructure& layers, const RobustDpSettings& settings,
+                                      const FixedPolicy& policy) {
+  ensure(!settings.communication, "the block mode runs in one process");
+  return run_dp(abstraction, abstraction.num_cells, abstraction.num_inputs(), dfa, successors, delta, layers,
+                settings, &policy);
+}
+
 RobustDpResult evaluate_robust_policy(const SnappedAbstraction& abstraction, const Dfa& dfa,
                                       const std::vector<EpsilonSuccessors>& successors, const Eigen::MatrixXd& delta,
                                       const LayerStructure& layers, const RobustDpSettings& settings,

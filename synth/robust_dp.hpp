@@ -198,5 +198,9 @@ RobustDpResult evaluate_robust_policy(const SnappedAbstraction& abstraction, con
                                       const std::vector<EpsilonSuccessors>& successors, const Eigen::MatrixXd& delta,
                                       const LayerStructure& layers, const RobustDpSettings& settings,
                                       const FixedPolicy& policy);
+RobustDpResult evaluate_robust_policy(const BlockAbstraction& abstraction, const Dfa& dfa,
+                                      const std::vector<EpsilonSuccessors>& successors, const Eigen::MatrixXd& delta,
+                                      const LayerStructure& layers, const RobustDpSettings& settings,
+                                      const FixedPolicy& policy);
 
 }  // namespace mlsr

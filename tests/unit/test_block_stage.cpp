@@ -248,18 +248,18 @@ TEST(BlockSynthesis, SkippingZerosGivesTheSameDpBitForBit) {
     const Synthesis s = synthesize(parse_problem(problem_4d(formula), "block.toml"));
     ASSERT_EQ(s.choice.method, AbstractionMethod::block);
     Synthesis fast = s, reference = s;  // copies: fresh work arrays, the count so far
-    reference.block.skip_zeros = false;
-    const double before = s.block.multiply_adds_done();
+    std::get<BlockAbstraction>(reference.abstraction).skip_zeros = false;
+    const double before = s.block().multiply_adds_done();
     const RobustDpResult a = solve_robust_dp(fast, s.layers, RobustDpSettings{});
     const RobustDpResult b = solve_robust_dp(reference, s.layers, RobustDpSettings{});
     ASSERT_EQ(a.value.size(), b.value.size());
     ASSERT_EQ(std::memcmp(a.value.data(), b.value.data(), a.value.size() * sizeof(double)), 0) << formula;
     EXPECT_EQ(a.input, b.input) << formula;
     EXPECT_EQ(a.sweeps(), b.sweeps()) << formula;
-    const double skipping = fast.block.multiply_adds_done() - before, every = reference.block.multiply_adds_done() - before;
+    const double skipping = fast.block().multiply_adds_done() - before, every = reference.block().multiply_adds_done() - before;
     EXPECT_GT(skipping, 0.0) << formula;
     EXPECT_LT(skipping, every) << formula;
-    EXPECT_GT(s.block.multiply_adds_done(), 0.0) << formula << ": the count survives the copies of the synthesis";
+    EXPECT_GT(s.block().multiply_adds_done(), 0.0) << formula << ": the count survives the copies of the synthesis";
     std::printf("%s: %lld sweeps, multiply-adds %.4g (zeros skipped) vs %.4g\n", formula,
                 static_cast<long long>(a.sweeps()), skipping, every);
   }

@@ -176,6 +176,45 @@ TEST(BlockSynthesis, OnADiagonalProblemBlockEqualsSeparable) {
   EXPECT_EQ(block.dp.iterations, separable.dp.iterations);
 }
 
+// The progress optimisation (synth/progress_policy.hpp) runs on the block mode's own kernel:
+// on the 4-D two-block problem its choices, expected steps and re-evaluated bound are those of
+// the exact mode (within the two kernels' rounding), and it is applied (before, block mode fell
+// through to the exact mode's empty abstraction).
+TEST(BlockSynthesis, ProgressOptimisationRunsOnTheBlockKernel) {
+  auto with_slack = [](std::string text) {
+    text.replace(text.find("[spec]"), 6, "[synthesis]\nprogress_slack = 1e-6\n[spec]");
+    return text;
+  };
+  const Synthesis block = synthesize(parse_problem(with_slack(two_blocks_4d("block", "!b U a")), "block.toml"));
+  const Synthesis exact = synthesize(parse_problem(with_slack(two_blocks_4d("exact", "!b U a")), "exact.toml"));
+  ASSERT_EQ(block.choice.method, AbstractionMethod::block);
+  ASSERT_TRUE(block.progress.applied);
+  ASSERT_TRUE(exact.progress.applied);
+  ASSERT_TRUE(block.dp.upper_certified);
+  ASSERT_EQ(block.progress.expected_steps.size(), exact.progress.expected_steps.size());
+  double worst_value = 0.0, worst_steps = 0.0, largest_steps = 0.0;
+  for (size_t k = 0; k < block.dp.value.size(); ++k) {
+    worst_value = std::max(worst_value, std::abs(block.dp.value[k] - exact.dp.value[k]));
+    // The re-evaluation runs closer to its fixed point than the bound's DP, so it may pass the
+    // bound's iterate; never the interval check's certified upper bound of the optimum.
+    if (block.dp.input[k] >= 0) {
+      EXPECT_LE(block.dp.value[k], block.dp.upper_value[k] + 1e-12) << "slot " << k << ": above the optimum";
+    }
+  }
+  for (size_t k = 0; k < block.progress.expected_steps.size(); ++k) {
+    const double b = block.progress.expected_steps[k], e = exact.progress.expected_steps[k];
+    if (!std::isfinite(b) || !std::isfinite(e)) {
+      EXPECT_EQ(std::isfinite(b), std::isfinite(e)) << "slot " << k;
+      continue;
+    }
+    worst_steps = std::max(worst_steps, std::abs(b - e));
+    largest_steps = std::max(largest_steps, b);
+  }
+  EXPECT_LE(worst_value, 1e-8);
+  EXPECT_LE(worst_steps, 1e-6 * std::max(1.0, largest_steps));
+  EXPECT_GT(largest_steps, 1.0) << "the comparison must not be vacuous";
+}
+
 TEST(BlockSynthesis, OneBlockIsABadInputThatNamesExact) {
   std::string text = two_blocks_4d("block", "!b U a");
   const std::string row = "[0.0, 0.75, 0.0, -0.1]";

@@ -251,11 +251,13 @@ ProgressChoice steps_choice(const Synthesis& s, ProgressSettings settings) {
   settings.step_labels = &nominal;
   switch (s.choice.method) {
     case AbstractionMethod::separable:
-      return progress_policy(s.separable, s.dfa, s.successors, s.delta, s.layers, s.grid.inside, s.dp, settings);
+      return progress_policy(s.separable(), s.dfa, s.successors, s.delta, s.layers, s.grid.inside, s.dp, settings);
     case AbstractionMethod::snapped:
-      return progress_policy(s.snapped, s.dfa, s.successors, s.delta, s.layers, s.grid.inside, s.dp, settings);
+      return progress_policy(s.snapped(), s.dfa, s.successors, s.delta, s.layers, s.grid.inside, s.dp, settings);
+    case AbstractionMethod::block:
+      return progress_policy(s.block(), s.dfa, s.successors, s.delta, s.layers, s.grid.inside, s.dp, settings);
     default:
-      return progress_policy(s.abstraction, s.dfa, s.successors, s.delta, s.layers, s.grid.inside, s.dp, settings);
+      return progress_policy(s.exact(), s.dfa, s.successors, s.delta, s.layers, s.grid.inside, s.dp, settings);
   }
 }
 
