@@ -36,7 +36,7 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(LAPACK REQUIRED)
 find_package(BLAS REQUIRED)
-# OpenSSL (Debian libssl-dev): the SHA-256 of the HDF5 files' seal (common/hdf5_seal.hpp).
+# OpenSSL (Debian libssl-dev): the SHA-256 of the HDF5 files' seal (common/files/hdf5_seal.hpp).
 find_package(OpenSSL REQUIRED COMPONENTS Crypto)
 # Optional: MPI (Debian libopenmpi-dev) for `mpirun -np N mlsr synth|verify|info`; the same
 # binary runs without mpirun. Only the command line (cli/) links it.
@@ -89,16 +89,16 @@ if(MLSR_PYTHON)
   endif()
 endif()
 
-configure_file(common/version.hpp.in ${CMAKE_BINARY_DIR}/generated/mlsr/version.hpp @ONLY)
+configure_file(common/core/version.hpp.in ${CMAKE_BINARY_DIR}/generated/mlsr/version.hpp @ONLY)
 
 # One library per folder; its link list is exactly what the folder may include:
-#   common  the model, grid, abstraction, formulas/DFA, problem and HDF5 files
+#   common  seven libraries by concern, mlsr_common_<sub> for common/<sub>/ (below), and
+#           mlsr_common, all of them (what synth/ and verify/ link)
 #   synth   common (+ CSDP)                 similarity, DP, the synthesis pipeline
 #   verify  common                          the coupled simulation and statistics
 #   plots   synth, verify (+ gnuplot)       figures and the report
 #   mlsr    every layer (+ CLI11)           the command line (cli/)
 # Sources are globbed so that a new one-concept file needs no edit here.
-file(GLOB MLSR_COMMON_SOURCES CONFIGURE_DEPENDS common/*.cpp)
 file(GLOB MLSR_SYNTH_SOURCES CONFIGURE_DEPENDS synth/*.cpp)
 file(GLOB MLSR_VERIFY_SOURCES CONFIGURE_DEPENDS verify/*.cpp)
 file(GLOB MLSR_PLOTS_SOURCES CONFIGURE_DEPENDS plots/*.cpp)
@@ -118,12 +118,38 @@ function(mlsr_layer folder sources)
   add_library(mlsr::${folder} ALIAS ${name})
 endfunction()
 
-mlsr_layer(common "${MLSR_COMMON_SOURCES}")
-# Installed, the headers keep their folders under include/mlsr (docs/library.md).
-target_include_directories(mlsr_common ${mlsr_common_scope} $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}>
-  $<BUILD_INTERFACE:${CMAKE_BINARY_DIR}/generated> $<INSTALL_INTERFACE:include/mlsr>)
-target_link_libraries(mlsr_common ${mlsr_common_scope} Eigen3::Eigen tomlplusplus::tomlplusplus
-  nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX mlsr_hdf5 OpenSSL::Crypto)
+# common/ by concern (docs/architecture.md): one library per subfolder, whose link list is
+# exactly what the subfolder may include (lowest first).
+#   core         errors, interruption, memory, communicator, rounding slack
+#   spec         the problem as read (Problem, boxes, relation shapes)   core
+#   model        linear model, grid, Gaussian masses, slabs               spec core
+#   logic        formulas, DFA, ε-labels                                  spec core
+#   reduction    the reduced model and its relation's numbers             model spec core
+#   abstraction  exact, separable, snapped, block; the method's choice    model logic spec core
+#   files        HDF5 (seal, io, input), policy and reduction files       reduction logic model spec core
+set(MLSR_COMMON_PARTS core spec model logic reduction abstraction files)
+set(MLSR_COMMON_core_LINKS Eigen3::Eigen OpenMP::OpenMP_CXX)
+set(MLSR_COMMON_spec_LINKS mlsr::common_core Eigen3::Eigen tomlplusplus::tomlplusplus)
+set(MLSR_COMMON_model_LINKS mlsr::common_spec mlsr::common_core Eigen3::Eigen OpenMP::OpenMP_CXX)
+set(MLSR_COMMON_logic_LINKS mlsr::common_spec mlsr::common_core nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX)
+set(MLSR_COMMON_reduction_LINKS mlsr::common_model mlsr::common_spec mlsr::common_core)
+set(MLSR_COMMON_abstraction_LINKS mlsr::common_model mlsr::common_logic mlsr::common_spec mlsr::common_core
+  OpenMP::OpenMP_CXX)
+set(MLSR_COMMON_files_LINKS mlsr::common_reduction mlsr::common_logic mlsr::common_model mlsr::common_spec
+  mlsr::common_core nlohmann_json::nlohmann_json mlsr_hdf5 OpenSSL::Crypto)
+foreach(part ${MLSR_COMMON_PARTS})
+  file(GLOB sources CONFIGURE_DEPENDS common/${part}/*.cpp)
+  mlsr_layer(common_${part} "${sources}")
+  # Installed, the headers keep their folders under include/mlsr (docs/library.md).
+  target_include_directories(mlsr_common_${part} ${mlsr_common_${part}_scope} $<BUILD_INTERFACE:${CMAKE_SOURCE_DIR}>
+    $<BUILD_INTERFACE:${CMAKE_BINARY_DIR}/generated> $<INSTALL_INTERFACE:include/mlsr>)
+  target_link_libraries(mlsr_common_${part} ${mlsr_common_${part}_scope} ${MLSR_COMMON_${part}_LINKS})
+endforeach()
+add_library(mlsr_common INTERFACE)
+add_library(mlsr::common ALIAS mlsr_common)
+foreach(part ${MLSR_COMMON_PARTS})
+  target_link_libraries(mlsr_common INTERFACE mlsr::common_${part})
+endforeach()
 
 mlsr_layer(synth "${MLSR_SYNTH_SOURCES}")
 target_link_libraries(mlsr_synth ${mlsr_synth_scope} mlsr::common mlsr_csdp)
@@ -154,8 +180,12 @@ foreach(folder common synth verify plots)
   install(DIRECTORY ${folder}/ DESTINATION include/mlsr/${folder} FILES_MATCHING PATTERN "*.hpp")
   set_target_properties(mlsr_${folder} PROPERTIES EXPORT_NAME ${folder})
 endforeach()
+foreach(part ${MLSR_COMMON_PARTS})
+  set_target_properties(mlsr_common_${part} PROPERTIES EXPORT_NAME common_${part})
+  list(APPEND MLSR_COMMON_PART_TARGETS mlsr_common_${part})
+endforeach()
 install(FILES ${CMAKE_BINARY_DIR}/generated/mlsr/version.hpp DESTINATION include/mlsr/mlsr)
-install(TARGETS mlsr_common mlsr_synth mlsr_verify mlsr_plots mlsr_hdf5 mlsr_csdp mlsr_gnuplot_iostream
+install(TARGETS ${MLSR_COMMON_PART_TARGETS} mlsr_common mlsr_synth mlsr_verify mlsr_plots mlsr_hdf5 mlsr_csdp mlsr_gnuplot_iostream
   EXPORT mlsrTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} INCLUDES DESTINATION include/mlsr)
 install(EXPORT mlsrTargets NAMESPACE mlsr:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/mlsr)
 include(CMakePackageConfigHelpers)

@@ -27,7 +27,7 @@
 #include <vector>
 
 #include "bench_common.hpp"
-#include "common/weighted_rows.hpp"
+#include "common/abstraction/weighted_rows.hpp"
 
 namespace {
 

@@ -18,9 +18,9 @@
 #include <vector>
 
 #include "bench_common.hpp"
-#include "common/dfa.hpp"
-#include "common/epsilon_labels.hpp"
-#include "common/problem.hpp"
+#include "common/logic/dfa.hpp"
+#include "common/logic/epsilon_labels.hpp"
+#include "common/spec/problem.hpp"
 
 namespace {
 

@@ -18,7 +18,7 @@
 #include <string>
 
 #include "bench_common.hpp"
-#include "common/problem.hpp"
+#include "common/spec/problem.hpp"
 #include "synth/synthesis.hpp"
 #include "verify/verifier.hpp"
 

@@ -10,9 +10,9 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/commands.hpp"
-#include "common/dfa.hpp"
-#include "common/error.hpp"
-#include "common/formula.hpp"
+#include "common/logic/dfa.hpp"
+#include "common/core/error.hpp"
+#include "common/logic/formula.hpp"
 
 namespace mlsr::cli {
 namespace {

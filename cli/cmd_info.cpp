@@ -10,20 +10,20 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/commands.hpp"
-#include "common/error.hpp"
-#include "common/abstraction.hpp"
-#include "common/block_abstraction.hpp"
-#include "common/abstraction_choice.hpp"
-#include "common/separable_abstraction.hpp"
-#include "common/snapped_abstraction.hpp"
+#include "common/core/error.hpp"
+#include "common/abstraction/abstraction.hpp"
+#include "common/abstraction/block_abstraction.hpp"
+#include "common/abstraction/abstraction_choice.hpp"
+#include "common/abstraction/separable_abstraction.hpp"
+#include "common/abstraction/snapped_abstraction.hpp"
 #include "synth/dp_memory.hpp"
 #include "synth/synthesis.hpp"
-#include "common/grid.hpp"
-#include "common/memory.hpp"
-#include "common/slab_partition.hpp"
+#include "common/model/grid.hpp"
+#include "common/core/memory.hpp"
+#include "common/model/slab_partition.hpp"
 #include "cli/mpi_session.hpp"
-#include "common/model.hpp"
-#include "common/problem.hpp"
+#include "common/model/model.hpp"
+#include "common/spec/problem.hpp"
 
 namespace mlsr::cli {
 namespace {

@@ -9,7 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/commands.hpp"
-#include "common/policy_table.hpp"
+#include "common/files/policy_table.hpp"
 #include "plots/plot_set.hpp"
 
 namespace mlsr::cli {

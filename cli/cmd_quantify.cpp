@@ -18,10 +18,10 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/commands.hpp"
-#include "common/error.hpp"
-#include "common/grid.hpp"
-#include "common/model.hpp"
-#include "common/problem.hpp"
+#include "common/core/error.hpp"
+#include "common/model/grid.hpp"
+#include "common/model/model.hpp"
+#include "common/spec/problem.hpp"
 #include "synth/reduction_composition.hpp"
 #include "synth/similarity.hpp"
 #include "synth/similarity_query.hpp"

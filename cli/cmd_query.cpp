@@ -9,8 +9,8 @@
 
 #include "cli/commands.hpp"
 #include "cli/json_util.hpp"
-#include "common/error.hpp"
-#include "common/policy_table.hpp"
+#include "common/core/error.hpp"
+#include "common/files/policy_table.hpp"
 
 namespace mlsr::cli {
 

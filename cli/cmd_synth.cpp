@@ -14,9 +14,9 @@
 #include "cli/commands.hpp"
 #include "cli/json_util.hpp"
 #include "cli/mpi_session.hpp"
-#include "common/error.hpp"
-#include "common/memory.hpp"
-#include "common/policy_table.hpp"
+#include "common/core/error.hpp"
+#include "common/core/memory.hpp"
+#include "common/files/policy_table.hpp"
 #include "cli/tuned_synthesis.hpp"
 #include "synth/synthesis.hpp"
 
@@ -66,7 +66,7 @@ nlohmann::json synthesis_json(const Synthesis& s, const std::string& output) {
   if (s.choice.method == AbstractionMethod::block) {
     j["blocks"] = blocks_text(s.block().blocks);
     j["block_multiply_adds_per_sweep"] = s.block().sweep_multiply_adds(s.layers.num_layers * s.dfa.num_active());
-    // What the DP's sweeps did with zeros skipped (common/block_stage.hpp), all sweeps together.
+    // What the DP's sweeps did with zeros skipped (common/abstraction/block_stage.hpp), all sweeps together.
     j["block_multiply_adds_done"] = s.block().multiply_adds_done();
     j["block_estimated_multiply_adds_per_sweep"] = s.choice.block_work;
   }

@@ -14,8 +14,8 @@
 
 #include "cli/commands.hpp"
 #include "cli/json_util.hpp"
-#include "common/error.hpp"
-#include "common/hdf5_io.hpp"
+#include "common/core/error.hpp"
+#include "common/files/hdf5_io.hpp"
 #include "plots/tuning_report.hpp"
 #include "synth/layer_search.hpp"
 

@@ -11,7 +11,7 @@
 #include "cli/commands.hpp"
 #include "cli/json_util.hpp"
 #include "cli/mpi_session.hpp"
-#include "common/policy_table.hpp"
+#include "common/files/policy_table.hpp"
 #include "verify/verifier.hpp"
 #include "verify/verify_file.hpp"
 

@@ -4,7 +4,7 @@
 #include <Eigen/Dense>
 #include <nlohmann/json.hpp>
 
-#include "common/policy_table.hpp"
+#include "common/files/policy_table.hpp"
 
 namespace mlsr::cli {
 

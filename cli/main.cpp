@@ -12,7 +12,7 @@
 
 #include "cli/commands.hpp"
 #include "cli/mpi_session.hpp"
-#include "common/error.hpp"
+#include "common/core/error.hpp"
 #include "mlsr/version.hpp"
 
 namespace {

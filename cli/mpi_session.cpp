@@ -3,7 +3,7 @@
 #include <cstdlib>
 #include <string>
 
-#include "common/error.hpp"
+#include "common/core/error.hpp"
 
 #ifdef MLSR_HAVE_MPI
 #include <mpi.h>

@@ -1,5 +1,5 @@
 // MPI for the distributed commands (docs/distributed.md), in the CLI only: the library
-// sees a Communicator (common/communicator.hpp).
+// sees a Communicator (common/core/communicator.hpp).
 //
 // MPI starts only when the process was launched by mpirun (Open MPI's, or a PMI/PMIx
 // launcher: the environment says so), so a plain `mlsr …` never touches MPI and prints
@@ -10,7 +10,7 @@
 
 #include <memory>
 
-#include "common/communicator.hpp"
+#include "common/core/communicator.hpp"
 
 namespace mlsr::cli {
 

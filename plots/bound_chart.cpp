@@ -4,7 +4,7 @@
 #include <cmath>
 #include <sstream>
 
-#include "common/error.hpp"
+#include "common/core/error.hpp"
 #include "plots/policy_view.hpp"
 
 namespace mlsr::plots {

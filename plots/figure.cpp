@@ -6,7 +6,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "common/error.hpp"
+#include "common/core/error.hpp"
 
 namespace mlsr::plots {
 

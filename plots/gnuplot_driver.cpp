@@ -10,7 +10,7 @@
 
 #include <gnuplot-iostream.h>
 
-#include "common/error.hpp"
+#include "common/core/error.hpp"
 
 namespace mlsr::plots {
 

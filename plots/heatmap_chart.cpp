@@ -5,7 +5,7 @@
 #include <limits>
 #include <sstream>
 
-#include "common/error.hpp"
+#include "common/core/error.hpp"
 #include "plots/policy_view.hpp"
 
 namespace mlsr::plots {

@@ -17,7 +17,7 @@
 
 #include <vector>
 
-#include "common/policy_table.hpp"
+#include "common/files/policy_table.hpp"
 #include "plots/figure.hpp"
 #include "plots/verification_data.hpp"
 

@@ -1,6 +1,6 @@
 #include "plots/plot_set.hpp"
 
-#include "common/error.hpp"
+#include "common/core/error.hpp"
 #include "plots/bound_chart.hpp"
 #include "plots/heatmap_chart.hpp"
 #include "plots/steps_chart.hpp"

@@ -16,7 +16,7 @@
 #include <string>
 #include <vector>
 
-#include "common/policy_table.hpp"
+#include "common/files/policy_table.hpp"
 #include "plots/figure.hpp"
 #include "plots/gnuplot_driver.hpp"
 #include "plots/sweep_data.hpp"

@@ -12,7 +12,7 @@
 
 #include <Eigen/Dense>
 
-#include "common/policy_table.hpp"
+#include "common/files/policy_table.hpp"
 
 namespace mlsr::plots {
 

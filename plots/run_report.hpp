@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "common/policy_table.hpp"
+#include "common/files/policy_table.hpp"
 #include "plots/gnuplot_driver.hpp"
 #include "plots/verification_data.hpp"
 

@@ -3,7 +3,7 @@
 #include <cstdio>
 #include <sstream>
 
-#include "common/error.hpp"
+#include "common/core/error.hpp"
 #include "verify/steps_statistics.hpp"
 
 namespace mlsr::plots {

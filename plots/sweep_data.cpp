@@ -8,7 +8,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "common/error.hpp"
+#include "common/core/error.hpp"
 #include "plots/figure.hpp"
 
 namespace mlsr::plots {

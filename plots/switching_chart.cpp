@@ -6,7 +6,7 @@
 #include <string>
 #include <sstream>
 
-#include "common/error.hpp"
+#include "common/core/error.hpp"
 #include "plots/policy_view.hpp"
 
 namespace mlsr::plots {

@@ -14,7 +14,7 @@
 
 #include <vector>
 
-#include "common/policy_table.hpp"
+#include "common/files/policy_table.hpp"
 #include "plots/figure.hpp"
 
 namespace mlsr::plots {

@@ -9,7 +9,7 @@
 
 #include <vector>
 
-#include "common/policy_table.hpp"
+#include "common/files/policy_table.hpp"
 #include "plots/figure.hpp"
 #include "plots/sweep_data.hpp"
 

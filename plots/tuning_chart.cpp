@@ -3,7 +3,7 @@
 #include <cmath>
 #include <sstream>
 
-#include "common/error.hpp"
+#include "common/core/error.hpp"
 
 namespace mlsr::plots {
 

@@ -6,7 +6,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "common/error.hpp"
+#include "common/core/error.hpp"
 #include "plots/gnuplot_driver.hpp"
 #include "plots/tuning_chart.hpp"
 

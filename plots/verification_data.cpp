@@ -3,8 +3,8 @@
 #include <cmath>
 #include <limits>
 
-#include "common/error.hpp"
-#include "common/hdf5_input.hpp"
+#include "common/core/error.hpp"
+#include "common/files/hdf5_input.hpp"
 #include "verify/verify_file.hpp"
 
 namespace mlsr::plots {
@@ -62,7 +62,7 @@ VerificationData verification_data(const PolicyTable& table, const VerifyResult&
 }
 
 // The reader, one function per group, each checking presence, type, shape against
-// the dimensions read before and value ranges (common/hdf5_input.hpp).
+// the dimensions read before and value ranges (common/files/hdf5_input.hpp).
 namespace {
 
 struct VerifyDims {

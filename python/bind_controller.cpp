@@ -12,7 +12,7 @@
 #include <pybind11/eigen.h>
 #include <pybind11/stl.h>
 
-#include "common/error.hpp"
+#include "common/core/error.hpp"
 #include "python/bindings.hpp"
 #include "verify/maximal_coupling.hpp"
 #include "verify/random_stream.hpp"

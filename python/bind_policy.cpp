@@ -11,8 +11,8 @@
 #include <pybind11/numpy.h>
 #include <pybind11/stl.h>
 
-#include "common/error.hpp"
-#include "common/policy_table.hpp"
+#include "common/core/error.hpp"
+#include "common/files/policy_table.hpp"
 #include "python/bindings.hpp"
 #include "verify/verifier.hpp"
 

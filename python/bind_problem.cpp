@@ -1,5 +1,5 @@
 // mlsr.Problem, mlsr.quantify, mlsr.synthesize and mlsr.tune (docs/python.md).
-// Problems are validated by the same parser as the command line (common/problem.hpp);
+// Problems are validated by the same parser as the command line (common/spec/problem.hpp);
 // the synthesis is synth/synthesis.hpp's, so its results are the CLI's bit for bit.
 #include <omp.h>
 
@@ -9,12 +9,12 @@
 #include <pybind11/eigen.h>
 #include <pybind11/stl.h>
 
-#include "common/abstraction.hpp"
-#include "common/abstraction_choice.hpp"
-#include "common/error.hpp"
-#include "common/grid.hpp"
-#include "common/model.hpp"
-#include "common/problem.hpp"
+#include "common/abstraction/abstraction.hpp"
+#include "common/abstraction/abstraction_choice.hpp"
+#include "common/core/error.hpp"
+#include "common/model/grid.hpp"
+#include "common/model/model.hpp"
+#include "common/spec/problem.hpp"
 #include "python/bindings.hpp"
 #include "synth/layer_search.hpp"
 #include "synth/similarity.hpp"

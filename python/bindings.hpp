@@ -6,8 +6,8 @@
 
 #include <pybind11/pybind11.h>
 
-#include "common/interruption.hpp"
-#include "common/policy_table.hpp"
+#include "common/core/interruption.hpp"
+#include "common/files/policy_table.hpp"
 
 namespace mlsr::python {
 

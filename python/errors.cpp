@@ -4,7 +4,7 @@
 #include <chrono>
 #include <string>
 
-#include "common/error.hpp"
+#include "common/core/error.hpp"
 #include "python/bindings.hpp"
 
 namespace mlsr::python {

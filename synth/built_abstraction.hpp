@@ -6,11 +6,11 @@
 
 #include <variant>
 
-#include "common/abstraction.hpp"
-#include "common/block_abstraction.hpp"
-#include "common/error.hpp"
-#include "common/separable_abstraction.hpp"
-#include "common/snapped_abstraction.hpp"
+#include "common/abstraction/abstraction.hpp"
+#include "common/abstraction/block_abstraction.hpp"
+#include "common/core/error.hpp"
+#include "common/abstraction/separable_abstraction.hpp"
+#include "common/abstraction/snapped_abstraction.hpp"
 
 namespace mlsr {
 

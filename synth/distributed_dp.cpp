@@ -4,7 +4,7 @@
 #include <cstring>
 #include <memory>
 
-#include "common/error.hpp"
+#include "common/core/error.hpp"
 #include "synth/synthesis_dp.hpp"
 #include "synth/synthesis_state.hpp"
 

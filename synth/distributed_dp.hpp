@@ -1,5 +1,5 @@
 // The DP of a distributed synthesis (docs/distributed.md): slab decomposition along axis 0
-// (common/slab_partition.hpp) with the halo exchange and reductions of DpCommunication.
+// (common/model/slab_partition.hpp) with the halo exchange and reductions of DpCommunication.
 //
 // Input: a Synthesis prepared with a Communicator (s.slab set; its abstraction and
 // successors cover the slab; s.layers the whole grid's). Each sweep, every rank r
@@ -15,8 +15,8 @@
 
 #include <functional>
 
-#include "common/communicator.hpp"
-#include "common/slab_partition.hpp"
+#include "common/core/communicator.hpp"
+#include "common/model/slab_partition.hpp"
 #include "synth/robust_dp.hpp"
 
 namespace mlsr {

@@ -8,12 +8,12 @@
 #include <cstdlib>
 #include <cstdint>
 
-#include "common/error.hpp"
-#include "common/memory.hpp"
-#include "common/separable_abstraction.hpp"
-#include "common/slab_partition.hpp"
-#include "common/block_abstraction.hpp"
-#include "common/snapped_abstraction.hpp"
+#include "common/core/error.hpp"
+#include "common/core/memory.hpp"
+#include "common/abstraction/separable_abstraction.hpp"
+#include "common/model/slab_partition.hpp"
+#include "common/abstraction/block_abstraction.hpp"
+#include "common/abstraction/snapped_abstraction.hpp"
 
 namespace mlsr {
 

@@ -33,11 +33,11 @@
 
 #include <Eigen/Dense>
 
-#include "common/dfa.hpp"
-#include "common/grid.hpp"
-#include "common/model.hpp"
-#include "common/problem.hpp"
-#include "common/slab_partition.hpp"
+#include "common/logic/dfa.hpp"
+#include "common/model/grid.hpp"
+#include "common/model/model.hpp"
+#include "common/spec/problem.hpp"
+#include "common/model/slab_partition.hpp"
 #include "synth/synthesis_state.hpp"
 
 namespace mlsr {

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "common/error.hpp"
+#include "common/core/error.hpp"
 
 namespace mlsr {
 namespace {

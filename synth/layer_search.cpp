@@ -29,8 +29,8 @@
 
 #include <toml++/toml.h>
 
-#include "common/error.hpp"
-#include "common/policy_table.hpp"
+#include "common/core/error.hpp"
+#include "common/files/policy_table.hpp"
 #include "synth/similarity_check.hpp"
 
 namespace mlsr {

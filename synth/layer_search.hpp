@@ -25,8 +25,8 @@
 
 #include <Eigen/Dense>
 
-#include "common/box.hpp"
-#include "common/problem.hpp"
+#include "common/spec/box.hpp"
+#include "common/spec/problem.hpp"
 #include "synth/similarity_query.hpp"
 #include "synth/synthesis.hpp"
 

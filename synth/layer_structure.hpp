@@ -11,10 +11,10 @@
 #include <cstdint>
 #include <vector>
 
-#include "common/dfa.hpp"
-#include "common/grid.hpp"
-#include "common/model.hpp"
-#include "common/problem.hpp"
+#include "common/logic/dfa.hpp"
+#include "common/model/grid.hpp"
+#include "common/model/model.hpp"
+#include "common/spec/problem.hpp"
 
 namespace mlsr {
 

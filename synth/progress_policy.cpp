@@ -9,7 +9,7 @@
 #include <string>
 #include <type_traits>
 
-#include "common/error.hpp"
+#include "common/core/error.hpp"
 #include "synth/synthesis.hpp"
 #include "synth/thread_chooser.hpp"
 
@@ -77,7 +77,7 @@ struct ExactSource {
 };
 
 // The separable and block modes share the contract of expectation(u, values, K, out, scratch)
-// (common/separable_abstraction.hpp, common/block_abstraction.hpp).
+// (common/abstraction/separable_abstraction.hpp, common/abstraction/block_abstraction.hpp).
 template <class FastAbstraction>
 struct FastSource {
   const FastAbstraction& abs;

@@ -31,12 +31,12 @@
 #include <cstdint>
 #include <vector>
 
-#include "common/abstraction.hpp"
-#include "common/block_abstraction.hpp"
-#include "common/dfa.hpp"
-#include "common/epsilon_labels.hpp"
-#include "common/separable_abstraction.hpp"
-#include "common/snapped_abstraction.hpp"
+#include "common/abstraction/abstraction.hpp"
+#include "common/abstraction/block_abstraction.hpp"
+#include "common/logic/dfa.hpp"
+#include "common/logic/epsilon_labels.hpp"
+#include "common/abstraction/separable_abstraction.hpp"
+#include "common/abstraction/snapped_abstraction.hpp"
 #include "synth/layer_structure.hpp"
 #include "synth/robust_dp.hpp"
 

@@ -7,7 +7,7 @@
 #include <random>
 #include <sstream>
 
-#include "common/error.hpp"
+#include "common/core/error.hpp"
 #include "synth/invariant_ellipsoid.hpp"
 #include "synth/reduced_relation_box.hpp"
 #include "synth/similarity.hpp"

@@ -25,8 +25,8 @@
 
 #include <Eigen/Dense>
 
-#include "common/box.hpp"
-#include "common/reduction.hpp"
+#include "common/spec/box.hpp"
+#include "common/reduction/reduction.hpp"
 
 namespace mlsr {
 

@@ -7,7 +7,7 @@
 #include <random>
 #include <sstream>
 
-#include "common/error.hpp"
+#include "common/core/error.hpp"
 #include "synth/sdp_solver.hpp"
 
 namespace mlsr {
@@ -19,7 +19,7 @@ constexpr double box_margins[] = {1e-9, 1e-7, 1e-5, 1e-3};
 constexpr double width_weight = 1e-6;
 // W_k ≥ 10⁻⁴ max h: where a gain cancels a row exactly the LP would otherwise shrink that width to
 // rounding level, and the membership rule's rounding allowance (relative to the smallest width,
-// common/relation.hpp) would then loosen the other widths by up to w_k / w_min.
+// common/spec/relation.hpp) would then loosen the other widths by up to w_k / w_min.
 constexpr double width_floor = 1e-4;
 constexpr double sample_tolerance = 1e-9;     // relative, of the sampled images
 constexpr int max_vertex_dim = 12;

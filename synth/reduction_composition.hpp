@@ -1,6 +1,6 @@
 // R_r quantified next to the grid layers and composed with them, as `mlsr quantify` and
 // `mlsr.quantify` report it (SPEC §12, §15; the synthesis composes through the same
-// composed_output_set / composed_delta of common/reduction.hpp).
+// composed_output_set / composed_delta of common/reduction/reduction.hpp).
 //
 // Input: the full problem (with [reduction]), its ReducedSetup, the grid's model and the grid
 // layers' similarity (on M_r), and optionally a δ_r budget replacing reduction.truncation.
@@ -14,8 +14,8 @@
 
 #include <Eigen/Dense>
 
-#include "common/reduction.hpp"
-#include "common/relation.hpp"
+#include "common/reduction/reduction.hpp"
+#include "common/spec/relation.hpp"
 #include "synth/similarity.hpp"
 #include "synth/synthesis.hpp"
 

@@ -9,10 +9,10 @@
 #include <limits>
 #include <type_traits>
 
-#include "common/best_layer.hpp"
-#include "common/error.hpp"
-#include "common/interruption.hpp"
-#include "common/rounding_slack.hpp"
+#include "common/files/best_layer.hpp"
+#include "common/core/error.hpp"
+#include "common/core/interruption.hpp"
+#include "common/core/rounding_slack.hpp"
 #include "synth/gmres.hpp"
 #include "synth/thread_chooser.hpp"
 
@@ -199,7 +199,7 @@ void build_selectors(Workspace& w, const Dfa& dfa, const std::vector<EpsilonSucc
             v = 0.0;
             which = -1;
           } else {
-            // The controller's layer after the step (common/best_layer.hpp: ties → lowest k).
+            // The controller's layer after the step (common/files/best_layer.hpp: ties → lowest k).
             const int b = w.active_index[static_cast<size_t>(next)];
             BestLayer best;
             for (int k = 0; k <= j; ++k)
@@ -230,7 +230,7 @@ void fill_selected(Workspace& w, const std::vector<double>& x) {
 }
 
 // The value of one candidate (û, j): clip01(expectation − cost), cost = δ_ij + rounding
-// slack + cost_floor (common/rounding_slack.hpp).
+// slack + cost_floor (common/core/rounding_slack.hpp).
 inline double candidate_value(double expectation, double cost) { return std::clamp(expectation - cost, 0.0, 1.0); }
 
 // The value of a slot's stored choice in `evaluate` mode: candidate_value, or in a linear
@@ -243,7 +243,7 @@ inline double evaluated_value(const Workspace& w, size_t slot, double expectatio
 }
 
 // The tie-break rule of the choice (û, j) (SPEC §6), the only implementation (the layer
-// after a step has its own, common/best_layer.hpp): candidates are offered in
+// after a step has its own, common/files/best_layer.hpp): candidates are offered in
 // input-then-layer order; one replaces the running best when it is strictly better,
 // or when it equals it and is the incumbent (the choice before this sweep) — so the
 // previous choice wins ties and otherwise the lowest (û, j) does.

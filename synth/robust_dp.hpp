@@ -5,7 +5,7 @@
 //   v(x̂',q',j) = 1 if q' accepting, 0 if q' is a sink, else V(x̂',q',≤j),
 //   V(x̂',q',≤j) = max over layers k ≤ j existing at (x̂',q') of V(x̂',q',k) (0 if none),
 // with c_ij = δ_ij + s + cost_floor, s the rounding slack of the row's expectation
-// (common/rounding_slack.hpp), so that the computed operator T̃ lies below the
+// (common/core/rounding_slack.hpp), so that the computed operator T̃ lies below the
 // exact operator with cost δ_ij + cost_floor > 0; V = 0 wherever a layer does not
 // exist. j ranges over all layers (optimised switching) or is fixed per (i, x̂) by
 // the LayerStructure.
@@ -44,12 +44,12 @@
 
 #include <Eigen/Dense>
 
-#include "common/abstraction.hpp"
-#include "common/block_abstraction.hpp"
-#include "common/separable_abstraction.hpp"
-#include "common/snapped_abstraction.hpp"
-#include "common/dfa.hpp"
-#include "common/epsilon_labels.hpp"
+#include "common/abstraction/abstraction.hpp"
+#include "common/abstraction/block_abstraction.hpp"
+#include "common/abstraction/separable_abstraction.hpp"
+#include "common/abstraction/snapped_abstraction.hpp"
+#include "common/logic/dfa.hpp"
+#include "common/logic/epsilon_labels.hpp"
 #include "synth/layer_structure.hpp"
 
 namespace mlsr {

@@ -18,7 +18,7 @@
 #include <mutex>
 #include <new>
 
-#include "common/error.hpp"
+#include "common/core/error.hpp"
 
 extern "C" {
 #include <csdp/declarations.h>

@@ -23,7 +23,7 @@
 #include <numbers>
 #include <sstream>
 
-#include "common/error.hpp"
+#include "common/core/error.hpp"
 #include "synth/sdp_solver.hpp"
 #include "synth/similarity_box.hpp"
 #include "synth/similarity_interface.hpp"

@@ -25,8 +25,8 @@
 
 #include <Eigen/Dense>
 
-#include "common/problem.hpp"
-#include "common/relation.hpp"
+#include "common/spec/problem.hpp"
+#include "common/spec/relation.hpp"
 
 namespace mlsr {
 
@@ -90,7 +90,7 @@ double delta_from_r(double r);
 void validate_similarity_input(const SimilarityInput& input);
 
 // output_condition_ratio(C, D), the largest eigenvalue of the pencil (C'C, D), is the
-// relation's (common/relation.hpp), with its one acceptance rule.
+// relation's (common/spec/relation.hpp), with its one acceptance rule.
 
 // One pair with D fixed: the smallest r (over F and λ ∈ (0, α²)) that passes
 // check_pair, α = epsilon_to / epsilon_from. Uses system.A, Bw, cell_widths

@@ -13,7 +13,7 @@
 #include <limits>
 #include <sstream>
 
-#include "common/error.hpp"
+#include "common/core/error.hpp"
 #include "synth/sdp_solver.hpp"
 
 namespace mlsr {

@@ -7,7 +7,7 @@
 #include <random>
 #include <sstream>
 
-#include "common/error.hpp"
+#include "common/core/error.hpp"
 
 namespace mlsr {
 

@@ -7,7 +7,7 @@
 #include <vector>
 #include <sstream>
 
-#include "common/error.hpp"
+#include "common/core/error.hpp"
 #include "synth/invariant_ellipsoid.hpp"
 #include "synth/similarity_box.hpp"
 #include "synth/similarity_check.hpp"

@@ -6,7 +6,7 @@
 #include <limits>
 #include <string>
 
-#include "common/error.hpp"
+#include "common/core/error.hpp"
 
 namespace mlsr {
 

@@ -4,8 +4,8 @@
 #include <chrono>
 #include <cstdio>
 
-#include "common/error.hpp"
-#include "common/memory.hpp"
+#include "common/core/error.hpp"
+#include "common/core/memory.hpp"
 #include "synth/distributed_dp.hpp"
 #include "synth/dp_memory.hpp"
 #include "synth/similarity_box.hpp"

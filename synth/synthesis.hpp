@@ -11,12 +11,12 @@
 #include <string>
 #include <vector>
 
-#include "common/abstraction_choice.hpp"
-#include "common/dfa.hpp"
-#include "common/grid.hpp"
-#include "common/model.hpp"
-#include "common/policy_table.hpp"
-#include "common/problem.hpp"
+#include "common/abstraction/abstraction_choice.hpp"
+#include "common/logic/dfa.hpp"
+#include "common/model/grid.hpp"
+#include "common/model/model.hpp"
+#include "common/files/policy_table.hpp"
+#include "common/spec/problem.hpp"
 #include "synth/reduced_relation.hpp"
 #include "synth/similarity.hpp"
 #include "synth/similarity_query.hpp"

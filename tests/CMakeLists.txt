@@ -62,9 +62,13 @@ add_test(NAME install.consumer
 set_tests_properties(install.consumer PROPERTIES LABELS install TIMEOUT 900)
 
 # Issue #26: no function longer than 100 lines in common/, synth/, verify/, cli/ and python/
-# (scripts/function_lengths.py lists them; its EXEMPT table names the few allowed, with why).
+# (scripts/function_lengths.py lists them; its EXEMPT table, empty today, would name any allowed, with why).
 find_program(MLSR_PYTHON3 NAMES python3 HINTS /usr/bin)
 if(MLSR_PYTHON3)
   add_test(NAME unit.function_lengths COMMAND ${MLSR_PYTHON3} ${CMAKE_SOURCE_DIR}/scripts/function_lengths.py ${CMAKE_SOURCE_DIR})
   set_tests_properties(unit.function_lengths PROPERTIES LABELS unit TIMEOUT 60)
+  # The includes follow the layering (docs/architecture.md): common/<part>/ only the parts its
+  # CMake target links, synth/ and verify/ only common/, plots/ no cli/.
+  add_test(NAME unit.include_layers COMMAND ${MLSR_PYTHON3} ${CMAKE_SOURCE_DIR}/scripts/include_layers.py ${CMAKE_SOURCE_DIR})
+  set_tests_properties(unit.include_layers PROPERTIES LABELS unit TIMEOUT 60)
 endif()

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "common/error.hpp"
+#include "common/core/error.hpp"
 #include "verify/maximal_coupling.hpp"
 
 namespace mlsr {
@@ -96,7 +96,7 @@ CoupledSimulator::CoupledSimulator(const PolicyTable& table) : controller_(table
 
 CoupledSimulator::~CoupledSimulator() = default;
 
-// Membership by the relation's one rule (common/relation.hpp).
+// Membership by the relation's one rule (common/spec/relation.hpp).
 static void count_grid_step(const ControllerStep& s, const ErrorSet& set, const PolicyTable& table, int L,
                             ExitCounts& counts) {
   const double eps_i = table.epsilon(s.from_layer), eps_j = table.epsilon(s.switch_layer);

@@ -21,7 +21,7 @@
 
 #include <Eigen/Dense>
 
-#include "common/policy_table.hpp"
+#include "common/files/policy_table.hpp"
 #include "verify/random_stream.hpp"
 #include "verify/reduced_controller.hpp"
 #include "verify/refined_controller.hpp"

@@ -5,7 +5,7 @@
 //
 // - successor(z, u, w, out):   out = A z + B û_u + a + Bw w   (u = abstract input index);
 //   successor_at(z, u, w, out): the same with an applied input vector u.
-// - project(z, center):        Π on the grid's lattice (common/cell_rule.hpp, the rule
+// - project(z, center):        Π on the grid's lattice (common/model/cell_rule.hpp, the rule
 //                              of Grid::cell_of and PolicyTable::cell_of): writes the
 //                              centre of the lattice cell of z (defined everywhere, so
 //                              that the error x − Π(z) ∈ B also for points outside X)
@@ -18,15 +18,15 @@
 //                              docs/abstraction-modes.md.
 // - letter(z):                 L(C z), bit k ↔ region k (closed boxes).
 // - distance_squared(e):       ‖e‖²_S of the layers' relation (eᵀ D e, or max_k (e_k/w_k)²
-//                              for a box; common/relation.hpp).
+//                              for a box; common/spec/relation.hpp).
 #pragma once
 
 #include <cstdint>
 #include <vector>
 
-#include "common/cell_rule.hpp"
-#include "common/policy_table.hpp"
-#include "common/relation.hpp"
+#include "common/model/cell_rule.hpp"
+#include "common/files/policy_table.hpp"
+#include "common/spec/relation.hpp"
 
 namespace mlsr {
 

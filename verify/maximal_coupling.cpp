@@ -5,7 +5,7 @@
 #include <boost/random/normal_distribution.hpp>
 #include <boost/random/uniform_01.hpp>
 
-#include "common/error.hpp"
+#include "common/core/error.hpp"
 
 namespace mlsr {
 

@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
-#include "common/epsilon_labels.hpp"
-#include "common/error.hpp"
+#include "common/logic/epsilon_labels.hpp"
+#include "common/core/error.hpp"
 
 namespace mlsr {
 

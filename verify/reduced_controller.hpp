@@ -20,8 +20,8 @@
 
 #include <Eigen/Dense>
 
-#include "common/policy_table.hpp"
-#include "common/relation.hpp"
+#include "common/files/policy_table.hpp"
+#include "common/spec/relation.hpp"
 #include "verify/random_stream.hpp"
 #include "verify/refined_controller.hpp"
 

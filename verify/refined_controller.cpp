@@ -4,8 +4,8 @@
 #include <cmath>
 #include <string>
 
-#include "common/best_layer.hpp"
-#include "common/error.hpp"
+#include "common/files/best_layer.hpp"
+#include "common/core/error.hpp"
 #include "verify/maximal_coupling.hpp"
 
 namespace mlsr {
@@ -193,7 +193,7 @@ ControllerStep RefinedController::advance_with_letter(const double* z_next, cons
     status_ = RunStatus::left_state_space;
     return step;
   }
-  // V(x̂⁺, q⁺, ≤j): the best layer k ≤ j present there (common/best_layer.hpp: ties → lowest k).
+  // V(x̂⁺, q⁺, ≤j): the best layer k ≤ j present there (common/files/best_layer.hpp: ties → lowest k).
   BestLayer best;
   for (int k = 0; k <= target; ++k)
     if (table_.present(k, cell_, q_)) best.offer(k, table_.value[static_cast<size_t>(table_.index(k, q_, cell_))]);

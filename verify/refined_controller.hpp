@@ -28,7 +28,7 @@
 
 #include <Eigen/Dense>
 
-#include "common/policy_table.hpp"
+#include "common/files/policy_table.hpp"
 #include "verify/grid_model.hpp"
 #include "verify/random_stream.hpp"
 
@@ -53,7 +53,7 @@ struct ControllerStep {
   double start_distance2 = 0.0;  // ‖x − x̂‖²_S (gauge of the relation's set) before the step
   double end_distance2 = 0.0;    // ‖x⁺ − x̂⁺‖²_S after it (x̂⁺ on the unbounded lattice)
   double state_scale = 0.0;      // max |z_k|, |ẑ_k| before and after: the rounding scale of the
-                                 // errors (the membership rule of common/relation.hpp)
+                                 // errors (the membership rule of common/spec/relation.hpp)
   double gamma_norm = 0.0;       // ‖γ‖
 };
 

@@ -5,7 +5,7 @@
 
 #include <boost/math/distributions/beta.hpp>
 
-#include "common/error.hpp"
+#include "common/core/error.hpp"
 
 namespace mlsr {
 

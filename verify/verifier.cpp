@@ -10,9 +10,9 @@
 #include <cstdio>
 #include <string>
 
-#include "common/error.hpp"
-#include "common/interruption.hpp"
-#include "common/parallel_errors.hpp"
+#include "common/core/error.hpp"
+#include "common/core/interruption.hpp"
+#include "common/core/parallel_errors.hpp"
 
 namespace mlsr {
 

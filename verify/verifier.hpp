@@ -26,8 +26,8 @@
 
 #include <Eigen/Dense>
 
-#include "common/communicator.hpp"
-#include "common/policy_table.hpp"
+#include "common/core/communicator.hpp"
+#include "common/files/policy_table.hpp"
 #include "verify/coupled_simulation.hpp"
 #include "verify/statistics.hpp"
 #include "verify/steps_statistics.hpp"

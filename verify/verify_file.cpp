@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <limits>
 
-#include "common/hdf5_io.hpp"
+#include "common/files/hdf5_io.hpp"
 #include "mlsr/version.hpp"
 
 namespace mlsr {

@@ -6,7 +6,7 @@
 
 #include <string>
 
-#include "common/policy_table.hpp"
+#include "common/files/policy_table.hpp"
 #include "verify/verifier.hpp"
 
 namespace mlsr {

@@ -2,9 +2,9 @@
 // guaranteed bound at its initial state, then run the refined controller once.
 #include <cstdio>
 
-#include "common/error.hpp"
-#include "common/policy_table.hpp"
-#include "common/problem.hpp"
+#include "common/core/error.hpp"
+#include "common/files/policy_table.hpp"
+#include "common/spec/problem.hpp"
 #include "synth/synthesis.hpp"
 #include "verify/random_stream.hpp"
 #include "verify/refined_controller.hpp"

@@ -16,7 +16,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "common/policy_table.hpp"
+#include "common/files/policy_table.hpp"
 #include "support/test_support.hpp"
 
 namespace {

@@ -6,7 +6,7 @@
 #include <cstdio>
 #include <string>
 
-#include "common/problem.hpp"
+#include "common/spec/problem.hpp"
 #include "support/test_support.hpp"
 #include "synth/layer_search.hpp"
 

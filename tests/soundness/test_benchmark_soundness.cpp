@@ -15,7 +15,7 @@
 
 #include <Eigen/Dense>
 
-#include "common/problem.hpp"
+#include "common/spec/problem.hpp"
 #include "support/test_support.hpp"
 #include "support/verify_checks.hpp"
 #include "synth/synthesis.hpp"

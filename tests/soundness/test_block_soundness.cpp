@@ -9,7 +9,7 @@
 #include <cstdio>
 #include <string>
 
-#include "common/problem.hpp"
+#include "common/spec/problem.hpp"
 #include "support/test_support.hpp"
 #include "support/verify_checks.hpp"
 #include "synth/synthesis.hpp"

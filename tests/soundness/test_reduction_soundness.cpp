@@ -10,7 +10,7 @@
 #include <chrono>
 #include <cstdio>
 
-#include "common/problem.hpp"
+#include "common/spec/problem.hpp"
 #include "support/test_support.hpp"
 #include "support/verify_checks.hpp"
 #include "synth/synthesis.hpp"

@@ -11,7 +11,7 @@
 #include <ostream>
 #include <string>
 
-#include "common/problem.hpp"
+#include "common/spec/problem.hpp"
 #include "support/test_support.hpp"
 #include "support/verify_checks.hpp"
 #include "synth/synthesis.hpp"

@@ -8,8 +8,8 @@
 #include <cstdio>
 #include <string>
 
-#include "common/policy_table.hpp"
-#include "common/problem.hpp"
+#include "common/files/policy_table.hpp"
+#include "common/spec/problem.hpp"
 #include "support/test_support.hpp"
 #include "support/verify_checks.hpp"
 #include "synth/layer_search.hpp"

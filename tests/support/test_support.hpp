@@ -39,7 +39,7 @@ std::string read_file(const std::string& path);
 std::string write_carpark_1000(const std::string& dir);
 
 // The standard normal's mass Φ(b) − Φ(a), via erfc on the tail side (an oracle of the
-// tests' own, independent of common/gaussian.hpp).
+// tests' own, independent of common/model/gaussian.hpp).
 inline double normal_mass(double a, double b) {
   auto upper = [](double x) { return 0.5 * std::erfc(x / std::sqrt(2.0)); };
   if (a >= 0) return upper(a) - upper(b);

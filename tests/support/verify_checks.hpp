@@ -10,7 +10,7 @@
 #include <cstdint>
 #include <string>
 
-#include "common/policy_table.hpp"
+#include "common/files/policy_table.hpp"
 #include "verify/verifier.hpp"
 
 namespace mlsr::test {

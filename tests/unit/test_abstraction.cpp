@@ -21,12 +21,12 @@
 
 #include <Eigen/Dense>
 
-#include "common/abstraction.hpp"
-#include "common/error.hpp"
-#include "common/grid.hpp"
-#include "common/memory.hpp"
-#include "common/model.hpp"
-#include "common/problem.hpp"
+#include "common/abstraction/abstraction.hpp"
+#include "common/core/error.hpp"
+#include "common/model/grid.hpp"
+#include "common/core/memory.hpp"
+#include "common/model/model.hpp"
+#include "common/spec/problem.hpp"
 
 namespace {
 

@@ -20,15 +20,15 @@
 
 #include <Eigen/Dense>
 
-#include "common/abstraction.hpp"
-#include "common/abstraction_choice.hpp"
-#include "common/error.hpp"
-#include "common/grid.hpp"
-#include "common/model.hpp"
-#include "common/policy_table.hpp"
-#include "common/problem.hpp"
-#include "common/separable_abstraction.hpp"
-#include "common/snapped_abstraction.hpp"
+#include "common/abstraction/abstraction.hpp"
+#include "common/abstraction/abstraction_choice.hpp"
+#include "common/core/error.hpp"
+#include "common/model/grid.hpp"
+#include "common/model/model.hpp"
+#include "common/files/policy_table.hpp"
+#include "common/spec/problem.hpp"
+#include "common/abstraction/separable_abstraction.hpp"
+#include "common/abstraction/snapped_abstraction.hpp"
 #include "support/test_support.hpp"
 #include "synth/similarity_query.hpp"
 #include "synth/synthesis.hpp"
@@ -386,7 +386,7 @@ TEST(SnappedAbstraction, ExactModeGainIsNotInvariantForTheSnappedDeviation) {
   EXPECT_LE(with_snapped_gain, epsilon * (1 + 1e-6));
 }
 
-// The rule of common/abstraction_choice.hpp, restated from the fields of the choice.
+// The rule of common/abstraction/abstraction_choice.hpp, restated from the fields of the choice.
 AbstractionMethod documented_rule(const AbstractionChoice& c, bool separable_applies, bool separable_fits) {
   const bool use_separable = separable_applies && separable_fits && (!c.exact_fits || c.separable_seconds < c.exact_seconds);
   const double tight = use_separable ? c.separable_seconds : c.exact_seconds;

@@ -8,11 +8,11 @@
 #include <string>
 #include <vector>
 
-#include "common/dfa.hpp"
-#include "common/error.hpp"
-#include "common/grid.hpp"
-#include "common/model.hpp"
-#include "common/problem.hpp"
+#include "common/logic/dfa.hpp"
+#include "common/core/error.hpp"
+#include "common/model/grid.hpp"
+#include "common/model/model.hpp"
+#include "common/spec/problem.hpp"
 #include "support/test_support.hpp"
 #include "synth/synthesis.hpp"
 

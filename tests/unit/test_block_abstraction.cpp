@@ -1,4 +1,4 @@
-// The block mode (common/block_abstraction.hpp) against independent truth:
+// The block mode (common/abstraction/block_abstraction.hpp) against independent truth:
 //  - block detection: random permutations of block-diagonal A and noise covariances give
 //    the same blocks (mapped back); one coupling entry (in A or in the covariance) merges
 //    two blocks;
@@ -24,12 +24,12 @@
 
 #include <Eigen/Dense>
 
-#include "common/abstraction.hpp"
-#include "common/block_abstraction.hpp"
-#include "common/error.hpp"
-#include "common/grid.hpp"
-#include "common/model.hpp"
-#include "common/rounding_slack.hpp"
+#include "common/abstraction/abstraction.hpp"
+#include "common/abstraction/block_abstraction.hpp"
+#include "common/core/error.hpp"
+#include "common/model/grid.hpp"
+#include "common/model/model.hpp"
+#include "common/core/rounding_slack.hpp"
 #include "support/test_support.hpp"
 
 namespace mlsr {

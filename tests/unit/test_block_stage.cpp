@@ -1,5 +1,5 @@
-// The block mode's zero skipping (common/block_stage.hpp and the value-vector lanes of
-// common/block_abstraction.hpp) against the kernel that computes every term:
+// The block mode's zero skipping (common/abstraction/block_stage.hpp and the value-vector lanes of
+// common/abstraction/block_abstraction.hpp) against the kernel that computes every term:
 //  - block_stage = block_stage_dense bit for bit on random sparse rows (ascending columns)
 //    with zero lines, zero ranges at both ends of a line, scattered zeros and zero lanes,
 //    for inner lengths 1 … 8, 9, 64, 65 and 150, serial and threaded; it counts fewer
@@ -22,9 +22,9 @@
 #include <string>
 #include <vector>
 
-#include "common/block_abstraction.hpp"
-#include "common/block_stage.hpp"
-#include "common/problem.hpp"
+#include "common/abstraction/block_abstraction.hpp"
+#include "common/abstraction/block_stage.hpp"
+#include "common/spec/problem.hpp"
 #include "synth/synthesis.hpp"
 
 namespace mlsr {

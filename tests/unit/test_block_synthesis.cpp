@@ -13,11 +13,11 @@
 #include <string>
 #include <vector>
 
-#include "common/abstraction_choice.hpp"
-#include "common/block_abstraction.hpp"
-#include "common/error.hpp"
-#include "common/policy_table.hpp"
-#include "common/problem.hpp"
+#include "common/abstraction/abstraction_choice.hpp"
+#include "common/abstraction/block_abstraction.hpp"
+#include "common/core/error.hpp"
+#include "common/files/policy_table.hpp"
+#include "common/spec/problem.hpp"
 #include "support/test_support.hpp"
 #include "synth/dp_memory.hpp"
 #include "synth/synthesis.hpp"

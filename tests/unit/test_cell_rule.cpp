@@ -1,4 +1,4 @@
-// Π is one rule (common/cell_rule.hpp): lattice_cell against a brute-force oracle
+// Π is one rule (common/model/cell_rule.hpp): lattice_cell against a brute-force oracle
 // over the floating-point edges lower + width·k, and Grid::cell_of,
 // PolicyTable::cell_of (in memory and read back from the policy file),
 // GridModel::project (index and centre) and the snapped abstraction's targets
@@ -14,10 +14,10 @@
 
 #include <Eigen/Dense>
 
-#include "common/cell_rule.hpp"
-#include "common/grid.hpp"
-#include "common/policy_table.hpp"
-#include "common/problem.hpp"
+#include "common/model/cell_rule.hpp"
+#include "common/model/grid.hpp"
+#include "common/files/policy_table.hpp"
+#include "common/spec/problem.hpp"
 #include "support/test_support.hpp"
 #include "synth/synthesis.hpp"
 #include "verify/grid_model.hpp"

@@ -4,7 +4,7 @@
 // binary as a subprocess (`mlsr query`, `mlsr verify`, `mlsr plot --verify`).
 //
 // Two corpora:
-//  - as damaged: the seal (common/hdf5_seal.hpp) must refuse every changed file with
+//  - as damaged: the seal (common/files/hdf5_seal.hpp) must refuse every changed file with
 //    exit 1 and a message naming the file and "damaged", before HDF5 parses it;
 //  - sealed again after the damage (as if the digest had been recomputed): the HDF5
 //    library and mlsr's validation meet the damaged bytes themselves; every case must
@@ -26,10 +26,10 @@
 #include <string>
 #include <vector>
 
-#include "common/error.hpp"
-#include "common/hdf5_seal.hpp"
-#include "common/policy_table.hpp"
-#include "common/problem.hpp"
+#include "common/core/error.hpp"
+#include "common/files/hdf5_seal.hpp"
+#include "common/files/policy_table.hpp"
+#include "common/spec/problem.hpp"
 #include "support/test_support.hpp"
 #include "synth/synthesis.hpp"
 #include "verify/verifier.hpp"

@@ -23,10 +23,10 @@
 #include <string>
 #include <vector>
 
-#include "common/error.hpp"
-#include "common/hdf5_seal.hpp"
-#include "common/policy_table.hpp"
-#include "common/problem.hpp"
+#include "common/core/error.hpp"
+#include "common/files/hdf5_seal.hpp"
+#include "common/files/policy_table.hpp"
+#include "common/spec/problem.hpp"
 #include "support/test_support.hpp"
 #include "synth/synthesis.hpp"
 #include "verify/verifier.hpp"
@@ -371,7 +371,7 @@ TEST(DamagedFiles, FilesWrittenByH5py) {
   }
 }
 
-// --- the seal and the format (common/hdf5_seal.hpp, docs/policy-format.md) ------------
+// --- the seal and the format (common/files/hdf5_seal.hpp, docs/policy-format.md) ------------
 
 std::string field_of_seal(const std::string& path, const std::string& key) {
   const std::string head = test::read_file(path).substr(0, 512);

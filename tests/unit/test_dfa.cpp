@@ -8,9 +8,9 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "common/dfa.hpp"
-#include "common/error.hpp"
-#include "common/formula.hpp"
+#include "common/logic/dfa.hpp"
+#include "common/core/error.hpp"
+#include "common/logic/formula.hpp"
 #include "support/test_support.hpp"
 
 namespace mlsr {

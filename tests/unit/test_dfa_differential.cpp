@@ -22,7 +22,7 @@
 
 #include <gtest/gtest.h>
 
-#include "common/dfa.hpp"
+#include "common/logic/dfa.hpp"
 
 namespace mlsr {
 namespace {

@@ -28,10 +28,10 @@
 
 #include <nlohmann/json.hpp>
 
-#include "common/abstraction.hpp"
-#include "common/memory.hpp"
-#include "common/problem.hpp"
-#include "common/slab_partition.hpp"
+#include "common/abstraction/abstraction.hpp"
+#include "common/core/memory.hpp"
+#include "common/spec/problem.hpp"
+#include "common/model/slab_partition.hpp"
 #include "support/test_support.hpp"
 #include "synth/dp_memory.hpp"
 #include "synth/synthesis.hpp"

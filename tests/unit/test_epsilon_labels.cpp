@@ -11,9 +11,9 @@
 
 #include <gtest/gtest.h>
 
-#include "common/dfa.hpp"
-#include "common/epsilon_labels.hpp"
-#include "common/error.hpp"
+#include "common/logic/dfa.hpp"
+#include "common/logic/epsilon_labels.hpp"
+#include "common/core/error.hpp"
 
 namespace mlsr {
 namespace {

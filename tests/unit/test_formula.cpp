@@ -5,8 +5,8 @@
 
 #include <gtest/gtest.h>
 
-#include "common/error.hpp"
-#include "common/formula.hpp"
+#include "common/core/error.hpp"
+#include "common/logic/formula.hpp"
 
 namespace mlsr {
 namespace {

@@ -11,8 +11,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "common/error.hpp"
-#include "common/problem.hpp"
+#include "common/core/error.hpp"
+#include "common/spec/problem.hpp"
 #include "support/test_support.hpp"
 #include "support/verify_checks.hpp"
 #include "synth/similarity.hpp"

@@ -1,10 +1,10 @@
-// common/interruption.hpp: the installed check stops long calls, only from its own thread.
+// common/core/interruption.hpp: the installed check stops long calls, only from its own thread.
 #include <thread>
 
 #include <gtest/gtest.h>
 
-#include "common/error.hpp"
-#include "common/interruption.hpp"
+#include "common/core/error.hpp"
+#include "common/core/interruption.hpp"
 
 namespace {
 

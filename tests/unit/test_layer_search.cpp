@@ -11,9 +11,9 @@
 
 #include <nlohmann/json.hpp>
 
-#include "common/error.hpp"
-#include "common/policy_table.hpp"
-#include "common/problem.hpp"
+#include "common/core/error.hpp"
+#include "common/files/policy_table.hpp"
+#include "common/spec/problem.hpp"
 #include "support/test_support.hpp"
 #include "synth/layer_search.hpp"
 #include "synth/synthesis.hpp"

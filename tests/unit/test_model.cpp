@@ -11,10 +11,10 @@
 
 #include <Eigen/Dense>
 
-#include "common/error.hpp"
-#include "common/grid.hpp"
-#include "common/model.hpp"
-#include "common/problem.hpp"
+#include "common/core/error.hpp"
+#include "common/model/grid.hpp"
+#include "common/model/model.hpp"
+#include "common/spec/problem.hpp"
 
 namespace {
 

@@ -1,5 +1,5 @@
 // Errors thrown inside the verifier's OpenMP parallel region keep their kind and
-// message (common/parallel_errors.hpp): a bad-input Error thrown in one iteration of
+// message (common/core/parallel_errors.hpp): a bad-input Error thrown in one iteration of
 // a parallel loop on four threads comes out as that Error; the verifier passes on
 // an error of its trajectory loop and of its per-thread set-up unchanged (no
 // wrapping, no deadlock), with the message of the place that threw.
@@ -11,10 +11,10 @@
 #include <stdexcept>
 #include <string>
 
-#include "common/error.hpp"
-#include "common/parallel_errors.hpp"
-#include "common/policy_table.hpp"
-#include "common/problem.hpp"
+#include "common/core/error.hpp"
+#include "common/core/parallel_errors.hpp"
+#include "common/files/policy_table.hpp"
+#include "common/spec/problem.hpp"
 #include "support/test_support.hpp"
 #include "synth/synthesis.hpp"
 #include "verify/verifier.hpp"

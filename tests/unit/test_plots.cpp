@@ -13,8 +13,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "common/error.hpp"
-#include "common/policy_table.hpp"
+#include "common/core/error.hpp"
+#include "common/files/policy_table.hpp"
 #include "plots/bound_chart.hpp"
 #include "plots/gnuplot_driver.hpp"
 #include "plots/heatmap_chart.hpp"

@@ -10,10 +10,10 @@
 
 #include <nlohmann/json.hpp>
 
-#include "common/error.hpp"
-#include "common/hdf5_seal.hpp"
-#include "common/policy_table.hpp"
-#include "common/problem.hpp"
+#include "common/core/error.hpp"
+#include "common/files/hdf5_seal.hpp"
+#include "common/files/policy_table.hpp"
+#include "common/spec/problem.hpp"
 #include "support/test_support.hpp"
 #include "synth/synthesis.hpp"
 

@@ -15,8 +15,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "common/error.hpp"
-#include "common/problem.hpp"
+#include "common/core/error.hpp"
+#include "common/spec/problem.hpp"
 #include "support/test_support.hpp"
 
 namespace {

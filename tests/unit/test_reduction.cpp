@@ -9,11 +9,11 @@
 #include <random>
 #include <string>
 
-#include "common/error.hpp"
-#include "common/hdf5_io.hpp"
-#include "common/policy_table.hpp"
-#include "common/problem.hpp"
-#include "common/reduction.hpp"
+#include "common/core/error.hpp"
+#include "common/files/hdf5_io.hpp"
+#include "common/files/policy_table.hpp"
+#include "common/spec/problem.hpp"
+#include "common/reduction/reduction.hpp"
 #include "plots/policy_view.hpp"
 #include "support/test_support.hpp"
 #include "synth/layer_search.hpp"

@@ -12,10 +12,10 @@
 #include <random>
 #include <string>
 
-#include "common/error.hpp"
-#include "common/policy_table.hpp"
-#include "common/problem.hpp"
-#include "common/reduction.hpp"
+#include "common/core/error.hpp"
+#include "common/files/policy_table.hpp"
+#include "common/spec/problem.hpp"
+#include "common/reduction/reduction.hpp"
 #include "support/test_support.hpp"
 #include "synth/reduced_relation.hpp"
 #include "synth/reduced_relation_box.hpp"

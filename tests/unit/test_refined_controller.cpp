@@ -5,9 +5,9 @@
 
 #include <cmath>
 
-#include "common/dfa.hpp"
-#include "common/error.hpp"
-#include "common/problem.hpp"
+#include "common/logic/dfa.hpp"
+#include "common/core/error.hpp"
+#include "common/spec/problem.hpp"
 #include "support/test_support.hpp"
 #include "synth/synthesis.hpp"
 #include "verify/coupled_simulation.hpp"

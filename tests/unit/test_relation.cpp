@@ -1,4 +1,4 @@
-// The relation value (common/relation.hpp, SPEC §15): gauges, the one membership rule, the
+// The relation value (common/spec/relation.hpp, SPEC §15): gauges, the one membership rule, the
 // output condition, the output sets of the ε-labels (the box's letters against a brute-force
 // oracle; in 1-D exactly the ball's) and the input excursion against sampled maxima.
 #include <gtest/gtest.h>
@@ -8,9 +8,9 @@
 #include <random>
 #include <set>
 
-#include "common/epsilon_labels.hpp"
-#include "common/error.hpp"
-#include "common/relation.hpp"
+#include "common/logic/epsilon_labels.hpp"
+#include "common/core/error.hpp"
+#include "common/spec/relation.hpp"
 
 namespace mlsr {
 namespace {

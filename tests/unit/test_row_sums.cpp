@@ -11,8 +11,8 @@
 
 #include <gtest/gtest.h>
 
-#include "common/communicator.hpp"
-#include "common/slab_partition.hpp"
+#include "common/core/communicator.hpp"
+#include "common/model/slab_partition.hpp"
 #include "synth/distributed_dp.hpp"
 
 namespace {

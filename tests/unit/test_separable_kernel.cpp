@@ -1,4 +1,4 @@
-// The separable kernel (common/separable_abstraction.hpp) against independent truth:
+// The separable kernel (common/abstraction/separable_abstraction.hpp) against independent truth:
 //  - on random small 2-D and 3-D grids (random diagonal A, B with and without the
 //    structure that shares stages, offsets, noise, tolerances, cells outside X), every
 //    entry of expectation() lies within the rounding slack above a dense brute-force sum
@@ -23,12 +23,12 @@
 
 #include <Eigen/Dense>
 
-#include "common/abstraction.hpp"
-#include "common/grid.hpp"
-#include "common/model.hpp"
-#include "common/rounding_slack.hpp"
-#include "common/separable_abstraction.hpp"
-#include "common/slab_partition.hpp"
+#include "common/abstraction/abstraction.hpp"
+#include "common/model/grid.hpp"
+#include "common/model/model.hpp"
+#include "common/core/rounding_slack.hpp"
+#include "common/abstraction/separable_abstraction.hpp"
+#include "common/model/slab_partition.hpp"
 #include "support/test_support.hpp"
 
 namespace mlsr {

@@ -21,14 +21,14 @@
 
 #include <Eigen/Dense>
 
-#include "common/abstraction_choice.hpp"
-#include "common/error.hpp"
-#include "common/hdf5_seal.hpp"
-#include "common/grid.hpp"
-#include "common/model.hpp"
-#include "common/policy_table.hpp"
-#include "common/problem.hpp"
-#include "common/separable_abstraction.hpp"
+#include "common/abstraction/abstraction_choice.hpp"
+#include "common/core/error.hpp"
+#include "common/files/hdf5_seal.hpp"
+#include "common/model/grid.hpp"
+#include "common/model/model.hpp"
+#include "common/files/policy_table.hpp"
+#include "common/spec/problem.hpp"
+#include "common/abstraction/separable_abstraction.hpp"
 #include "support/test_support.hpp"
 #include "synth/synthesis.hpp"
 

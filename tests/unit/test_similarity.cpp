@@ -11,7 +11,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "common/error.hpp"
+#include "common/core/error.hpp"
 #include "support/test_support.hpp"
 #include "synth/sdp_solver.hpp"
 #include "synth/similarity.hpp"

@@ -7,8 +7,8 @@
 #include <cmath>
 #include <random>
 
-#include "common/error.hpp"
-#include "common/problem.hpp"
+#include "common/core/error.hpp"
+#include "common/spec/problem.hpp"
 #include "support/test_support.hpp"
 #include "synth/similarity.hpp"
 #include "synth/similarity_box.hpp"

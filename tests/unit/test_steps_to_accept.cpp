@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "common/policy_table.hpp"
+#include "common/files/policy_table.hpp"
 #include "plots/steps_chart.hpp"
 #include "plots/verification_data.hpp"
 #include "support/test_support.hpp"

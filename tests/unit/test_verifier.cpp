@@ -14,8 +14,8 @@
 
 #include <nlohmann/json.hpp>
 
-#include "common/error.hpp"
-#include "common/policy_table.hpp"
+#include "common/core/error.hpp"
+#include "common/files/policy_table.hpp"
 #include "support/test_support.hpp"
 #include "verify/statistics.hpp"
 #include "verify/verifier.hpp"

@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "cli/mpi_session.hpp"
-#include "common/slab_partition.hpp"
+#include "common/model/slab_partition.hpp"
 #include "synth/distributed_dp.hpp"
 
 int main(int argc, char** argv) {

@@ -1,0 +1,112 @@
+// Small typed layer over the HDF5 C++ API for mlsr's self-describing files.
+//
+// Arrays are written in C order (row-major) so that h5py and MATLAB read
+// them as shown in docs/policy-format.md: an Eigen matrix r × c becomes a
+// dataset of shape (r, c). Paths like "/grid/centers" create their groups.
+// Every HDF5 failure becomes an mlsr::Error naming the file and the object.
+// AtomicFile writes to a temporary name in the same directory and renames on
+// commit(), so a crash or an exception never leaves a half-written file.
+//
+// Damage (docs/policy-format.md, "Damaged files"): the writer uses HDF5's 1.10 file
+// format (checksums on every metadata block), fixed-length strings (no global heap),
+// Fletcher-32 on every chunked dataset (scalars and empty datasets are compact: their
+// data lie in the checksummed object header), and seals the closed file: the first
+// hdf5_seal_bytes bytes are the HDF5 user block, holding a text line with the SHA-256
+// of the bytes after it and the file's length. The reader checks the seal before the
+// HDF5 library parses anything, so a file changed after writing (overwritten,
+// truncated, appended bytes) is refused with an Error naming the file and "damaged",
+// never handed to the library. A file that starts with the HDF5 signature has no seal
+// (older mlsr, h5py): it is read without the check.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Dense>
+
+#include "common/files/hdf5_seal.hpp"
+
+namespace H5 {
+class H5File;
+}
+
+namespace mlsr {
+
+class Hdf5Writer {
+ public:
+  explicit Hdf5Writer(const std::string& path);  // creates (truncates) the file
+  ~Hdf5Writer();
+  void matrix(const std::string& name, const Eigen::MatrixXd& m);
+  void vector(const std::string& name, const Eigen::VectorXd& v);
+  // An N-d array with the given shape (C order) from flat data.
+  void array(const std::string& name, const std::vector<double>& data, const std::vector<std::int64_t>& shape);
+  void array(const std::string& name, const std::vector<std::int32_t>& data, const std::vector<std::int64_t>& shape);
+  void array(const std::string& name, const std::vector<std::uint8_t>& data, const std::vector<std::int64_t>& shape);
+  void strings(const std::string& name, const std::vector<std::string>& values);
+  void scalar(const std::string& name, double value);
+  void scalar(const std::string& name, std::int64_t value);
+  // Attributes on the root group (fixed-length UTF-8 strings).
+  void attribute(const std::string& name, const std::string& value);
+  void close();  // closes and seals the file
+
+ private:
+  void ensure_groups(const std::string& name);
+  std::string path_;
+  std::unique_ptr<H5::H5File> file_;
+};
+
+// What a dataset holds, before reading it: its type class and shape (rank 0: a scalar).
+enum class Hdf5TypeClass { integer, floating, string, other };
+struct Hdf5DatasetInfo {
+  Hdf5TypeClass type = Hdf5TypeClass::other;
+  bool variable_length = false;  // strings only: variable-length (h5py's default) or fixed-length (mlsr's)
+  std::vector<std::int64_t> shape;
+};
+
+// Reading checks the storage (a dataset whose stored bytes are fewer than its
+// shape needs is reported, not read) and converts to the asked type; shape and
+// value checks against the format are the caller's (hdf5_input.hpp).
+class Hdf5Reader {
+ public:
+  explicit Hdf5Reader(const std::string& path);  // checks the seal (check_hdf5_seal) first
+  bool sealed() const { return sealed_; }
+  ~Hdf5Reader();
+  const std::string& path() const { return path_; }
+  bool has(const std::string& name) const;
+  bool has_attribute(const std::string& name) const;
+  Hdf5DatasetInfo info(const std::string& name) const;  // throws Error when missing or not a dataset
+  Eigen::MatrixXd matrix(const std::string& name) const;  // 1-D datasets read as a column
+  Eigen::VectorXd vector(const std::string& name) const;
+  std::vector<double> doubles(const std::string& name, std::vector<std::int64_t>* shape = nullptr) const;
+  std::vector<std::int32_t> ints(const std::string& name, std::vector<std::int64_t>* shape = nullptr) const;
+  std::vector<std::uint8_t> bytes(const std::string& name, std::vector<std::int64_t>* shape = nullptr) const;
+  std::vector<std::int64_t> wide_ints(const std::string& name) const;
+  std::vector<std::string> strings(const std::string& name) const;
+  double scalar(const std::string& name) const;
+  std::int64_t integer(const std::string& name) const;
+  std::string attribute(const std::string& name) const;
+
+ private:
+  std::string path_;
+  bool sealed_ = false;
+  std::unique_ptr<H5::H5File> file_;
+};
+
+// Temporary-file-and-rename for any writer: path() is where to write;
+// commit() renames it to the final name; the destructor removes an
+// uncommitted temporary file.
+class AtomicFile {
+ public:
+  explicit AtomicFile(std::string final_path);
+  ~AtomicFile();
+  const std::string& path() const { return temporary_; }
+  void commit();
+
+ private:
+  std::string final_, temporary_;
+  bool committed_ = false;
+};
+
+}  // namespace mlsr
