@@ -243,6 +243,35 @@ TEST(DamageCorpus, ResealedDamagedVerifyFilesNeverCrash) {
             << " refused\n";
 }
 
+// The relation shapes' own datasets (issue #24: /layers/shape, /layers/box, /layers/K,
+// /inputs/margin of a box relation with an optimised gain; /reduction/shape, /reduction/box of
+// a box R_r), met by the HDF5 library and mlsr's readers themselves (resealed): 67 cases each
+// (15 per overwrite width), every one exits 0 or 1 and an accepted file reads as the good one.
+TEST(DamageCorpus, ResealedDamagedRelationShapePoliciesNeverCrash) {
+  struct Case {
+    const char* problem;
+    const char* tag;
+    std::string x0;
+    std::uint64_t seed;
+  };
+  for (const Case& c : {Case{"experiments/unstable1d.toml", "box_feedback", "-1", 2607},
+                        Case{"experiments/benchmarks/bas4d_reduced_box.toml", "box_reduction", "20,20,33,33", 2608}}) {
+    const std::string good = good_files().dir + "/" + c.tag + ".policy.h5";
+    write_policy_file(good, make_policy_table(synthesize(load_problem(test::source_path(c.problem)))));
+    const std::string x0 = c.x0;
+    Tally t;
+    run_corpus(good, std::string(c.tag) + "_resealed", 15, c.seed, true,
+               [&x0](const std::string& path) -> std::vector<std::string> {
+                 return {"query " + quoted(path) + " --x0 " + x0,
+                         "verify " + quoted(path) + " --samples 2 --every 4000 --horizon 20 --threads 1"};
+               },
+               t);
+    EXPECT_EQ(t.cases, 67) << c.tag;
+    std::cout << c.tag << " resealed corpus: " << t.cases << " cases, " << t.accepted << " accepted, " << t.refused
+              << " refused\n";
+  }
+}
+
 // The damages of one text file: the same kinds, fewer (per_width cases per kind).
 void run_text_corpus(const std::string& good, const std::string& tag, const std::string& suffix, int per, std::uint64_t seed,
                      const std::function<std::string(const std::string&)>& command, Tally& tally) {
