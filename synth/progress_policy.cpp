@@ -8,6 +8,7 @@
 #include <chrono>
 #include <string>
 #include <type_traits>
+#include <variant>
 
 #include "common/core/error.hpp"
 #include "synth/synthesis.hpp"
@@ -474,31 +475,12 @@ namespace {
 // its start's check and a few sweeps of value iteration.
 constexpr std::int64_t minimum_steps_sweeps = 64, minimum_evaluation_sweeps = 32;
 
-// The progress choice on the synthesis's own abstraction.
-ProgressChoice progress_choice(const Synthesis& s, const ProgressSettings& settings) {
-  switch (s.choice.method) {
-    case AbstractionMethod::separable:
-      return progress_policy(s.separable(), s.dfa, s.successors, s.delta, s.layers, s.grid.inside, s.dp, settings);
-    case AbstractionMethod::snapped:
-      return progress_policy(s.snapped(), s.dfa, s.successors, s.delta, s.layers, s.grid.inside, s.dp, settings);
-    case AbstractionMethod::block:
-      return progress_policy(s.block(), s.dfa, s.successors, s.delta, s.layers, s.grid.inside, s.dp, settings);
-    default:
-      return progress_policy(s.exact(), s.dfa, s.successors, s.delta, s.layers, s.grid.inside, s.dp, settings);
-  }
-}
-
 RobustDpResult evaluate_on(const Synthesis& s, const RobustDpSettings& settings, const FixedPolicy& policy) {
-  switch (s.choice.method) {
-    case AbstractionMethod::separable:
-      return evaluate_robust_policy(s.separable(), s.dfa, s.successors, s.delta, s.layers, settings, policy);
-    case AbstractionMethod::snapped:
-      return evaluate_robust_policy(s.snapped(), s.dfa, s.successors, s.delta, s.layers, settings, policy);
-    case AbstractionMethod::block:
-      return evaluate_robust_policy(s.block(), s.dfa, s.successors, s.delta, s.layers, settings, policy);
-    default:
-      return evaluate_robust_policy(s.exact(), s.dfa, s.successors, s.delta, s.layers, settings, policy);
-  }
+  return std::visit(
+      [&](const auto& abstraction) {
+        return evaluate_robust_policy(abstraction, s.dfa, s.successors, s.delta, s.layers, settings, policy);
+      },
+      s.abstraction);
 }
 
 // Whether the re-evaluation may replace the bound: certified, and nowhere below its start
@@ -541,6 +523,14 @@ void store_progress_policy(Synthesis& s, const ProgressChoice& choice, const Rob
 
 }  // namespace
 
+ProgressChoice progress_policy_on(const Synthesis& s, const ProgressSettings& settings) {
+  return std::visit(
+      [&](const auto& abstraction) {
+        return progress_policy(abstraction, s.dfa, s.successors, s.delta, s.layers, s.grid.inside, s.dp, settings);
+      },
+      s.abstraction);
+}
+
 void apply_progress_optimisation(Synthesis& s, const RobustDpSettings& dp, double slack) {
   ensure(!s.slab, "the progress optimisation runs in one process");
   const auto start_time = std::chrono::steady_clock::now();
@@ -558,7 +548,7 @@ void apply_progress_optimisation(Synthesis& s, const RobustDpSettings& dp, doubl
   ps.max_sweeps = std::max<std::int64_t>(minimum_steps_sweeps, (bound_sweeps + 1) / 2);
   // Relative: the choices settle long before the steps' last digits (docs/solver.md, measured).
   ps.tolerance = 1e-3;
-  const ProgressChoice choice = progress_choice(s, ps);
+  const ProgressChoice choice = progress_policy_on(s, ps);
   const std::vector<double> start = progress_evaluation_start(s.dp, choice, slack);
   RobustDpSettings evaluation = dp;
   evaluation.upper_bound = false;

@@ -100,6 +100,9 @@ struct ProgressSummary {
 };
 
 struct Synthesis;
+// progress_policy on s's own abstraction, whichever mode it built (one visit of
+// Synthesis::abstraction), with s's DFA, ε-successors, δ, layers and bound s.dp.
+ProgressChoice progress_policy_on(const Synthesis& s, const ProgressSettings& settings);
 // After the bound's DP of a one-process synthesis (s.dp certified, its interval check done):
 // progress_policy with slack η, then the new policy's robust value by evaluate_robust_policy
 // with the DP's settings `dp` (no interval check), together within the bound's own sweeps B

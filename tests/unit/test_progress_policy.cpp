@@ -249,16 +249,7 @@ ProgressChoice steps_choice(const Synthesis& s, ProgressSettings settings) {
   const Eigen::MatrixXd outputs = s.grid.centers() * s.model.C.transpose();
   const EpsilonSuccessors nominal = epsilon_successors(s.dfa, outputs, 0.0, s.grid_problem.regions);
   settings.step_labels = &nominal;
-  switch (s.choice.method) {
-    case AbstractionMethod::separable:
-      return progress_policy(s.separable(), s.dfa, s.successors, s.delta, s.layers, s.grid.inside, s.dp, settings);
-    case AbstractionMethod::snapped:
-      return progress_policy(s.snapped(), s.dfa, s.successors, s.delta, s.layers, s.grid.inside, s.dp, settings);
-    case AbstractionMethod::block:
-      return progress_policy(s.block(), s.dfa, s.successors, s.delta, s.layers, s.grid.inside, s.dp, settings);
-    default:
-      return progress_policy(s.exact(), s.dfa, s.successors, s.delta, s.layers, s.grid.inside, s.dp, settings);
-  }
+  return progress_policy_on(s, settings);
 }
 
 // The extra DP (the steps' sweeps and the re-evaluation's) costs at most the bound's own sweeps
