@@ -430,6 +430,9 @@ Eigen::MatrixXd weighting_matrix_from(const Eigen::MatrixXd& P, const Eigen::Mat
 
 double delta_from_r(double r) {
   if (!(r >= 0.0)) return 1.0;
+  // Identical Gaussians: the distance is exactly 0 (erf(0) = 0 exactly), not 4 ulps of
+  // the smallest subnormal, which printed as δ = 2e-323 for every δ = 0 relation.
+  if (r == 0.0) return 0.0;
   const double exact = std::erf(r / (2.0 * std::numbers::sqrt2));
   // A few ulps up: erf is accurate to about one ulp.
   double up = exact;

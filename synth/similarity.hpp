@@ -80,7 +80,8 @@ struct PairSimilarity {
 };
 
 // δ = 1 − 2Φ(−r/2), the total-variation distance of N(0, I) and N(γ, I) with
-// ‖γ‖ = r; rounded up by a few ulps so that it is never below the exact value.
+// ‖γ‖ = r; rounded up by a few ulps so that it is never below the exact value (exactly 0
+// at r = 0).
 double delta_from_r(double r);
 
 // Throws mlsr::Error naming the sizes when A, Bw, C, g, ε or D are malformed:

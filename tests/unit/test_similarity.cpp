@@ -191,7 +191,7 @@ TEST(Similarity, ScalarGridSearchMatchesJoint) {
 }
 
 TEST(Similarity, DeltaFromRIsTheTotalVariationDistance) {
-  EXPECT_LT(delta_from_r(0.0), 1e-15);
+  EXPECT_EQ(delta_from_r(0.0), 0.0);  // exact: the two kernels coincide
   EXPECT_EQ(delta_from_r(std::nan("")), 1.0);
   // 1 − 2Φ(−r/2) = 2Φ(r/2) − 1, in long double: never below it (rounded up).
   for (const double r : {1e-6, 0.01, 0.3, 1.0, 4.0, 20.0}) {
