@@ -67,6 +67,7 @@ struct Options {
 struct ReductionReport {
   const ReducedModel* model = nullptr;
   ReductionQuantification q;
+  bool grid_interface = false;  // the grid layers have an interface: Û is U_r less its margin
 };
 
 nlohmann::json output_set_json(const OutputSet& o) {
@@ -112,6 +113,11 @@ void add_reduction_json(nlohmann::json& j, const ReductionReport& r) {
   const Box& U = r.q.interface_inputs;
   red["interface_input_lower"] = std::vector<double>(U.lower.data(), U.lower.data() + U.lower.size());
   red["interface_input_upper"] = std::vector<double>(U.upper.data(), U.upper.data() + U.upper.size());
+  if (r.grid_interface) {
+    const Box& G = r.q.grid_inputs;
+    red["grid_input_lower"] = std::vector<double>(G.lower.data(), G.lower.data() + G.lower.size());
+    red["grid_input_upper"] = std::vector<double>(G.upper.data(), G.upper.data() + G.upper.size());
+  }
   red["composed_delta"] = matrix_json(r.q.composed_delta);
   nlohmann::json outputs = nlohmann::json::array();
   for (const OutputSet& o : r.q.composed_outputs) outputs.push_back(output_set_json(o));
@@ -135,6 +141,9 @@ void print_reduction(std::ostringstream& out, const ReductionReport& r) {
   else out << "\nD_r =\n" << rel.D;
   out << "\nU_r (inputs of the grid, U shrunk by the interface) = [" << r.q.interface_inputs.lower.transpose()
       << "] .. [" << r.q.interface_inputs.upper.transpose() << "]\n";
+  if (r.grid_interface)
+    out << "U-hat (the grid's abstract inputs: U_r less the grid interface's margin) = [" << r.q.grid_inputs.lower.transpose()
+        << "] .. [" << r.q.grid_inputs.upper.transpose() << "]\n";
   out << "composed (output set of layer i with R_r's, per-step failure delta_ij + delta_r):\n  output radius:";
   for (const OutputSet& o : r.q.composed_outputs) out << " " << output_set_text(o);
   out << "\n  delta (row = from-layer):\n";
@@ -153,7 +162,8 @@ void run_layers(const Options& options, const Problem& problem, const LinearMode
   std::optional<ReductionReport> reduction;
   if (reduced)
     reduction = ReductionReport{&reduced->model,
-                                quantify_and_compose(problem, *reduced, model, result, input.epsilon, options.reduction_budget)};
+                                quantify_and_compose(problem, *reduced, model, result, input.epsilon, options.reduction_budget),
+                                problem.interface.feedback != FeedbackMode::none};
   for (const std::string& warning : result.warnings) std::cerr << "mlsr: warning: " << warning << "\n";
   const Eigen::MatrixXd& R = model.frame;
   const bool box = result.shape == RelationShape::box;

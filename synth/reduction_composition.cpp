@@ -14,11 +14,11 @@ ReductionQuantification quantify_and_compose(const Problem& full_problem, const 
   if (truncation_budget) budgeted.reduction->truncation = *truncation_budget;
   ReductionQuantification q;
   const double cover = budgeted.reduction->cover_epsilon.value_or(epsilon.front());
-  q.relation = quantify_reduction(budgeted, reduced.model, reduced.grid_problem, grid_model, layers.D, cover);
+  const ErrorSet grid_set = layer_error_set(layers);
+  q.relation = quantify_reduction(budgeted, reduced.model, reduced.grid_problem, grid_model, grid_set, cover);
   q.interface_inputs = interface_input_box(budgeted, reduced.model, q.relation);
+  q.grid_inputs = grid_input_box(budgeted, q.interface_inputs);
   q.composed_delta = composed_delta(layers.delta, &q.relation);
-  const ErrorSet grid_set = layers.shape == RelationShape::box ? ErrorSet::box_set(layers.box)
-                                                               : ErrorSet::ellipsoid(Eigen::MatrixXd());
   for (const double e : epsilon)
     q.composed_outputs.push_back(
         composed_output_set(output_set(grid_set, grid_model.C, e), &q.relation, reduced.model.C));

@@ -98,13 +98,11 @@ LinearModel grid_linear_model(const Problem& grid_problem, bool reduced) {
 }
 
 ReducedRelation quantify_reduction(const Problem& problem, const ReducedModel& model, const Problem& grid_problem,
-                                   const LinearModel& grid_model, const Eigen::MatrixXd& grid_D,
+                                   const LinearModel& grid_model, const ErrorSet& grid_set,
                                    double largest_epsilon) {
-  // x_r lies within the largest layer's ellipsoid of a cell centre inside the box while
-  // the grid relation holds: enlarge the box by that ellipsoid's half-widths.
-  const Eigen::MatrixXd D_state = grid_model.frame * grid_D * grid_model.frame.transpose();
-  const Eigen::MatrixXd D_inverse = D_state.ldlt().solve(Eigen::MatrixXd::Identity(D_state.rows(), D_state.cols()));
-  const Eigen::VectorXd half = largest_epsilon * D_inverse.diagonal().cwiseMax(0.0).cwiseSqrt();
+  // x_r lies within the largest layer's relation set (ellipsoid or box) of a cell centre
+  // inside the box while the grid relation holds: enlarge the box by that set's half-widths.
+  const Eigen::VectorXd half = bounding_half_widths(grid_set, grid_model.frame, largest_epsilon);
   const Box reduced_box{grid_problem.state_space.lower - half, grid_problem.state_space.upper + half};
   ReducedRelationOptions options;
   options.source = problem.source_path;
@@ -137,6 +135,24 @@ Box interface_input_box(const Problem& problem, const ReducedModel& model, const
       throw Error(msg.str());
     }
   }
+  return box;
+}
+
+Box grid_input_box(const Problem& problem, const Box& reduced_inputs) {
+  if (problem.interface.feedback == FeedbackMode::none) return reduced_inputs;
+  const Eigen::VectorXd& margin = problem.interface.margin;
+  Box box{reduced_inputs.lower + margin, reduced_inputs.upper - margin};
+  for (Eigen::Index k = 0; k < margin.size(); ++k)
+    if (!(box.lower(k) <= box.upper(k))) {
+      std::ostringstream msg;
+      msg << problem.source_path << ": key 'interface.margin': entry " << k + 1 << " is " << margin(k)
+          << ", but the reduction's interface leaves only U_r = [" << reduced_inputs.lower(k) << ", "
+          << reduced_inputs.upper(k) << "] for the grid's inputs on that axis (U shrunk by |Q x_r + K_r e|), so "
+          << "Û = [lower + margin, upper − margin] is empty; what would work: a margin below "
+          << 0.5 * (reduced_inputs.upper(k) - reduced_inputs.lower(k))
+          << " (half of U_r's width), a wider [inputs] box, or a smaller reduction.interface_share";
+      throw Error(msg.str());
+    }
   return box;
 }
 
@@ -221,11 +237,15 @@ void quantify_reduction_stage(Synthesis& s, const Problem& problem, const Reduce
   ReductionRecord record;
   record.model = reduced.model;
   record.cover_epsilon = problem.reduction->cover_epsilon.value_or(gp.layers.front().epsilon);
-  record.cover_D = s.similarity.D;
-  record.relation = quantify_reduction(problem, reduced.model, gp, s.model, s.similarity.D, record.cover_epsilon);
+  record.cover_set = layer_error_set(s.similarity);
+  record.relation = quantify_reduction(problem, reduced.model, gp, s.model, record.cover_set, record.cover_epsilon);
   record.input_lower = problem.input_space.lower;
   record.input_upper = problem.input_space.upper;
-  s.grid_problem.input_space = interface_input_box(problem, reduced.model, record.relation);
+  // U_r for u_r; with a grid interface u_r = û + K_ij (x_r − x̂): Û is U_r shrunk by its margin,
+  // and U_r is the box the grid controller's applied input stays in (its "actuator", SPEC §15).
+  const Box reduced_inputs = interface_input_box(problem, reduced.model, record.relation);
+  s.grid_problem.input_space = grid_input_box(problem, reduced_inputs);
+  if (problem.interface.feedback != FeedbackMode::none) s.grid_problem.interface.actuator = reduced_inputs;
   s.reduction = std::move(record);
   s.seconds.similarity = since(ts);
   if (options.progress)
@@ -347,10 +367,10 @@ void set_delta(Synthesis& s) {
         }
   }
   if (s.reduction) {
-    // The relation's box of x_r was enlarged by the ellipsoid of this D: the layers must use it.
-    if (s.similarity.D.rows() != s.reduction->cover_D.rows() || !(s.similarity.D == s.reduction->cover_D))
-      throw Error(s.problem.source_path + ": the grid layers' D differs from the D the reduction was quantified "
-                  "with; expected [similarity] D fixed (or the same layer 1)", ErrorKind::internal);
+    // The relation's box of x_r was enlarged by this set (ellipsoid or box): the layers must use it.
+    if (!same_error_set(layer_error_set(s.similarity), s.reduction->cover_set))
+      throw Error(s.problem.source_path + ": the grid layers' relation set differs from the one the reduction was "
+                  "quantified with; expected [similarity] D or box fixed (or the same layer 1)", ErrorKind::internal);
     // Per-step failure δ_ij + δ_r (union bound); the grid layers' own δ is kept for the verifier.
     s.reduction->grid_delta = s.delta;
     s.delta = composed_delta(s.delta, &s.reduction->relation);
@@ -529,9 +549,10 @@ void record_layers(PolicyTable& t, const Synthesis& s) {
   if (!s.similarity.K.empty()) {  // the interface (SPEC §15); U = [inputs], Û inside U − margin
     for (int i = 0; i < L; ++i)
       for (int j = 0; j < L; ++j) t.K.push_back(s.similarity.K[static_cast<size_t>(i)][static_cast<size_t>(j)]);
-    t.input_margin = p.interface.margin;
-    t.input_lower = p.interface.actuator.lower;
-    t.input_upper = p.interface.actuator.upper;
+    // The grid problem's: with a reduction its actuator box is U_r (u_r = û + K (x_r − x̂) ∈ U_r).
+    t.input_margin = s.grid_problem.interface.margin;
+    t.input_lower = s.grid_problem.interface.actuator.lower;
+    t.input_upper = s.grid_problem.interface.actuator.upper;
   }
   t.delta = s.delta;
   t.r = s.similarity.r;

@@ -60,12 +60,17 @@ GridSetup grid_setup(const Problem& problem);
 // The model of the grid (full or reduced) with errors naming the reduction when reduced.
 LinearModel grid_linear_model(const Problem& grid_problem, bool reduced);
 
-// The reduction quantified for the grid's box enlarged by the layers' largest relation
-// ellipsoid (D of the grid layers, state frame of x_r) and the actuator box U; and the
-// box of u_r that keeps u = u_r + Q x_r + K_r e in U (Error naming [inputs] when empty).
+// The reduction quantified for the grid's box enlarged by the layers' largest relation set
+// (the grid layers' unit error set, ellipsoid or box, grid frame; bounding_half_widths in the
+// state frame of x_r) and the actuator box U; and the box U_r of u_r that keeps
+// u = u_r + Q x_r + K_r e in U (Error naming [inputs] when empty).
 ReducedRelation quantify_reduction(const Problem& problem, const ReducedModel& model, const Problem& grid_problem,
-                                   const LinearModel& grid_model, const Eigen::MatrixXd& grid_D, double largest_epsilon);
+                                   const LinearModel& grid_model, const ErrorSet& grid_set, double largest_epsilon);
 Box interface_input_box(const Problem& problem, const ReducedModel& model, const ReducedRelation& relation);
+// Û's box with a reduction: U_r (interface_input_box), shrunk by the grid layers' interface
+// margin when they have one (u_r = û + K_ij (x_r − x̂) stays in U_r while the grid relation
+// holds, SPEC §15); U_r itself without. Error naming interface.margin when that leaves nothing.
+Box grid_input_box(const Problem& problem, const Box& reduced_inputs);
 
 // synthesize = prepare_synthesis + synthesize_layers(problem.layers). Throws
 // Error when the problem has no explicit layers ([layers_auto]: see layer_search.hpp).

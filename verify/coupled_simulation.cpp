@@ -135,7 +135,11 @@ TrajectoryResult CoupledSimulator::run_reduced(const RunStart& start, std::int64
     const ReducedStep s = c.advance(full_next_, full_nu_, rng);
     ++result.steps;
     count_grid_step(s.grid, c.grid_controller().model().relation, c.grid_controller().table(), L, counts);
-    if (s.clamped_in_relation) ++counts.reduction_clamped;
+    if (s.clamped) ++counts.inputs_clamped;
+    if (s.clamped_in_relation) {  // u ∉ U although both relations held (SPEC §12, §15): must not happen
+      ++counts.reduction_clamped;
+      ++counts.input_violations;
+    }
     if (s.grid_related && s.start_related) {
       ++counts.reduction_steps;
       if (!s.end_related) {

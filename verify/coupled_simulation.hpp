@@ -46,7 +46,8 @@ struct ExitCounts {
   double reduction_max_ratio = 0.0;
   // The interface u = û + K (x − x̂) (SPEC §15): steps whose applied input left U although the
   // step started in its relation (must be 0: the quantification bounds the excursion by the
-  // margin), and every step whose input was clamped to U (the actuator's saturation).
+  // margin), and every step whose input was clamped to U (the actuator's saturation). With a
+  // reduction: the clamps of u = u_r + Q x_r + K_r e while both relations held (= reduction_clamped).
   std::int64_t input_violations = 0, inputs_clamped = 0;
 
   explicit ExitCounts(int layers = 0);

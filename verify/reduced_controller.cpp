@@ -61,7 +61,7 @@ bool ReducedController::related(const Eigen::VectorXd& x, const Eigen::VectorXd&
 }
 
 void ReducedController::decide_input() {
-  u_r_ = table_.inputs.row(grid_.input_index()).transpose();
+  grid_.applied_input(u_r_.data());  // u_r = û + K_ij (x_r − x̂) (u_r = û without a grid interface)
   e_.noalias() = x_ - m_.c;
   e_.noalias() -= m_.P * x_r_;
   u_ = u_r_;
@@ -75,6 +75,7 @@ void ReducedController::decide_input() {
     u_(k) = c;
   }
   // Both relations at this state: the grid one in the current layer, and R_r.
+  clamped_ = clamped;
   clamped_in_relation_ = false;
   if (clamped) {
     const bool grid_related = in_grid_relation(grid_);
@@ -94,6 +95,7 @@ RunStatus ReducedController::reset(const RunStart& start) {
 ReducedStep ReducedController::advance(const Eigen::VectorXd& x_next, const Eigen::VectorXd& nu, RandomEngine& rng) {
   ensure(grid_.status() == RunStatus::running, "ReducedController::advance: the run has ended");
   ReducedStep step;
+  step.clamped = clamped_;
   step.clamped_in_relation = clamped_in_relation_;
   step.start_related = related(x_, x_r_, nullptr);
   step.grid_related = in_grid_relation(grid_);

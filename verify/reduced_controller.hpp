@@ -4,13 +4,15 @@
 //
 // State: the full x, the reduced x_r (x_r frame) and the grid controller (x̂, q, i,
 // which holds x_r in its grid frame). Each step:
-//   u_r = û from the policy, u = clamp_U(u_r + Q x_r + K_r (x − P x_r − c)) is applied;
+//   u_r = the grid controller's applied input û + K_ij (x_r − x̂) (û without a grid interface,
+//   RefinedController::applied_input), u = clamp_U(u_r + Q x_r + K_r (x − P x_r − c)) is applied;
 //   with the realised state noise ν = x⁺ − A x − B u − a (= Bw w):
 //   x_r⁺ = A_r x_r + B_r u_r + a_r + P⁺ν, the reduced model's normalised noise
 //   v = S_r⁻¹ P⁺ ν drives the grid controller's coupling, and q⁺ = τ(q, L(C x⁺)) comes
 //   from the FULL output.
 // The clamp never acts while both relations hold (Û lies in U shrunk by the worst case of
-// |Q x_r + K_r e|, see synthesis.hpp interface_input_box); `clamped` reports when it did
+// |Q x_r + K_r e| and the grid interface's margin, see synthesis.hpp interface_input_box and
+// grid_input_box); `clamped` reports when it did
 // (a soundness bug then) — outside the relations the guarantee has already counted the
 // step as a failure, and the clamp keeps the actuator inside U regardless.
 // Per step it reports whether (x_r, x) ∈ R_r held before and after, and whether the
@@ -33,6 +35,7 @@ struct ReducedStep {
   bool start_related = false;     // (x_r, x) ∈ R_r before the step
   bool end_related = false;       // (x_r⁺, x⁺) ∈ R_r after it
   bool truncation_held = false;   // (I − PP⁺)ν ∈ G
+  bool clamped = false;              // the input of this step was clamped into U
   bool clamped_in_relation = false;  // the input of this step was clamped although both relations held
   double end_distance2 = 0.0;     // e⁺ᵀ D_r e⁺
 };
@@ -66,7 +69,7 @@ class ReducedController {
   RefinedController grid_;
   Eigen::MatrixXd truncation_coordinates_;  // H⁺(I − PP⁺): s = this · ν
   Eigen::MatrixXd reduced_noise_;           // S_r⁻¹ P⁺
-  bool clamped_in_relation_ = false;
+  bool clamped_ = false, clamped_in_relation_ = false;
   // State and scratch.
   Eigen::VectorXd x_, x_r_, u_, u_r_, e_, x_r_next_, z_next_, v_, y_, s_;
 };

@@ -115,7 +115,7 @@ struct ReductionRecord {
   Eigen::MatrixXd grid_delta;                // L×L
   Eigen::VectorXd input_lower, input_upper;  // U
   double cover_epsilon = 0.0;                // the largest grid-layer ε the relation's box covers
-  Eigen::MatrixXd cover_D;                   // with the ellipsoid of this D (grid layers', grid frame)
+  ErrorSet cover_set;                        // with this unit error set (the grid layers', grid frame)
 };
 
 // Composition of the grid layers with R_r (SPEC §12, §15), the one place of the rule:

@@ -515,10 +515,6 @@ void parse_similarity_shape(const Reader& r, const toml::table& t, Problem& p) {
   }
   const bool box = p.similarity_shape == RelationShape::box;
   const auto* shape_node = find(t, "shape");
-  if (box && p.reduction)
-    r.fail(shape_node, "similarity.shape", "is \"box\" with [reduction]; a box for the grid layers of a reduced model is "
-                                           "not supported yet; expected \"ellipsoid\" with [reduction] (R_r itself can be a box: "
-                                           "reduction.shape = \"box\")");
   if (box && p.layers_auto)
     r.fail(shape_node, "similarity.shape", "is \"box\" with [layers_auto]; the layer search quantifies ellipsoids only; "
                                            "expected [[layers]] with shape = \"box\", or \"ellipsoid\"");
@@ -612,10 +608,6 @@ void parse_interface(const Reader& r, const toml::table& root, Problem& p) {
     if (margin) r.fail(margin, "interface.margin", "is given without feedback; expected feedback = \"optimised\" or \"given\" with it");
     return;
   }
-  if (p.reduction)
-    r.fail(feedback, "interface.feedback", "is set with [reduction]; the reduced relation has its own interface "
-                                           "(SPEC §12: u = u_r + Q x_r + K_r e, K_r optimised with R_r, its share of U "
-                                           "reduction.interface_share); expected no [interface] with [reduction]");
   if (p.layers_auto)
     r.fail(feedback, "interface.feedback", "is set with [layers_auto]; expected [[layers]] with feedback");
   if (!margin)
@@ -634,6 +626,9 @@ void parse_interface(const Reader& r, const toml::table& root, Problem& p) {
       r.fail(margin, "interface.margin", s.str());
     }
   }
+  // With [reduction] U stays whole here: R_r is quantified over u_r ∈ U, and the synthesis
+  // places Û in U_r (U shrunk by the reduction's interface) shrunk by the margin (grid_input_box).
+  if (p.reduction) return;
   p.input_space.lower = in.actuator.lower + in.margin;
   p.input_space.upper = in.actuator.upper - in.margin;
 }

@@ -36,6 +36,12 @@ ErrorSet ErrorSet::box_set(const Eigen::VectorXd& w) {
   return s;
 }
 
+bool same_error_set(const ErrorSet& a, const ErrorSet& b) {
+  if (a.shape != b.shape) return false;
+  if (a.shape == RelationShape::box) return a.box.size() == b.box.size() && a.box == b.box;
+  return a.D.rows() == b.D.rows() && a.D.cols() == b.D.cols() && a.D == b.D;
+}
+
 double gauge_squared(const ErrorSet& set, const double* e) {
   if (set.shape == RelationShape::box) {
     double g = 0.0;
@@ -121,6 +127,15 @@ double input_excursion(const ErrorSet& set, double epsilon, const Eigen::RowVect
   if (set.shape == RelationShape::box) return epsilon * row.cwiseAbs().dot(set.box.transpose());
   const Eigen::MatrixXd D_inverse = set.D.ldlt().solve(Eigen::MatrixXd::Identity(set.D.rows(), set.D.cols()));
   return epsilon * std::sqrt(std::max(0.0, row.dot(D_inverse * row.transpose())));
+}
+
+Eigen::VectorXd bounding_half_widths(const ErrorSet& set, const Eigen::MatrixXd& frame, double epsilon) {
+  ensure(frame.rows() == frame.cols() && frame.cols() == set.dim(), "bounding_half_widths: the frame and the set differ in dimension");
+  if (set.shape == RelationShape::box) return (epsilon * (frame.cwiseAbs() * set.box)).array() * (1.0 + 1e-14);  // rounded up
+  // The ellipsoid {eᵀ D_x e ≤ ε²} with D_x = R D Rᵀ (R orthogonal) has half-widths ε √diag(D_x⁻¹).
+  const Eigen::MatrixXd D_state = frame * set.D * frame.transpose();
+  const Eigen::MatrixXd D_inverse = D_state.ldlt().solve(Eigen::MatrixXd::Identity(D_state.rows(), D_state.cols()));
+  return epsilon * D_inverse.diagonal().cwiseMax(0.0).cwiseSqrt();
 }
 
 }  // namespace mlsr

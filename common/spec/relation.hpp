@@ -21,6 +21,10 @@
 // - input_excursion(S, ε, k): max_{e ∈ εS} |k e| for a row k: ε √(k D⁻¹ kᵀ) (ellipsoid) or
 //                             ε Σ_l |k_l| w_l (box), as computed (callers add their rounding
 //                             allowance, e.g. the interface box of synthesis.cpp).
+// - bounding_half_widths(S, R, ε): the per-axis half-widths of the smallest box around R(εS)
+//                             in the state frame x = R z (S in the grid frame z): ε √diag((R D Rᵀ)⁻¹)
+//                             (ellipsoid) or ε |R| w (box; exact when R is a signed permutation).
+//                             Where the grid relation confines x_r while it holds (R_r's cover, SPEC §12).
 // Shapes are named "ellipsoid" and "box" in problem and policy files (relation_shape_name).
 #pragma once
 
@@ -48,6 +52,9 @@ struct ErrorSet {
   static ErrorSet box_set(const Eigen::VectorXd& w);
   Eigen::Index dim() const { return shape == RelationShape::ellipsoid ? D.rows() : box.size(); }
 };
+
+// The same set: same shape and the same D (ellipsoid) or w (box), bit for bit.
+bool same_error_set(const ErrorSet& a, const ErrorSet& b);
 
 // ‖e‖²_S for e of size S.dim(); no allocation. (The pointer form sums eᵀDe column by
 // column, the Eigen form as e.dot(D e): each the order its callers always used.)
@@ -84,5 +91,8 @@ OutputSet minkowski_sum(const OutputSet& a, const OutputSet& b);
 
 // max_{e ∈ εS} |row · e| (see above).
 double input_excursion(const ErrorSet& set, double epsilon, const Eigen::RowVectorXd& row);
+
+// max_{e ∈ εS} |(R e)_k| for every k (see above); R square (the model's frame).
+Eigen::VectorXd bounding_half_widths(const ErrorSet& set, const Eigen::MatrixXd& frame, double epsilon);
 
 }  // namespace mlsr

@@ -16,6 +16,7 @@
 #include "common/files/policy_table.hpp"
 #include "common/spec/problem.hpp"
 #include "common/reduction/reduction.hpp"
+#include "support/coupled3d_problem.hpp"
 #include "support/test_support.hpp"
 #include "synth/reduced_relation.hpp"
 #include "synth/reduced_relation_box.hpp"
@@ -26,44 +27,7 @@
 namespace mlsr {
 namespace {
 
-// A 3-D system reduced to (x1, x2); x3 is coupled back (A31 = 0.2) and has its own noise.
-std::string coupled_problem(const std::string& extra_reduction = "shape = \"box\"\ntruncation = 0.02") {
-  return R"(
-name = "coupled3d_box"
-[model]
-A = [[0.8, 0.1, 0.3], [0.0, 0.7, 0.2], [0.2, 0.0, 0.5]]
-B = [[0.5], [0.3], [0.2]]
-C = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]
-Bw = [[0.4, 0.0], [0.0, 0.4], [0.15, 0.0]]
-[reduction]
-projection = [[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]]
-)" + extra_reduction + R"(
-[state_space]
-lower = [-4.0, -4.0]
-upper = [4.0, 4.0]
-cells = [24, 24]
-[inputs]
-lower = [-1.0]
-upper = [1.0]
-points = [5]
-[spec]
-formula = "!bad U goal"
-[spec.regions.goal]
-lower = [1.0, 1.0]
-upper = [3.0, 3.0]
-[spec.regions.bad]
-lower = [-4.0, 2.0]
-upper = [0.0, 4.0]
-[[layers]]
-epsilon = 0.3
-[synthesis]
-initial_state = [-1.0, -1.0, 0.0]
-[verify]
-samples = 400
-horizon = 200
-initial_states = [[-1.0, -1.0, 0.0], [0.0, 0.5, 0.0], [2.0, -2.0, 0.0]]
-)";
-}
+using test::coupled_problem;
 
 ReducedModel model_of(const Problem& p) { return make_reduced_model(p.model, *p.reduction, p.input_space, p.source_path); }
 
@@ -220,17 +184,9 @@ TEST(ReductionBox, BadInputIsRefusedNamingTheKey) {
     EXPECT_NE(m.find("reduction.shape"), std::string::npos) << m;
     EXPECT_NE(m.find("\"box\""), std::string::npos) << m;
   }
-  // A box for the grid layers of a reduced model stays refused with what would work.
-  std::string text = coupled_problem();
-  text += "[similarity]\nshape = \"box\"\n";
-  try {
-    (void)parse_problem(text);
-    FAIL() << "similarity.shape = box with [reduction] was accepted";
-  } catch (const Error& e) {
-    const std::string m = e.what();
-    EXPECT_NE(m.find("similarity.shape"), std::string::npos) << m;
-    EXPECT_NE(m.find("reduction.shape"), std::string::npos) << m;
-  }
+  // A box for the grid layers of a reduced model is accepted (issue 24: every combination).
+  EXPECT_EQ(parse_problem(coupled_problem("shape = \"box\"", "[similarity]\nshape = \"box\"\n")).similarity_shape,
+            RelationShape::box);
   // An unstable uncontrollable dropped coordinate: no invariant box, an error naming [reduction].
   std::string unstable = coupled_problem();
   unstable.replace(unstable.find("[0.2, 0.0, 0.5]"), 15, "[0.2, 0.0, 1.5]");
