@@ -281,7 +281,7 @@ class Search {
       result_.D_computed = !problem_.D;
       // The composed precision ε_r + ε_i must fit in a region, and ε_1 ≤ cover_epsilon.
       epsilon_reduction_ = base_.reduction->relation.epsilon;
-      high = std::min(top, high - epsilon_reduction_);
+      high = std::min(top, composed_high(high));
       if (options_.synthesis.progress)
         std::fprintf(stderr, "mlsr tune: reduction quantified once for grid layers up to ε = %.4g: ε_r = %.6g, δ_r = %.3g\n",
                      top, epsilon_reduction_, base_.reduction->relation.delta);
@@ -326,6 +326,29 @@ class Search {
                   " s; expected a budget of at least a few times that");
   }
 
+  // R_r's part of the composed output set on output `axis` (composed_output_set, SPEC §12/§15):
+  // ε_r for an ellipsoid (a ball), ε_r Σ_l |C_kl| w_l for a box; 0 without a reduction.
+  double reduction_radius(Eigen::Index axis) const {
+    if (!base_.reduction || base_.reduction->relation.shape != RelationShape::box) return epsilon_reduction_;
+    const ReducedRelation& rel = base_.reduction->relation;
+    return output_set(rel.error_set(), base_.reduction->model.C, rel.epsilon).radii(axis);
+  }
+
+  // ε_high with R_r: the largest grid-layer ε whose composed output set fits in a region — per
+  // output axis half the region's side less R_r's radius there, the smallest axis, the best region
+  // (`high` − ε_r for an ellipsoid R_r, whose radius is the same on every axis).
+  double composed_high(double high) const {
+    if (base_.reduction->relation.shape != RelationShape::box || problem_.regions.empty()) return high - epsilon_reduction_;
+    double best = -std::numeric_limits<double>::infinity();
+    for (const Region& r : problem_.regions) {
+      double smallest = std::numeric_limits<double>::infinity();
+      for (Eigen::Index k = 0; k < r.box.lower.size(); ++k)
+        smallest = std::min(smallest, 0.5 * (r.box.upper(k) - r.box.lower(k)) - reduction_radius(k));
+      best = std::max(best, smallest);
+    }
+    return best;
+  }
+
   const PairSimilarity& pair(double from, double to) {
     auto key = std::make_pair(from, to);
     auto it = pairs_.find(key);
@@ -346,7 +369,7 @@ class Search {
       for (Eigen::Index axis = 0; axis < outputs.cols(); ++axis)
         for (double face : {r.box.lower(axis), r.box.upper(axis)})
           for (Eigen::Index c = 0; c < outputs.rows(); ++c) {
-            const double distance = (std::abs(outputs(c, axis) - face) - epsilon_reduction_) * (1.0 - 1e-6);
+            const double distance = (std::abs(outputs(c, axis) - face) - reduction_radius(axis)) * (1.0 - 1e-6);
             if (distance >= lo && distance <= hi) d.push_back(distance);
           }
     std::sort(d.begin(), d.end(), std::greater<>());

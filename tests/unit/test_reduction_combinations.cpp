@@ -18,6 +18,7 @@
 #include "common/spec/problem.hpp"
 #include "support/coupled3d_problem.hpp"
 #include "support/test_support.hpp"
+#include "synth/layer_search.hpp"
 #include "synth/reduction_composition.hpp"
 #include "synth/synthesis.hpp"
 
@@ -25,6 +26,7 @@ namespace mlsr {
 namespace {
 
 using test::combination_problem;
+using test::coupled_problem;
 
 const char* shape_line(RelationShape s) { return s == RelationShape::box ? "shape = \"box\"" : ""; }
 
@@ -166,6 +168,44 @@ TEST(ReductionCombinations, MarginThatLeavesNoReducedInputsIsRefusedNamingTheKey
   const GridSetup g = grid_setup(p);
   const LayerSimilarity layers = quantify_layers(similarity_input(g.grid_problem, g.model, g.grid));
   expect_refused([&] { (void)quantify_and_compose(p, *g.reduced, g.model, layers, {0.5}); }, "quantify");
+}
+
+// [layers_auto] with a box R_r (SPEC §13): the ε range ends where the composed output box fits a
+// region — per output axis half the side less R_r's radius ε_r Σ_l |C_kl| w_l there, the smallest
+// axis, the best region — not at the largest half-side less the scalar ε_r. On the toy with a weak
+// back-coupling (A31 = 0.01) w_r's second output radius is about half its first, and both regions'
+// narrow side is that axis (the goal widened to [0.5, 4] × [1, 3]).
+TEST(ReductionCombinations, LayerSearchRangesOverTheComposedOutputBoxOfABoxReduction) {
+  std::string text = coupled_problem();
+  const std::string layers = "[[layers]]\nepsilon = 0.3\n";
+  ASSERT_NE(text.find(layers), std::string::npos);
+  text.replace(text.find(layers), layers.size(), "[layers_auto]\ncount = 1\nobjective = \"mean\"\nbudget_seconds = 20\n");
+  const std::string goal = "[spec.regions.goal]\nlower = [1.0, 1.0]\nupper = [3.0, 3.0]";
+  ASSERT_NE(text.find(goal), std::string::npos);
+  text.replace(text.find(goal), goal.size(), "[spec.regions.goal]\nlower = [0.5, 1.0]\nupper = [4.0, 3.0]");
+  Problem p = parse_problem(text);
+  p.model.A(2, 0) = 0.01;
+  const LayerSearchResult r = search_layers(p);
+  ASSERT_TRUE(r.synthesis.reduction.has_value());
+  const ReducedRelation& rel = r.synthesis.reduction->relation;
+  ASSERT_EQ(rel.shape, RelationShape::box);
+  const Eigen::MatrixXd& C = r.synthesis.reduction->model.C;
+  double expected = -1.0, largest_half = 0.0;
+  for (const Region& region : p.regions) {
+    double smallest = 1e300;
+    for (Eigen::Index k = 0; k < C.rows(); ++k) {
+      const double radius = rel.epsilon * C.row(k).cwiseAbs().dot(rel.box);
+      smallest = std::min(smallest, 0.5 * (region.box.upper(k) - region.box.lower(k)) - radius);
+    }
+    expected = std::max(expected, smallest);
+    largest_half = std::max(largest_half, 0.5 * (region.box.upper - region.box.lower).minCoeff());
+  }
+  const double cover = largest_half;  // reduction.cover_epsilon's default in the search: the largest half-side
+  std::printf("ε_r = %.4f, w_r = (%.3f, %.3f, %.3f): ε range [%.4f, %.4f], the scalar rule's end %.4f\n", rel.epsilon,
+              rel.box(0), rel.box(1), rel.box(2), r.epsilon_low, r.epsilon_high, largest_half - rel.epsilon);
+  EXPECT_NEAR(r.epsilon_high, std::min(cover, expected), 1e-12);
+  EXPECT_GT(r.epsilon_high, largest_half - rel.epsilon + 0.05);  // wider than the scalar ε_r allowed
+  EXPECT_GT(r.configurations[static_cast<size_t>(r.winner)].objective, 0.0);
 }
 
 }  // namespace
