@@ -26,7 +26,7 @@ all=(bas4d bas4d_reduced bas7d bas7d_reduced integrator_chain_2 integrator_chain
 # The relation-shape and interface variants (issue #24, docs/benchmarks-field.md, "Relation
 # shapes"): not in the default list (bas4d_box_block alone takes 1–2 minutes); name them, or
 # give the one name `variants` for all of them.
-variants=(bas4d_box bas4d_box_block bas4d_reduced_box bas4d_reduced_box_band integrator_chain_2_feedback
+variants=(bas4d_box bas4d_box_block bas4d_reduced_box bas4d_reduced_box_band bas4d_reduced_box_grid integrator_chain_2_feedback
           integrator_chain_3_feedback integrator_chain_3_optimised syscore_carpark2d_feedback
           syscore_package_delivery_feedback bas4d_imdp_reading bas4d_imdp_reading_10)
 names=("$@")

@@ -3,7 +3,8 @@
 // and separable abstractions, even and uneven slabs; also on problems that take policy steps,
 // whose counts must be those of one process), `mpirun mlsr verify` must report the same counts,
 // an error on one rank must end every rank with exit code 1, one message and no file, and
-// the row sums of DpCommunication must equal the serial sum exactly.
+// the row sums of DpCommunication must equal the serial sum exactly; so must the combinations of
+// grid relations and interfaces with [reduction].
 //
 // Skipped (GTEST_SKIP, with the reason) only in a build without MPI.
 #include <unistd.h>
@@ -154,6 +155,26 @@ TEST(Distributed, VerifySplitMatchesOneProcess) {
   EXPECT_GT(a["initial_states"].size(), 1u) << "the split needs several initial states";
   EXPECT_EQ(a, b) << "one process:\n" << a.dump(1) << "\ntwo:\n" << b.dump(1);
   EXPECT_TRUE(std::filesystem::exists(dir + "/many.verify.h5"));
+  std::filesystem::remove_all(dir);
+}
+
+// Every combination of grid relation and interface with [reduction] (issue 24): a box grid layer
+// with a box R_r (experiments/benchmarks/bas4d_reduced_box_grid.toml), alone and with an
+// optimised grid gain, writes the single-process policy under two ranks.
+TEST(Distributed, ReductionCombinationsMatchOneProcess) {
+  SKIP_WITHOUT_MPI();
+  const std::string dir = make_temp_dir("mpi-reduction-combinations");
+  const std::string text = without_progress(read_file(source_path("experiments/benchmarks/bas4d_reduced_box_grid.toml")));
+  for (const std::string extra : {"", "\n[interface]\nfeedback = \"optimised\"\nmargin = [0.3]\n"}) {
+    const std::string problem = dir + "/problem.toml";
+    write_file(problem, text + extra);
+    const Outcome one = mlsr(0, "synth " + problem + " -o " + dir + "/one.h5");
+    ASSERT_EQ(one.exit_code, 0) << one.err;
+    const Outcome many = mlsr(2, "synth " + problem + " -o " + dir + "/many.h5");
+    ASSERT_EQ(many.exit_code, 0) << many.err;
+    expect_same_policy(dir + "/one.h5", dir + "/many.h5");
+    EXPECT_EQ(mlsr::read_policy_file(dir + "/many.h5").K.empty(), extra.empty());
+  }
   std::filesystem::remove_all(dir);
 }
 

@@ -203,13 +203,16 @@ TEST(ReductionBox, BadInputIsRefusedNamingTheKey) {
 
 // The experiment files of this work parse with the relation and interface their headers state.
 TEST(ReductionBox, ExperimentFilesParseWithTheirRelations) {
-  for (const char* file : {"experiments/benchmarks/bas4d_reduced_box.toml", "experiments/benchmarks/bas4d_reduced_box_band.toml"}) {
+  for (const char* file : {"experiments/benchmarks/bas4d_reduced_box.toml", "experiments/benchmarks/bas4d_reduced_box_band.toml",
+                           "experiments/benchmarks/bas4d_reduced_box_grid.toml"}) {
     const Problem p = load_problem(test::source_path(file));
     ASSERT_TRUE(p.reduction.has_value()) << file;
     EXPECT_EQ(p.reduction->shape, RelationShape::box) << file;
   }
   EXPECT_EQ(load_problem(test::source_path("experiments/benchmarks/bas4d_reduced.toml")).reduction->shape,
             RelationShape::ellipsoid);
+  EXPECT_EQ(load_problem(test::source_path("experiments/benchmarks/bas4d_reduced_box_grid.toml")).similarity_shape,
+            RelationShape::box);  // a box grid layer with [reduction] (issue 24, every combination)
   struct Expected {
     const char* file;
     RelationShape shape;
