@@ -79,6 +79,10 @@ py::dict reduction_dict(const Problem& p, const GridSetup& g, const LayerSimilar
   d["c"] = reduced.model.c;
   d["interface_input_lower"] = q.interface_inputs.lower;
   d["interface_input_upper"] = q.interface_inputs.upper;
+  if (p.interface.feedback != FeedbackMode::none) {  // Û: U_r less the grid interface's margin
+    d["grid_input_lower"] = q.grid_inputs.lower;
+    d["grid_input_upper"] = q.grid_inputs.upper;
+  }
   d["composed_delta"] = q.composed_delta;
   py::list outputs;
   for (const OutputSet& o : q.composed_outputs) {
