@@ -6,6 +6,7 @@
 // box layer's half-widths), the input budget (Û inside U_r shrunk by the margin, U_r inside U
 // shrunk by |Q x_r + K_r e|, the policy file's actuator box), and bad input naming the key.
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include <cmath>
 #include <filesystem>
@@ -168,6 +169,37 @@ TEST(ReductionCombinations, MarginThatLeavesNoReducedInputsIsRefusedNamingTheKey
   const GridSetup g = grid_setup(p);
   const LayerSimilarity layers = quantify_layers(similarity_input(g.grid_problem, g.model, g.grid));
   expect_refused([&] { (void)quantify_and_compose(p, *g.reduced, g.model, layers, {0.5}); }, "quantify");
+}
+
+// `mlsr quantify --json` on a combination (grid box with an optimised gain, box R_r) reports the
+// composed numbers of the library, U_r and Û's box; `mlsr synth` the library's bound.
+TEST(ReductionCombinations, CommandLineReportsTheComposedNumbers) {
+  const std::string text = combination_problem("shape = \"box\"", 0.5,
+                                               "[similarity]\nshape = \"box\"\n[interface]\nfeedback = \"optimised\"\nmargin = [0.2]\n");
+  const std::string dir = test::make_temp_dir("reduction_combination_cli");
+  const std::string path = dir + "/combo.toml";
+  test::write_file(path, text);
+  const auto out = test::run_mlsr("quantify " + path + " --json");
+  ASSERT_EQ(out.exit_code, 0) << out.err;
+  const auto j = nlohmann::json::parse(out.out);
+  const Problem p = parse_problem(text);
+  const Synthesis s = synthesize(p);
+  const ReductionQuantification q = quantify_and_compose(p, reduced_setup(p), s.model, s.similarity, {0.5});
+  EXPECT_EQ(j["shape"], "box");
+  EXPECT_EQ(j["reduction"]["shape"], "box");
+  EXPECT_EQ(j["reduction"]["epsilon"].get<double>(), q.relation.epsilon);
+  ASSERT_EQ(j["reduction"]["composed_output"].size(), 1u);
+  for (Eigen::Index k = 0; k < 2; ++k)
+    EXPECT_EQ(j["reduction"]["composed_output"][0][static_cast<size_t>(k)].get<double>(), q.composed_outputs[0].radii(k));
+  EXPECT_EQ(j["reduction"]["composed_delta"][0][0].get<double>(), q.composed_delta(0, 0));
+  EXPECT_EQ(j["reduction"]["interface_input_lower"][0].get<double>(), q.interface_inputs.lower(0));
+  EXPECT_EQ(j["reduction"]["grid_input_lower"][0].get<double>(), q.grid_inputs.lower(0));
+  EXPECT_EQ(j["reduction"]["grid_input_upper"][0].get<double>(), q.grid_inputs.upper(0));
+  const auto synth = test::run_mlsr("synth " + path + " -o " + dir + "/p.h5 --json");
+  ASSERT_EQ(synth.exit_code, 0) << synth.err;
+  EXPECT_EQ(nlohmann::json::parse(synth.out)["bound_at_initial_state"].get<double>(),
+            initial_decision(make_policy_table(s), *p.initial_state).lower_bound);
+  std::filesystem::remove_all(dir);
 }
 
 // [layers_auto] with a box R_r (SPEC §13): the ε range ends where the composed output box fits a
