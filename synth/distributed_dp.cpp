@@ -132,10 +132,7 @@ void run_distributed_dp(Synthesis& s, const RobustDpSettings& settings, Communic
                    const std::int64_t row_cells = slab_row_cells(s.grid.cells);
                    return CellRange{a.read_first_row * row_cells, (a.read_first_row + a.read_rows) * row_cells};
                  },
-                 [](const BlockAbstraction&) {
-                   ensure(false, "distributed DP: the block mode runs in one process");
-                   return CellRange{};
-                 }},
+                 [](const BlockAbstraction& a) { return CellRange{a.read_first, a.read_first + a.read_cells}; }},
       s.abstraction);
   const SlabExchange x = plan_slab_exchange(comm, slab, read);
   const int K = s.layers.num_layers * std::max(s.dfa.num_active(), 0);
@@ -161,8 +158,17 @@ void run_distributed_dp(Synthesis& s, const RobustDpSettings& settings, Communic
 
   // A distributed synthesis solves once (under mpirun only `synth` runs, without a layer
   // search): the slab's abstraction and ε-successors are freed before rank 0 gathers the
-  // whole grid's arrays, so that its peak stays that of the DP.
-  s.abstraction = Abstraction{};
+  // whole grid's arrays, so that its peak stays that of the DP. The block mode keeps its
+  // rows (per block, whole on every rank; the report and the policy file name the blocks
+  // and count the work) and frees its work arrays (over the read cells), with the
+  // multiply-adds of all ranks.
+  if (auto* block = std::get_if<BlockAbstraction>(&s.abstraction)) {
+    auto done = static_cast<std::int64_t>(block->multiply_adds_done());
+    comm.sum(&done, 1);
+    block->release_work(done);
+  } else {
+    s.abstraction = Abstraction{};
+  }
   std::vector<EpsilonSuccessors>().swap(s.successors);
 
   std::vector<std::int64_t> slabs(static_cast<size_t>(2 * comm.size()));

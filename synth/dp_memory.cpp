@@ -195,8 +195,7 @@ DpMemoryInput dp_memory_bound(const DpMemorySetup& setup, int layers, const Synt
       in.workspace_cells = in.cells;
       const int LA = std::max(1, layers * in.active_states);
       const BlockEstimate e = estimate_block_abstraction(setup.model, grid, setup.inputs, gp.truncation_tolerance, LA);
-      in.block_work_bytes = e.bytes;
-      for (const AbstractionSize& z : e.sizes) in.block_work_bytes -= z.bytes_bound;
+      in.block_work_bytes = e.work_bytes(in.cells);  // a slab: its own cells (the read rows come after the build)
       break;
     }
     default:
@@ -227,6 +226,7 @@ DpMemoryInput dp_memory_input(const Synthesis& s, int layers, const SynthesisOpt
                           },
                           [&](const BlockAbstraction& a) {
                             in.block_work_bytes = a.work_bytes(std::max(1, layers * in.active_states));
+                            if (s.slab) in.read_cells = a.read_cells;
                             in.abstraction_bytes = a.bytes();
                           },
                           [&](const SnappedAbstraction& a) {

@@ -57,7 +57,8 @@ struct DpMemoryInput {
   // stage_cells × L·A values (the groups' partial results and one copy of the values).
   int stage_groups = 0;
   std::int64_t stage_cells = 0;
-  // Block: the work arrays the block kernel keeps (BlockAbstraction::work_bytes for L·A vectors).
+  // Block: the work arrays the block kernel keeps (BlockAbstraction::work_bytes for L·A
+  // vectors; a slab's are over its read cells).
   std::int64_t block_work_bytes = 0;
   std::int64_t read_cells = 0;      // a distributed run: rows of the W array the kernel reads (0: one process)
   std::int64_t gathered_cells = 0;  // a distributed run's rank 0: the whole grid's result arrays it gathers
@@ -148,8 +149,8 @@ struct DpMemorySetup {
 
 // Bounds of the DP's sizes with `layers` layers under these options before the abstraction
 // and the labels are built (snapped: the extended grid of estimate_snapped_bytes, ≥ the
-// convolution workspace; separable and distributed: the slab's own cells, which its read
-// rows can exceed — the synthesis checks again after the build; labels: successor_bound).
+// convolution workspace; separable and block, distributed: the slab's own cells, which its
+// read rows can exceed — the synthesis checks again after the build; labels: successor_bound).
 DpMemoryInput dp_memory_bound(const DpMemorySetup& setup, int layers, const SynthesisOptions& options);
 
 // The sizes of a synthesis's DP with `layers` layers: dp_memory_bound of its setup, with

@@ -1298,7 +1298,6 @@ RobustDpResult robust_dynamic_program(const BlockAbstraction& abstraction, const
                                       const std::vector<EpsilonSuccessors>& successors,
                                       const Eigen::MatrixXd& delta, const LayerStructure& layers,
                                       const RobustDpSettings& settings) {
-  ensure(!settings.communication, "the block mode runs in one process");
   return run_dp(abstraction, abstraction.num_cells, abstraction.num_inputs(), dfa, successors, delta, layers,
                 settings);
 }
@@ -1331,7 +1330,6 @@ RobustDpResult evaluate_robust_policy(const BlockAbstraction& abstraction, const
                                       const std::vector<EpsilonSuccessors>& successors, const Eigen::MatrixXd& delta,
                                       const LayerStructure& layers, const RobustDpSettings& settings,
                                       const FixedPolicy& policy) {
-  ensure(!settings.communication, "the block mode runs in one process");
   return run_dp(abstraction, abstraction.num_cells, abstraction.num_inputs(), dfa, successors, delta, layers,
                 settings, &policy);
 }

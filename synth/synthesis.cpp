@@ -186,8 +186,7 @@ GridSetup grid_setup(const Problem& problem) {
 namespace {
 
 // The slab of this rank (distributed) and the abstraction method: auto sees the memory of all
-// ranks together (the choice is the same on every rank), and never picks the one-process block
-// mode under mpirun.
+// ranks together (the choice is the same on every rank).
 void choose_method(Synthesis& s, std::int64_t limit, Communicator* comm) {
   const Problem& gp = s.grid_problem;
   if (comm) {
@@ -197,15 +196,6 @@ void choose_method(Synthesis& s, std::int64_t limit, Communicator* comm) {
     s.slab = slab_of(s.grid.cells, comm->rank(), comm->size());
   }
   s.choice = problem_abstraction_choice(gp, s.model, s.grid, s.dfa, comm ? limit * comm->size() : limit);
-  if (comm && comm->size() > 1 && s.choice.method == AbstractionMethod::block &&
-      gp.abstraction_method == AbstractionMethod::automatic) {
-    Problem one_process = gp;  // the block mode runs in one process: auto picks among the others
-    one_process.auto_block = false;
-    s.choice = problem_abstraction_choice(one_process, s.model, s.grid, s.dfa, limit * comm->size());
-    const std::string forbidden = "abstraction.auto_block = false", why = "it runs in one process, not under mpirun";
-    if (s.choice.reason.find(forbidden) != std::string::npos)
-      s.choice.reason.replace(s.choice.reason.find(forbidden), forbidden.size(), why);
-  }
 }
 
 // With a [reduction]: the grid layers' similarity (its D fixes the box of x_r the reduction
@@ -234,9 +224,9 @@ void quantify_reduction_stage(Synthesis& s, const Problem& problem, const Reduce
                  s.reduction->relation.delta, s.reduction->relation.sdp_solves, s.seconds.similarity);
 }
 
-// The abstraction of s.choice.method (errors name the method) and its figures, summed or
-// maximised over the ranks when distributed.
-void build_chosen_abstraction(Synthesis& s, std::int64_t limit, Communicator* comm) {
+// The abstraction of s.choice.method (errors name the method) and its figures (this rank's
+// slab when distributed: reduce_abstraction_figures sums or maximises them over the ranks).
+void build_chosen_abstraction(Synthesis& s, std::int64_t limit) {
   const Problem& gp = s.grid_problem;
   const double tolerance = gp.truncation_tolerance;
   try {
@@ -245,10 +235,7 @@ void build_chosen_abstraction(Synthesis& s, std::int64_t limit, Communicator* co
         s.abstraction = build_separable_abstraction(s.model, s.grid, s.inputs, tolerance, limit, s.slab, s.choice.separable);
         break;
       case AbstractionMethod::block:
-        if (comm && comm->size() > 1)
-          throw Error("the block mode runs in one process (mpirun -np " + std::to_string(comm->size()) +
-                      "); run it without mpirun, or use \"exact\", \"snapped\" or \"auto\"");
-        s.abstraction = build_block_abstraction(s.model, s.grid, s.inputs, tolerance, limit);
+        s.abstraction = build_block_abstraction(s.model, s.grid, s.inputs, tolerance, limit, s.slab);
         break;
       case AbstractionMethod::snapped:
         s.abstraction = build_snapped_abstraction(s.model, s.grid, s.inputs, tolerance, limit, s.slab);
@@ -271,8 +258,10 @@ void reduce_abstraction_figures(Synthesis& s, Communicator* comm) {
     comm->max(maxima, 2);
     s.max_truncated_mass = maxima[0];
     s.max_truncation_bound = maxima[1];
-    // Each rank stores its slab's rows (exact, snapped); the separable factors are whole on every rank.
-    if (s.choice.method != AbstractionMethod::separable) comm->sum(&s.stored_entries, 1);
+    // Each rank stores its slab's rows (exact, snapped); the separable factors and the block
+    // rows are whole on every rank.
+    if (s.choice.method != AbstractionMethod::separable && s.choice.method != AbstractionMethod::block)
+      comm->sum(&s.stored_entries, 1);
   }
 }
 
@@ -303,7 +292,7 @@ Synthesis prepare_synthesis(const Problem& problem, const SynthesisOptions& opti
   // allocated (with bounds of the fast modes' buffers; again below with the built
   // abstraction's own sizes, and in synthesize_layers for the layers and settings used).
   check_dp_memory(s, dp_memory_input(s, gp.num_layers(), options, false), limit);
-  build_chosen_abstraction(s, limit, comm);
+  build_chosen_abstraction(s, limit);
   check_dp_memory(s, dp_memory_input(s, gp.num_layers(), options, true), limit);
   reduce_abstraction_figures(s, comm);
   s.seconds.abstraction = since(t);

@@ -170,13 +170,19 @@ std::int64_t count_distinct(const std::vector<std::int32_t>& ids) {
   return ids.empty() ? 0 : *std::max_element(ids.begin(), ids.end()) + 1;
 }
 
-std::int64_t work_array_bytes(std::int64_t N, int K, const std::vector<std::vector<std::int32_t>>& keys) {
-  std::int64_t arrays = 3;  // the permuted values, ping, pong
+// The work's arrays of N × K doubles: the permuted values, ping, pong and one per shared stage key.
+int work_array_count(const std::vector<std::vector<std::int32_t>>& keys) {
+  int arrays = 3;
   for (size_t b = 1; b < keys.size(); ++b) {
     std::vector<int> uses(static_cast<size_t>(count_distinct(keys[b])), 0);
     for (std::int32_t k : keys[b]) ++uses[static_cast<size_t>(k)];
     for (int c : uses) arrays += c >= 2 ? 1 : 0;
   }
+  return arrays;
+}
+
+// The work arrays over N cells (and the block index of those cells).
+std::int64_t work_array_bytes(std::int64_t N, int K, int arrays) {
   return arrays * N * std::max(1, K) * static_cast<std::int64_t>(sizeof(double)) + N * static_cast<std::int64_t>(sizeof(std::int64_t));
 }
 
@@ -238,7 +244,9 @@ BlockEstimate estimate_block_abstraction(const LinearModel& model, const Grid& g
       e.largest_block = static_cast<int>(b);
     }
   }
-  e.bytes += work_array_bytes(grid.num_cells, value_vectors, keys);
+  e.work_arrays = work_array_count(keys);
+  e.value_vectors = value_vectors;
+  e.bytes += e.work_bytes(grid.num_cells);
   e.expected_work = e.work;
   if (live_cells) {
     ensure(static_cast<std::int64_t>(live_cells->size()) == grid.num_cells, "estimate_block_abstraction: one flag per cell");
@@ -264,11 +272,14 @@ std::int64_t BlockAbstraction::bytes() const {
   return b;
 }
 
-std::int64_t BlockAbstraction::work_bytes(int K) const { return work_array_bytes(num_cells, K, stage_key); }
+std::int64_t BlockEstimate::work_bytes(std::int64_t cells) const { return work_array_bytes(cells, value_vectors, work_arrays); }
+
+std::int64_t BlockAbstraction::work_bytes(int K) const { return work_array_bytes(read_cells, K, work_array_count(stage_key)); }
 
 namespace {
 
-void check_block_memory(const BlockEstimate& e, std::int64_t limit) {
+// work_cells: the cells of the work arrays (the grid's; a slab: its own, the read rows come on top).
+void check_block_memory(const BlockEstimate& e, std::int64_t limit, std::int64_t work_cells) {
   for (size_t b = 0; b < e.blocks.size(); ++b) {
     const AbstractionSize& z = e.sizes[b];
     if (z.bytes_bound <= limit) continue;
@@ -281,19 +292,23 @@ void check_block_memory(const BlockEstimate& e, std::int64_t limit) {
       << ", a larger abstraction.tolerance, or raise --memory-limit";
     throw Error(s.str());
   }
-  if (e.bytes > limit)
-    throw Error("the block abstraction " + blocks_text(e.blocks) + " needs up to " + format_bytes(e.bytes) +
+  std::int64_t bytes = e.work_bytes(work_cells);
+  for (const AbstractionSize& z : e.sizes) bytes += z.bytes_bound;
+  if (bytes > limit)
+    throw Error("the block abstraction " + blocks_text(e.blocks) + " needs up to " + format_bytes(bytes) +
                 " (rows and work arrays), above the memory limit of " + format_bytes(limit) +
                 "; use fewer cells or inputs, or raise --memory-limit");
 }
 
-// The truncation figures per row (cell, û): Π in_b − Π kept_b and Σ_b bound_b.
+// The truncation figures per row (cell, û) of the object's cells: Π in_b − Π kept_b and Σ_b
+// bound_b (a slab's maxima; the maximum over the ranks is the whole grid's, bitwise).
 void block_truncation(BlockAbstraction& s, const Grid& grid) {
   const auto B = static_cast<size_t>(s.num_blocks());
   const int M = s.num_inputs();
   double worst_mass = 0.0, worst_bound = 0.0;
-#pragma omp parallel for reduction(max : worst_mass, worst_bound) schedule(static) if (grid.num_cells > 4096)
-  for (std::int64_t cell = 0; cell < grid.num_cells; ++cell) {
+  const std::int64_t first = s.first_cell, end = s.first_cell + s.num_cells;
+#pragma omp parallel for reduction(max : worst_mass, worst_bound) schedule(static) if (s.num_cells > 4096)
+  for (std::int64_t cell = first; cell < end; ++cell) {
     if (!grid.inside[static_cast<size_t>(cell)]) continue;
     std::int64_t state[16];
     for (size_t b = 0; b < B; ++b) {
@@ -323,29 +338,48 @@ void block_truncation(BlockAbstraction& s, const Grid& grid) {
 
 }  // namespace
 
-BlockAbstraction build_block_abstraction(const LinearModel& model, const Grid& grid, const Eigen::MatrixXd& inputs,
-                                         double tolerance, std::int64_t memory_limit_bytes) {
-  const BlockEstimate e = estimate_block_abstraction(model, grid, inputs, tolerance, 1);
-  if (e.blocks.size() == 1)
-    throw Error("abstraction.method = \"block\": the model has one block " + blocks_text(e.blocks) +
-                " (A and the noise couple every coordinate), so the block mode is the exact mode; use \"exact\" "
-                "(or \"auto\")");
-  ensure(e.blocks.size() <= 16, "at most 16 blocks");
-  check_block_memory(e, memory_limit_bytes);
-  BlockAbstraction s;
-  s.inputs = inputs;
-  s.tolerance = tolerance;
-  s.num_cells = grid.num_cells;
-  s.workspace_cells = grid.num_cells;
-  s.blocks = e.blocks;
-  s.block_cells = e.block_cells;
-  s.inside = grid.inside;
-  s.all_inside = std::all_of(s.inside.begin(), s.inside.end(), [](std::uint8_t b) { return b != 0; });
+namespace {
+
+// The cells a slab's contraction reads: the whole axis-0 rows that the rows of block 0's
+// states in the slab reach (any drive), together with the slab's own rows. Axis 0 is the
+// first coordinate of block 0, so an axis-0 row holds S_0 / N_0 consecutive block-0 states.
+CellRange block_read_cells(const BlockAbstraction& s, const Grid& grid) {
+  const std::int64_t row_cells = slab_row_cells(grid.cells);
+  const std::int64_t state_cells = s.grid_cells / s.block_cells[0];  // cells per block-0 state
+  const std::int64_t row_states = row_cells / state_cells;            // block-0 states per axis-0 row
+  std::int64_t lo = s.first_cell / row_cells, hi = (s.first_cell + s.num_cells) / row_cells;
+  for (const TransitionMatrix& P : s.rows[0].transitions)
+    for (std::int64_t state = s.first_cell / state_cells; state < (s.first_cell + s.num_cells) / state_cells; ++state) {
+      const std::int32_t begin = P.outerIndexPtr()[state], end = P.outerIndexPtr()[state + 1];
+      if (begin == end) continue;
+      lo = std::min<std::int64_t>(lo, P.innerIndexPtr()[begin] / row_states);
+      hi = std::max<std::int64_t>(hi, P.innerIndexPtr()[end - 1] / row_states + 1);
+    }
+  return {lo * row_cells, hi * row_cells};
+}
+
+// The block-major index of every read cell, relative to read_first; none when it is the identity.
+void set_block_index(BlockAbstraction& s, const Grid& grid) {
+  std::vector<std::int64_t> block_stride(s.blocks.size(), 1);
+  for (size_t b = s.blocks.size() - 1; b-- > 0;) block_stride[b] = block_stride[b + 1] * s.block_cells[b + 1];
+  s.block_index.resize(static_cast<size_t>(s.read_cells));
+  bool identity = true;
+  for (std::int64_t cell = s.read_first; cell < s.read_first + s.read_cells; ++cell) {
+    std::int64_t index = 0;
+    for (size_t b = 0; b < s.blocks.size(); ++b) index += block_state(grid, s.blocks[b], cell) * block_stride[b];
+    s.block_index[static_cast<size_t>(cell - s.read_first)] = index - s.read_first;
+    identity = identity && index == cell;
+  }
+  if (identity) s.block_index = {};
+}
+
+// The rows of every block (whole, also in a slab), the drives, the slack and the stage keys.
+void build_block_rows(BlockAbstraction& s, const LinearModel& model, const Grid& grid, std::int64_t memory_limit_bytes) {
   std::vector<std::int64_t> terms;
   std::vector<int> factors;
   for (const auto& dims : s.blocks) {
-    const BlockSetup setup = block_setup(model, grid, inputs, dims);
-    s.rows.push_back(build_abstraction(setup.model, setup.grid, setup.drives, tolerance, memory_limit_bytes));
+    const BlockSetup setup = block_setup(model, grid, s.inputs, dims);
+    s.rows.push_back(build_abstraction(setup.model, setup.grid, setup.drives, s.tolerance, memory_limit_bytes));
     s.drive_index.push_back(setup.drive_of);
     std::int64_t widest = 0;
     for (const TransitionMatrix& P : s.rows.back().transitions)
@@ -362,39 +396,61 @@ BlockAbstraction build_block_abstraction(const LinearModel& model, const Grid& g
     s.key_shared.emplace_back();
     for (int c : uses) s.key_shared.back().push_back(b >= 1 && c >= 2 ? 1 : 0);
   }
-  // Block-major index of every cell; none when it is the identity.
-  std::vector<std::int64_t> block_stride(s.blocks.size(), 1);
-  for (size_t b = s.blocks.size() - 1; b-- > 0;) block_stride[b] = block_stride[b + 1] * s.block_cells[b + 1];
-  s.block_index.resize(static_cast<size_t>(grid.num_cells));
-  bool identity = true;
-  for (std::int64_t cell = 0; cell < grid.num_cells; ++cell) {
-    std::int64_t index = 0;
-    for (size_t b = 0; b < s.blocks.size(); ++b) {
-      std::int64_t sb = 0;
-      for (int d : s.blocks[b])
-        sb = sb * grid.cells[static_cast<size_t>(d)] + (cell / grid.strides[static_cast<size_t>(d)]) % grid.cells[static_cast<size_t>(d)];
-      index += sb * block_stride[b];
-    }
-    s.block_index[static_cast<size_t>(cell)] = index;
-    identity = identity && index == cell;
-  }
-  if (identity) s.block_index = {};
+}
+
+}  // namespace
+
+BlockAbstraction build_block_abstraction(const LinearModel& model, const Grid& grid, const Eigen::MatrixXd& inputs,
+                                         double tolerance, std::int64_t memory_limit_bytes, std::optional<CellRange> rows) {
+  const CellRange range = rows.value_or(CellRange{0, grid.num_cells});
+  const std::int64_t row_cells = slab_row_cells(grid.cells);
+  ensure(range.first >= 0 && range.end <= grid.num_cells && range.first < range.end && range.first % row_cells == 0 &&
+             range.end % row_cells == 0,
+         "a block slab is whole axis-0 rows of the grid");
+  const BlockEstimate e = estimate_block_abstraction(model, grid, inputs, tolerance, 1);
+  if (e.blocks.size() == 1)
+    throw Error("abstraction.method = \"block\": the model has one block " + blocks_text(e.blocks) +
+                " (A and the noise couple every coordinate), so the block mode is the exact mode; use \"exact\" "
+                "(or \"auto\")");
+  ensure(e.blocks.size() <= 16, "at most 16 blocks");
+  ensure(e.blocks[0][0] == 0, "block 0 holds coordinate 0 (the slabs' axis)");
+  check_block_memory(e, memory_limit_bytes, range.size());
+  BlockAbstraction s;
+  s.inputs = inputs;
+  s.tolerance = tolerance;
+  s.grid_cells = grid.num_cells;
+  s.first_cell = range.first;
+  s.num_cells = range.size();
+  s.workspace_cells = s.num_cells;
+  s.blocks = e.blocks;
+  s.block_cells = e.block_cells;
+  s.inside.assign(grid.inside.begin() + range.first, grid.inside.begin() + range.end);
+  s.all_inside = std::all_of(s.inside.begin(), s.inside.end(), [](std::uint8_t b) { return b != 0; });
+  build_block_rows(s, model, grid, memory_limit_bytes);
+  const CellRange read = block_read_cells(s, grid);
+  s.read_first = read.first;
+  s.read_cells = read.size();
+  set_block_index(s, grid);
   block_truncation(s, grid);
   return s;
 }
 
 std::int64_t BlockAbstraction::contract(int b, int drive, const double* source, int lanes, double* target) const {
-  std::int64_t lines = 1, inner = lanes;
-  for (int c = 0; c < b; ++c) lines *= block_cells[static_cast<size_t>(c)];
-  for (int c = b + 1; c < num_blocks(); ++c) inner *= block_cells[static_cast<size_t>(c)];
+  std::int64_t state_cells = 1;  // the cells of one state of block b (the blocks after it)
+  for (int c = b + 1; c < num_blocks(); ++c) state_cells *= block_cells[static_cast<size_t>(c)];
   const TransitionMatrix& P = rows[static_cast<size_t>(b)].transitions[static_cast<size_t>(drive)];
-  if (!skip_zeros) return block_stage_dense(P, lines, inner, source, target);
-  return block_stage(P, lines, inner, source, target, num_cells * lanes >= parallel_threshold);
+  const std::int64_t S = block_cells[static_cast<size_t>(b)];
+  // Stages b ≥ 1: every line of the read cells; block 0 (lines = 1): the slab's states from
+  // the read ones (one process: all of them).
+  BlockStageShape shape{read_cells / (S * state_cells), state_cells * lanes, 0, S, 0, S};
+  if (b == 0) shape = {1, state_cells * lanes, first_cell / state_cells, (first_cell + num_cells) / state_cells,
+                       read_first / state_cells, read_cells / state_cells};
+  return block_stage(P, shape, source, target, skip_zeros && num_cells * lanes >= parallel_threshold, skip_zeros);
 }
 
 void BlockAbstraction::allocate_work(int K) const {
   Work& w = handle_.work;
-  const auto size = static_cast<size_t>(num_cells * K);
+  const auto size = static_cast<size_t>(read_cells * K);
   w.clear();
   w.K = K;
   w.values.assign(size, 0.0);
@@ -417,8 +473,8 @@ bool BlockAbstraction::same_values(const double* values, int K) const {
   const bool permuted = !block_index.empty();
   const int L = w.lanes;
   bool same = true;
-#pragma omp parallel for schedule(static) reduction(&& : same) if (num_cells * K >= parallel_threshold)
-  for (std::int64_t cell = 0; cell < num_cells; ++cell) {
+#pragma omp parallel for schedule(static) reduction(&& : same) if (read_cells * K >= parallel_threshold)
+  for (std::int64_t cell = 0; cell < read_cells; ++cell) {
     const double* a = values + cell * K;
     const double* c = w.values.data() + (permuted ? block_index[static_cast<size_t>(cell)] : cell) * L;
     for (int k = 0; k < K; ++k) {
@@ -436,7 +492,7 @@ void BlockAbstraction::prepare(const double* values, int K) const {
   if (same_values(values, K)) return;
   // The lanes: the value vectors with a non-zero entry (a zero vector's expectation is 0).
   std::vector<std::uint8_t> nonzero(static_cast<size_t>(K), skip_zeros ? 0 : 1);
-  for (std::int64_t i = 0; i < num_cells * K && skip_zeros; ++i)
+  for (std::int64_t i = 0; i < read_cells * K && skip_zeros; ++i)
     if (values[i] != 0.0) nonzero[static_cast<size_t>(i % K)] = 1;
   // (Padding the lanes to whole vector registers, 7 → 8, was measured: 5 % more CPU time on
   // a bas4d-shaped grid, so the lanes are the non-zero vectors only.)
@@ -444,8 +500,8 @@ void BlockAbstraction::prepare(const double* values, int K) const {
   for (int k = 0; k < K; ++k) w.lane_of[static_cast<size_t>(k)] = nonzero[static_cast<size_t>(k)] ? w.lanes++ : -1;
   const int L = w.lanes;
   const bool permuted = !block_index.empty();
-#pragma omp parallel for schedule(static) if (num_cells * K >= parallel_threshold)
-  for (std::int64_t cell = 0; cell < num_cells; ++cell) {
+#pragma omp parallel for schedule(static) if (read_cells * K >= parallel_threshold)
+  for (std::int64_t cell = 0; cell < read_cells; ++cell) {
     double* to = w.values.data() + (permuted ? block_index[static_cast<size_t>(cell)] : cell) * L;
     for (int k = 0; k < K; ++k)
       if (w.lane_of[static_cast<size_t>(k)] >= 0) to[w.lane_of[static_cast<size_t>(k)]] = values[cell * K + k];
@@ -490,8 +546,10 @@ void BlockAbstraction::expectation(int input, const double* values, int K, doubl
     if (b >= 1 && key_shared[static_cast<size_t>(b)][key]) w.valid[static_cast<size_t>(b)][key] = 1;
     source = target;
   }
-  // Back to cell order and all K vectors; source cells not inside X have no row.
+  // Back to cell order and all K vectors; source cells not inside X have no row. The last
+  // stage's target starts at the slab's first cell (read index `shift`; one process: 0).
   const bool permuted = !block_index.empty();
+  const std::int64_t shift = first_cell - read_first;
 #pragma omp parallel for schedule(static) if (num_cells * K >= parallel_threshold)
   for (std::int64_t cell = 0; cell < num_cells; ++cell) {
     double* to = out + cell * K;
@@ -499,7 +557,7 @@ void BlockAbstraction::expectation(int input, const double* values, int K, doubl
       std::fill(to, to + K, 0.0);
       continue;
     }
-    const double* from = source + (permuted ? block_index[static_cast<size_t>(cell)] : cell) * L;
+    const double* from = source + (permuted ? block_index[static_cast<size_t>(cell + shift)] - shift : cell) * L;
     for (int k = 0; k < K; ++k) {
       const int j = w.lane_of[static_cast<size_t>(k)];
       to[k] = j < 0 ? 0.0 : from[j];
@@ -513,6 +571,15 @@ double BlockAbstraction::multiply_adds_done() const {
   return static_cast<double>(handle_.multiply_adds);
 }
 
+void BlockAbstraction::release_work(std::int64_t done) {
+  Work& w = handle_.work;
+  std::lock_guard<std::mutex> lock(w.mutex);
+  w.clear();
+  for (auto* v : {&w.values, &w.ping, &w.pong}) std::vector<double>().swap(*v);
+  std::vector<std::vector<std::vector<double>>>().swap(w.partial);
+  handle_.multiply_adds = done;
+}
+
 double BlockAbstraction::sweep_multiply_adds(int K) const {
   double total = 0.0;
   for (int b = 0; b < num_blocks(); ++b) {
@@ -522,7 +589,7 @@ double BlockAbstraction::sweep_multiply_adds(int K) const {
       if (counted[static_cast<size_t>(keys[u])]) continue;
       counted[static_cast<size_t>(keys[u])] = 1;
       const TransitionMatrix& P = rows[static_cast<size_t>(b)].transitions[static_cast<size_t>(drive_index[static_cast<size_t>(b)][u])];
-      total += static_cast<double>(P.nonZeros()) * static_cast<double>(num_cells / block_cells[static_cast<size_t>(b)]) * K;
+      total += static_cast<double>(P.nonZeros()) * static_cast<double>(grid_cells / block_cells[static_cast<size_t>(b)]) * K;
     }
   }
   return total;

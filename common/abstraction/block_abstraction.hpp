@@ -38,11 +38,21 @@
 //   inside X; out: N × K, E[v](x̂, û_u), 0 at source cells not inside X; scratch unused
 //   (the work arrays are the object's own: 3·N·K doubles plus the shared partial results,
 //   allocated on the first call for a K). |out − exact expectation| ≤ slack. Calls on one
-//   object are serialised (a mutex guards the work arrays). One process only.
+//   object are serialised (a mutex guards the work arrays).
+//
+// A slab (docs/distributed.md): axis 0 is the first coordinate of block 0, so it is the most
+// significant digit of both the C order and the block-major order, and a range of whole
+// axis-0 rows is the same index range in both. The block rows are kept whole on every rank
+// (they are per block, small); the slab's object covers the cells [first_cell, first_cell +
+// num_cells) (out, inside) and reads `values` on the cells [read_first, read_first +
+// read_cells): the whole axis-0 rows that block 0's rows of the slab reach, and the slab.
+// The stages b ≥ 1 run on the read rows' lines, the last one (block 0) writes the slab's rows
+// only (block_stage.hpp, BlockStageShape); each entry of out is bitwise the whole grid's.
 #pragma once
 
 #include <cstdint>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -51,6 +61,7 @@
 #include "common/abstraction/abstraction.hpp"
 #include "common/model/grid.hpp"
 #include "common/model/model.hpp"
+#include "common/model/slab_partition.hpp"
 
 namespace mlsr {
 
@@ -73,7 +84,11 @@ struct BlockEstimate {
   std::vector<std::int64_t> block_cells, block_drives, stage_keys;
   std::vector<AbstractionSize> sizes;
   std::vector<double> row_bound;
-  std::int64_t bytes = 0;   // the block rows plus the work arrays for K vectors
+  std::int64_t bytes = 0;   // the block rows plus the work arrays for K vectors (whole grid)
+  int work_arrays = 0;      // the work's arrays of cells × K doubles (values, ping, pong, shared keys)
+  int value_vectors = 1;    // K
+  // The work arrays over `cells` cells (a slab: its read cells) with K vectors.
+  std::int64_t work_bytes(std::int64_t cells) const;
   double work = 0.0;        // multiply-adds per sweep, at most (every term, no zero skipped)
   // With live cells given: per block the share of its stage's terms that zero skipping keeps
   // (live_stage_fraction in the .cpp), and the work with them: the estimate auto uses.
@@ -91,14 +106,18 @@ BlockEstimate estimate_block_abstraction(const LinearModel& model, const Grid& g
 struct BlockAbstraction {
   Eigen::MatrixXd inputs;  // Û: inputs × m
   double tolerance = 0.0;
-  std::int64_t num_cells = 0;
+  std::int64_t num_cells = 0;   // the cells of out (a slab's; one process: grid_cells)
+  std::int64_t grid_cells = 0;  // the whole grid's cells
+  // The slab's first cell and the cells `values` covers (one process: 0, 0, grid_cells).
+  std::int64_t first_cell = 0, read_first = 0, read_cells = 0;
   std::vector<std::vector<int>> blocks;
   std::vector<std::int64_t> block_cells;  // S_b
   // Block-major order: index Σ_b s_b·Π_{c>b} S_c with s_b the C-order index over the
-  // block's coordinates. block_index[cell] is the cell's block-major index (empty: the
-  // identity, when the blocks are consecutive coordinates in order).
+  // block's coordinates. block_index[c] is the block-major index of the read cell
+  // read_first + c, minus read_first (empty: the identity, when the blocks are consecutive
+  // coordinates in order).
   std::vector<std::int64_t> block_index;
-  std::vector<std::uint8_t> inside;  // per cell
+  std::vector<std::uint8_t> inside;  // per cell of out
   bool all_inside = true;
   // rows[b]: the exact abstraction of block b on its sub-grid, one matrix per distinct drive.
   std::vector<Abstraction> rows;
@@ -118,14 +137,18 @@ struct BlockAbstraction {
   int num_blocks() const { return static_cast<int>(blocks.size()); }
   std::int64_t stored_entries() const;
   std::int64_t bytes() const;  // the block rows and the index (not the work arrays)
-  std::int64_t work_bytes(int K) const;  // the work arrays for K vectors
+  std::int64_t work_bytes(int K) const;  // the work arrays for K vectors (over the read cells)
   void expectation(int input, const double* values, int K, double* out, double* scratch) const;
   // Multiply-adds of one sweep (every input once) with K vectors, the shared stages once,
-  // no zero skipped: the structure's figure (an upper bound of what a sweep does).
+  // no zero skipped, on the whole grid: the structure's figure (an upper bound of what a
+  // one-process sweep does; the same on every rank of a distributed run).
   double sweep_multiply_adds(int K) const;
   // The multiply-adds expectation() has done on this object so far, and on the object it
   // was copied from before (zeros skipped; the same for any thread count).
   double multiply_adds_done() const;
+  // After the DP: frees the work arrays (their next use allocates them again) and sets the
+  // count of multiply_adds_done to `done` (a distributed run: the sum over the ranks).
+  void release_work(std::int64_t done);
 
  private:
   struct Work {
@@ -170,7 +193,9 @@ struct BlockAbstraction {
 
 // Throws Error (bad input) when the model has one block (then "exact" is the same thing)
 // or a block's rows do not fit in memory_limit_bytes (naming the block, its cells and size).
+// rows: a slab of whole axis-0 rows (all cells when absent).
 BlockAbstraction build_block_abstraction(const LinearModel& model, const Grid& grid, const Eigen::MatrixXd& inputs,
-                                         double tolerance, std::int64_t memory_limit_bytes);
+                                         double tolerance, std::int64_t memory_limit_bytes,
+                                         std::optional<CellRange> rows = std::nullopt);
 
 }  // namespace mlsr

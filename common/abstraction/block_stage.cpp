@@ -15,13 +15,16 @@ namespace {
 constexpr std::int64_t kShortInner = 8;
 constexpr std::int64_t kTile = 64;
 
+// `source` holds the states from `first` on (0, or a slab's first read state): column c is
+// at source + (c − first)·stride.
 template <std::int64_t I>
 __attribute__((always_inline)) inline void gather_fixed(const std::int32_t* cols, const double* probs, std::int64_t count,
-                                                        const double* source, std::int64_t stride, double* target) {
+                                                        const double* source, std::int64_t first, std::int64_t stride,
+                                                        double* target) {
   double acc[I] = {};
   for (std::int64_t e = 0; e < count; ++e) {
     const double p = probs[e];
-    const double* x = source + static_cast<std::int64_t>(cols[e]) * stride;
+    const double* x = source + (static_cast<std::int64_t>(cols[e]) - first) * stride;
     for (std::int64_t i = 0; i < I; ++i) acc[i] += p * x[i];
   }
   for (std::int64_t i = 0; i < I; ++i) target[i] = acc[i];
@@ -29,13 +32,13 @@ __attribute__((always_inline)) inline void gather_fixed(const std::int32_t* cols
 
 // One row over `length` ≤ kTile lanes (the last tile of a line may be shorter).
 __attribute__((always_inline)) inline void gather_any(const std::int32_t* cols, const double* probs, std::int64_t count,
-                                                      const double* source, std::int64_t stride, std::int64_t length,
-                                                      double* target) {
+                                                      const double* source, std::int64_t first, std::int64_t stride,
+                                                      std::int64_t length, double* target) {
   double acc[kTile];
   for (std::int64_t i = 0; i < length; ++i) acc[i] = 0.0;
   for (std::int64_t e = 0; e < count; ++e) {
     const double p = probs[e];
-    const double* x = source + static_cast<std::int64_t>(cols[e]) * stride;
+    const double* x = source + (static_cast<std::int64_t>(cols[e]) - first) * stride;
     for (std::int64_t i = 0; i < length; ++i) acc[i] += p * x[i];
   }
   std::memcpy(target, acc, static_cast<size_t>(length) * sizeof(double));
@@ -67,18 +70,19 @@ __attribute__((always_inline)) inline StateRange nonzero_states(const double* sr
   return {static_cast<std::int32_t>(lo), static_cast<std::int32_t>(hi)};
 }
 
-// Every row s of one job, over its entries with columns in range (all with skip_zeros
-// false). I lanes (0: `length`, the short last tile of a line).
+// Every row s of one job (the shape's rows), over its entries with columns in range (all
+// with skip_zeros false). I lanes (0: `length`, the short last tile of a line). src points
+// at lane 0 of the source's first state (shape.source_first), dst at the first row's.
 template <std::int64_t I>
-__attribute__((always_inline)) inline std::int64_t rows_over(const TransitionMatrix& P, StateRange range, bool skip_zeros,
-                                                             const double* src, std::int64_t inner, std::int64_t length,
-                                                             double* dst) {
-  const std::int64_t S = P.outerSize();
+__attribute__((always_inline)) inline std::int64_t rows_over(const TransitionMatrix& P, const BlockStageShape& shape,
+                                                             StateRange range, bool skip_zeros, const double* src,
+                                                             std::int64_t length, double* dst) {
   const std::int32_t* outer = P.outerIndexPtr();
   const std::int32_t* cols = P.innerIndexPtr();
   const double* probs = P.valuePtr();
+  const std::int64_t inner = shape.inner, first_state = shape.source_first;
   std::int64_t done = 0;
-  for (std::int64_t s = 0; s < S; ++s) {
+  for (std::int64_t s = shape.row_first; s < shape.row_end; ++s) {
     const std::int32_t* first = cols + outer[s];
     const std::int32_t* last = cols + outer[s + 1];
     if (skip_zeros) {
@@ -86,68 +90,81 @@ __attribute__((always_inline)) inline std::int64_t rows_over(const TransitionMat
       last = std::lower_bound(first, last, range.hi);
     }
     const std::int64_t begin = first - cols, count = last - first;
+    double* out = dst + (s - shape.row_first) * inner;
     if constexpr (I > 0)
-      gather_fixed<I>(first, probs + begin, count, src, inner, dst + s * inner);
+      gather_fixed<I>(first, probs + begin, count, src, first_state, inner, out);
     else
-      gather_any(first, probs + begin, count, src, inner, length, dst + s * inner);
+      gather_any(first, probs + begin, count, src, first_state, inner, length, out);
     done += count * length;
   }
   return done;
 }
 
-// One job: every row s over the lanes [t0, t0 + length) of line o.
+// One job: every row of the shape over the lanes [t0, t0 + length) of line o.
 #if defined(__x86_64__) && defined(__GNUC__)
 __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
 #endif
-std::int64_t stage_job(const TransitionMatrix& P, std::int64_t o, std::int64_t t0, std::int64_t length,
-                       std::int64_t inner, const double* source, double* target, bool skip_zeros) {
-  const std::int64_t S = P.outerSize();
-  const double* src = source + o * S * inner + t0;
-  double* dst = target + o * S * inner + t0;
-  StateRange range{0, static_cast<std::int32_t>(S)};
-  if (skip_zeros) range = nonzero_states(src, S, inner, length);
-  if (range.lo == range.hi) {
-    for (std::int64_t s = 0; s < S; ++s) std::memset(dst + s * inner, 0, static_cast<size_t>(length) * sizeof(double));
-    return 0;
+std::int64_t stage_job(const TransitionMatrix& P, const BlockStageShape& shape, std::int64_t o, std::int64_t t0,
+                       std::int64_t length, const double* source, double* target, bool skip_zeros) {
+  const std::int64_t inner = shape.inner, rows = shape.row_end - shape.row_first;
+  const double* src = source + o * shape.source_states * inner + t0;
+  double* dst = target + o * rows * inner + t0;
+  // In P's column numbering (the source's states start at shape.source_first).
+  const auto first_state = static_cast<std::int32_t>(shape.source_first);
+  StateRange range{first_state, static_cast<std::int32_t>(first_state + shape.source_states)};
+  if (skip_zeros) {
+    range = nonzero_states(src, shape.source_states, inner, length);
+    if (range.lo == range.hi) {
+      for (std::int64_t s = 0; s < rows; ++s) std::memset(dst + s * inner, 0, static_cast<size_t>(length) * sizeof(double));
+      return 0;
+    }
+    range.lo += first_state;
+    range.hi += first_state;
   }
   switch (length) {  // the row loop with the lane count known at compile time
-    case 1: return rows_over<1>(P, range, skip_zeros, src, inner, length, dst);
-    case 2: return rows_over<2>(P, range, skip_zeros, src, inner, length, dst);
-    case 3: return rows_over<3>(P, range, skip_zeros, src, inner, length, dst);
-    case 4: return rows_over<4>(P, range, skip_zeros, src, inner, length, dst);
-    case 5: return rows_over<5>(P, range, skip_zeros, src, inner, length, dst);
-    case 6: return rows_over<6>(P, range, skip_zeros, src, inner, length, dst);
-    case 7: return rows_over<7>(P, range, skip_zeros, src, inner, length, dst);
-    case 8: return rows_over<8>(P, range, skip_zeros, src, inner, length, dst);
-    case kTile: return rows_over<kTile>(P, range, skip_zeros, src, inner, length, dst);
-    default: return rows_over<0>(P, range, skip_zeros, src, inner, length, dst);
+    case 1: return rows_over<1>(P, shape, range, skip_zeros, src, length, dst);
+    case 2: return rows_over<2>(P, shape, range, skip_zeros, src, length, dst);
+    case 3: return rows_over<3>(P, shape, range, skip_zeros, src, length, dst);
+    case 4: return rows_over<4>(P, shape, range, skip_zeros, src, length, dst);
+    case 5: return rows_over<5>(P, shape, range, skip_zeros, src, length, dst);
+    case 6: return rows_over<6>(P, shape, range, skip_zeros, src, length, dst);
+    case 7: return rows_over<7>(P, shape, range, skip_zeros, src, length, dst);
+    case 8: return rows_over<8>(P, shape, range, skip_zeros, src, length, dst);
+    case kTile: return rows_over<kTile>(P, shape, range, skip_zeros, src, length, dst);
+    default: return rows_over<0>(P, shape, range, skip_zeros, src, length, dst);
   }
 }
 
-std::int64_t run_stage(const TransitionMatrix& P, std::int64_t lines, std::int64_t inner, const double* source,
-                       double* target, bool parallel, bool skip_zeros) {
+}  // namespace
+
+BlockStageShape whole_block_stage(const TransitionMatrix& P, std::int64_t lines, std::int64_t inner) {
+  const std::int64_t S = P.outerSize();
+  return {lines, inner, 0, S, 0, S};
+}
+
+std::int64_t block_stage(const TransitionMatrix& P, const BlockStageShape& shape, const double* source, double* target,
+                         bool parallel, bool skip_zeros) {
+  const std::int64_t inner = shape.inner;
   const std::int64_t tile = inner <= kShortInner ? inner : kTile;
   const std::int64_t tiles = (inner + tile - 1) / tile;
   std::int64_t done = 0;
   // Dynamic: with zeros skipped the jobs' costs differ widely (a zero line costs a scan).
 #pragma omp parallel for schedule(dynamic, 4) reduction(+ : done) if (parallel)
-  for (std::int64_t job = 0; job < lines * tiles; ++job) {
+  for (std::int64_t job = 0; job < shape.lines * tiles; ++job) {
     const std::int64_t o = job / tiles, t0 = (job % tiles) * tile;
-    done += stage_job(P, o, t0, std::min(tile, inner - t0), inner, source, target, skip_zeros);
+    done += stage_job(P, shape, o, t0, std::min(tile, inner - t0), source, target, skip_zeros);
   }
   return done;
 }
 
-}  // namespace
-
 std::int64_t block_stage(const TransitionMatrix& P, std::int64_t lines, std::int64_t inner, const double* source,
                          double* target, bool parallel) {
-  return run_stage(P, lines, inner, source, target, parallel, true);
+  return block_stage(P, whole_block_stage(P, lines, inner), source, target, parallel, true);
 }
 
 std::int64_t block_stage_dense(const TransitionMatrix& P, std::int64_t lines, std::int64_t inner, const double* source,
                                double* target) {
-  return run_stage(P, lines, inner, source, target, false, false);
+  return block_stage(P, whole_block_stage(P, lines, inner), source, target, false, false);
 }
 
 }  // namespace mlsr

@@ -18,6 +18,19 @@
 //
 // The hot loops allocate nothing. Returns the multiply-adds done (kept terms × lanes), a sum
 // of per-job counts: the same for any thread count, like the values.
+//
+// A slab (docs/distributed.md) runs a stage on part of the grid (BlockStageShape): per line
+// the target holds the rows [row_first, row_end) of P only and the source the states
+// [source_first, source_first + source_states) only, which must hold every column of those
+// rows:
+//
+//   target[(o·(row_end − row_first) + s − row_first)·inner + i]
+//       = Σ_{e ∈ row s of P} p_e · source[(o·source_states + col_e − source_first)·inner + i].
+//
+// Each entry is bitwise that of the stage on the whole source: the same terms in the same
+// order, and the zeros the slab's scan does not skip are the ones the whole scan would have
+// (a column outside the slab's non-zero range is a zero of the slab's source, or no column
+// of its rows).
 #pragma once
 
 #include <cstdint>
@@ -25,6 +38,18 @@
 #include "common/abstraction/abstraction.hpp"
 
 namespace mlsr {
+
+struct BlockStageShape {
+  std::int64_t lines = 1, inner = 1;
+  std::int64_t row_first = 0, row_end = 0;         // the rows of P the target holds
+  std::int64_t source_first = 0, source_states = 0;  // the states the source holds
+};
+
+// The whole stage: every row, every state (S = P's rows).
+BlockStageShape whole_block_stage(const TransitionMatrix& P, std::int64_t lines, std::int64_t inner);
+
+std::int64_t block_stage(const TransitionMatrix& P, const BlockStageShape& shape, const double* source, double* target,
+                         bool parallel, bool skip_zeros);
 
 std::int64_t block_stage(const TransitionMatrix& P, std::int64_t lines, std::int64_t inner, const double* source,
                          double* target, bool parallel);

@@ -285,20 +285,21 @@ std::string car_park_1d(const std::string& dir, const std::string& method) {
   return path;
 }
 
-// The one-process run takes policy steps; under mpirun with 1, 2 and 3 ranks the steps,
-// their products, the bound at x0, the gap and every value and choice are those of one
-// process, bit for bit.
-void compare_policy_steps(const std::string& tag, const std::string& method,
-                          std::string (*problem_file)(const std::string&, const std::string&)) {
-  const std::string dir = make_temp_dir("mpi-steps-" + tag);
-  const std::string problem = problem_file(dir, method);
+// Under mpirun with 1, 2 and 3 ranks the policy steps, their products, the bound at x0, the
+// gap and every value and choice are those of one process, bit for bit; the one-process run
+// uses `method` (auto's choice where the problem asks for auto) and, with `steps`, takes
+// policy steps.
+void compare_with_one_process(const std::string& tag, const std::string& problem, const std::string& method, bool steps) {
+  const std::string dir = std::filesystem::path(problem).parent_path().string();
   const Outcome one = mlsr(0, "synth " + problem + " -o " + dir + "/one.h5 --json");
   ASSERT_EQ(one.exit_code, 0) << one.err;
   const nlohmann::json a = nlohmann::json::parse(one.out);
   ASSERT_EQ(a["abstraction_method"].get<std::string>(), method) << one.out;
-  ASSERT_GT(a["policy_steps_accepted"].get<std::int64_t>(), 0) << "no policy step taken: the test would not cover them\n"
-                                                             << one.out;
-  ASSERT_GT(a["policy_sweeps"].get<std::int64_t>(), 0) << one.out;
+  if (steps) {
+    ASSERT_GT(a["policy_steps_accepted"].get<std::int64_t>(), 0) << tag << ": no policy step taken: the test would not "
+                                                               << "cover them\n" << one.out;
+    ASSERT_GT(a["policy_sweeps"].get<std::int64_t>(), 0) << one.out;
+  }
   ASSERT_GT(a["bound_at_initial_state"].get<double>(), 0.0) << one.out;
   const mlsr::PolicyTable file = mlsr::read_policy_file(dir + "/one.h5");
   EXPECT_EQ(file.policy_steps_accepted, a["policy_steps_accepted"].get<std::int64_t>());
@@ -310,14 +311,28 @@ void compare_policy_steps(const std::string& tag, const std::string& method,
     ASSERT_EQ(many.exit_code, 0) << many.err;
     const nlohmann::json b = nlohmann::json::parse(many.out);
     EXPECT_EQ(b["processes"].get<int>(), processes);
+    EXPECT_EQ(b["abstraction_method"].get<std::string>(), method) << many.out;
     for (const char* key : {"policy_steps_accepted", "policy_steps_rejected", "policy_sweeps", "iterations",
-                            "upper_iterations", "sweeps"})
+                            "upper_iterations", "sweeps", "nonzeros"})
       EXPECT_EQ(b[key].get<std::int64_t>(), a[key].get<std::int64_t>()) << key;
     // nlohmann::json prints doubles round-trip exactly: equal parsed numbers are equal bits.
-    for (const char* key : {"bound_at_initial_state", "gap", "residual"})
+    for (const char* key : {"bound_at_initial_state", "gap", "residual", "dropped_mass_bound"})
       EXPECT_EQ(b[key].get<double>(), a[key].get<double>()) << key;
+    if (a.contains("blocks")) {  // the block mode: its blocks and the structure's work, whole-grid figures
+      EXPECT_EQ(b["blocks"], a["blocks"]);
+      EXPECT_EQ(b["block_multiply_adds_per_sweep"].get<double>(), a["block_multiply_adds_per_sweep"].get<double>());
+      EXPECT_GE(b["block_multiply_adds_done"].get<double>(), a["block_multiply_adds_done"].get<double>())
+          << "the ranks' stages b ≥ 1 overlap on the read rows: at least the one process's work";
+    }
     expect_same_policy(dir + "/one.h5", output);
   }
+}
+
+// The same for a problem of problem_file(dir, method) that takes policy steps.
+void compare_policy_steps(const std::string& tag, const std::string& method,
+                          std::string (*problem_file)(const std::string&, const std::string&)) {
+  const std::string dir = make_temp_dir("mpi-steps-" + tag);
+  compare_with_one_process(tag, problem_file(dir, method), method, true);
   std::filesystem::remove_all(dir);
 }
 
@@ -335,6 +350,141 @@ TEST(Distributed, PolicyStepsMatchOneProcessSeparable) {
 TEST(Distributed, PolicyStepsMatchOneProcessSnapped) {
   SKIP_WITHOUT_MPI();
   compare_policy_steps("snapped", "snapped", car_park_1d);
+}
+
+// The block mode (docs/abstraction-modes.md, "block"): the block rows whole on every rank, the
+// slab's contraction over its read rows (docs/distributed.md).
+//
+// A miniature of the 4-D building (experiments/benchmarks/bas4d.toml: each zone coupled to its
+// radiator only, blocks {x1, x3} {x2, x4}, a permuted layout) on 30 × 24 × 7 × 5 cells with the
+// comfort band widened to [19, 21] and ε = 0.4 for that grid (δ ≈ 4·10⁻¹⁰); auto picks block.
+std::string building(const std::string& dir) {
+  std::string text = read_file(source_path("experiments/benchmarks/bas4d.toml"));
+  for (const auto& [from, to] : {std::pair<std::string, std::string>{"cells = [100, 100, 14, 14]", "cells = [30, 24, 7, 5]"},
+                                 {"lower = [19.5, 19.5]\nupper = [20.5, 20.5]", "lower = [19.0, 19.0]\nupper = [21.0, 21.0]"},
+                                 {"epsilon = 0.2\n", "epsilon = 0.4\n"},
+                                 {"method = \"auto\"", "method = \"auto\""}}) {  // (auto is what the test is about)
+    const auto at = text.find(from);
+    EXPECT_NE(at, std::string::npos) << "experiments/benchmarks/bas4d.toml has no " << from;
+    if (at != std::string::npos) text.replace(at, from.size(), to);
+  }
+  const std::string path = dir + "/building.toml";
+  write_file(path, without_progress(text));
+  return path;
+}
+
+// The strip with a third coordinate coupled to the first: blocks {x1, x3} {x2}; 200 axis-0 rows.
+std::string strip_block(const std::string& dir, const std::string& method) {
+  std::string text = read_file(strip(dir, method));
+  for (const auto& [from, to] : {std::pair<std::string, std::string>{"A = [[0.9, 0.0], [0.0, 0.0]]",
+                                                                     "A = [[0.9, 0.0, 0.02], [0.0, 0.0, 0.0], [0.02, 0.0, 0.3]]"},
+                                 {"B = [[0.5], [0.0]]", "B = [[0.5], [0.0], [0.0]]"},
+                                 {"C = [[1.0, 0.0], [0.0, 1.0]]", "C = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]"},
+                                 {"Bw = [[1.0, 0.0], [0.0, 0.02]]", "Bw = [[1.0, 0.0, 0.0], [0.0, 0.02, 0.0], [0.0, 0.0, 0.3]]"},
+                                 {"lower = [-10.0, -0.2]", "lower = [-10.0, -0.2, -1.5]"},
+                                 {"upper = [10.0, 0.2]", "upper = [10.0, 0.2, 1.5]"},
+                                 {"cells = [200, 4]", "cells = [200, 4, 5]"},
+                                 {"cover = { lower = [0.0, -0.2], upper = [10.0, 0.2] }",
+                                  "cover = { lower = [0.0, -0.2, -1.5], upper = [10.0, 0.2, 1.5] }"},
+                                 {"[similarity]\nD = [[1.0, 0.0], [0.0, 1.0]]\n", ""},
+                                 {"initial_state = [-8.0, 0.0]", "initial_state = [-8.0, 0.0, 0.0]"}}) {
+    const auto at = text.find(from);
+    EXPECT_NE(at, std::string::npos) << "the strip has no " << from;
+    if (at != std::string::npos) text.replace(at, from.size(), to);
+  }
+  const std::string path = dir + "/strip_block.toml";
+  write_file(path, text);
+  return path;
+}
+
+// The same strip with the forgetful axis first, on 3 cells: blocks {x1} {x2, x3}, so that 3
+// ranks hold one axis-0 row each (and 4 ranks are one error, as for the other modes).
+std::string strip_across(const std::string& dir) {
+  const std::string text = "name = \"strip_across\"\n"
+                           "[model]\n"
+                           "A = [[0.0, 0.0, 0.0], [0.0, 0.9, 0.02], [0.0, 0.02, 0.3]]\n"
+                           "B = [[0.0], [0.5], [0.0]]\n"
+                           "C = [[0.0, 1.0, 0.0], [1.0, 0.0, 0.0]]\n"
+                           "Bw = [[0.02, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 0.3]]\n"
+                           "[state_space]\n"
+                           "lower = [-0.2, -10.0, -1.5]\n"
+                           "upper = [0.2, 10.0, 1.5]\n"
+                           "cells = [3, 200, 5]\n"
+                           "[inputs]\n"
+                           "lower = [-1.0]\n"
+                           "upper = [1.0]\n"
+                           "points = [7]\n"
+                           "[abstraction]\n"
+                           "method = \"block\"\n"
+                           "[spec]\n"
+                           "formula = \"!p2 U p1\"\n"
+                           "[spec.regions.p1]\n"
+                           "lower = [5.0, -100.0]\n"
+                           "upper = [6.0, 100.0]\n"
+                           "[spec.regions.p2]\n"
+                           "lower = [6.0, -100.0]\n"
+                           "upper = [10.0, 100.0]\n"
+                           "[[layers]]\n"
+                           "epsilon = 0.5\n"
+                           "[[layers]]\n"
+                           "epsilon = 0.1984\n"
+                           "cover = { lower = [-0.2, 0.0, -1.5], upper = [0.2, 10.0, 1.5] }\n"
+                           "[synthesis]\n"
+                           "initial_state = [0.0, -8.0, 0.0]\n";
+  const std::string path = dir + "/strip_across.toml";
+  write_file(path, without_progress(text));
+  return path;
+}
+
+// auto picks block under mpirun as in one process (it no longer falls back), and 1, 2 and 3
+// ranks (30 rows: slabs of 15 / 10 rows) give the single-process file; the DP's memory
+// check is per process: a limit one process refuses admits 3 processes.
+TEST(Distributed, BlockMatchesOneProcessWithOneTwoAndThreeRanks) {
+  SKIP_WITHOUT_MPI();
+  const std::string dir = make_temp_dir("mpi-block");
+  const std::string problem = building(dir);
+  compare_with_one_process("block", problem, "block", false);
+  const Outcome info_one = mlsr(0, "info " + problem + " --json"), info_many = mlsr(3, "info " + problem + " --json");
+  ASSERT_EQ(info_one.exit_code, 0) << info_one.err;
+  ASSERT_EQ(info_many.exit_code, 0) << info_many.err;
+  const nlohmann::json a = nlohmann::json::parse(info_one.out), b = nlohmann::json::parse(info_many.out);
+  EXPECT_EQ(b["abstraction_method"].get<std::string>(), "block") << info_many.out;
+  const auto one_bytes = a["dp_memory"]["bytes_without_policy_steps"].get<double>();
+  const auto many_bytes = b["dp_memory"]["bytes_without_policy_steps"].get<double>();
+  EXPECT_LT(many_bytes, 0.6 * one_bytes) << "per process: the slab's arrays";
+  EXPECT_LT(b["dp_memory"]["components"]["stage_cache"].get<double>(), a["dp_memory"]["components"]["stage_cache"].get<double>())
+      << "the block work arrays are the slab's";
+  const std::string limit = " --memory-limit " + std::to_string(0.8 * one_bytes / (1 << 30));
+  const Outcome refused = mlsr(0, "synth " + problem + " -o " + dir + "/refused.h5" + limit);
+  EXPECT_EQ(refused.exit_code, 1) << refused.err;
+  EXPECT_NE(refused.err.find("the dynamic program needs about"), std::string::npos) << refused.err;
+  const Outcome admitted = mlsr(3, "synth " + problem + " -o " + dir + "/admitted.h5" + limit);
+  ASSERT_EQ(admitted.exit_code, 0) << admitted.err;
+  expect_same_policy(dir + "/one.h5", dir + "/admitted.h5");
+  std::filesystem::remove_all(dir);
+}
+
+// 200 rows over 1, 2, 3 ranks, two layers, policy steps taken (GMRES sums over the rows).
+TEST(Distributed, PolicyStepsMatchOneProcessBlock) {
+  SKIP_WITHOUT_MPI();
+  compare_policy_steps("block", "block", strip_block);
+}
+
+// Slabs of one axis-0 row (3 ranks on 3 rows; 2 ranks: 1 and 2 rows), each reading the whole
+// grid through its halo; 4 ranks on 3 rows are one error, as in every mode.
+TEST(Distributed, BlockSlabsOfOneRowMatchOneProcess) {
+  SKIP_WITHOUT_MPI();
+  const std::string dir = make_temp_dir("mpi-block-rows");
+  const std::string problem = strip_across(dir);
+  compare_with_one_process("block-rows", problem, "block", true);
+  const Outcome r = mlsr(4, "synth " + problem + " -o " + dir + "/p.h5");
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  const std::string needle = "fewer than the 4 processes";
+  const auto first = r.err.find(needle);
+  ASSERT_NE(first, std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find(needle, first + 1), std::string::npos) << "the message is printed more than once:\n" << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/p.h5"));
+  std::filesystem::remove_all(dir);
 }
 
 // DpCommunication::sum_rows over 3 ranks (uneven slabs) equals the serial sum of the rows in

@@ -10,6 +10,10 @@
 //    truncation bound of the dense sum of exact masses;
 //  - shared stages are bitwise what a fresh object computes for that input alone, also
 //    after the values change in place; 1 and 2 threads give the same bits;
+//  - every slab of 2, 3, 7 or N_0 processes (one axis-0 row each; docs/distributed.md),
+//    given the values of its read cells only, gives the whole grid's expectation on its
+//    cells bit for bit (permuted layouts, a 1-D first block, dead bands of zero values,
+//    zeros skipped or not), and the slabs' truncation maxima are the whole grid's;
 //  - bad input: one block (exact is the same thing), a block too large for memory.
 #include <gtest/gtest.h>
 #include <omp.h>
@@ -29,6 +33,7 @@
 #include "common/core/error.hpp"
 #include "common/model/grid.hpp"
 #include "common/model/model.hpp"
+#include "common/model/slab_partition.hpp"
 #include "common/core/rounding_slack.hpp"
 #include "support/test_support.hpp"
 
@@ -123,7 +128,9 @@ struct Case {
 // A random model whose A is block-diagonal with these blocks (coordinates not necessarily
 // consecutive), diagonal noise, a random grid with ~10 % of the cells outside X.
 // shared: B drives the first block only (the later blocks' stages are shared by all inputs).
-Case random_case(std::mt19937_64& rng, const std::vector<std::vector<int>>& blocks, int n, int cells_per_axis, bool shared) {
+// first_axis_cells > 0: that many cells on axis 0 (the slabs' axis), its noise below 1.3 cells.
+Case random_case(std::mt19937_64& rng, const std::vector<std::vector<int>>& blocks, int n, int cells_per_axis, bool shared,
+                 int first_axis_cells = 0) {
   std::uniform_real_distribution<double> uni(0.0, 1.0);
   Case c;
   c.model.A = Eigen::MatrixXd::Zero(n, n);
@@ -138,10 +145,11 @@ Case random_case(std::mt19937_64& rng, const std::vector<std::vector<int>>& bloc
   for (int d = 0; d < n; ++d) {
     c.model.offset(d) = 0.4 * uni(rng) - 0.2;
     c.grid.cells.push_back(cells_per_axis + static_cast<int>(uni(rng) * 2));
+    if (d == 0 && first_axis_cells > 0) c.grid.cells.back() = first_axis_cells;
     c.grid.lower(d) = -2.0 - uni(rng);
     c.grid.upper(d) = 2.0 + uni(rng);
     c.grid.widths(d) = (c.grid.upper(d) - c.grid.lower(d)) / c.grid.cells.back();
-    c.model.noise_std(d) = c.grid.widths(d) * (0.3 + 2.0 * uni(rng));
+    c.model.noise_std(d) = c.grid.widths(d) * (0.3 + (d == 0 && first_axis_cells > 0 ? 1.0 : 2.0) * uni(rng));
   }
   c.model.Bw = c.model.noise_std.asDiagonal();
   c.model.C = Eigen::MatrixXd::Identity(n, n);
@@ -306,6 +314,69 @@ TEST(BlockKernel, CountsItsWorkAndTheEstimateBoundsIt) {
     else
       EXPECT_EQ(s.sweep_multiply_adds(K), unshared);
   }
+}
+
+// The values of random_values with a dead band (the axis-0 rows below a third, and the cells
+// of one block-1 coordinate's lower half: zeros that the stages skip) .
+std::vector<double> banded_values(const Case& c, int K, std::uint64_t seed) {
+  std::vector<double> v = random_values(c.grid, K, seed);
+  const int d = c.grid.dim() - 1;
+  for (std::int64_t x = 0; x < c.grid.num_cells; ++x) {
+    const std::int64_t row = x / c.grid.strides[0], last = (x / c.grid.strides[static_cast<size_t>(d)]) % c.grid.cells[static_cast<size_t>(d)];
+    if (3 * row < c.grid.cells[0] || 2 * last < c.grid.cells[static_cast<size_t>(d)])
+      for (int k = 0; k < K; ++k) v[static_cast<size_t>(x * K + k)] = 0.0;
+  }
+  return v;
+}
+
+TEST(BlockKernel, EverySlabIsBitwiseTheWholeGridOnItsCells) {
+  std::mt19937_64 rng(29);
+  const std::vector<std::vector<std::vector<int>>> shapes = {kTwoBlocks, kThreeBlocks, {{0}, {1, 2}}};
+  int slabs = 0, halo = 0;
+  for (size_t shape = 0; shape < shapes.size(); ++shape)
+    for (bool skip : {true, false}) {
+      const auto& blocks = shapes[shape];
+      const int n = shape == 1 ? 5 : shape == 0 ? 4 : 3;
+      const Case c = random_case(rng, blocks, n, shape == 2 ? 8 : 5, shape == 0 && skip, shape == 1 ? 0 : 30);
+      const int K = 2 + static_cast<int>(shape);
+      const std::vector<double> v = banded_values(c, K, 40 + shape);
+      BlockAbstraction whole = build_block_abstraction(c.model, c.grid, c.inputs, c.tolerance, std::int64_t{1} << 32);
+      whole.skip_zeros = skip;
+      std::vector<double> scratch(v.size());
+      std::vector<std::vector<double>> one(static_cast<size_t>(whole.num_inputs()), std::vector<double>(v.size()));
+      for (int u = 0; u < whole.num_inputs(); ++u) whole.expectation(u, v.data(), K, one[static_cast<size_t>(u)].data(), scratch.data());
+      const std::int64_t row_cells = slab_row_cells(c.grid.cells);
+      for (int ranks : {2, 3, shape == 1 ? c.grid.cells[0] : 7}) {  // shape 1: one axis-0 row per slab
+        double mass = 0.0, bound = 0.0;
+        for (int r = 0; r < ranks; ++r) {
+          const CellRange slab = slab_of(c.grid.cells, r, ranks);
+          BlockAbstraction part = build_block_abstraction(c.model, c.grid, c.inputs, c.tolerance, std::int64_t{1} << 32, slab);
+          part.skip_zeros = skip;
+          part.parallel_threshold = r % 2 == 0 ? 0 : part.parallel_threshold;  // threaded and serial slabs
+          ASSERT_EQ(part.num_cells, slab.size());
+          ASSERT_LE(part.read_first, slab.first);
+          ASSERT_GE(part.read_first + part.read_cells, slab.end);
+          ASSERT_EQ(part.read_first % row_cells, 0);
+          ASSERT_EQ(part.read_cells % row_cells, 0);
+          halo += part.read_cells > slab.size() && part.read_cells < c.grid.num_cells ? 1 : 0;
+          mass = std::max(mass, part.max_truncated_mass);
+          bound = std::max(bound, part.max_truncation_bound);
+          EXPECT_EQ(part.slack, whole.slack);
+          std::vector<double> out(static_cast<size_t>(slab.size() * K));
+          for (int u = 0; u < whole.num_inputs(); ++u) {
+            part.expectation(u, v.data() + part.read_first * K, K, out.data(), scratch.data());
+            ASSERT_EQ(std::memcmp(out.data(), one[static_cast<size_t>(u)].data() + slab.first * K, out.size() * sizeof(double)), 0)
+                << "blocks " << blocks_text(blocks) << ", slab " << r << " of " << ranks << ", input " << u
+                << (skip ? "" : ", every term");
+          }
+          ++slabs;
+        }
+        EXPECT_EQ(mass, whole.max_truncated_mass);
+        EXPECT_EQ(bound, whole.max_truncation_bound);
+      }
+    }
+  EXPECT_GT(slabs, 40);
+  EXPECT_GT(halo, 0) << "some slab must read rows beyond its own and not the whole grid";
 }
 
 TEST(BlockAbstraction, OneBlockIsRefusedNamingExact) {
