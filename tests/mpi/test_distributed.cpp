@@ -175,6 +175,18 @@ TEST(Distributed, ErrorOnOneRankEndsAllRanks) {
   std::filesystem::remove_all(dir);
 }
 
+// `mpirun -np processes mlsr synth problem` on a grid with fewer axis-0 rows than that: exit
+// code 1, the message once, no file.
+void expect_too_many_ranks_error(const std::string& problem, const std::string& dir, int processes) {
+  const Outcome r = mlsr(processes, "synth " + problem + " -o " + dir + "/p.h5");
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  const std::string needle = "fewer than the " + std::to_string(processes) + " processes";
+  const auto first = r.err.find(needle);
+  ASSERT_NE(first, std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find(needle, first + 1), std::string::npos) << "the message is printed more than once:\n" << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/p.h5"));
+}
+
 // An input error that every rank sees (a grid with fewer axis-0 rows than ranks) is reported
 // once, with exit code 1.
 TEST(Distributed, TooManyRanksForTheGridIsOneError) {
@@ -185,13 +197,7 @@ TEST(Distributed, TooManyRanksForTheGridIsOneError) {
   ASSERT_NE(text.find(cells), std::string::npos);
   text.replace(text.find(cells), cells.size(), "cells = [2, 40]");
   write_file(dir + "/thin.toml", text);  // car_park's text: without progress already
-  const Outcome r = mlsr(3, "synth " + dir + "/thin.toml -o " + dir + "/p.h5");
-  EXPECT_EQ(r.exit_code, 1) << r.err;
-  const std::string needle = "fewer than the 3 processes";
-  const auto first = r.err.find(needle);
-  ASSERT_NE(first, std::string::npos) << r.err;
-  EXPECT_EQ(r.err.find(needle, first + 1), std::string::npos) << "the message is printed more than once:\n" << r.err;
-  EXPECT_FALSE(std::filesystem::exists(dir + "/p.h5"));
+  expect_too_many_ranks_error(dir + "/thin.toml", dir, 3);
   std::filesystem::remove_all(dir);
 }
 
@@ -477,13 +483,7 @@ TEST(Distributed, BlockSlabsOfOneRowMatchOneProcess) {
   const std::string dir = make_temp_dir("mpi-block-rows");
   const std::string problem = strip_across(dir);
   compare_with_one_process("block-rows", problem, "block", true);
-  const Outcome r = mlsr(4, "synth " + problem + " -o " + dir + "/p.h5");
-  EXPECT_EQ(r.exit_code, 1) << r.err;
-  const std::string needle = "fewer than the 4 processes";
-  const auto first = r.err.find(needle);
-  ASSERT_NE(first, std::string::npos) << r.err;
-  EXPECT_EQ(r.err.find(needle, first + 1), std::string::npos) << "the message is printed more than once:\n" << r.err;
-  EXPECT_FALSE(std::filesystem::exists(dir + "/p.h5"));
+  expect_too_many_ranks_error(problem, dir, 4);
   std::filesystem::remove_all(dir);
 }
 
