@@ -1,6 +1,6 @@
 // `mlsr tune IN.toml -o OUT.toml [--report DIR] [--threads N] [--memory-limit GIB] [--json]`:
 // the layer search of a [layers_auto] problem (SPEC §13, docs/tuning.md); writes the
-// winner as a plain problem file (explicit [[layers]], covers, similarity.D,
+// winner as a plain problem file (explicit [[layers]], covers, similarity.D or a box's w,
 // abstraction.method) atomically, so that `mlsr synth OUT.toml` reproduces the
 // bound without the search. The written file is read back and checked first.
 #include <omp.h>
@@ -31,7 +31,13 @@ bool same_box(const std::optional<Box>& a, const std::optional<Box>& b) {
 // silently change the bound `mlsr synth` reproduces).
 void check_round_trip(const std::string& text, const std::string& path, const LayerSearchResult& r) {
   const Problem back = parse_problem(text, path);
-  bool same = back.layers.size() == r.problem.layers.size() && back.D && *back.D == r.D &&
+  // The relation: D for an ellipsoid; for a box no D, and the computed w when it was written.
+  const bool relation = back.similarity_shape == r.problem.similarity_shape &&
+                        back.interface.feedback == r.problem.interface.feedback &&
+                        (back.similarity_shape == RelationShape::box
+                             ? !back.D && (!r.box_computed || (back.similarity_box && *back.similarity_box == r.box))
+                             : back.D && *back.D == r.D);
+  bool same = back.layers.size() == r.problem.layers.size() && relation &&
               back.abstraction_method == r.problem.abstraction_method && !back.layers_auto &&
               back.max_iterations == r.problem.max_iterations;
   for (size_t i = 0; same && i < back.layers.size(); ++i)
@@ -88,7 +94,9 @@ void add_tune_command(CLI::App& app, int& exit_code) {
     j["objective_value"] = w.objective;
     j["epsilon"] = w.epsilon;
     j["delta"] = to_json(w.delta);
-    j["D"] = to_json(r.D);
+    j["D"] = to_json(r.D);  // empty for a box relation
+    j["shape"] = r.problem.similarity_shape == RelationShape::box ? "box" : "ellipsoid";
+    if (r.box.size() > 0) j["box"] = std::vector<double>(r.box.data(), r.box.data() + r.box.size());
     j["num_layers"] = w.epsilon.size();
     j["configurations"] = r.configurations.size();
     j["seconds"] = r.seconds;

@@ -31,6 +31,7 @@
 
 #include "common/core/error.hpp"
 #include "common/files/policy_table.hpp"
+#include "synth/similarity_box.hpp"
 #include "synth/similarity_check.hpp"
 
 namespace mlsr {
@@ -278,27 +279,21 @@ class Search {
     };
     if (reduced) {
       D_ = base_.similarity.D;
-      result_.D_computed = !problem_.D;
+      w_ = base_.similarity.box;
+      result_.D_computed = !problem_.D && !box_shape();
       // The composed precision ε_r + ε_i must fit in a region, and ε_1 ≤ cover_epsilon.
       epsilon_reduction_ = base_.reduction->relation.epsilon;
       high = std::min(top, composed_high(high));
       if (options_.synthesis.progress)
         std::fprintf(stderr, "mlsr tune: reduction quantified once for grid layers up to ε = %.4g: ε_r = %.6g, δ_r = %.3g\n",
                      top, epsilon_reduction_, base_.reduction->relation.delta);
-    } else if (problem_.D) {
-      D_ = base_.model.frame.transpose() * *problem_.D * base_.model.frame;
     } else {
-      // SPEC §5: D from layer 1's self-pair, once, at the coarse end of the range.
-      try {
-        D_ = compute_weighting_matrix(system_, high);
-      } catch (const Error& e) {
-        if (e.kind() != ErrorKind::bad_input) throw;
-        D_ = compute_weighting_matrix(system_, 2.0 * high);
-      }
-      result_.D_computed = true;
+      fix_relation(high);
     }
-    // ε_low: just above the deviation set's D-radius (below it no relation is invariant).
-    const double low = 1.02 * deviation_norm(D_);
+    // ε_low: just above the deviation set's D-radius, or for a box the largest ratio g_k / (2 w_k)
+    // (below it no relation is invariant).
+    const double low = box_shape() ? 1.02 * (system_.cell_widths.array() / (2.0 * w_.array())).maxCoeff()
+                                   : 1.02 * deviation_norm(D_);
     if (reduced && !(high > low)) {
       result_.epsilon_low = low;
       result_.epsilon_high = high;
@@ -312,10 +307,14 @@ class Search {
     }
     result_.epsilon_low = std::min(low, high);
     result_.epsilon_high = high;
-    result_.D = base_.model.frame * D_ * base_.model.frame.transpose();
-    base_.problem.D = result_.D;
-    base_.grid_problem.D = result_.D;
-    system_.D = D_;
+    if (box_shape()) {
+      fix_box();
+    } else {
+      result_.D = base_.model.frame * D_ * base_.model.frame.transpose();
+      base_.problem.D = result_.D;
+      base_.grid_problem.D = result_.D;
+      system_.D = D_;
+    }
     if (options_.synthesis.progress)
       std::fprintf(stderr, "mlsr tune: prepared the abstraction (%s) in %.2f s; ε range [%.4g, %.4g]\n",
                    abstraction_method_name(base_.choice.method), elapsed(), result_.epsilon_low,
@@ -324,6 +323,69 @@ class Search {
       throw Error(problem_.source_path + ": key 'layers_auto.budget_seconds': " + format(budget_) +
                   " s is too small: preparing the abstraction alone took " + format(elapsed()) +
                   " s; expected a budget of at least a few times that");
+  }
+
+  bool box_shape() const { return problem_.similarity_shape == RelationShape::box; }
+  // The default relation (ellipsoid, u = û): pairs from the cache below. Otherwise (a box, or an
+  // interface) every ε list is quantified by quantify_layers itself (layers_of).
+  bool default_relation() const { return !box_shape() && problem_.interface.feedback == FeedbackMode::none; }
+
+  // The relation every candidate uses, without a reduction: a box's w (box_widths: the given
+  // box, or the default one, which does not depend on ε; of the closed loop with a given K, as
+  // quantify_with_interface), or D (the problem's, or SPEC §5's from layer 1's self-pair at the
+  // coarse end of the range; of the closed loop with a given K). ε_high for a box: the output box
+  // ε (|C| w)_k must fit a region on every output axis.
+  void fix_relation(double& high) {
+    SimilarityInput relation = system_;
+    if (relation.feedback == FeedbackMode::given) relation.A = system_.A + system_.B * system_.K;
+    relation.feedback = FeedbackMode::none;
+    if (box_shape()) {
+      w_ = box_widths(relation);
+      high = composed_high(high);
+    } else if (problem_.D) {
+      D_ = base_.model.frame.transpose() * *problem_.D * base_.model.frame;
+    } else {
+      try {
+        D_ = compute_weighting_matrix(relation, high);
+      } catch (const Error& e) {
+        if (e.kind() != ErrorKind::bad_input) throw;
+        D_ = compute_weighting_matrix(relation, 2.0 * high);
+      }
+      result_.D_computed = true;
+    }
+  }
+
+  // A box's w is the same for every candidate; a computed one is written into the tuned problem
+  // (similarity.box, state frame = grid frame only: otherwise it is recomputed, the same way).
+  void fix_box() {
+    result_.box = w_;
+    if (!problem_.similarity_box && base_.model.frame.isIdentity(0.0)) {
+      result_.box_computed = true;
+      base_.problem.similarity_box = w_;
+      base_.grid_problem.similarity_box = w_;
+    }
+  }
+
+  // The grid layer's output set C(ε S) on output `axis` per unit ε: 1 for an ellipsoid (a ball),
+  // (|C| w)_axis for a box.
+  double label_radius(Eigen::Index axis) const {
+    return box_shape() ? (base_.model.C.cwiseAbs() * w_)(axis) : 1.0;
+  }
+
+  // Box or interface: the layers' similarity from the synthesis's own quantifier
+  // (quantify_layers on similarity_input of the grid problem), once per ε list.
+  const LayerSimilarity& layers_of(const std::vector<double>& epsilon) {
+    auto it = layer_sets_.find(epsilon);
+    if (it != layer_sets_.end()) return it->second;
+    Problem& gp = base_.grid_problem;
+    gp.layers.clear();
+    for (double e : epsilon) {
+      LayerSpec l;
+      l.epsilon = e;
+      gp.layers.push_back(l);
+    }
+    LayerSimilarity s = quantify_layers(similarity_input(gp, base_.model, base_.grid, base_.choice.method));
+    return layer_sets_.emplace(epsilon, std::move(s)).first->second;
   }
 
   // R_r's part of the composed output set on output `axis` (composed_output_set, SPEC §12/§15):
@@ -337,13 +399,15 @@ class Search {
   // ε_high with R_r: the largest grid-layer ε whose composed output set fits in a region — per
   // output axis half the region's side less R_r's radius there, the smallest axis, the best region
   // (`high` − ε_r for an ellipsoid R_r, whose radius is the same on every axis).
+  // A box grid layer divides each axis by its radius per unit ε (label_radius).
   double composed_high(double high) const {
-    if (base_.reduction->relation.shape != RelationShape::box || problem_.regions.empty()) return high - epsilon_reduction_;
+    const bool box_reduction = base_.reduction && base_.reduction->relation.shape == RelationShape::box;
+    if ((!box_reduction && !box_shape()) || problem_.regions.empty()) return high - epsilon_reduction_;
     double best = -std::numeric_limits<double>::infinity();
     for (const Region& r : problem_.regions) {
       double smallest = std::numeric_limits<double>::infinity();
       for (Eigen::Index k = 0; k < r.box.lower.size(); ++k)
-        smallest = std::min(smallest, 0.5 * (r.box.upper(k) - r.box.lower(k)) - reduction_radius(k));
+        smallest = std::min(smallest, (0.5 * (r.box.upper(k) - r.box.lower(k)) - reduction_radius(k)) / label_radius(k));
       best = std::max(best, smallest);
     }
     return best;
@@ -369,7 +433,8 @@ class Search {
       for (Eigen::Index axis = 0; axis < outputs.cols(); ++axis)
         for (double face : {r.box.lower(axis), r.box.upper(axis)})
           for (Eigen::Index c = 0; c < outputs.rows(); ++c) {
-            const double distance = (std::abs(outputs(c, axis) - face) - reduction_radius(axis)) * (1.0 - 1e-6);
+            const double distance =
+                (std::abs(outputs(c, axis) - face) - reduction_radius(axis)) / label_radius(axis) * (1.0 - 1e-6);
             if (distance >= lo && distance <= hi) d.push_back(distance);
           }
     std::sort(d.begin(), d.end(), std::greater<>());
@@ -400,7 +465,7 @@ class Search {
     epsilons.erase(std::unique(epsilons.begin(), epsilons.end()), epsilons.end());
     for (const double epsilon : epsilons) {
       const auto t = Clock::now();
-      const PairSimilarity& p = pair(epsilon, epsilon);
+      const PairSimilarity p = default_relation() ? pair(epsilon, epsilon) : self_pair_of(epsilon);
       SweepPoint s;
       s.epsilon = epsilon;
       s.feasible = p.feasible && p.delta < 1.0;
@@ -422,6 +487,25 @@ class Search {
         result_.configurations.push_back(c);
       }
     }
+  }
+
+  // Box or interface: a single layer's self-pair, as quantify_layers gives it (its first warning
+  // says why it is infeasible; a refusal of the quantifier is an infeasible point).
+  PairSimilarity self_pair_of(double epsilon) {
+    PairSimilarity p;
+    try {
+      const LayerSimilarity& s = layers_of({epsilon});
+      p.delta = s.delta(0, 0);
+      p.feasible = p.delta < 1.0;
+      p.r = s.r(0, 0);
+      p.lambda = s.lambda(0, 0);
+      if (!p.feasible && !s.warnings.empty()) p.failure = s.warnings.front();
+    } catch (const Error& e) {
+      if (e.kind() != ErrorKind::bad_input) throw;
+      p.feasible = false;
+      p.failure = e.what();
+    }
+    return p;
   }
 
   double objective_of(const PolicyTable& t, double& at_x0, double& mean) const {
@@ -481,9 +565,23 @@ class Search {
     e.epsilon = c.epsilon;
     e.cover = c.cover;
     e.bound_at_initial_state = std::numeric_limits<double>::quiet_NaN();
-    SimilarityInput in = system_;
-    in.epsilon = c.epsilon;
-    const LayerSimilarity similarity = assemble_layers(in, D_, [&](double a, double b) { return pair(a, b); });
+    LayerSimilarity similarity;
+    if (default_relation()) {
+      SimilarityInput in = system_;
+      in.epsilon = c.epsilon;
+      similarity = assemble_layers(in, D_, [&](double a, double b) { return pair(a, b); });
+    } else {
+      try {
+        similarity = layers_of(c.epsilon);
+      } catch (const Error& error) {
+        if (error.kind() != ErrorKind::bad_input) throw;
+        e.failure = error.what();
+        e.delta = Eigen::MatrixXd::Ones(static_cast<Eigen::Index>(c.epsilon.size()), static_cast<Eigen::Index>(c.epsilon.size()));
+        e.seconds = std::chrono::duration<double>(Clock::now() - t).count();
+        result_.configurations.push_back(e);
+        return std::nullopt;
+      }
+    }
     e.delta = similarity.delta;
     for (Eigen::Index i = 0; i < e.delta.rows(); ++i)
       if (!(e.delta(i, i) < 1.0)) {
@@ -798,6 +896,8 @@ class Search {
   Synthesis base_;
   SimilarityInput system_;
   Eigen::MatrixXd D_;
+  Eigen::VectorXd w_;  // a box relation's half-widths (grid frame), the same for every candidate
+  std::map<std::vector<double>, LayerSimilarity> layer_sets_;  // box or interface: per ε list
   double epsilon_reduction_ = 0.0;  // ε_r of the problem's reduction (0 without one)
   std::map<std::pair<double, double>, PairSimilarity> pairs_;
   double typical_evaluation_ = 0.0;  // the latest ranking evaluation, or the slowest full one
@@ -831,6 +931,11 @@ toml::array to_toml(const Eigen::MatrixXd& m) {
 LayerSearchResult search_layers(const Problem& problem, const LayerSearchOptions& options) {
   if (!problem.layers_auto)
     throw Error(problem.source_path + ": the layer search needs [layers_auto]; the problem lists [[layers]] itself");
+  if (problem.interface.feedback == FeedbackMode::optimised && problem.similarity_shape == RelationShape::ellipsoid)
+    throw Error(problem.source_path + ": key 'interface.feedback': \"optimised\" with the ellipsoid computes K and D "
+                "from layer 1's epsilon, which the layer search varies, so its candidates would not share one relation; "
+                "expected [similarity] shape = \"box\" with feedback = \"optimised\" (a gain per pair), feedback = "
+                "\"given\" with K (D is then fixed once, as without an interface), or explicit [[layers]]");
   Search search(problem, options);
   return search.run();
 }
@@ -852,7 +957,12 @@ std::string tuned_problem_text(const Problem& input, const LayerSearchResult& re
   }
   root.insert_or_assign("layers", layers);
   if (!root.contains("similarity")) root.insert("similarity", toml::table{});
-  root["similarity"].as_table()->insert_or_assign("D", to_toml(result.D));
+  // The relation every candidate used: D for an ellipsoid; a computed box's w (shape, feedback,
+  // margin and K are the input's own keys, kept as they are).
+  if (result.problem.similarity_shape == RelationShape::ellipsoid)
+    root["similarity"].as_table()->insert_or_assign("D", to_toml(result.D));
+  else if (result.box_computed)
+    root["similarity"].as_table()->insert_or_assign("box", to_toml(result.box));
   if (!root.contains("abstraction")) root.insert("abstraction", toml::table{});
   root["abstraction"].as_table()->insert_or_assign("method", std::string(abstraction_method_name(result.problem.abstraction_method)));
   if (result.problem.max_iterations != input.max_iterations) {

@@ -17,6 +17,11 @@
 // evaluation's own DP (then without the interval check's gap). D is fixed once for the whole search (the
 // problem's, or computed from one layer-1 self-pair, SPEC §5) and written into
 // the result, so the written problem needs no search to reproduce the bound.
+// A box relation (SPEC §15) fixes its w instead (written when computed); with a box or an
+// interface each candidate's layers are quantified by quantify_layers itself (box pairs,
+// a gain K_ij per pair for feedback "optimised", the closed loop for "given"), the
+// quantifier the synthesis of the written problem uses. feedback "optimised" with the
+// ellipsoid is refused (its K and D depend on layer 1's ε).
 #pragma once
 
 #include <optional>
@@ -74,6 +79,8 @@ struct LayerSearchResult {
   int winner = -1;        // index into configurations (the "final" entry)
   Eigen::MatrixXd D;      // state frame (what the written problem holds)
   bool D_computed = false;
+  Eigen::VectorXd box;        // a box relation: the half-widths w every candidate used (grid frame)
+  bool box_computed = false;  // w was computed (not given) and is written as similarity.box
   double epsilon_low = 0.0, epsilon_high = 0.0;  // the ε range tried
   std::vector<SweepPoint> sweep;                 // the self-pair curve on that range
   double seconds = 0.0, budget_seconds = 0.0;

@@ -514,10 +514,6 @@ void parse_similarity_shape(const Reader& r, const toml::table& t, Problem& p) {
     p.similarity_shape = *shape;
   }
   const bool box = p.similarity_shape == RelationShape::box;
-  const auto* shape_node = find(t, "shape");
-  if (box && p.layers_auto)
-    r.fail(shape_node, "similarity.shape", "is \"box\" with [layers_auto]; the layer search quantifies ellipsoids only; "
-                                           "expected [[layers]] with shape = \"box\", or \"ellipsoid\"");
   if (box && find(t, "D"))
     r.fail(find(t, "D"), "similarity.D", "is given with shape = \"box\"; D weighs an ellipsoid; expected box = [w...] "
                                          "(or no D) with shape = \"box\"");
@@ -608,8 +604,6 @@ void parse_interface(const Reader& r, const toml::table& root, Problem& p) {
     if (margin) r.fail(margin, "interface.margin", "is given without feedback; expected feedback = \"optimised\" or \"given\" with it");
     return;
   }
-  if (p.layers_auto)
-    r.fail(feedback, "interface.feedback", "is set with [layers_auto]; expected [[layers]] with feedback");
   if (!margin)
     r.fail(feedback, "interface.feedback", "needs interface.margin = [...] (the reserve per input axis); expected margin");
   in.margin = r.vector(*margin, "interface.margin");
