@@ -356,10 +356,11 @@ class Search {
   }
 
   // A box's w is the same for every candidate; a computed one is written into the tuned problem
-  // (similarity.box, state frame = grid frame only: otherwise it is recomputed, the same way).
+  // (similarity.box, state frame = grid frame only, and not with a reduction, whose x_r box the
+  // parser cannot check against C_r: otherwise it is recomputed, the same way).
   void fix_box() {
     result_.box = w_;
-    if (!problem_.similarity_box && base_.model.frame.isIdentity(0.0)) {
+    if (!problem_.similarity_box && !problem_.reduction && base_.model.frame.isIdentity(0.0)) {
       result_.box_computed = true;
       base_.problem.similarity_box = w_;
       base_.grid_problem.similarity_box = w_;

@@ -13,6 +13,7 @@
 #include "common/core/error.hpp"
 #include "common/files/policy_table.hpp"
 #include "common/spec/problem.hpp"
+#include "support/coupled3d_problem.hpp"
 #include "support/test_support.hpp"
 #include "synth/layer_search.hpp"
 #include "synth/synthesis.hpp"
@@ -121,6 +122,20 @@ TEST(LayerSearchRelations, GivenGainFixesDOnTheClosedLoop) {
   EXPECT_EQ(*written.D, r.D);
   ASSERT_TRUE(written.interface.K);
   EXPECT_EQ(*written.interface.K, *p.interface.K);
+  expect_reproduced(p, r);
+}
+
+// With [reduction] (SPEC §12): a box grid layer with the optimised interface on the combination
+// toy (R_r a box); R_r is quantified once for grid layers up to cover_epsilon with the box's w.
+TEST(LayerSearchRelations, BoxInterfaceWithAReduction) {
+  std::string text = test::combination_problem("shape = \"box\"", 0.6,
+                                               "[similarity]\nshape = \"box\"\n[interface]\nfeedback = \"optimised\"\n"
+                                               "margin = [0.2]\n");
+  text = replaced(text, "[[layers]]\nepsilon = 0.600000\n", "[layers_auto]\ncount = 1\nbudget_seconds = 20\n");
+  const Problem p = parse_problem(text, "combo_auto.toml");
+  const LayerSearchResult r = search_layers(p);
+  ASSERT_TRUE(r.synthesis.reduction.has_value());
+  EXPECT_EQ(r.synthesis.similarity.shape, RelationShape::box);
   expect_reproduced(p, r);
 }
 
