@@ -5,6 +5,8 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include "common/core/error.hpp"
 #include "plots/gnuplot_driver.hpp"
@@ -63,6 +65,7 @@ nlohmann::json tuning_json(const LayerSearchResult& s) {
   j["epsilon_range"] = {s.epsilon_low, s.epsilon_high};
   j["D"] = matrix_json(s.D);
   j["D_computed"] = s.D_computed;
+  if (s.box.size() > 0) j["box"] = std::vector<double>(s.box.data(), s.box.data() + s.box.size());  // a box relation
   j["sweep"] = nlohmann::json::array();
   for (const auto& p : s.sweep) j["sweep"].push_back({{"epsilon", p.epsilon}, {"delta", p.delta}, {"feasible", p.feasible}});
   j["configurations"] = nlohmann::json::array();
@@ -111,7 +114,9 @@ std::string tuning_markdown(const LayerSearchResult& s, const std::string& probl
   }
   m << s.configurations.size() << " configurations in " << number(s.seconds, 4) << " s (budget "
     << number(s.budget_seconds, 4) << " s" << (s.budget_exhausted ? ", exhausted" : "") << "); ε range tried ["
-    << number(s.epsilon_low) << ", " << number(s.epsilon_high) << "]; D " << (s.D_computed ? "computed once" : "given")
+    << number(s.epsilon_low) << ", " << number(s.epsilon_high) << "]; "
+    << (s.box.size() > 0 ? std::string("box w ") + (s.box_computed ? "computed once" : "given or recomputed")
+                         : std::string("D ") + (s.D_computed ? "computed once" : "given"))
     << ". Every bound below is the bound of that configuration's own DP (ranking rows: with the sweep limit shown, "
        "a valid but lower bound).\n\n";
   if (!png.empty()) m << "![bound per configuration](" << png << ")\n\n";
