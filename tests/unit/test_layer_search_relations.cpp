@@ -5,10 +5,14 @@
 // margin, K as given; a computed box's w or the fixed D): re-synthesis reproduces the values
 // bit for bit. The search never returns less than a configuration it evaluated in full, nor
 // less than the hand-picked layer of experiments/unstable1d.toml. The optimised interface
-// with the ellipsoid (K and D depend on layer 1's ε) is refused naming the key.
+// with the ellipsoid (K and D depend on layer 1's ε) is refused naming the key. `mlsr tune`
+// and `mlsr synth` do the same through the command line.
 #include <gtest/gtest.h>
 
+#include <filesystem>
 #include <string>
+
+#include <nlohmann/json.hpp>
 
 #include "common/core/error.hpp"
 #include "common/files/policy_table.hpp"
@@ -137,6 +141,33 @@ TEST(LayerSearchRelations, BoxInterfaceWithAReduction) {
   ASSERT_TRUE(r.synthesis.reduction.has_value());
   EXPECT_EQ(r.synthesis.similarity.shape, RelationShape::box);
   expect_reproduced(p, r);
+}
+
+// `mlsr tune` (its read-back check includes the relation) and `mlsr synth` on the written file,
+// through the command line, for the box with the optimised interface; the refusal exits 1.
+TEST(LayerSearchRelations, TuneCommandWritesABoxProblemThatSynthReproduces) {
+  const std::string dir = test::make_temp_dir("tune_box");
+  const std::string in = dir + "/in.toml", out = dir + "/out.toml";
+  test::write_file(in, unstable_auto("2", 20.0));
+  const auto tune = test::run_mlsr("tune '" + in + "' -o '" + out + "' --report '" + dir + "/report' --json");
+  ASSERT_EQ(tune.exit_code, 0) << tune.err;
+  const auto tj = nlohmann::json::parse(tune.out);
+  EXPECT_EQ(tj["shape"].get<std::string>(), "box");
+  EXPECT_EQ(tj["box"].size(), 1u);
+  const std::string text = read_file(out);
+  EXPECT_NE(text.find("shape = \"box\""), std::string::npos) << text;
+  EXPECT_NE(text.find("feedback = \"optimised\""), std::string::npos) << text;
+  EXPECT_NE(text.find("box = "), std::string::npos) << text;
+  const auto synth = test::run_mlsr("synth '" + out + "' -o '" + dir + "/p.h5' --json");
+  ASSERT_EQ(synth.exit_code, 0) << synth.err;
+  EXPECT_EQ(nlohmann::json::parse(synth.out)["bound_at_initial_state"].get<double>(),
+            tj["bound_at_initial_state"].get<double>());
+  EXPECT_NE(read_file(dir + "/report/tuning.md").find("box w computed once"), std::string::npos);
+  test::write_file(in, replaced(unstable_auto("1", 20.0), "[similarity]\nshape = \"box\"\n", ""));
+  const auto refused = test::run_mlsr("tune '" + in + "' -o '" + dir + "/r.toml'");
+  EXPECT_EQ(refused.exit_code, 1);
+  EXPECT_NE(refused.err.find("interface.feedback"), std::string::npos) << refused.err;
+  std::filesystem::remove_all(dir);
 }
 
 TEST(LayerSearchRelations, OptimisedEllipsoidIsRefusedNamingTheKey) {
