@@ -342,6 +342,8 @@ class Search {
     if (box_shape()) {
       w_ = box_widths(relation);
       high = composed_high(high);
+    } else if (problem_.interface.feedback == FeedbackMode::optimised) {
+      fix_optimised_gain(high);
     } else if (problem_.D) {
       D_ = base_.model.frame.transpose() * *problem_.D * base_.model.frame;
     } else {
@@ -353,6 +355,37 @@ class Search {
       }
       result_.D_computed = true;
     }
+  }
+
+  // feedback "optimised" with the ellipsoid: K and D come from layer 1's ε (the invariant ellipsoid
+  // scaled to it, similarity_interface.hpp), so they are computed once and every candidate uses
+  // them as a given K with a given D; the tuned problem states feedback = "given", K and D (which
+  // reproduce that relation; "optimised" would recompute K and D from its ε_1). They are computed
+  // at an ε below the invariant ellipsoid's output radius ρ* (half the deviation set's largest
+  // output, ≤ ρ*): there D is scaled to C'C ⪯ D tightly, D = ρ*² X⁻¹, the same for every ε ≤ ρ*,
+  // so ρ* S is the invariant ellipsoid; finer layers are coupled (δ > 0), coarser ones exceed the
+  // margin (δ = 1).
+  void fix_optimised_gain(double high) {
+    const Eigen::MatrixXd vertices = deviation_vertices(system_.cell_widths);
+    const double probe = 0.5 * (system_.C * vertices).colwise().norm().maxCoeff();
+    SimilarityInput at_probe = system_;
+    at_probe.epsilon = {probe > 0.0 ? std::min(probe, high) : high};
+    const LayerSimilarity s = quantify_layers(at_probe);
+    ensure(!s.K.empty() && s.D.size() > 0, "layer search: the optimised gain has no K or D");
+    D_ = s.D;
+    system_.feedback = FeedbackMode::given;
+    system_.K = s.K[0][0];
+    const Eigen::MatrixXd K_state = system_.K * base_.model.frame.transpose();
+    for (Problem* p : {&base_.problem, &base_.grid_problem}) {
+      p->interface.feedback = FeedbackMode::given;
+      p->interface.K = K_state;
+    }
+    result_.D_computed = true;
+    result_.gain_fixed = true;
+    result_.K = K_state;
+    if (options_.synthesis.progress)
+      std::fprintf(stderr, "mlsr tune: interface gain and D fixed once at ε = %.4g (feedback \"optimised\", ellipsoid)\n",
+                   at_probe.epsilon.front());
   }
 
   // A box's w is the same for every candidate; a computed one is written into the tuned problem
@@ -932,11 +965,12 @@ toml::array to_toml(const Eigen::MatrixXd& m) {
 LayerSearchResult search_layers(const Problem& problem, const LayerSearchOptions& options) {
   if (!problem.layers_auto)
     throw Error(problem.source_path + ": the layer search needs [layers_auto]; the problem lists [[layers]] itself");
-  if (problem.interface.feedback == FeedbackMode::optimised && problem.similarity_shape == RelationShape::ellipsoid)
-    throw Error(problem.source_path + ": key 'interface.feedback': \"optimised\" with the ellipsoid computes K and D "
-                "from layer 1's epsilon, which the layer search varies, so its candidates would not share one relation; "
-                "expected [similarity] shape = \"box\" with feedback = \"optimised\" (a gain per pair), feedback = "
-                "\"given\" with K (D is then fixed once, as without an interface), or explicit [[layers]]");
+  if (problem.interface.feedback == FeedbackMode::optimised && problem.similarity_shape == RelationShape::ellipsoid &&
+      problem.reduction)
+    throw Error(problem.source_path + ": key 'interface.feedback': \"optimised\" with the ellipsoid and [reduction]: "
+                "K and D come from layer 1's epsilon, and R_r is quantified once for the search's largest layer, so the "
+                "layer search does not fix them; expected [similarity] shape = \"box\" with feedback = \"optimised\" "
+                "(a gain per pair), feedback = \"given\" with K, or explicit [[layers]]");
   Search search(problem, options);
   return search.run();
 }
@@ -969,6 +1003,10 @@ std::string tuned_problem_text(const Problem& input, const LayerSearchResult& re
   if (result.problem.max_iterations != input.max_iterations) {
     if (!root.contains("synthesis")) root.insert("synthesis", toml::table{});
     root["synthesis"].as_table()->insert_or_assign("max_iterations", result.problem.max_iterations);
+  }
+  if (result.gain_fixed) {  // the optimised ellipsoid's gain, fixed once: stated as given
+    root["interface"].as_table()->insert_or_assign("feedback", std::string("given"));
+    root["interface"].as_table()->insert_or_assign("K", to_toml(result.K));
   }
   if (result.problem.reduction && result.problem.reduction->cover_epsilon)
     root["reduction"].as_table()->insert_or_assign("cover_epsilon", *result.problem.reduction->cover_epsilon);

@@ -21,7 +21,9 @@
 // interface each candidate's layers are quantified by quantify_layers itself (box pairs,
 // a gain K_ij per pair for feedback "optimised", the closed loop for "given"), the
 // quantifier the synthesis of the written problem uses. feedback "optimised" with the
-// ellipsoid is refused (its K and D depend on layer 1's ε).
+// ellipsoid fixes K and D once (D = ρ*² X⁻¹, tight at the invariant ellipsoid's output
+// radius ρ*) and is written as "given"; with [reduction]
+// it is refused.
 #pragma once
 
 #include <optional>
@@ -81,6 +83,10 @@ struct LayerSearchResult {
   bool D_computed = false;
   Eigen::VectorXd box;        // a box relation: the half-widths w every candidate used (grid frame)
   bool box_computed = false;  // w was computed (not given) and is written as similarity.box
+  // feedback "optimised" with the ellipsoid: the gain K (state frame) fixed once, with D; the
+  // tuned problem states feedback = "given" and K.
+  bool gain_fixed = false;
+  Eigen::MatrixXd K;
   double epsilon_low = 0.0, epsilon_high = 0.0;  // the ε range tried
   std::vector<SweepPoint> sweep;                 // the self-pair curve on that range
   double seconds = 0.0, budget_seconds = 0.0;

@@ -5,7 +5,8 @@
 // margin, K as given; a computed box's w or the fixed D): re-synthesis reproduces the values
 // bit for bit. The search never returns less than a configuration it evaluated in full, nor
 // less than the hand-picked layer of experiments/unstable1d.toml. The optimised interface
-// with the ellipsoid (K and D depend on layer 1's ε) is refused naming the key. `mlsr tune`
+// with the ellipsoid (K and D depend on layer 1's ε) is fixed once and written as given (refused
+// with a reduction, naming the key). `mlsr tune`
 // and `mlsr synth` do the same through the command line.
 #include <gtest/gtest.h>
 
@@ -57,7 +58,7 @@ void expect_reproduced(const Problem& input, const LayerSearchResult& r) {
   const Problem written = parse_problem(r.problem.source_text, "tuned.toml");
   EXPECT_FALSE(written.layers_auto);
   EXPECT_EQ(written.similarity_shape, input.similarity_shape);
-  EXPECT_EQ(written.interface.feedback, input.interface.feedback);
+  EXPECT_EQ(written.interface.feedback, r.problem.interface.feedback);
   EXPECT_EQ(written.interface.margin, input.interface.margin);
   ASSERT_EQ(written.layers.size(), w.epsilon.size());
   for (size_t i = 0; i < w.epsilon.size(); ++i) EXPECT_EQ(written.layers[i].epsilon, w.epsilon[i]);
@@ -144,7 +145,7 @@ TEST(LayerSearchRelations, BoxInterfaceWithAReduction) {
 }
 
 // `mlsr tune` (its read-back check includes the relation) and `mlsr synth` on the written file,
-// through the command line, for the box with the optimised interface; the refusal exits 1.
+// through the command line, for the box with the optimised interface.
 TEST(LayerSearchRelations, TuneCommandWritesABoxProblemThatSynthReproduces) {
   const std::string dir = test::make_temp_dir("tune_box");
   const std::string in = dir + "/in.toml", out = dir + "/out.toml";
@@ -163,16 +164,33 @@ TEST(LayerSearchRelations, TuneCommandWritesABoxProblemThatSynthReproduces) {
   EXPECT_EQ(nlohmann::json::parse(synth.out)["bound_at_initial_state"].get<double>(),
             tj["bound_at_initial_state"].get<double>());
   EXPECT_NE(read_file(dir + "/report/tuning.md").find("box w computed once"), std::string::npos);
-  test::write_file(in, replaced(unstable_auto("1", 20.0), "[similarity]\nshape = \"box\"\n", ""));
-  const auto refused = test::run_mlsr("tune '" + in + "' -o '" + dir + "/r.toml'");
-  EXPECT_EQ(refused.exit_code, 1);
-  EXPECT_NE(refused.err.find("interface.feedback"), std::string::npos) << refused.err;
   std::filesystem::remove_all(dir);
 }
 
-TEST(LayerSearchRelations, OptimisedEllipsoidIsRefusedNamingTheKey) {
-  const Problem p = parse_problem(replaced(unstable_auto("1", 20.0), "[similarity]\nshape = \"box\"\n", ""),
+// feedback "optimised" with the ellipsoid: K and D depend on layer 1's ε, so the search fixes them
+// once (at ε_high) and writes feedback = "given" with that K and D, which reproduce the winner.
+TEST(LayerSearchRelations, OptimisedEllipsoidGainIsFixedOnceAndWrittenAsGiven) {
+  const Problem p = parse_problem(replaced(unstable_auto("2", 20.0), "[similarity]\nshape = \"box\"\n", ""),
                                   "unstable1d_ellipsoid_auto.toml");
+  ASSERT_EQ(p.interface.feedback, FeedbackMode::optimised);
+  const LayerSearchResult r = search_layers(p);
+  ASSERT_TRUE(r.gain_fixed);
+  EXPECT_GT(r.K.cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ(r.problem.interface.feedback, FeedbackMode::given);
+  const Problem written = parse_problem(r.problem.source_text, "tuned.toml");
+  ASSERT_TRUE(written.interface.K);
+  EXPECT_EQ(*written.interface.K, r.K);
+  ASSERT_TRUE(written.D);
+  EXPECT_EQ(*written.D, r.D);
+  expect_reproduced(p, r);
+}
+
+// With [reduction] the optimised ellipsoid is refused naming the key (R_r is quantified once,
+// for layers whose K and D the search would not yet know).
+TEST(LayerSearchRelations, OptimisedEllipsoidWithAReductionIsRefusedNamingTheKey) {
+  std::string text = test::combination_problem("shape = \"box\"", 0.6, "[interface]\nfeedback = \"optimised\"\nmargin = [0.2]\n");
+  text = replaced(text, "[[layers]]\nepsilon = 0.600000\n", "[layers_auto]\ncount = 1\nbudget_seconds = 20\n");
+  const Problem p = parse_problem(text, "combo_ellipsoid_auto.toml");
   try {
     search_layers(p);
     FAIL() << "expected a refusal";
