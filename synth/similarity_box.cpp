@@ -179,6 +179,14 @@ Eigen::VectorXd box_widths(const SimilarityInput& in) {
   if (in.box) {
     if (in.box->size() != n || !in.box->allFinite() || !(in.box->array() > 0.0).all())
       throw Error("similarity: the box needs " + std::to_string(n) + " finite half-widths > 0 (one per state dimension)");
+    // The parser checks this too, except with a reduction, whose C_r it does not know yet.
+    const double ratio = output_condition_ratio(in.C, ErrorSet::box_set(*in.box));
+    if (!satisfies_output_condition(ratio)) {
+      std::ostringstream s;
+      s << "similarity: key 'similarity.box' violates Σ_l |C_kl| w_l ≤ 1 on the grid's output matrix (the largest row "
+           "sum is " << ratio << "); expected a box with ‖C e‖_∞ ≤ 1 on it, e.g. this box divided by " << ratio;
+      throw Error(s.str());
+    }
     return *in.box;
   }
   const Eigen::VectorXd half = in.cell_widths / 2.0;

@@ -526,7 +526,9 @@ void parse_similarity_shape(const Reader& r, const toml::table& t, Problem& p) {
                                          " (one half-width per state dimension)");
     if (!(w.array() > 0.0).all())
       r.fail(node, "similarity.box", "has an entry ≤ 0; expected half-widths w_k > 0");
-    const double ratio = output_condition_ratio(p.model.C, ErrorSet::box_set(w));
+    // With a reduction, w weighs x_r and the condition is checked on C_r once P is known
+    // (box_widths, synth/similarity_box.cpp), as for D.
+    const double ratio = p.reduction ? 0.0 : output_condition_ratio(p.model.C, ErrorSet::box_set(w));
     if (!satisfies_output_condition(ratio)) {
       std::ostringstream s;
       s << "violates Σ_l |C_kl| w_l ≤ 1 (the largest row sum is " << ratio

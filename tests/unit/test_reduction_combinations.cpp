@@ -171,6 +171,27 @@ TEST(ReductionCombinations, MarginThatLeavesNoReducedInputsIsRefusedNamingTheKey
   expect_refused([&] { (void)quantify_and_compose(p, *g.reduced, g.model, layers, {0.5}); }, "quantify");
 }
 
+// A given [similarity] box with [reduction] weighs x_r: its output condition is checked on C_r
+// (the reader does not know P yet), not on the full C, which has n = 3 columns; the reader used
+// to compare the two and stop with an internal error. A box that misses the condition on C_r
+// exits 1 naming the key and the factor.
+TEST(ReductionCombinations, GivenBoxWithAReductionIsCheckedOnTheReducedOutput) {
+  const std::string dir = test::make_temp_dir("reduction_given_box");
+  const auto run = [&](const std::string& box) {
+    const std::string path = dir + "/given.toml";
+    test::write_file(path, combination_problem("shape = \"box\"", 0.5, "[similarity]\nshape = \"box\"\nbox = " + box + "\n"));
+    return test::run_mlsr("synth " + path + " -o " + dir + "/p.h5 --json");
+  };
+  const auto good = run("[1.0, 0.5]");
+  ASSERT_EQ(good.exit_code, 0) << good.err;
+  EXPECT_GT(nlohmann::json::parse(good.out)["bound_at_initial_state"].get<double>(), 0.0);
+  const auto bad = run("[1.5, 1.0]");
+  EXPECT_EQ(bad.exit_code, 1) << bad.err;
+  EXPECT_NE(bad.err.find("similarity.box"), std::string::npos) << bad.err;
+  EXPECT_NE(bad.err.find("divided by 1.5"), std::string::npos) << bad.err;
+  EXPECT_EQ(bad.err.find("internal"), std::string::npos) << bad.err;
+}
+
 // `mlsr quantify --json` on a combination (grid box with an optimised gain, box R_r) reports the
 // composed numbers of the library, U_r and Û's box; `mlsr synth` the library's bound.
 TEST(ReductionCombinations, CommandLineReportsTheComposedNumbers) {
