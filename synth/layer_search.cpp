@@ -263,13 +263,16 @@ class Search {
     }
     sized.layers.assign(static_cast<size_t>(max_layers_), LayerSpec{});
     for (int i = 0; i < max_layers_; ++i) sized.layers[static_cast<size_t>(i)].epsilon = top / (i + 1);
-    base_ = prepare_synthesis(sized, options_.synthesis);
-    for (Problem* p : {&base_.problem, &base_.grid_problem}) {
-      p->layers.clear();
-      p->layers_auto.reset();
-      p->abstraction_method = base_.choice.method;
+    prepare_base(sized);
+    if (reduced && !box_shape() && problem_.interface.feedback == FeedbackMode::optimised) {
+      // The optimised ellipsoid: K and D fixed once on the reduced grid (fix_optimised_gain), then
+      // the synthesis prepared again with them given, so that R_r's cover is sized with that D.
+      fix_optimised_gain(std::min(top, high));
+      sized.interface.feedback = FeedbackMode::given;
+      sized.interface.K = result_.K;
+      sized.D = base_.model.frame * D_ * base_.model.frame.transpose();
+      prepare_base(sized);
     }
-    system_ = similarity_input(base_.grid_problem, base_.model, base_.grid, base_.choice.method);
     const Eigen::MatrixXd vertices = deviation_vertices(system_.cell_widths);
     auto deviation_norm = [&](const Eigen::MatrixXd& D) {
       double m = 0.0;
@@ -325,6 +328,18 @@ class Search {
                   " s; expected a budget of at least a few times that");
   }
 
+  // base_: the synthesis prepared for `sized` (abstraction, R_r), its layers cleared; system_ its
+  // grid relation's input.
+  void prepare_base(const Problem& sized) {
+    base_ = prepare_synthesis(sized, options_.synthesis);
+    for (Problem* p : {&base_.problem, &base_.grid_problem}) {
+      p->layers.clear();
+      p->layers_auto.reset();
+      p->abstraction_method = base_.choice.method;
+    }
+    system_ = similarity_input(base_.grid_problem, base_.model, base_.grid, base_.choice.method);
+  }
+
   bool box_shape() const { return problem_.similarity_shape == RelationShape::box; }
   // The default relation (ellipsoid, u = û): pairs from the cache below. Otherwise (a box, or an
   // interface) every ε list is quantified by quantify_layers itself (layers_of).
@@ -370,8 +385,15 @@ class Search {
     const double probe = 0.5 * (system_.C * vertices).colwise().norm().maxCoeff();
     SimilarityInput at_probe = system_;
     at_probe.epsilon = {probe > 0.0 ? std::min(probe, high) : high};
-    const LayerSimilarity s = quantify_layers(at_probe);
-    ensure(!s.K.empty() && s.D.size() > 0, "layer search: the optimised gain has no K or D");
+    adopt_fixed_gain(quantify_layers(at_probe), at_probe.epsilon.front());
+  }
+
+  // Every candidate then uses s's layer-1 gain as a given K with s's D.
+  void adopt_fixed_gain(const LayerSimilarity& s, double at_epsilon) {
+    if (s.K.empty() || s.K[0].empty() || s.K[0][0].size() == 0 || s.D.size() == 0)
+      throw Error(problem_.source_path + ": key 'interface.feedback': \"optimised\" with the ellipsoid found no gain at "
+                  "ε = " + format(at_epsilon) + " (layer 1's self-pair); expected a larger interface.margin, "
+                  "feedback = \"given\" with K, or [similarity] shape = \"box\"");
     D_ = s.D;
     system_.feedback = FeedbackMode::given;
     system_.K = s.K[0][0];
@@ -385,7 +407,7 @@ class Search {
     result_.K = K_state;
     if (options_.synthesis.progress)
       std::fprintf(stderr, "mlsr tune: interface gain and D fixed once at ε = %.4g (feedback \"optimised\", ellipsoid)\n",
-                   at_probe.epsilon.front());
+                   at_epsilon);
   }
 
   // A box's w is the same for every candidate; a computed one is written into the tuned problem
@@ -965,12 +987,6 @@ toml::array to_toml(const Eigen::MatrixXd& m) {
 LayerSearchResult search_layers(const Problem& problem, const LayerSearchOptions& options) {
   if (!problem.layers_auto)
     throw Error(problem.source_path + ": the layer search needs [layers_auto]; the problem lists [[layers]] itself");
-  if (problem.interface.feedback == FeedbackMode::optimised && problem.similarity_shape == RelationShape::ellipsoid &&
-      problem.reduction)
-    throw Error(problem.source_path + ": key 'interface.feedback': \"optimised\" with the ellipsoid and [reduction]: "
-                "K and D come from layer 1's epsilon, and R_r is quantified once for the search's largest layer, so the "
-                "layer search does not fix them; expected [similarity] shape = \"box\" with feedback = \"optimised\" "
-                "(a gain per pair), feedback = \"given\" with K, or explicit [[layers]]");
   Search search(problem, options);
   return search.run();
 }

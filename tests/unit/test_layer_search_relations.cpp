@@ -5,8 +5,8 @@
 // margin, K as given; a computed box's w or the fixed D): re-synthesis reproduces the values
 // bit for bit. The search never returns less than a configuration it evaluated in full, nor
 // less than the hand-picked layer of experiments/unstable1d.toml. The optimised interface
-// with the ellipsoid (K and D depend on layer 1's ε) is fixed once and written as given (refused
-// with a reduction, naming the key). `mlsr tune`
+// with the ellipsoid (K and D depend on layer 1's ε) is fixed once and written as given (with a
+// reduction, at R_r's cover). `mlsr tune`
 // and `mlsr synth` do the same through the command line.
 #include <gtest/gtest.h>
 
@@ -185,22 +185,27 @@ TEST(LayerSearchRelations, OptimisedEllipsoidGainIsFixedOnceAndWrittenAsGiven) {
   expect_reproduced(p, r);
 }
 
-// With [reduction] the optimised ellipsoid is refused naming the key (R_r is quantified once,
-// for layers whose K and D the search would not yet know).
-TEST(LayerSearchRelations, OptimisedEllipsoidWithAReductionIsRefusedNamingTheKey) {
+// With [reduction] the optimised ellipsoid's K and D are those of the synthesis prepared for R_r's
+// cover (layer 1 at cover_epsilon), the D the cover was sized with; every candidate uses them as a
+// given K with a given D, and the written problem (feedback = "given", K, D, cover_epsilon)
+// reproduces the winner.
+TEST(LayerSearchRelations, OptimisedEllipsoidWithAReductionIsFixedAtTheCover) {
   std::string text = test::combination_problem("shape = \"box\"", 0.6, "[interface]\nfeedback = \"optimised\"\nmargin = [0.2]\n");
   text = replaced(text, "[[layers]]\nepsilon = 0.600000\n", "[layers_auto]\ncount = 1\nbudget_seconds = 20\n");
   const Problem p = parse_problem(text, "combo_ellipsoid_auto.toml");
-  try {
-    search_layers(p);
-    FAIL() << "expected a refusal";
-  } catch (const Error& e) {
-    EXPECT_EQ(e.kind(), ErrorKind::bad_input);
-    const std::string m = e.what();
-    EXPECT_NE(m.find("key 'interface.feedback'"), std::string::npos) << m;
-    EXPECT_NE(m.find("shape = \"box\""), std::string::npos) << m;
-    EXPECT_NE(m.find("\"given\" with K"), std::string::npos) << m;
-  }
+  const LayerSearchResult r = search_layers(p);
+  ASSERT_TRUE(r.gain_fixed);
+  ASSERT_TRUE(r.synthesis.reduction.has_value());
+  EXPECT_GT(r.K.cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ(r.problem.interface.feedback, FeedbackMode::given);
+  const Problem written = parse_problem(r.problem.source_text, "tuned.toml");
+  ASSERT_TRUE(written.interface.K);
+  EXPECT_EQ(*written.interface.K, r.K);
+  ASSERT_TRUE(written.D);
+  EXPECT_EQ(*written.D, r.D);
+  ASSERT_TRUE(written.reduction && written.reduction->cover_epsilon);
+  expect_reproduced(p, r);
+  EXPECT_GT(r.configurations[static_cast<size_t>(r.winner)].bound_at_initial_state, 0.0);
 }
 
 }  // namespace
