@@ -74,6 +74,20 @@ void expect_reproduced(const Problem& input, const LayerSearchResult& r) {
   EXPECT_EQ(at_x0(s, input), w.bound_at_initial_state);
 }
 
+// The optimised ellipsoid's gain, fixed once: written as feedback = "given" with its K and D,
+// which reproduce the winner.
+void expect_gain_written_as_given(const Problem& input, const LayerSearchResult& r) {
+  ASSERT_TRUE(r.gain_fixed);
+  EXPECT_GT(r.K.cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_EQ(r.problem.interface.feedback, FeedbackMode::given);
+  const Problem written = parse_problem(r.problem.source_text, "tuned.toml");
+  ASSERT_TRUE(written.interface.K);
+  EXPECT_EQ(*written.interface.K, r.K);
+  ASSERT_TRUE(written.D);
+  EXPECT_EQ(*written.D, r.D);
+  expect_reproduced(input, r);
+}
+
 TEST(LayerSearchRelations, BoxShapeSearchesBoxPairsAndWritesTheBox) {
   std::string text = replaced(read_file(source_path("experiments/carpark1d_auto.toml")), "[similarity]\nD = [[1.0]]",
                               "[similarity]\nshape = \"box\"");
@@ -174,15 +188,7 @@ TEST(LayerSearchRelations, OptimisedEllipsoidGainIsFixedOnceAndWrittenAsGiven) {
                                   "unstable1d_ellipsoid_auto.toml");
   ASSERT_EQ(p.interface.feedback, FeedbackMode::optimised);
   const LayerSearchResult r = search_layers(p);
-  ASSERT_TRUE(r.gain_fixed);
-  EXPECT_GT(r.K.cwiseAbs().maxCoeff(), 0.0);
-  EXPECT_EQ(r.problem.interface.feedback, FeedbackMode::given);
-  const Problem written = parse_problem(r.problem.source_text, "tuned.toml");
-  ASSERT_TRUE(written.interface.K);
-  EXPECT_EQ(*written.interface.K, r.K);
-  ASSERT_TRUE(written.D);
-  EXPECT_EQ(*written.D, r.D);
-  expect_reproduced(p, r);
+  expect_gain_written_as_given(p, r);
 }
 
 // With [reduction] the optimised ellipsoid's K and D are those of the synthesis prepared for R_r's
@@ -194,17 +200,10 @@ TEST(LayerSearchRelations, OptimisedEllipsoidWithAReductionIsFixedAtTheCover) {
   text = replaced(text, "[[layers]]\nepsilon = 0.600000\n", "[layers_auto]\ncount = 1\nbudget_seconds = 20\n");
   const Problem p = parse_problem(text, "combo_ellipsoid_auto.toml");
   const LayerSearchResult r = search_layers(p);
-  ASSERT_TRUE(r.gain_fixed);
   ASSERT_TRUE(r.synthesis.reduction.has_value());
-  EXPECT_GT(r.K.cwiseAbs().maxCoeff(), 0.0);
-  EXPECT_EQ(r.problem.interface.feedback, FeedbackMode::given);
+  expect_gain_written_as_given(p, r);
   const Problem written = parse_problem(r.problem.source_text, "tuned.toml");
-  ASSERT_TRUE(written.interface.K);
-  EXPECT_EQ(*written.interface.K, r.K);
-  ASSERT_TRUE(written.D);
-  EXPECT_EQ(*written.D, r.D);
   ASSERT_TRUE(written.reduction && written.reduction->cover_epsilon);
-  expect_reproduced(p, r);
   EXPECT_GT(r.configurations[static_cast<size_t>(r.winner)].bound_at_initial_state, 0.0);
 }
 
