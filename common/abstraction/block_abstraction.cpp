@@ -403,10 +403,7 @@ void build_block_rows(BlockAbstraction& s, const LinearModel& model, const Grid&
 BlockAbstraction build_block_abstraction(const LinearModel& model, const Grid& grid, const Eigen::MatrixXd& inputs,
                                          double tolerance, std::int64_t memory_limit_bytes, std::optional<CellRange> rows) {
   const CellRange range = rows.value_or(CellRange{0, grid.num_cells});
-  const std::int64_t row_cells = slab_row_cells(grid.cells);
-  ensure(range.first >= 0 && range.end <= grid.num_cells && range.first < range.end && range.first % row_cells == 0 &&
-             range.end % row_cells == 0,
-         "a block slab is whole axis-0 rows of the grid");
+  ensure(range.first < range.end && is_whole_rows(range, grid.cells), "a block slab is whole axis-0 rows of the grid");
   const BlockEstimate e = estimate_block_abstraction(model, grid, inputs, tolerance, 1);
   if (e.blocks.size() == 1)
     throw Error("abstraction.method = \"block\": the model has one block " + blocks_text(e.blocks) +

@@ -273,9 +273,7 @@ SeparableAbstraction build_separable_abstraction(const LinearModel& model, const
   const auto M = static_cast<int>(inputs.rows());
   const CellRange range = rows.value_or(CellRange{0, grid.num_cells});
   const std::int64_t row_cells = slab_row_cells(grid.cells);
-  ensure(range.first >= 0 && range.first <= range.end && range.end <= grid.num_cells &&
-             range.first % row_cells == 0 && range.end % row_cells == 0,
-         "a separable slab is whole axis-0 rows of the grid");
+  ensure(is_whole_rows(range, grid.cells), "a separable slab is whole axis-0 rows of the grid");
   SeparableAbstraction s;
   s.inputs = inputs;
   s.tolerance = tolerance;

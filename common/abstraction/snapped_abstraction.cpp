@@ -183,9 +183,7 @@ SnappedAbstraction build_snapped_abstraction(const LinearModel& model, const Gri
   const auto M = static_cast<int>(inputs.rows());
   const CellRange range = rows.value_or(CellRange{0, grid.num_cells});
   const std::int64_t row_cells = slab_row_cells(grid.cells);
-  ensure(range.first >= 0 && range.first <= range.end && range.end <= grid.num_cells &&
-             range.first % row_cells == 0 && range.end % row_cells == 0,
-         "a snapped slab is whole axis-0 rows of the grid");
+  ensure(is_whole_rows(range, grid.cells), "a snapped slab is whole axis-0 rows of the grid");
   const std::int64_t estimate = estimate_snapped_bytes(grid, model, M, tolerance, 1, range);
   if (estimate > memory_limit_bytes)
     throw Error("the snapped abstraction needs at least " + format_bytes(estimate) + ", above the memory limit of " +

@@ -12,6 +12,14 @@ std::int64_t slab_row_cells(const std::vector<int>& cells) {
   return row;
 }
 
+bool is_whole_rows(const CellRange& range, const std::vector<int>& cells) {
+  std::int64_t total = 1;
+  for (int c : cells) total *= c;
+  const std::int64_t row = slab_row_cells(cells);
+  return range.first >= 0 && range.first <= range.end && range.end <= total && range.first % row == 0 &&
+         range.end % row == 0;
+}
+
 CellRange slab_of(const std::vector<int>& cells, int rank, int ranks) {
   ensure(!cells.empty() && ranks >= 1 && rank >= 0 && rank < ranks, "slab_of: rank within [0, ranks)");
   const std::int64_t rows = cells[0];

@@ -26,4 +26,8 @@ CellRange slab_of(const std::vector<int>& cells, int rank, int ranks);
 // The number of cells of one axis-0 row (stride_0).
 std::int64_t slab_row_cells(const std::vector<int>& cells);
 
+// Whether `range` is whole axis-0 rows of a grid of `cells` per dimension (possibly none): the
+// slabs the abstraction builders accept.
+bool is_whole_rows(const CellRange& range, const std::vector<int>& cells);
+
 }  // namespace mlsr
