@@ -38,6 +38,9 @@ void add_query_command(CLI::App& app, int& exit_code) {
     nlohmann::json j;
     j["x0"] = to_json(x0);
     j["lower_bound"] = d.lower_bound;
+    // Within the policy's horizon (the verifier's runs' length; null in files without it).
+    j["horizon"] = t.horizon > 0 ? nlohmann::json(t.horizon) : nlohmann::json(nullptr);
+    j["horizon_bound"] = t.horizon > 0 ? nlohmann::json(d.horizon_bound) : nlohmann::json(nullptr);
     j["cell"] = d.cell;
     j["dfa_state"] = d.dfa_state;
     j["layer"] = d.layer >= 0 ? nlohmann::json(d.layer + 1) : nlohmann::json(nullptr);  // 1-based as in the file
@@ -67,8 +70,9 @@ void add_query_command(CLI::App& app, int& exit_code) {
     } else if (d.cell < 0) {
       std::cout << "x0 lies outside X: lower bound 0\n";
     } else {
-      std::cout << "lower bound  " << d.lower_bound << "\n"
-                << "cell         " << d.cell << " centred at " << j["cell_center"].dump() << "\n"
+      std::cout << "lower bound  " << d.lower_bound << " (eventually)\n";
+      if (t.horizon > 0) std::cout << "             " << d.horizon_bound << " within " << t.horizon << " steps\n";
+      std::cout << "cell         " << d.cell << " centred at " << j["cell_center"].dump() << "\n"
                 << "DFA state    " << d.dfa_state
                 << (t.dfa.accepting[static_cast<size_t>(d.dfa_state)] ? " (accepting)"
                     : t.dfa.sink[static_cast<size_t>(d.dfa_state)]    ? " (sink)" : "") << "\n"

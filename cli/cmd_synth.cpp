@@ -56,7 +56,8 @@ nlohmann::json synthesis_json(const Synthesis& s, const std::string& output) {
   }
   j["seconds"] = s.seconds.total;
   j["seconds_by_stage"] = {{"abstraction", s.seconds.abstraction}, {"dfa", s.seconds.dfa + s.seconds.labels},
-                           {"similarity", s.seconds.similarity}, {"dp", s.seconds.dp}};
+                           {"similarity", s.seconds.similarity}, {"dp", s.seconds.dp},
+                           {"horizon", s.horizon.seconds}};  // a part of dp: the bound within the horizon
   j["num_cells"] = s.grid.num_cells;
   j["num_inputs"] = s.inputs.rows();
   j["abstraction_method"] = abstraction_method_name(s.choice.method);
@@ -67,7 +68,9 @@ nlohmann::json synthesis_json(const Synthesis& s, const std::string& output) {
     j["blocks"] = blocks_text(s.block().blocks);
     j["block_multiply_adds_per_sweep"] = s.block().sweep_multiply_adds(s.layers.num_layers * s.dfa.num_active());
     // What the DP's sweeps did with zeros skipped (common/abstraction/block_stage.hpp), all sweeps together.
-    j["block_multiply_adds_done"] = s.block().multiply_adds_done();
+    // The DP's (the bound within the horizon's sweeps apart, synth/horizon_bound.hpp).
+    j["block_multiply_adds_done"] = s.block().multiply_adds_done() - s.horizon.block_multiply_adds;
+    j["horizon_block_multiply_adds"] = s.horizon.block_multiply_adds;
     j["block_estimated_multiply_adds_per_sweep"] = s.choice.block_work;
   }
   j["num_dfa_states"] = s.dfa.num_states;
@@ -146,8 +149,16 @@ void print_synthesis_text(const Synthesis& s, const PolicyTable& table, const Po
                 j["bound_at_initial_state"].get<double>());
     if (summary.threshold_met)
       std::printf(" (threshold %.4g %s)", *problem.threshold, j["threshold_met"].get<bool>() ? "met" : "NOT met");
+    if (table.horizon > 0)
+      std::printf("; within %lld steps: %.6f", static_cast<long long>(table.horizon),
+                  summary.at_initial_state->horizon_bound);
     std::printf("\n");
   }
+  if (table.horizon > 0)
+    std::printf("bound within the verifier's horizon of %lld steps: %lld sweeps of the stored policy's undecided "
+                "probability%s\n",
+                static_cast<long long>(table.horizon), static_cast<long long>(table.horizon_sweeps),
+                s.horizon.exact ? "" : " (then its geometric tail)");
 }
 
 void run_synth(const SynthOptions& opts) {

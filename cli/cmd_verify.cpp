@@ -28,11 +28,14 @@ struct VerifyCommandOptions {
 
 // Per initial state: x0, bound, empirical rate, interval, verdict and steps to acceptance.
 void add_initial_states_json(nlohmann::json& j, const VerifyResult& r) {
-  nlohmann::json x0 = nlohmann::json::array(), bound = x0, empirical = x0, low = x0, high = x0, pass = x0, failed = x0;
+  nlohmann::json x0 = nlohmann::json::array(), bound = x0, within = x0, checked = x0, empirical = x0, low = x0, high = x0,
+                 pass = x0, failed = x0;
   for (size_t s = 0; s < r.states.size(); ++s) {
     const InitialStateResult& st = r.states[s];
     x0.push_back(to_json(st.x0));
     bound.push_back(st.lower_bound);
+    within.push_back(st.horizon_bound);
+    checked.push_back(st.checked_bound);
     empirical.push_back(st.empirical);
     low.push_back(st.interval.low);
     high.push_back(st.interval.high);
@@ -41,6 +44,11 @@ void add_initial_states_json(nlohmann::json& j, const VerifyResult& r) {
   }
   j["initial_states"] = x0;
   j["lower_bound"] = bound;
+  // The bound within the policy's horizon and the bound the runs were judged against (checked_horizon
+  // steps; 0: the bound on "eventually", for older files or runs shorter than the policy's horizon).
+  j["horizon_bound"] = within;
+  j["checked_bound"] = checked;
+  j["checked_horizon"] = r.checked_horizon;
   j["empirical"] = empirical;
   j["ci_low"] = low;
   j["ci_high"] = high;
@@ -127,10 +135,16 @@ void print_verify_text(const PolicyTable& table, const VerifyOptions& options, c
       std::printf("  x0 = %s: steps to acceptance mean %.2f, median %d, 95%% %d (%lld accepted runs)\n",
                   to_json(st.x0).dump().c_str(), st.steps.mean, st.steps.p50(), st.steps.p95(),
                   static_cast<long long>(st.steps.count));
+  if (r.checked_horizon > 0)
+    std::printf("  judged against the bounds within %lld steps (runs of at most %lld steps)\n",
+                static_cast<long long>(r.checked_horizon), static_cast<long long>(options.horizon));
+  else
+    std::printf("  judged against the bounds on \"eventually\" (the policy file states no bound within %lld steps)\n",
+                static_cast<long long>(options.horizon));
   for (const auto& st : r.states)
     if (!st.pass)
-      std::printf("  violated: x0 = %s bound %.6f > ci_high %.6f (empirical %.6f)\n",
-                  to_json(st.x0).dump().c_str(), st.lower_bound, st.interval.high, st.empirical);
+      std::printf("  violated: x0 = %s bound %.6f > ci_high %.6f (empirical %.6f; bound on \"eventually\" %.6f)\n",
+                  to_json(st.x0).dump().c_str(), st.checked_bound, st.interval.high, st.empirical, st.lower_bound);
   for (int a = 0; a < L; ++a)
     for (int b = 0; b < L; ++b) {
       const auto k = static_cast<size_t>(a * L + b);

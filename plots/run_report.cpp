@@ -97,6 +97,7 @@ std::string verification_verdict(const RunRecord& r) {
   for (auto p : v.state_pass) violated += p ? 0 : 1;
   s << (v.pass ? "PASS" : "FAIL") << " (" << v.lower_bound.size() << " initial states × " << v.samples
     << " runs, confidence " << num(v.confidence) << "; ";
+  if (v.checked_horizon > 0) s << "bounds within " << v.checked_horizon << " steps; ";
   if (v.pass) {
     s << "no bound above its confidence interval, exit rates within δ";
   } else {
@@ -217,6 +218,8 @@ std::string run_report(const std::vector<RunRecord>& runs, const std::vector<Ren
       if (d.layer >= 0) s << " (starting in layer " << d.layer + 1 << ")";
       if (t.threshold)
         s << "; threshold " << num(*t.threshold) << ": " << (d.lower_bound >= *t.threshold ? "**met**" : "**NOT met**");
+      if (t.horizon > 0)  // synth/horizon_bound.hpp: what runs of that many steps can check
+        s << "; within " << t.horizon << " steps: " << num(d.horizon_bound, 6);
       s << "\n\n";
     }
     s << "Verification: " << verification_verdict(r) << "\n\n";

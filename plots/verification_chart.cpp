@@ -59,7 +59,10 @@ std::string verification_chart_script(const VerificationData& v, const std::stri
   if (n == 1) {
     s << "set xlabel 'initial state x0'\nset ylabel 'probability'\n";
     s << "set title 'guaranteed lower bound vs. measured frequency (bars: confidence intervals)'\n";
-    s << "plot " << main_file << " using 1:" << b << " with lines lw 2 lc rgb '#000000' title 'lower bound (guarantee)', \\\n"
+    s << "plot " << main_file << " using 1:" << b << " with lines lw 2 lc rgb '#000000' title "
+      << gnuplot_quote(v.checked_horizon > 0 ? "lower bound within " + std::to_string(v.checked_horizon) + " steps (guarantee)"
+                                            : std::string("lower bound (guarantee)"))
+      << ", \\\n"
       << "     '' using 1:" << emp << ":" << lo << ":" << hi
       << " with yerrorbars pt 7 ps 0.45 lc rgb '#1f77b4' title 'empirical frequency', \\\n"
       << "     '' using 1:($" << ok << " == 0 ? $" << emp << " : NaN):" << lo << ":" << hi

@@ -19,12 +19,13 @@ VerificationData verification_data(const PolicyTable& table, const VerifyResult&
   v.exits_pass = r.exits_pass;
   v.coupling_sound = r.coupling_sound;
   v.seconds = r.seconds;
+  v.checked_horizon = r.checked_horizon;
   const auto m = static_cast<Eigen::Index>(r.states.size());
   v.x0.resize(m, table.state_dim());
   for (Eigen::Index s = 0; s < m; ++s) {
     const InitialStateResult& st = r.states[static_cast<size_t>(s)];
     v.x0.row(s) = st.x0.transpose();
-    v.lower_bound.push_back(st.lower_bound);
+    v.lower_bound.push_back(st.checked_bound);
     v.empirical.push_back(st.empirical);
     v.ci_low.push_back(st.interval.low);
     v.ci_high.push_back(st.interval.high);
@@ -79,6 +80,8 @@ void read_result_group(const Hdf5Input& in, VerificationData& v) {
   v.states_pass = in.integer("/result/states_pass", 0, 1) != 0;
   v.exits_pass = in.integer("/result/exits_pass", 0, 1) != 0;
   v.coupling_sound = in.integer("/result/coupling_sound", 0, 1) != 0;
+  if (in.has("/result/checked_horizon"))
+    v.checked_horizon = in.integer("/result/checked_horizon", 0, std::numeric_limits<std::int64_t>::max());
 }
 
 void read_initial_states_group(const Hdf5Input& in, VerificationData& v, VerifyDims& d) {
@@ -87,7 +90,12 @@ void read_initial_states_group(const Hdf5Input& in, VerificationData& v, VerifyD
   d.n.size = v.x0.cols();
   if (d.n.size < 1) in.fail("/initial_states/x0", "has no columns; expected m × n with n ≥ 1");
   const auto probability = ValueRange::probability();
+  // The bound judged against (written since the bound within the horizon; before: the bound itself).
   v.lower_bound = in.reals("/initial_states/lower_bound", {d.m}, probability);
+  if (in.has("/initial_states/checked_bound")) {
+    in.reals("/initial_states/horizon_bound", {d.m}, probability);  // validated, not drawn
+    v.lower_bound = in.reals("/initial_states/checked_bound", {d.m}, probability);
+  }
   v.empirical = in.reals("/initial_states/empirical", {d.m}, probability);
   v.ci_low = in.reals("/initial_states/ci_low", {d.m}, probability);
   v.ci_high = in.reals("/initial_states/ci_high", {d.m}, probability);

@@ -28,7 +28,10 @@ struct VerificationData {
   double confidence = 0.0;
   bool pass = false, states_pass = false, exits_pass = false, coupling_sound = false;
   Eigen::MatrixXd x0;  // m × n
+  // lower_bound: the bound each state was judged against (the bound within checked_horizon steps,
+  // or with checked_horizon 0 the bound on "eventually"; files written before: the latter).
   std::vector<double> lower_bound, empirical, ci_low, ci_high;
+  std::int64_t checked_horizon = 0;
   std::vector<std::uint8_t> state_pass;
   // Steps to acceptance over the accepted runs (verify/steps_statistics.hpp): per initial state
   // the mean (NaN: none accepted) and the percentiles 0 … 100 (m × 101, −1: none accepted);

@@ -57,6 +57,8 @@ py::dict query(const PolicyTable& t, const std::vector<double>& x0_list) {
   py::dict j;
   j["x0"] = x0;
   j["lower_bound"] = d.lower_bound;
+  j["horizon"] = t.horizon > 0 ? py::object(py::int_(t.horizon)) : py::object(py::none());
+  j["horizon_bound"] = t.horizon > 0 ? py::object(py::float_(d.horizon_bound)) : py::object(py::none());
   j["cell"] = d.cell;
   j["dfa_state"] = d.dfa_state;
   j["layer"] = d.layer >= 0 ? py::object(py::int_(d.layer + 1)) : py::object(py::none());  // 1-based, as the CLI
@@ -111,11 +113,14 @@ py::dict verify(const PolicyTable& t, std::optional<std::int64_t> samples, std::
   d["samples"] = o.samples;
   d["seed"] = o.seed;
   d["horizon"] = o.horizon;
+  d["checked_horizon"] = r.checked_horizon;
   py::list states;
   for (const auto& s : r.states) {
     py::dict e;
     e["x0"] = s.x0;
     e["lower_bound"] = s.lower_bound;
+    e["horizon_bound"] = s.horizon_bound;
+    e["checked_bound"] = s.checked_bound;
     e["successes"] = s.successes;
     e["samples"] = s.samples;
     e["empirical"] = s.empirical;
@@ -175,6 +180,14 @@ void register_policy(py::module_& m) {
         const auto& t = self.cast<const PolicyTable&>();
         return view(t.initial_lower_bound.data(), {N(t)}, self);
       }, "The guaranteed lower bound from each cell centre x0 = x̂ (SPEC §6).")
+      .def_property_readonly("initial_horizon_bound", [=](py::object self) -> py::object {
+        const auto& t = self.cast<const PolicyTable&>();
+        if (t.horizon == 0) return py::none();
+        return view(t.initial_horizon_bound.data(), {N(t)}, self);
+      }, "The stored policy's bound within `horizon` steps from each cell centre (None in files without it).")
+      .def_property_readonly("horizon", [](const PolicyTable& t) {
+        return t.horizon > 0 ? py::object(py::int_(t.horizon)) : py::object(py::none());
+      }, "The horizon (steps) of initial_horizon_bound: the problem's verify.horizon; None in files without it.")
       .def_property_readonly("centers", [](py::object self) {
         return matrix_view(self.cast<const PolicyTable&>().centers, self);
       }, "Cell centres (cells × n), grid frame.")
@@ -202,6 +215,11 @@ void register_policy(py::module_& m) {
         const PolicySummary s = summarize_policy(t);
         return s.at_initial_state ? py::object(py::float_(s.at_initial_state->lower_bound)) : py::object(py::none());
       }, "The guaranteed bound at the problem's [synthesis] initial_state (None when the problem names none).")
+      .def_property_readonly("horizon_bound_at_initial_state", [](const PolicyTable& t) {
+        const PolicySummary s = summarize_policy(t);
+        return s.at_initial_state && t.horizon > 0 ? py::object(py::float_(s.at_initial_state->horizon_bound))
+                                                   : py::object(py::none());
+      }, "The stored policy's bound within `horizon` steps at the initial_state (None without either).")
       .def_property_readonly("model", &model,
                              "The normalised model in the state frame (w ~ N(0, I)): dict of A, B, C, Bw, offset.")
       .def("query", &query, py::arg("x0"), "Bound, layer (1-based), DFA state and first input from x0, as `mlsr query`.")

@@ -5,6 +5,7 @@
 #include <memory>
 
 #include "common/core/error.hpp"
+#include "synth/horizon_bound.hpp"
 #include "synth/synthesis_dp.hpp"
 #include "synth/synthesis_state.hpp"
 
@@ -122,7 +123,8 @@ std::function<void(const double*, std::int64_t, int, double*)> make_row_sum(Comm
   };
 }
 
-void run_distributed_dp(Synthesis& s, const RobustDpSettings& settings, Communicator& comm) {
+void run_distributed_dp(Synthesis& s, const RobustDpSettings& settings, Communicator& comm, std::int64_t horizon,
+                        double horizon_margin) {
   ensure(s.slab.has_value(), "distributed DP without a slab");
   const CellRange slab = *s.slab;
   const CellRange read = std::visit(
@@ -155,6 +157,10 @@ void run_distributed_dp(Synthesis& s, const RobustDpSettings& settings, Communic
   if (comm.rank() != 0) local_settings.progress = false;
   const LayerStructure layers = slab_layers(s.layers, slab);
   RobustDpResult r = solve_robust_dp(s, layers, local_settings);
+  s.horizon = HorizonBound{};
+  const auto* built_block = std::get_if<BlockAbstraction>(&s.abstraction);
+  auto dp_done = static_cast<std::int64_t>(built_block ? built_block->multiply_adds_done() : 0.0);
+  if (horizon > 0) s.horizon = horizon_bound(s, layers, r, local_settings, horizon, horizon_margin);
 
   // A distributed synthesis solves once (under mpirun only `synth` runs, without a layer
   // search): the slab's abstraction and ε-successors are freed before rank 0 gathers the
@@ -165,6 +171,8 @@ void run_distributed_dp(Synthesis& s, const RobustDpSettings& settings, Communic
   if (auto* block = std::get_if<BlockAbstraction>(&s.abstraction)) {
     auto done = static_cast<std::int64_t>(block->multiply_adds_done());
     comm.sum(&done, 1);
+    comm.sum(&dp_done, 1);
+    s.horizon.block_multiply_adds = static_cast<double>(done - dp_done);
     block->release_work(done);
   } else {
     s.abstraction = Abstraction{};
@@ -182,6 +190,7 @@ void run_distributed_dp(Synthesis& s, const RobustDpSettings& settings, Communic
   // The upper values of the interval check (same layout; empty where it did not pass —
   // the same on every rank, as upper_certified is reduced).
   if (!r.upper_value.empty()) r.upper_value = gather_blocks(comm, r.upper_value, blocks, slabs, N);
+  if (horizon > 0) s.horizon.value = gather_blocks(comm, s.horizon.value, blocks, slabs, N);
   r.num_cells = N;
   s.dp = std::move(r);
 }

@@ -23,7 +23,10 @@ namespace mlsr {
 
 struct Synthesis;
 
-void run_distributed_dp(Synthesis& s, const RobustDpSettings& settings, Communicator& comm);
+// horizon > 0: also the stored policy's bound within that many steps (synth/horizon_bound.hpp,
+// on the slabs, before the gather; s.horizon, whole on rank 0 like s.dp).
+void run_distributed_dp(Synthesis& s, const RobustDpSettings& settings, Communicator& comm,
+                        std::int64_t horizon = 0, double horizon_margin = 0.0);
 
 // DpCommunication::sum_rows for this rank's slab (whole axis-0 rows of row_cells cells):
 // the per-row partials of all ranks are gathered on every rank, which then adds the rows in

@@ -55,6 +55,13 @@ struct Workspace {
   bool linear = false, affine = false;
   // A fixed policy (evaluate_robust_policy): every sweep evaluates the stored choices (T̃^μ).
   bool fixed = false;
+  // The controller's layer after a step (evaluate_robust_policy with controller_values): per W
+  // slot (x̂', j, b) the layer k ≤ j the controller takes there (BestLayer over the stored values),
+  // −1 for none; empty: the best layer k ≤ j by the iterate itself (the DP's operator).
+  std::vector<std::int8_t> controller_layer;
+  // The worst-case probability of a run still undecided (RobustDpSettings::undecided): W is the
+  // maximum over Q⁺ of the values at active successors (0 at accepting, sink, no layer).
+  bool undecided = false;
   bool unit = false;  // linear part + 1 (the expected number of steps of the policy, for the interval check)
   double margin = 0.0;
   std::vector<std::int64_t> selector;
@@ -143,21 +150,26 @@ void successor_minimum_at(Workspace& w, const Dfa& dfa, const std::vector<Epsilo
     for (int a = 0; a < w.A; ++a) {
       const auto successors_here = succ.at(cell, w.active_states[static_cast<size_t>(a)]);
       // An empty Q⁺ would make the minimum vacuous (1); count it as failure.
-      double minimum = successors_here.empty() ? 0.0 : 1.0;
+      double minimum = successors_here.empty() || w.undecided ? 0.0 : 1.0;
       for (std::int32_t next : successors_here) {
         double v;
         if (dfa.accepting[static_cast<size_t>(next)]) {
-          v = 1.0;
+          v = w.undecided ? 0.0 : 1.0;  // decided
         } else if (dfa.sink[static_cast<size_t>(next)]) {
           v = 0.0;
         } else {
-          // V(x̂', q', ≤j): the best layer k ≤ j that exists at (x̂', q').
+          // V(x̂', q', ≤j): the best layer k ≤ j that exists at (x̂', q'), or the controller's own.
           const int b = w.active_index[static_cast<size_t>(next)];
           v = 0.0;
-          for (int k = 0; k <= j; ++k)
-            if (w.present[static_cast<size_t>(w.at(cell, k, b))]) v = std::max(v, w.V[static_cast<size_t>(w.at(cell, k, b))]);
+          if (!w.controller_layer.empty()) {
+            const int k = w.controller_layer[static_cast<size_t>(w.at(cell, j, b))];
+            if (k >= 0) v = w.V[static_cast<size_t>(w.at(cell, k, b))];
+          } else {
+            for (int k = 0; k <= j; ++k)
+              if (w.present[static_cast<size_t>(w.at(cell, k, b))]) v = std::max(v, w.V[static_cast<size_t>(w.at(cell, k, b))]);
+          }
         }
-        minimum = std::min(minimum, v);
+        minimum = w.undecided ? std::max(minimum, v) : std::min(minimum, v);
       }
       w.W[static_cast<size_t>(w.at(cell, j, a))] = minimum;
     }
@@ -603,7 +615,8 @@ void load_fixed_policy(Workspace& w, const FixedPolicy& policy) {
   ensure(policy.input && policy.next_layer && policy.input->size() == total && policy.next_layer->size() == total &&
              (!policy.start || policy.start->size() == total),
          "a fixed policy has L × Q × cells entries");
-  ensure(!w.communication, "a fixed policy is evaluated in one process");
+  ensure(!policy.controller_values || policy.controller_values->size() == total,
+         "the controller's values have L × Q × cells entries");
   w.fixed = true;
   w.input_used.assign(static_cast<size_t>(w.M), 0);
   for (std::int64_t cell = 0; cell < w.N; ++cell)
@@ -618,6 +631,24 @@ void load_fixed_policy(Workspace& w, const FixedPolicy& policy) {
         w.choice_layer[slot] = j;
         w.input_used[static_cast<size_t>(u)] = 1;
         if (policy.start) w.V[slot] = std::clamp((*policy.start)[k], 0.0, 1.0);
+      }
+  if (w.communication) {  // input_used decides which inputs a sweep visits: the same on every rank
+    std::vector<double> used(w.input_used.begin(), w.input_used.end());
+    global_max(w, used.data(), w.M);
+    for (int u = 0; u < w.M; ++u) w.input_used[static_cast<size_t>(u)] = used[static_cast<size_t>(u)] > 0.0 ? 1 : 0;
+  }
+  if (!policy.controller_values) return;
+  // The controller's layer after a step, from the values it runs by (common/files/best_layer.hpp).
+  w.controller_layer.assign(w.V.size(), -1);
+  for (std::int64_t cell = 0; cell < w.N; ++cell)
+    for (int j = 0; j < w.L; ++j)
+      for (int b = 0; b < w.A; ++b) {
+        BestLayer best;
+        for (int k = 0; k <= j; ++k)
+          if (w.present[static_cast<size_t>(w.at(cell, k, b))])
+            best.offer(k, (*policy.controller_values)[static_cast<size_t>(
+                              (static_cast<std::int64_t>(k) * w.Q + w.active_states[static_cast<size_t>(b)]) * w.N + cell)]);
+        w.controller_layer[static_cast<size_t>(w.at(cell, j, b))] = static_cast<std::int8_t>(best.layer);
       }
 }
 
@@ -656,10 +687,11 @@ class DpRun {
   RobustDpResult run() {
     allocate();
     if (w.A > 0) {
-      if (w.fixed && fixed->start) certify_start();
+      if (w.fixed && fixed->start && !w.undecided) certify_start();
       result.certified = value_iteration();
+      if (w.undecided) result.largest_value = largest_value();
       if (settings.upper_bound && result.certified && !w.fixed) upper_check();
-      if (!result.certified || settings.force_policy_evaluation) {
+      if ((!result.certified && !w.undecided) || settings.force_policy_evaluation) {
         w.input_used.assign(static_cast<size_t>(w.M), 0);
         for (size_t k = 0; k < w.present.size(); ++k)
           if (w.present[k] && w.choice_input[k] >= 0) w.input_used[static_cast<size_t>(w.choice_input[k])] = 1;
@@ -753,6 +785,20 @@ class DpRun {
             w.cell_any[static_cast<size_t>(cell)] = 1;
           }
     if (fixed) load_fixed_policy(w, *fixed);
+    if (settings.stop_values) {
+      ensure(settings.stop_values->size() == static_cast<size_t>(w.L) * static_cast<size_t>(w.Q) * static_cast<size_t>(w.N),
+             "the stop values have L × Q × cells entries");
+      stop_target.assign(size, 0.0);
+      for (std::int64_t cell = 0; cell < w.N; ++cell)
+        for (int i = 0; i < w.L; ++i)
+          for (int a = 0; a < w.A; ++a)
+            stop_target[static_cast<size_t>(w.at(cell, i, a))] = (*settings.stop_values)[static_cast<size_t>(
+                (static_cast<std::int64_t>(i) * w.Q + w.active_states[static_cast<size_t>(a)]) * w.N + cell)];
+    }
+    if (settings.undecided) {
+      ensure(fixed && fixed->controller_values && fixed->start, "the undecided probability is of a fixed policy, from a start");
+      w.undecided = w.upper = true;  // expectations rounded up: an upper bound of the probability
+    }
 
     result.num_layers = w.L;
     result.num_states = w.Q;
@@ -939,6 +985,40 @@ class DpRun {
     return true;
   }
 
+  // settings.stop_values: every present slot within settings.stop_margin of its target (reduced
+  // over the threads and ranks as a maximum, so the same on every count).
+  bool reached_stop_values() {
+    if (!settings.stop_values) return false;
+    double short_of = 0.0;
+    const auto n = static_cast<std::int64_t>(w.V.size());
+#pragma omp parallel for reduction(max : short_of) schedule(static) if (w.N >= w.min_parallel_cells)
+    for (std::int64_t k = 0; k < n; ++k)
+      if (w.present[static_cast<size_t>(k)]) short_of = std::max(short_of, stop_target[static_cast<size_t>(k)] - w.V[static_cast<size_t>(k)]);
+    global_max(w, &short_of, 1);
+    return short_of <= settings.stop_margin;
+  }
+
+  // The largest present value (reduced over the threads and ranks).
+  double largest_value() {
+    double largest = 0.0;
+    const auto n = static_cast<std::int64_t>(w.V.size());
+#pragma omp parallel for reduction(max : largest) schedule(static) if (w.N >= w.min_parallel_cells)
+    for (std::int64_t k = 0; k < n; ++k)
+      if (w.present[static_cast<size_t>(k)]) largest = std::max(largest, w.V[static_cast<size_t>(k)]);
+    global_max(w, &largest, 1);
+    return largest;
+  }
+
+  // settings.undecided with tail_margin > 0: after k sweeps the undecided probability u_k has
+  // u_H ≤ u_k · ρ^(⌊H/k⌋−1) with ρ = max u_k (H = tail_horizon; synth/horizon_bound.hpp), so
+  // the iteration may stop once ρ^⌊H/k⌋ ≤ tail_margin.
+  bool reached_tail_margin() {
+    if (!w.undecided || !(settings.tail_margin > 0.0)) return false;
+    const double rho = largest_value();
+    return std::pow(rho, static_cast<double>(settings.tail_horizon / std::max<std::int64_t>(result.iterations, 1))) <=
+           settings.tail_margin;
+  }
+
   // Phase 1: value iteration from V ≡ 0 with extrapolation and policy steps that are kept
   // only when the next sweep is monotone. Returns `certified`: the current values and choices
   // came out of a monotone sweep (V ≤ T̃^μ(V) up to the certificate of docs/solver.md).
@@ -955,7 +1035,7 @@ class DpRun {
       if (!settle_pending_check(s, change)) continue;
       s.certified = change.monotone;
       result.residual = change.change;
-      if (change.change < settings.tolerance) {
+      if (change.change < settings.tolerance || reached_tail_margin() || (s.certified && reached_stop_values())) {
         result.converged = true;
         break;
       }
@@ -1232,6 +1312,7 @@ class DpRun {
   Clock::time_point start;
 
   Workspace w;
+  std::vector<double> stop_target;  // settings.stop_values by workspace slot
   FastBuffers buffers;
   RobustDpResult result;
   const DpCommunication* comm = nullptr;

@@ -103,6 +103,19 @@ struct RobustDpSettings {
   std::int64_t row_cells = 0;
   // Run the policy evaluation (phase 2) even when phase 1 ends certified (tests).
   bool force_policy_evaluation = false;
+  // The worst-case probability that a run of the fixed policy (FixedPolicy with its start, 1 at
+  // every slot, and controller_values) is still undecided after k steps: sweeps of
+  // u ← Σ P·max_{q' ∈ Q⁺} u(x̂', q', κ) with 0 at accepting and sink states, no cost, each
+  // expectation rounded up by its slack (an upper bound; synth/horizon_bound.hpp). The sweeps
+  // decrease, so no phase 2; result.largest_value is max u. tail_margin > 0: stop once
+  // (max u_k)^⌊tail_horizon/k⌋ ≤ tail_margin.
+  bool undecided = false;
+  double tail_margin = 0.0;
+  // Phase 1 also stops (as converged) after a monotone sweep that leaves no present slot more
+  // than stop_margin below these values (result layout L × Q × cells; not owned; nullptr: off).
+  const std::vector<double>* stop_values = nullptr;
+  double stop_margin = 0.0;
+  std::int64_t tail_horizon = 0;  // H of the tail rule (≥ max_iterations)
   const DpCommunication* communication = nullptr;  // distributed run (not owned)
 };
 
@@ -135,6 +148,7 @@ struct RobustDpResult {
   bool evaluation_converged = false;
   double evaluation_residual = 0.0;
   double seconds = 0.0;
+  double largest_value = 0.0;  // RobustDpSettings::undecided: max over present slots of the values
 
   std::int64_t sweeps() const { return iterations + evaluation_iterations + upper_iterations; }
 
@@ -147,10 +161,15 @@ struct RobustDpResult {
 // (RobustDpResult::index): at every slot where the layer exists (and q is active) an input
 // index in [0, M) and a next layer in [0, L) allowed by the layer structure (fixed switching:
 // its rule's layer). start: the values to start from (clipped to [0, 1]); nullptr: V ≡ 0.
+// controller_values: the values the controller picks its layer after a step by (the best k ≤ j
+// present, ties → lowest k, common/files/best_layer.hpp; the stored policy's values), so that
+// the evaluation is that of the refined controller itself; nullptr: the best layer by the
+// iterate (the DP's operator).
 struct FixedPolicy {
   const std::vector<std::int32_t>* input = nullptr;
   const std::vector<std::int32_t>* next_layer = nullptr;
   const std::vector<double>* start = nullptr;
+  const std::vector<double>* controller_values = nullptr;
 };
 
 // Whether a DP with these settings can take policy steps at all: they are on, some active
@@ -184,7 +203,7 @@ RobustDpResult robust_dynamic_program(const SnappedAbstraction& abstraction, con
 // certified exactly as the DP's (a monotone last sweep: V ≤ T̃^μ V, so V ≤ the robust value of
 // μ, whatever the start); if the last sweep was not monotone (a start above T̃^μ of itself),
 // μ is evaluated from V ≡ 0 (phase 2), sound as every iterate from 0 is. No interval check
-// (settings.upper_bound is ignored); one process only. iterations counts the sweeps from the
+// (settings.upper_bound is ignored); distributed like the DP (settings.communication). iterations counts the sweeps from the
 // start, evaluation_iterations those from 0.
 RobustDpResult evaluate_robust_policy(const Abstraction& abstraction, const Dfa& dfa,
                                       const std::vector<EpsilonSuccessors>& successors, const Eigen::MatrixXd& delta,

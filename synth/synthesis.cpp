@@ -410,23 +410,39 @@ RobustDpSettings dp_settings(Synthesis& s, const SynthesisOptions& options) {
   return dp;
 }
 
+// How far below the bound the bound within the horizon may stop (synth/horizon_bound.hpp): the
+// verifier's intervals are ~10⁻² wide, so 10⁻⁴ is invisible there and saves most of the sweeps of
+// a slowly converging policy (carpark2d_200: 988 sweeps at 10⁻⁶, 695 at 10⁻⁴, both with the 64 of the tail).
+double horizon_margin(const Problem& gp) { return std::max(gp.synthesis_tolerance, 1e-4); }
+
 // The DP (distributed over the slabs, or in one process), then the progress optimisation of
 // the final synthesis (docs/solver.md, "Steps to acceptance"; the layer search's candidates,
 // without the interval check, compare the bounds alone).
 void solve_layers_dp(Synthesis& s, const RobustDpSettings& dp, const SynthesisOptions& options) {
   const Problem& gp = s.grid_problem;
+  // The final synthesis (not a layer search's candidate) also states the stored policy's bound
+  // within the verifier's horizon, after the policy is final (progress optimisation included).
+  const bool final_synthesis = options.upper_bound;
+  const std::int64_t horizon = final_synthesis && gp.verify.horizon_bound ? gp.verify.horizon : 0;
+  s.horizon = HorizonBound{};
   if (s.slab) {
-    run_distributed_dp(s, dp, *options.communicator);
+    run_distributed_dp(s, dp, *options.communicator, horizon, horizon_margin(gp));
   } else {
     s.dp = solve_robust_dp(s, s.layers, dp);
   }
   s.progress = ProgressSummary{};
-  if (gp.progress_slack > 0.0 && options.upper_bound && s.dp.num_cells > 0) {
+  if (gp.progress_slack > 0.0 && final_synthesis && s.dp.num_cells > 0) {
     if (s.slab)
       s.warnings.push_back("synthesis.progress_slack is not applied in a distributed run (mpirun): the stored policy is "
                            "the bound's own; run the synthesis in one process for the progress optimisation");
     else
       apply_progress_optimisation(s, dp, gp.progress_slack);
+  }
+  if (horizon > 0 && !s.slab && s.dp.num_cells > 0) {
+    const auto* block = std::get_if<BlockAbstraction>(&s.abstraction);
+    const double before = block ? block->multiply_adds_done() : 0.0;
+    s.horizon = horizon_bound(s, s.layers, s.dp, dp, horizon, horizon_margin(gp));
+    if (block) s.horizon.block_multiply_adds = block->multiply_adds_done() - before;
   }
   if (!s.dp.converged)
     s.warnings.push_back("value iteration stopped at max_iterations = " + std::to_string(dp.max_iterations) +
@@ -582,6 +598,11 @@ void record_dp(PolicyTable& t, const Synthesis& s) {
     t.progress_evaluation_sweeps = s.progress.evaluation_sweeps;
     t.expected_steps = s.progress.expected_steps;
   }
+  if (s.horizon.horizon > 0) {
+    t.horizon = s.horizon.horizon;
+    t.horizon_sweeps = s.horizon.sweeps;
+    t.horizon_value = s.horizon.value;
+  }
 }
 
 // The per-cell initial bounds (initial_decision), and with the progress optimisation the
@@ -591,10 +612,12 @@ void record_initial_bounds(PolicyTable& t, const Synthesis& s) {
   t.initial_lower_bound.assign(static_cast<size_t>(N), 0.0);
   t.initial_layer.assign(static_cast<size_t>(N), -1);
   t.initial_dfa_state.assign(static_cast<size_t>(N), -1);
+  if (t.horizon > 0) t.initial_horizon_bound.assign(static_cast<size_t>(N), 0.0);
   for (std::int64_t cell = 0; cell < N; ++cell) {
     if (!s.grid.inside[static_cast<size_t>(cell)]) continue;
     const InitialDecision d = initial_decision(t, t.cell_point(cell));
     t.initial_lower_bound[static_cast<size_t>(cell)] = d.lower_bound;
+    if (t.horizon > 0) t.initial_horizon_bound[static_cast<size_t>(cell)] = d.horizon_bound;
     t.initial_layer[static_cast<size_t>(cell)] = d.layer;
     t.initial_dfa_state[static_cast<size_t>(cell)] = d.dfa_state;
   }

@@ -22,6 +22,7 @@
 #include "common/reduction/reduction.hpp"
 #include "common/model/slab_partition.hpp"
 #include "synth/built_abstraction.hpp"
+#include "synth/horizon_bound.hpp"
 #include "synth/layer_structure.hpp"
 #include "synth/progress_policy.hpp"
 #include "synth/robust_dp.hpp"
@@ -74,6 +75,9 @@ struct Synthesis {
   LayerStructure layers;
   RobustDpResult dp;
   ProgressSummary progress;  // the progress optimisation after the bound (synthesis.progress_slack > 0)
+  // The stored policy's bound within the verifier's horizon (synth/horizon_bound.hpp); horizon 0
+  // when not computed (the layer search's candidates).
+  HorizonBound horizon;
   std::optional<CellRange> slab;  // distributed: this rank's cells (abstraction and successors are the slab's)
   std::int64_t halo_bytes = 0;    // distributed: bytes received by all ranks per halo exchange (one per sweep)
   SynthesisTimings seconds;

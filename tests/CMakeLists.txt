@@ -7,7 +7,7 @@ include(GoogleTest)
 foreach(suite unit slow soundness)
   file(GLOB sources CONFIGURE_DEPENDS ${suite}/*.cpp)
   if(sources)
-    add_executable(mlsr_${suite}_tests ${sources} support/test_support.cpp)
+    add_executable(mlsr_${suite}_tests ${sources} support/test_support.cpp support/manual_synthesis.cpp)
     target_include_directories(mlsr_${suite}_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
     target_link_libraries(mlsr_${suite}_tests PRIVATE mlsr_plots GTest::gtest GTest::gtest_main)
     target_compile_definitions(mlsr_${suite}_tests PRIVATE

@@ -133,7 +133,7 @@ void judge_initial_states(VerifyResult& result, const VerifyOptions& options, st
   for (auto& st : result.states) {
     st.empirical = static_cast<double>(st.successes) / static_cast<double>(st.samples);
     st.interval = clopper_pearson(st.successes, st.samples, result.state_alpha);
-    st.pass = bound_consistent(st.lower_bound, st.interval);
+    st.pass = bound_consistent(st.checked_bound, st.interval);
     result.states_pass = result.states_pass && st.pass;
   }
 }
@@ -160,7 +160,8 @@ void judge_exit_rates(VerifyResult& result, const PolicyTable& table, const Veri
       const bool ok = exit_rate_consistent(result.delta(i, j), ci);
       result.exit_pass[k] = ok;
       result.exits_pass = result.exits_pass && ok;
-      if (result.exits.coupled_exits[k] > 0) result.coupling_sound = false;
+      // A pair with δ_ij = 1 (no relation found) promises nothing, so its exits are no failure.
+      if (result.exits.coupled_exits[k] > 0 && result.delta(i, j) < 1.0) result.coupling_sound = false;
     }
   if (result.reduced) {
     const ExitCounts& e = result.exits;
@@ -205,6 +206,7 @@ VerifyResult verify_policy(const PolicyTable& table, const VerifyOptions& option
   const int L = table.num_layers();
   const std::vector<Eigen::VectorXd> points = verification_initial_states(table, options.every);
   if (points.empty()) throw Error("no initial states to verify (no cell of the grid lies inside X)");
+  result.checked_horizon = table.horizon > 0 && options.horizon >= table.horizon ? table.horizon : 0;
   std::vector<RunStart> starts;
   for (const auto& x0 : points) {
     starts.push_back(make_run_start(table, x0));
@@ -214,6 +216,8 @@ VerifyResult verify_policy(const PolicyTable& table, const VerifyOptions& option
     s.layer = starts.back().decision.layer;
     s.dfa_state = starts.back().decision.dfa_state;
     s.lower_bound = starts.back().decision.lower_bound;
+    s.horizon_bound = starts.back().decision.horizon_bound;
+    s.checked_bound = result.checked_horizon > 0 ? s.horizon_bound : s.lower_bound;
     s.samples = options.samples;
     result.states.push_back(s);
   }

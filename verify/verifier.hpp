@@ -11,11 +11,15 @@
 //
 // With a /reduction group the FULL model is simulated (coupled_simulation.hpp) and R_r's
 // exit rate is checked against δ_r as well.
-// Output (VerifyResult): per x0 the lower bound (initial_decision, SPEC §6), successes,
-// empirical frequency, a Clopper–Pearson interval at Bonferroni level over all initial
-// states, and pass iff bound ≤ ci_high; per (i, j) the exit counts, the exit rate and its
-// Clopper–Pearson interval (Bonferroni over the L² pairs), pass iff ci_low ≤ δ_ij; the
-// number of exits under a holding coupling (must be 0). Overall pass iff all of these.
+// Output (VerifyResult): per x0 the lower bound (initial_decision, SPEC §6) and the bound within
+// the file's horizon H (synth/horizon_bound.hpp), successes, empirical frequency, a
+// Clopper–Pearson interval at Bonferroni level over all initial states, and pass iff the
+// checked bound ≤ ci_high — the bound within H when the runs are at least H steps long (a run
+// undecided at its horizon counts as a failure, so only a bound within that horizon can be
+// checked; the bound on "eventually" can exceed every finite run's frequency), else the bound;
+// per (i, j) the exit counts, the exit rate and its Clopper–Pearson interval (Bonferroni over
+// the L² pairs), pass iff ci_low ≤ δ_ij; the number of exits under a holding coupling (must be
+// 0 where δ_ij < 1: a pair with δ_ij = 1 certifies nothing). Overall pass iff all of these.
 // Per x0 also the steps to acceptance of the accepted runs (mean, percentiles; integer
 // counts per trajectory, so also independent of the thread and process count).
 // A few trajectories are recorded in full for plots (same streams as in the run).
@@ -62,6 +66,10 @@ struct InitialStateResult {
   std::int64_t cell = -1;
   int layer = -1, dfa_state = -1;  // initial decision (-1: none)
   double lower_bound = 0.0;
+  // The bound within the policy file's horizon (InitialDecision::horizon_bound), and the one the
+  // runs are judged against: that one when these runs are at least that long (they can only
+  // count successes within their horizon), else lower_bound (older files, shorter runs).
+  double horizon_bound = 0.0, checked_bound = 0.0;
   std::int64_t samples = 0, successes = 0;
   std::int64_t outcomes[num_trajectory_outcomes] = {0, 0, 0, 0, 0};  // by TrajectoryOutcome
   double empirical = 0.0;
@@ -78,6 +86,9 @@ struct VerifyResult {
   ExitCounts exits;
   Eigen::MatrixXd delta, exit_rate, exit_ci_low, exit_ci_high;  // L×L
   std::vector<std::uint8_t> exit_pass;                          // L×L
+  // The horizon of checked_bound: the policy file's (table.horizon ≤ options.horizon), or 0 when
+  // the runs are judged against the bound on "eventually".
+  std::int64_t checked_horizon = 0;
   bool states_pass = true, exits_pass = true, coupling_sound = true, pass = true;
   // Policies with /reduction: the exit rate of R_r against δ_r (same Bonferroni family as
   // the pairs, L² + 1 tests), and soundness of the reduction: no exit with the truncated

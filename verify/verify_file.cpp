@@ -19,7 +19,7 @@ void write_initial_states(Hdf5Writer& w, const PolicyTable& table, const VerifyR
   const int n = table.state_dim();
   Eigen::MatrixXd x0(m, n);
   std::vector<std::int32_t> cell, layer, dfa_state, successes, samples, outcomes;
-  std::vector<double> bound, empirical, low, high;
+  std::vector<double> bound, horizon_bound, checked_bound, empirical, low, high;
   std::vector<std::uint8_t> pass;
   std::vector<double> steps_summary;  // m × 3: mean, p50, p95 (NaN: no accepted run)
   std::vector<std::int32_t> steps_quantiles;  // m × 101
@@ -38,6 +38,8 @@ void write_initial_states(Hdf5Writer& w, const PolicyTable& table, const VerifyR
     samples.push_back(static_cast<std::int32_t>(st.samples));
     for (int k = 0; k < num_trajectory_outcomes; ++k) outcomes.push_back(static_cast<std::int32_t>(st.outcomes[k]));
     bound.push_back(st.lower_bound);
+    horizon_bound.push_back(st.horizon_bound);
+    checked_bound.push_back(st.checked_bound);
     empirical.push_back(st.empirical);
     low.push_back(st.interval.low);
     high.push_back(st.interval.high);
@@ -48,6 +50,8 @@ void write_initial_states(Hdf5Writer& w, const PolicyTable& table, const VerifyR
   w.array("/initial_states/layer", layer, {m});
   w.array("/initial_states/dfa_state", dfa_state, {m});
   w.array("/initial_states/lower_bound", bound, {m});
+  w.array("/initial_states/horizon_bound", horizon_bound, {m});
+  w.array("/initial_states/checked_bound", checked_bound, {m});
   w.array("/initial_states/successes", successes, {m});
   w.array("/initial_states/samples", samples, {m});
   w.array("/initial_states/empirical", empirical, {m});
@@ -130,6 +134,7 @@ void write_verify_file(const std::string& path, const PolicyTable& table, const 
     w.scalar("/result/states_pass", static_cast<std::int64_t>(r.states_pass));
     w.scalar("/result/exits_pass", static_cast<std::int64_t>(r.exits_pass));
     w.scalar("/result/coupling_sound", static_cast<std::int64_t>(r.coupling_sound));
+    w.scalar("/result/checked_horizon", r.checked_horizon);
     w.scalar("/result/total_steps", r.exits.total_steps);
     w.scalar("/exits/input_violations", r.exits.input_violations);
     w.scalar("/exits/inputs_clamped", r.exits.inputs_clamped);

@@ -30,7 +30,7 @@ InitialDecision initial_decision(const PolicyTable& t, const Eigen::VectorXd& x0
   const Eigen::VectorXd y0 = t.reduction ? Eigen::VectorXd(t.reduction->model.C * x0_given) : Eigen::VectorXd(t.C * z);
   d.dfa_state = t.dfa.next(t.dfa.initial, letter_at(y0, t.regions));
   if (t.dfa.accepting[static_cast<size_t>(d.dfa_state)]) {
-    d.lower_bound = 1.0;
+    d.lower_bound = d.horizon_bound = 1.0;
     return d;
   }
   if (t.dfa.sink[static_cast<size_t>(d.dfa_state)]) return d;
@@ -50,6 +50,10 @@ InitialDecision initial_decision(const PolicyTable& t, const Eigen::VectorXd& x0
     d.layer = best.layer;
     d.lower_bound = best.value;
     d.input = t.input[static_cast<size_t>(t.index(best.layer, d.dfa_state, d.cell))];
+    // The controller starts in this layer, so its bound within the horizon is this layer's.
+    d.horizon_bound = t.horizon_value.empty()
+                          ? d.lower_bound
+                          : t.horizon_value[static_cast<size_t>(t.index(best.layer, d.dfa_state, d.cell))];
   }
   return d;
 }
@@ -182,6 +186,12 @@ void write_policy_and_result(Hdf5Writer& w, const PolicyTable& t) {
     w.scalar("/progress/evaluation_sweeps", t.progress_evaluation_sweeps);
   }
   w.array("/result/initial_lower_bound", t.initial_lower_bound, {N});
+  if (t.horizon > 0) {  // synth/horizon_bound.hpp
+    w.scalar("/result/horizon", t.horizon);
+    w.scalar("/result/horizon_sweeps", t.horizon_sweeps);
+    w.array("/policy/horizon_value", t.horizon_value, {L, Q, N});
+    w.array("/result/initial_horizon_bound", t.initial_horizon_bound, {N});
+  }
   w.array("/result/initial_layer", t.initial_layer, {N});
   w.array("/result/initial_dfa_state", t.initial_dfa_state, {N});
 }
@@ -436,6 +446,26 @@ void read_policy_group(const Hdf5Input& in, PolicyTable& t, const PolicyDims& d)
     t.progress_evaluation_sweeps = in.integer("/progress/evaluation_sweeps", 0, max64);
   }
   t.initial_lower_bound = in.reals("/result/initial_lower_bound", {d.N}, ValueRange::probability());
+  // Written since the bound within the horizon (synth/horizon_bound.hpp); older files lack it.
+  if (in.has("/result/horizon")) {
+    const auto max64 = std::numeric_limits<std::int64_t>::max();
+    t.horizon = in.integer("/result/horizon", 1, max64);
+    t.horizon_sweeps = in.integer("/result/horizon_sweeps", 0, 2 * t.horizon);  // u_k, then V_H (synth/horizon_bound.hpp)
+    t.horizon_value = in.reals("/policy/horizon_value", {d.L, d.Q, d.N}, ValueRange::probability());
+    t.initial_horizon_bound = in.reals("/result/initial_horizon_bound", {d.N}, ValueRange::probability());
+    // A bound within H steps is one on "eventually" too: never above the bound itself.
+    for (size_t k = 0; k < t.horizon_value.size(); ++k)
+      if (t.horizon_value[k] > t.value[k])
+        in.fail("/policy/horizon_value", "is " + std::to_string(t.horizon_value[k]) + " at index " + std::to_string(k) +
+                                             ", above /policy/value there (" + std::to_string(t.value[k]) +
+                                             "); expected a bound within the horizon at most the bound");
+    for (size_t c = 0; c < t.initial_horizon_bound.size(); ++c)
+      if (t.initial_horizon_bound[c] > t.initial_lower_bound[c])
+        in.fail("/result/initial_horizon_bound",
+                "is " + std::to_string(t.initial_horizon_bound[c]) + " at cell " + std::to_string(c) +
+                    ", above /result/initial_lower_bound there (" + std::to_string(t.initial_lower_bound[c]) +
+                    "); expected a bound within the horizon at most the bound");
+  }
   t.initial_layer = in.integers("/result/initial_layer", {d.N}, -1, d.L.size - 1);
   t.initial_dfa_state = in.integers("/result/initial_dfa_state", {d.N}, -1, d.Q.size - 1);
 }

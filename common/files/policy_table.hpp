@@ -70,6 +70,13 @@ struct PolicyTable {
   // files, distributed runs).
   std::vector<double> expected_steps;
 
+  // The stored policy's bound within `horizon` steps (synth/horizon_bound.hpp, SPEC §8: what the
+  // verifier's runs of that many steps can check), L × Q × cells like value and never above it,
+  // after `horizon_sweeps` sweeps from 0; per cell centre the initial decision's
+  // (initial_horizon_bound). horizon 0 and empty arrays where it was not computed (older files).
+  std::int64_t horizon = 0, horizon_sweeps = 0;
+  std::vector<double> horizon_value, initial_horizon_bound;
+
   // Per cell centre x0 = x̂: the guaranteed lower bound, the layer it is
   // attained in and q̄0 = τ(q0, L(C x0)). Layer -1 where the bound is 0 or q̄0 is accepting.
   std::vector<double> initial_lower_bound;
@@ -147,6 +154,9 @@ struct InitialDecision {
   int dfa_state = -1;      // q̄0
   int layer = -1;          // -1: no layer applies (bound 0) or q̄0 accepting (bound 1)
   double lower_bound = 0.0;
+  // The same start's bound within table.horizon steps (PolicyTable::horizon_value at the same
+  // layer); lower_bound itself when the file has none (horizon 0).
+  double horizon_bound = 0.0;
   int input = -1;          // first abstract input index (-1 when none)
 };
 InitialDecision initial_decision(const PolicyTable& table, const Eigen::VectorXd& x0);

@@ -65,6 +65,9 @@ struct SwitchingRule {
 struct VerifySettings {
   std::int64_t samples = 2000;
   std::int64_t horizon = 1000;
+  // The synthesis states the stored policy's bound within `horizon` steps (synth/horizon_bound.hpp);
+  // false skips it (fewer sweeps; `mlsr verify` then judges against the bound on "eventually").
+  bool horizon_bound = true;
   std::uint64_t seed = 1;
   double confidence = 0.99;
   // Empty = every cell centre ("cells"); otherwise these points (state space).

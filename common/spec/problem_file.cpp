@@ -703,10 +703,14 @@ void parse_verify(const Reader& r, const toml::table& root, Problem& p) {
   const auto* node = find(root, "verify");
   if (!node) return;
   const toml::table& t = r.table(*node, "verify");
-  r.check_keys(t, "verify", {"samples", "horizon", "seed", "confidence", "initial_states"});
+  r.check_keys(t, "verify", {"samples", "horizon", "seed", "confidence", "initial_states", "horizon_bound"});
   VerifySettings& v = p.verify;
   if (const auto* x = find(t, "samples")) v.samples = r.integer(*x, "verify.samples", 1);
   if (const auto* x = find(t, "horizon")) v.horizon = r.integer(*x, "verify.horizon", 1);
+  if (const auto* x = find(t, "horizon_bound")) {
+    if (!x->is_boolean()) r.fail_value(*x, "verify.horizon_bound", "true or false");
+    v.horizon_bound = x->value<bool>().value_or(true);
+  }
   if (const auto* x = find(t, "seed")) v.seed = static_cast<uint64_t>(r.integer(*x, "verify.seed", 0));
   if (const auto* x = find(t, "confidence")) {
     v.confidence = r.number(*x, "verify.confidence");

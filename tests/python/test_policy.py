@@ -50,6 +50,8 @@ def test_query_equals_mlsr_query(tmp_path, carpark1d_policy):
         cli = cli_json("query", path, "--x0", str(x0))
         py = carpark1d_policy.query([x0])
         assert py["lower_bound"] == cli["lower_bound"]
+        assert py["horizon"] == cli["horizon"] == 1000 and py["horizon_bound"] == cli["horizon_bound"]
+        assert py["horizon_bound"] <= py["lower_bound"]
         assert py["cell"] == cli["cell"] and py["layer"] == cli["layer"] and py["dfa_state"] == cli["dfa_state"]
 
 
@@ -61,6 +63,9 @@ def test_query_of_a_wrong_dimension_is_an_input_error(carpark1d_policy):
 def test_bound_at_x0_equals_mlsr_synth_json(tmp_path, carpark1d_policy):
     cli = cli_json("synth", experiment("carpark1d.toml"), "-o", str(tmp_path / "p.h5"))
     assert carpark1d_policy.bound_at_initial_state == cli["bound_at_initial_state"]
+    assert carpark1d_policy.horizon_bound_at_initial_state == cli["horizon_bound_at_initial_state"]
+    assert carpark1d_policy.horizon == cli["horizon"] == 1000
+    assert np.array_equal(carpark1d_policy.initial_horizon_bound, mlsr.load_policy(str(tmp_path / "p.h5")).initial_horizon_bound)
     # The paper's claim (Fig. 4): bi-layered with optimised switching is at least layer 2 alone.
     layer2 = mlsr.synthesize(mlsr.Problem.from_file(experiment("carpark1d_layer2.toml")), threads=2)
     assert 0.0 < layer2.bound_at_initial_state <= carpark1d_policy.bound_at_initial_state
@@ -80,6 +85,9 @@ def test_verify_passes_and_is_the_command_lines(tmp_path, carpark1d_policy):
     py = mlsr.verify(carpark1d_policy, samples=200, seed=3)
     assert py["pass"] == cli["pass"] and py["pass"]
     assert [s["successes"] for s in py["initial_states"]] == [round(e * 200) for e in cli["empirical"]]
+    assert py["checked_horizon"] == cli["checked_horizon"] == 1000
+    assert [s["checked_bound"] for s in py["initial_states"]] == cli["checked_bound"]
+    assert [s["horizon_bound"] for s in py["initial_states"]] == cli["horizon_bound"]
 
 
 def test_a_damaged_or_foreign_policy_file_is_an_input_error(tmp_path, carpark1d_policy):

@@ -100,11 +100,14 @@ TEST(CarparkSoundnessPower, FalseDeltaIsFlagged) {
   EXPECT_FALSE(r.pass);
 }
 
-// Power (2): the optimised bi-layered policy with its value table raised to 1: the
-// bounds are flagged wherever the real system fails noticeably.
+// Power (2): the optimised bi-layered policy with its value tables (on "eventually" and within
+// the horizon, which the runs are judged against) raised to 1: the bounds are flagged wherever
+// the real system fails noticeably.
 TEST(CarparkSoundnessPower, RaisedValuesAreFlagged) {
   PolicyTable t = synthesize_file("experiments/carpark1d.toml");
+  ASSERT_GT(t.horizon, 0);
   for (auto& v : t.value) v = 1.0;
+  for (auto& v : t.horizon_value) v = 1.0;
   const VerifyResult r = verify_policy(t, ci_options());
   int violated = 0;
   for (const auto& s : r.states) violated += !s.pass;

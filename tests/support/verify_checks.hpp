@@ -24,7 +24,10 @@ inline void expect_sound_verification(const PolicyTable& t, const VerifyResult& 
     for (int j = 0; j < L; ++j) {
       const auto k = static_cast<size_t>(i * L + j);
       EXPECT_LE(r.exit_ci_low(i, j), t.delta(i, j)) << context << ": exit rate " << i + 1 << "→" << j + 1;
-      EXPECT_EQ(r.exits.coupled_exits[k], 0) << context << ": exit under a holding coupling " << i + 1 << "→" << j + 1;
+      // A pair with δ_ij = 1 (no relation found) promises nothing (the verifier's rule too).
+      if (r.delta(i, j) < 1.0) {
+        EXPECT_EQ(r.exits.coupled_exits[k], 0) << context << ": exit under a holding coupling " << i + 1 << "→" << j + 1;
+      }
     }
 }
 
@@ -49,8 +52,9 @@ struct InformativeBounds {
 inline InformativeBounds expect_states_pass(const VerifyResult& r, const std::string& context) {
   InformativeBounds b;
   for (const auto& st : r.states) {
-    EXPECT_TRUE(st.pass) << context << ": bound " << st.lower_bound << " > upper confidence limit " << st.interval.high
-                         << " (empirical " << st.empirical << ")";
+    EXPECT_TRUE(st.pass) << context << ": bound " << st.checked_bound << " (within " << r.checked_horizon
+                         << " steps; 0: eventually) > upper confidence limit " << st.interval.high << " (empirical "
+                         << st.empirical << ")";
     if (st.lower_bound > 0.0 && st.lower_bound < 1.0) {
       ++b.count;
       b.max_bound = std::max(b.max_bound, st.lower_bound);
