@@ -155,10 +155,10 @@ void print_synthesis_text(const Synthesis& s, const PolicyTable& table, const Po
     std::printf("\n");
   }
   if (table.horizon > 0)
-    std::printf("bound within the verifier's horizon of %lld steps: %lld sweeps of the stored policy's undecided "
-                "probability%s\n",
+    std::printf("bound within the verifier's horizon of %lld steps: %lld policy-only sweeps (%s)\n",
                 static_cast<long long>(table.horizon), static_cast<long long>(table.horizon_sweeps),
-                s.horizon.exact ? "" : " (then its geometric tail)");
+                s.horizon.direct ? "the undecided probability, then the policy's own value from 0"
+                                 : "the undecided probability and its geometric tail");
 }
 
 void run_synth(const SynthOptions& opts) {

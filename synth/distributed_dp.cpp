@@ -158,8 +158,6 @@ void run_distributed_dp(Synthesis& s, const RobustDpSettings& settings, Communic
   const LayerStructure layers = slab_layers(s.layers, slab);
   RobustDpResult r = solve_robust_dp(s, layers, local_settings);
   s.horizon = HorizonBound{};
-  const auto* built_block = std::get_if<BlockAbstraction>(&s.abstraction);
-  auto dp_done = static_cast<std::int64_t>(built_block ? built_block->multiply_adds_done() : 0.0);
   if (horizon > 0) s.horizon = horizon_bound(s, layers, r, local_settings, horizon, horizon_margin);
 
   // A distributed synthesis solves once (under mpirun only `synth` runs, without a layer
@@ -170,9 +168,10 @@ void run_distributed_dp(Synthesis& s, const RobustDpSettings& settings, Communic
   // multiply-adds of all ranks.
   if (auto* block = std::get_if<BlockAbstraction>(&s.abstraction)) {
     auto done = static_cast<std::int64_t>(block->multiply_adds_done());
+    auto horizon_done = static_cast<std::int64_t>(s.horizon.block_multiply_adds);
     comm.sum(&done, 1);
-    comm.sum(&dp_done, 1);
-    s.horizon.block_multiply_adds = static_cast<double>(done - dp_done);
+    comm.sum(&horizon_done, 1);
+    s.horizon.block_multiply_adds = static_cast<double>(horizon_done);
     block->release_work(done);
   } else {
     s.abstraction = Abstraction{};

@@ -47,6 +47,8 @@ HorizonBound horizon_bound(const Synthesis& s, const LayerStructure& layers, con
   const auto start = std::chrono::steady_clock::now();
   HorizonBound h;
   h.horizon = horizon;
+  const auto* block = std::get_if<BlockAbstraction>(&s.abstraction);
+  const double work_before = block ? block->multiply_adds_done() : 0.0;
   // 1. u_k, until its geometric tail reaches the margin, for at most 64 sweeps.
   RobustDpSettings settings = policy_sweeps(dp_settings, std::min<std::int64_t>(horizon, tail_sweeps));
   settings.undecided = true;
@@ -76,6 +78,7 @@ HorizonBound horizon_bound(const Synthesis& s, const LayerStructure& layers, con
     for (size_t k = 0; k < h.value.size(); ++k)
       if (dp.input[k] >= 0) h.value[k] = std::clamp(std::max(h.value[k], v.value[k]), 0.0, dp.value[k]);
   }
+  if (block) h.block_multiply_adds = block->multiply_adds_done() - work_before;
   h.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return h;
 }

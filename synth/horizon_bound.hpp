@@ -45,7 +45,7 @@ struct HorizonBound {
   bool direct = false;         // V_H computed too (the tail did not reach the margin); sweeps counts both
   double largest_undecided = 0.0;  // ρ = max u_k
   std::vector<double> value;   // the bound within H, result layout L × Q × cells (1 at accepting states)
-  double block_multiply_adds = 0.0;  // the block mode: the multiply-adds of these sweeps (all ranks)
+  double block_multiply_adds = 0.0;  // the block mode: the multiply-adds of these sweeps (this rank's; summed by the distributed DP)
   double seconds = 0.0;
 };
 

@@ -149,8 +149,9 @@ void successor_minimum_at(Workspace& w, const Dfa& dfa, const std::vector<Epsilo
     const EpsilonSuccessors& succ = successors[static_cast<size_t>(j)];
     for (int a = 0; a < w.A; ++a) {
       const auto successors_here = succ.at(cell, w.active_states[static_cast<size_t>(a)]);
-      // An empty Q⁺ would make the minimum vacuous (1); count it as failure.
-      double minimum = successors_here.empty() || w.undecided ? 0.0 : 1.0;
+      // An empty Q⁺ would make the minimum vacuous (1); count it as failure. (The undecided
+      // probability takes the maximum instead.)
+      double aggregate = successors_here.empty() || w.undecided ? 0.0 : 1.0;
       for (std::int32_t next : successors_here) {
         double v;
         if (dfa.accepting[static_cast<size_t>(next)]) {
@@ -169,9 +170,9 @@ void successor_minimum_at(Workspace& w, const Dfa& dfa, const std::vector<Epsilo
               if (w.present[static_cast<size_t>(w.at(cell, k, b))]) v = std::max(v, w.V[static_cast<size_t>(w.at(cell, k, b))]);
           }
         }
-        minimum = w.undecided ? std::max(minimum, v) : std::min(minimum, v);
+        aggregate = w.undecided ? std::max(aggregate, v) : std::min(aggregate, v);
       }
-      w.W[static_cast<size_t>(w.at(cell, j, a))] = minimum;
+      w.W[static_cast<size_t>(w.at(cell, j, a))] = aggregate;
     }
   }
 }

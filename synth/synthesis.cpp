@@ -438,12 +438,7 @@ void solve_layers_dp(Synthesis& s, const RobustDpSettings& dp, const SynthesisOp
     else
       apply_progress_optimisation(s, dp, gp.progress_slack);
   }
-  if (horizon > 0 && !s.slab && s.dp.num_cells > 0) {
-    const auto* block = std::get_if<BlockAbstraction>(&s.abstraction);
-    const double before = block ? block->multiply_adds_done() : 0.0;
-    s.horizon = horizon_bound(s, s.layers, s.dp, dp, horizon, horizon_margin(gp));
-    if (block) s.horizon.block_multiply_adds = block->multiply_adds_done() - before;
-  }
+  if (horizon > 0 && !s.slab && s.dp.num_cells > 0) s.horizon = horizon_bound(s, s.layers, s.dp, dp, horizon, horizon_margin(gp));
   if (!s.dp.converged)
     s.warnings.push_back("value iteration stopped at max_iterations = " + std::to_string(dp.max_iterations) +
                          " (residual " + std::to_string(s.dp.residual) + "); the bound is valid but may be loose");
