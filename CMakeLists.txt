@@ -94,12 +94,12 @@ configure_file(common/core/version.hpp.in ${CMAKE_BINARY_DIR}/generated/mlsr/ver
 # One library per folder; its link list is exactly what the folder may include:
 #   common  seven libraries by concern, mlsr_common_<sub> for common/<sub>/ (below), and
 #           mlsr_common, all of them (what synth/ and verify/ link)
-#   synth   common (+ CSDP)                 similarity, DP, the synthesis pipeline
+#   synth   common (+ CSDP)                 five libraries by concern, mlsr_synth_<sub> for
+#                                           synth/<sub>/ (below), and mlsr_synth, all of them
 #   verify  common                          the coupled simulation and statistics
 #   plots   synth, verify (+ gnuplot)       figures and the report
 #   mlsr    every layer (+ CLI11)           the command line (cli/)
 # Sources are globbed so that a new one-concept file needs no edit here.
-file(GLOB MLSR_SYNTH_SOURCES CONFIGURE_DEPENDS synth/*.cpp)
 file(GLOB MLSR_VERIFY_SOURCES CONFIGURE_DEPENDS verify/*.cpp)
 file(GLOB MLSR_PLOTS_SOURCES CONFIGURE_DEPENDS plots/*.cpp)
 file(GLOB MLSR_CLI_SOURCES CONFIGURE_DEPENDS cli/*.cpp)
@@ -151,8 +151,31 @@ foreach(part ${MLSR_COMMON_PARTS})
   target_link_libraries(mlsr_common INTERFACE mlsr::common_${part})
 endforeach()
 
-mlsr_layer(synth "${MLSR_SYNTH_SOURCES}")
-target_link_libraries(mlsr_synth ${mlsr_synth_scope} mlsr::common mlsr_csdp)
+# synth/ by concern (docs/architecture.md, issue #33): one library per subfolder, whose link list
+# is exactly what the subfolder may include (lowest first); every part may include all of common/.
+#   lmi       the SDP solver, the λ search, the invariant-ellipsoid LMI      (CSDP)
+#   dp        the robust DP: operator, kernels, value iteration, policy steps, the interval
+#             check, the progress policy, the bound within the horizon      (no relation)
+#   relation  grid relations (ellipsoid, box, interface), R_r, certificates,
+#             quantify_layers                                              lmi
+#   pipeline  prepare, synthesise, the memory model, the distributed DP     relation lmi dp
+#   search    the layer search and the tuned problem                       pipeline relation lmi dp
+set(MLSR_SYNTH_PARTS lmi dp relation pipeline search)
+set(MLSR_SYNTH_lmi_LINKS mlsr::common mlsr_csdp)
+set(MLSR_SYNTH_dp_LINKS mlsr::common OpenMP::OpenMP_CXX)
+set(MLSR_SYNTH_relation_LINKS mlsr::synth_lmi mlsr::common)
+set(MLSR_SYNTH_pipeline_LINKS mlsr::synth_relation mlsr::synth_lmi mlsr::synth_dp mlsr::common)
+set(MLSR_SYNTH_search_LINKS mlsr::synth_pipeline mlsr::synth_relation mlsr::synth_lmi mlsr::synth_dp mlsr::common)
+foreach(part ${MLSR_SYNTH_PARTS})
+  file(GLOB sources CONFIGURE_DEPENDS synth/${part}/*.cpp)
+  mlsr_layer(synth_${part} "${sources}")
+  target_link_libraries(mlsr_synth_${part} ${mlsr_synth_${part}_scope} ${MLSR_SYNTH_${part}_LINKS})
+endforeach()
+add_library(mlsr_synth INTERFACE)
+add_library(mlsr::synth ALIAS mlsr_synth)
+foreach(part ${MLSR_SYNTH_PARTS})
+  target_link_libraries(mlsr_synth INTERFACE mlsr::synth_${part})
+endforeach()
 
 mlsr_layer(verify "${MLSR_VERIFY_SOURCES}")
 target_link_libraries(mlsr_verify ${mlsr_verify_scope} mlsr::common)
@@ -182,10 +205,14 @@ foreach(folder common synth verify plots)
 endforeach()
 foreach(part ${MLSR_COMMON_PARTS})
   set_target_properties(mlsr_common_${part} PROPERTIES EXPORT_NAME common_${part})
-  list(APPEND MLSR_COMMON_PART_TARGETS mlsr_common_${part})
+  list(APPEND MLSR_PART_TARGETS mlsr_common_${part})
+endforeach()
+foreach(part ${MLSR_SYNTH_PARTS})
+  set_target_properties(mlsr_synth_${part} PROPERTIES EXPORT_NAME synth_${part})
+  list(APPEND MLSR_PART_TARGETS mlsr_synth_${part})
 endforeach()
 install(FILES ${CMAKE_BINARY_DIR}/generated/mlsr/version.hpp DESTINATION include/mlsr/mlsr)
-install(TARGETS ${MLSR_COMMON_PART_TARGETS} mlsr_common mlsr_synth mlsr_verify mlsr_plots mlsr_hdf5 mlsr_csdp mlsr_gnuplot_iostream
+install(TARGETS ${MLSR_PART_TARGETS} mlsr_common mlsr_synth mlsr_verify mlsr_plots mlsr_hdf5 mlsr_csdp mlsr_gnuplot_iostream
   EXPORT mlsrTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} INCLUDES DESTINATION include/mlsr)
 install(EXPORT mlsrTargets NAMESPACE mlsr:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/mlsr)
 include(CMakePackageConfigHelpers)

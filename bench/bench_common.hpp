@@ -37,9 +37,9 @@
 #include "common/spec/problem.hpp"
 #include "common/abstraction/separable_abstraction.hpp"
 #include "common/abstraction/snapped_abstraction.hpp"
-#include "synth/layer_structure.hpp"
-#include "synth/robust_dp.hpp"
-#include "synth/synthesis.hpp"
+#include "synth/dp/layer_structure.hpp"
+#include "synth/dp/robust_dp.hpp"
+#include "synth/pipeline/synthesis.hpp"
 
 namespace mlsr_bench {
 
@@ -276,7 +276,7 @@ inline std::shared_ptr<const Built> built(benchmark::State& state, const Prepare
 }
 
 // Bytes of the transition matrices that one exact DP call with
-// max_iterations = 1 reads (synth/robust_dp.cpp, sweep_exact): phase 1 reads,
+// max_iterations = 1 reads (synth/dp/robust_dp.cpp, sweep_exact): phase 1 reads,
 // at every cell where some layer exists, the row of every input (values 8 B +
 // column indices 4 B per entry, two row pointers of 4 B); phase 2 reads, per
 // such cell, only the rows of the inputs that its stored choices use. The value

@@ -15,7 +15,7 @@
 #include <string>
 
 #include "bench_common.hpp"
-#include "synth/similarity.hpp"
+#include "synth/relation/similarity.hpp"
 
 namespace {
 

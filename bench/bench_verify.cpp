@@ -19,7 +19,7 @@
 
 #include "bench_common.hpp"
 #include "common/spec/problem.hpp"
-#include "synth/synthesis.hpp"
+#include "synth/pipeline/synthesis.hpp"
 #include "verify/verifier.hpp"
 
 namespace {

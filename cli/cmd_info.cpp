@@ -2,7 +2,7 @@
 // before any heavy work — dimensions, cells, inputs, DFA states, the abstraction method
 // the synthesis would use (auto resolved, with its reason and work per DP sweep),
 // transitions, the memory each abstraction needs and the dynamic program's memory (the
-// bound the synthesis checks before it builds anything, synth/dp_memory.hpp).
+// bound the synthesis checks before it builds anything, synth/pipeline/dp_memory.hpp).
 #include <algorithm>
 #include <iostream>
 #include <sstream>
@@ -16,8 +16,8 @@
 #include "common/abstraction/abstraction_choice.hpp"
 #include "common/abstraction/separable_abstraction.hpp"
 #include "common/abstraction/snapped_abstraction.hpp"
-#include "synth/dp_memory.hpp"
-#include "synth/synthesis.hpp"
+#include "synth/pipeline/dp_memory.hpp"
+#include "synth/pipeline/synthesis.hpp"
 #include "common/model/grid.hpp"
 #include "common/core/memory.hpp"
 #include "common/model/slab_partition.hpp"

@@ -22,10 +22,10 @@
 #include "common/model/grid.hpp"
 #include "common/model/model.hpp"
 #include "common/spec/problem.hpp"
-#include "synth/reduction_composition.hpp"
-#include "synth/similarity.hpp"
-#include "synth/similarity_query.hpp"
-#include "synth/synthesis.hpp"
+#include "synth/pipeline/reduction_composition.hpp"
+#include "synth/relation/similarity.hpp"
+#include "synth/relation/similarity_query.hpp"
+#include "synth/pipeline/synthesis.hpp"
 
 namespace mlsr::cli {
 
@@ -63,7 +63,7 @@ struct Options {
 };
 
 // With a [reduction]: the reduced-order relation next to the grid layers (SPEC §12), quantified
-// and composed by the library (synth/reduction_composition.hpp).
+// and composed by the library (synth/pipeline/reduction_composition.hpp).
 struct ReductionReport {
   const ReducedModel* model = nullptr;
   ReductionQuantification q;

@@ -24,7 +24,7 @@
 #include "plots/run_report.hpp"
 #include "plots/sweep_data.hpp"
 #include "plots/verification_data.hpp"
-#include "synth/synthesis.hpp"
+#include "synth/pipeline/synthesis.hpp"
 #include "verify/verifier.hpp"
 #include "verify/verify_file.hpp"
 

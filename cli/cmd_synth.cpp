@@ -18,7 +18,7 @@
 #include "common/core/memory.hpp"
 #include "common/files/policy_table.hpp"
 #include "cli/tuned_synthesis.hpp"
-#include "synth/synthesis.hpp"
+#include "synth/pipeline/synthesis.hpp"
 
 namespace mlsr::cli {
 
@@ -68,7 +68,7 @@ nlohmann::json synthesis_json(const Synthesis& s, const std::string& output) {
     j["blocks"] = blocks_text(s.block().blocks);
     j["block_multiply_adds_per_sweep"] = s.block().sweep_multiply_adds(s.layers.num_layers * s.dfa.num_active());
     // What the DP's sweeps did with zeros skipped (common/abstraction/block_stage.hpp), all sweeps together.
-    // The DP's (the bound within the horizon's sweeps apart, synth/horizon_bound.hpp).
+    // The DP's (the bound within the horizon's sweeps apart, synth/dp/horizon_bound.hpp).
     j["block_multiply_adds_done"] = s.block().multiply_adds_done() - s.horizon.block_multiply_adds;
     j["horizon_block_multiply_adds"] = s.horizon.block_multiply_adds;
     j["block_estimated_multiply_adds_per_sweep"] = s.choice.block_work;

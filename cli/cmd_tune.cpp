@@ -17,7 +17,7 @@
 #include "common/core/error.hpp"
 #include "common/files/hdf5_io.hpp"
 #include "plots/tuning_report.hpp"
-#include "synth/layer_search.hpp"
+#include "synth/search/layer_search.hpp"
 
 namespace mlsr::cli {
 namespace {

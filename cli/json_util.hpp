@@ -28,7 +28,7 @@ inline nlohmann::json to_json(const Eigen::VectorXd& v) {
 // `mlsr run --json` print: max_initial_lower_bound, mean_initial_lower_bound (over the cells
 // inside X), and with x0 initial_state,
 // bound_at_initial_state, threshold, threshold_met; the bound within the verifier's horizon
-// (synth/horizon_bound.hpp): horizon, horizon_sweeps and with x0 horizon_bound_at_initial_state
+// (synth/dp/horizon_bound.hpp): horizon, horizon_sweeps and with x0 horizon_bound_at_initial_state
 // (null without one).
 inline void add_policy_summary(nlohmann::json& j, const PolicyTable& table, const PolicySummary& summary) {
   j["max_initial_lower_bound"] = summary.max_initial_lower_bound;

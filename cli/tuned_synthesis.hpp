@@ -1,12 +1,12 @@
 // Synthesis for the subcommands: a problem with [layers_auto] runs the layer
-// search (synth/layer_search.hpp) first and synthesises its winner; with a
+// search (synth/search/layer_search.hpp) first and synthesises its winner; with a
 // report directory, the search's report (plots/tuning_report.hpp) goes there.
 #pragma once
 
 #include <string>
 
-#include "synth/layer_search.hpp"
-#include "synth/synthesis.hpp"
+#include "synth/search/layer_search.hpp"
+#include "synth/pipeline/synthesis.hpp"
 
 namespace mlsr::cli {
 

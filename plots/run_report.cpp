@@ -218,7 +218,7 @@ std::string run_report(const std::vector<RunRecord>& runs, const std::vector<Ren
       if (d.layer >= 0) s << " (starting in layer " << d.layer + 1 << ")";
       if (t.threshold)
         s << "; threshold " << num(*t.threshold) << ": " << (d.lower_bound >= *t.threshold ? "**met**" : "**NOT met**");
-      if (t.horizon > 0)  // synth/horizon_bound.hpp: what runs of that many steps can check
+      if (t.horizon > 0)  // synth/dp/horizon_bound.hpp: what runs of that many steps can check
         s << "; within " << t.horizon << " steps: " << num(d.horizon_bound, 6);
       s << "\n\n";
     }

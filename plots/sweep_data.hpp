@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "synth/similarity_query.hpp"
+#include "synth/relation/similarity_query.hpp"
 
 namespace mlsr::plots {
 

@@ -1,4 +1,4 @@
-// Figure "tuning": the layer search of synth/layer_search.hpp, one bar per
+// Figure "tuning": the layer search of synth/search/layer_search.hpp, one bar per
 // evaluated configuration (in evaluation order) with its objective (the bound
 // the search maximises), the winner highlighted, refused configurations
 // (LMI infeasible) at 0 in grey.
@@ -8,7 +8,7 @@
 #pragma once
 
 #include "plots/figure.hpp"
-#include "synth/layer_search.hpp"
+#include "synth/search/layer_search.hpp"
 
 namespace mlsr::plots {
 

@@ -1,4 +1,4 @@
-// The report of the layer search (synth/layer_search.hpp): every evaluated
+// The report of the layer search (synth/search/layer_search.hpp): every evaluated
 // configuration with ε, covers, δ table, bound, time and why it failed, as
 // markdown (tuning.md) and JSON (tuning.json), plus the figure of
 // plots/tuning_chart.hpp (tuning.png/.svg), all in one directory.
@@ -14,7 +14,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "synth/layer_search.hpp"
+#include "synth/search/layer_search.hpp"
 
 namespace mlsr::plots {
 

@@ -1,6 +1,6 @@
 // mlsr.Problem, mlsr.quantify, mlsr.synthesize and mlsr.tune (docs/python.md).
 // Problems are validated by the same parser as the command line (common/spec/problem.hpp);
-// the synthesis is synth/synthesis.hpp's, so its results are the CLI's bit for bit.
+// the synthesis is synth/pipeline/synthesis.hpp's, so its results are the CLI's bit for bit.
 #include <omp.h>
 
 #include <optional>
@@ -16,10 +16,10 @@
 #include "common/model/model.hpp"
 #include "common/spec/problem.hpp"
 #include "python/bindings.hpp"
-#include "synth/layer_search.hpp"
-#include "synth/similarity.hpp"
-#include "synth/reduction_composition.hpp"
-#include "synth/synthesis.hpp"
+#include "synth/search/layer_search.hpp"
+#include "synth/relation/similarity.hpp"
+#include "synth/pipeline/reduction_composition.hpp"
+#include "synth/pipeline/synthesis.hpp"
 
 namespace mlsr::python {
 namespace {
@@ -36,7 +36,7 @@ struct ThreadsFor {
 };
 
 // The grid of a problem (reduced when it has a [reduction]), errors naming the file: the
-// library's grid_setup (synth/synthesis.hpp), as `mlsr info` and the synthesis use it.
+// library's grid_setup (synth/pipeline/synthesis.hpp), as `mlsr info` and the synthesis use it.
 
 py::dict problem_info(const Problem& p) {
   const GridSetup g = grid_setup(p);
@@ -63,7 +63,7 @@ py::dict problem_info(const Problem& p) {
   return d;
 }
 
-// R_r and the composed numbers (synth/reduction_composition.hpp), as `mlsr quantify --json`'s "reduction".
+// R_r and the composed numbers (synth/pipeline/reduction_composition.hpp), as `mlsr quantify --json`'s "reduction".
 py::dict reduction_dict(const Problem& p, const GridSetup& g, const LayerSimilarity& s, const std::vector<double>& eps) {
   const ReducedSetup reduced = reduced_setup(p);
   const ReductionQuantification q = long_call([&] { return quantify_and_compose(p, reduced, g.model, s, eps); });

@@ -7,7 +7,9 @@ own layer and the layers that layer links in the top-level CMakeLists.txt.
 
 - common/<part>/: the parts named in `set(MLSR_COMMON_<part>_LINKS ...)` (mlsr::common_<x>),
   read from CMakeLists.txt, so that the build graph stays the one source of the rule;
-- synth/ and verify/: common only (verify may not include synth); plots/: common, synth, verify;
+- synth/<part>/: common/ (any part) and the parts named in `set(MLSR_SYNTH_<part>_LINKS ...)`
+  (mlsr::synth_<x>), read from CMakeLists.txt the same way;
+- verify/: common only (verify may not include synth); plots/: common, synth, verify;
 - cli/ and python/: every layer.
 
 Usage: include_layers.py [ROOT]. Exit 1 listing each include against the layering, 0 when none.
@@ -18,23 +20,24 @@ import re
 import sys
 
 TOP_LAYERS = {
-    "synth": {"synth", "common"},
     "verify": {"verify", "common"},
     "plots": {"plots", "synth", "verify", "common"},
 }
 INCLUDE = re.compile(r'^\s*#\s*include\s+"([a-z_]+)/(?:([a-z_]+)/)?[^"]*"', re.M)
 
 
-def common_parts(cmake_text):
-    parts = re.search(r"set\(MLSR_COMMON_PARTS ([a-z_ ]+)\)", cmake_text)
+def layer_parts(cmake_text, layer):
+    """The parts of common/ or synth/ and, for each, the parts of the same layer it may include."""
+    upper = layer.upper()
+    parts = re.search(r"set\(MLSR_%s_PARTS ([a-z_ ]+)\)" % upper, cmake_text)
     if not parts:
-        raise SystemExit("include_layers.py: CMakeLists.txt has no set(MLSR_COMMON_PARTS ...)")
+        raise SystemExit(f"include_layers.py: CMakeLists.txt has no set(MLSR_{upper}_PARTS ...)")
     allowed = {}
     for part in parts.group(1).split():
-        links = re.search(r"set\(MLSR_COMMON_%s_LINKS([^)]*)\)" % part, cmake_text)
+        links = re.search(r"set\(MLSR_%s_%s_LINKS([^)]*)\)" % (upper, part), cmake_text)
         if not links:
-            raise SystemExit(f"include_layers.py: CMakeLists.txt has no set(MLSR_COMMON_{part}_LINKS ...)")
-        allowed[part] = {part} | set(re.findall(r"mlsr::common_([a-z_]+)", links.group(1)))
+            raise SystemExit(f"include_layers.py: CMakeLists.txt has no set(MLSR_{upper}_{part}_LINKS ...)")
+        allowed[part] = {part} | set(re.findall(r"mlsr::%s_([a-z_]+)" % layer, links.group(1)))
     return allowed
 
 
@@ -48,9 +51,10 @@ def sources(folder):
 def main():
     root = sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(__file__), "..")
     with open(os.path.join(root, "CMakeLists.txt"), encoding="utf-8") as f:
-        allowed_parts = common_parts(f.read())
+        cmake_text = f.read()
+    allowed_parts = {"common": layer_parts(cmake_text, "common"), "synth": layer_parts(cmake_text, "synth")}
     violations = []
-    for layer in ["common", *TOP_LAYERS]:
+    for layer in ["common", "synth", *TOP_LAYERS]:
         for path in sources(os.path.join(root, layer)):
             relative = os.path.relpath(path, root)
             pieces = relative.split(os.sep)
@@ -59,19 +63,23 @@ def main():
             for top, part in INCLUDE.findall(text):
                 if top not in ("common", "synth", "verify", "plots", "cli", "python"):
                     continue  # a generated header (mlsr/version.hpp) or a library's own
-                if layer == "common":
+                if layer in ("common", "synth"):
+                    parts = allowed_parts[layer]
                     if len(pieces) < 3:
-                        violations.append(f"{relative}: a file at the top of common/ (expected common/<part>/)")
+                        violations.append(f"{relative}: a file at the top of {layer}/ (expected {layer}/<part>/)")
                         break
                     own = pieces[1]
-                    if own not in allowed_parts:
-                        violations.append(f"{relative}: common/{own}/ is not a part of MLSR_COMMON_PARTS")
+                    if own not in parts:
+                        violations.append(f"{relative}: {layer}/{own}/ is not a part of MLSR_{layer.upper()}_PARTS")
                         break
-                    if top != "common":
-                        violations.append(f"{relative} includes {top}/ (common/ includes only common/)")
-                    elif part not in allowed_parts[own]:
-                        violations.append(f"{relative} includes common/{part}/ (common/{own}/ may include: "
-                                          f"{', '.join(sorted(allowed_parts[own]))})")
+                    if layer == "synth" and top == "common":
+                        continue  # every part of synth/ links all of common/
+                    if top != layer:
+                        below = "common/" if layer == "common" else "common/ and synth/"
+                        violations.append(f"{relative} includes {top}/ ({layer}/ includes only {below})")
+                    elif part not in parts[own]:
+                        violations.append(f"{relative} includes {layer}/{part}/ ({layer}/{own}/ may include: "
+                                          f"{', '.join(sorted(parts[own]))})")
                 elif top not in TOP_LAYERS[layer]:
                     violations.append(f"{relative} includes {top}/ ({layer}/ may include: "
                                       f"{', '.join(sorted(TOP_LAYERS[layer]))})")

@@ -12,7 +12,7 @@
 // With a /reduction group the FULL model is simulated (coupled_simulation.hpp) and R_r's
 // exit rate is checked against δ_r as well.
 // Output (VerifyResult): per x0 the lower bound (initial_decision, SPEC §6) and the bound within
-// the file's horizon H (synth/horizon_bound.hpp), successes, empirical frequency, a
+// the file's horizon H (synth/dp/horizon_bound.hpp), successes, empirical frequency, a
 // Clopper–Pearson interval at Bonferroni level over all initial states, and pass iff the
 // checked bound ≤ ci_high — the bound within H when the runs are at least H steps long (a run
 // undecided at its horizon counts as a failure, so only a bound within that horizon can be

@@ -186,7 +186,7 @@ void write_policy_and_result(Hdf5Writer& w, const PolicyTable& t) {
     w.scalar("/progress/evaluation_sweeps", t.progress_evaluation_sweeps);
   }
   w.array("/result/initial_lower_bound", t.initial_lower_bound, {N});
-  if (t.horizon > 0) {  // synth/horizon_bound.hpp
+  if (t.horizon > 0) {  // synth/dp/horizon_bound.hpp
     w.scalar("/result/horizon", t.horizon);
     w.scalar("/result/horizon_sweeps", t.horizon_sweeps);
     w.array("/policy/horizon_value", t.horizon_value, {L, Q, N});
@@ -446,11 +446,11 @@ void read_policy_group(const Hdf5Input& in, PolicyTable& t, const PolicyDims& d)
     t.progress_evaluation_sweeps = in.integer("/progress/evaluation_sweeps", 0, max64);
   }
   t.initial_lower_bound = in.reals("/result/initial_lower_bound", {d.N}, ValueRange::probability());
-  // Written since the bound within the horizon (synth/horizon_bound.hpp); older files lack it.
+  // Written since the bound within the horizon (synth/dp/horizon_bound.hpp); older files lack it.
   if (in.has("/result/horizon")) {
     const auto max64 = std::numeric_limits<std::int64_t>::max();
     t.horizon = in.integer("/result/horizon", 1, max64);
-    t.horizon_sweeps = in.integer("/result/horizon_sweeps", 0, 2 * t.horizon);  // u_k, then V_H (synth/horizon_bound.hpp)
+    t.horizon_sweeps = in.integer("/result/horizon_sweeps", 0, 2 * t.horizon);  // u_k, then V_H (synth/dp/horizon_bound.hpp)
     t.horizon_value = in.reals("/policy/horizon_value", {d.L, d.Q, d.N}, ValueRange::probability());
     t.initial_horizon_bound = in.reals("/result/initial_horizon_bound", {d.N}, ValueRange::probability());
     // A bound within H steps is one on "eventually" too: never above the bound itself.

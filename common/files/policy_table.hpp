@@ -70,7 +70,7 @@ struct PolicyTable {
   // files, distributed runs).
   std::vector<double> expected_steps;
 
-  // The stored policy's bound within `horizon` steps (synth/horizon_bound.hpp, SPEC §8: what the
+  // The stored policy's bound within `horizon` steps (synth/dp/horizon_bound.hpp, SPEC §8: what the
   // verifier's runs of that many steps can check), L × Q × cells like value and never above it,
   // after `horizon_sweeps` sweeps from 0; per cell centre the initial decision's
   // (initial_horizon_bound). horizon 0 and empty arrays where it was not computed (older files).

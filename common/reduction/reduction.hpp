@@ -15,7 +15,7 @@
 // may be singular. Every failure is an Error naming the [reduction] key.
 //
 // ReducedRelation holds ε_r, δ_r, D_r, K_r and the data of the disturbance set; it is
-// computed by synth/reduced_relation.hpp and stored in the policy file's /reduction group.
+// computed by synth/relation/reduced_relation.hpp and stored in the policy file's /reduction group.
 #pragma once
 
 #include <optional>

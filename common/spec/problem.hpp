@@ -40,7 +40,7 @@ struct LayerSpec {
 };
 
 // [layers_auto] (SPEC §13): the layers are chosen by the search of
-// synth/layer_search.hpp instead of being listed. count 0 means "auto" (1 to
+// synth/search/layer_search.hpp instead of being listed. count 0 means "auto" (1 to
 // max_auto_layers, as many as pay off).
 enum class LayerObjective { initial_state, mean };
 struct LayersAuto {
@@ -65,7 +65,7 @@ struct SwitchingRule {
 struct VerifySettings {
   std::int64_t samples = 2000;
   std::int64_t horizon = 1000;
-  // The synthesis states the stored policy's bound within `horizon` steps (synth/horizon_bound.hpp);
+  // The synthesis states the stored policy's bound within `horizon` steps (synth/dp/horizon_bound.hpp);
   // false skips it (fewer sweeps; `mlsr verify` then judges against the bound on "eventually").
   bool horizon_bound = true;
   std::uint64_t seed = 1;

@@ -527,7 +527,7 @@ void parse_similarity_shape(const Reader& r, const toml::table& t, Problem& p) {
     if (!(w.array() > 0.0).all())
       r.fail(node, "similarity.box", "has an entry ≤ 0; expected half-widths w_k > 0");
     // With a reduction, w weighs x_r and the condition is checked on C_r once P is known
-    // (box_widths, synth/similarity_box.cpp), as for D.
+    // (box_widths, synth/relation/similarity_box.cpp), as for D.
     const double ratio = p.reduction ? 0.0 : output_condition_ratio(p.model.C, ErrorSet::box_set(w));
     if (!satisfies_output_condition(ratio)) {
       std::ostringstream s;

@@ -5,7 +5,7 @@
 #include "common/core/error.hpp"
 #include "common/files/policy_table.hpp"
 #include "common/spec/problem.hpp"
-#include "synth/synthesis.hpp"
+#include "synth/pipeline/synthesis.hpp"
 #include "verify/random_stream.hpp"
 #include "verify/refined_controller.hpp"
 

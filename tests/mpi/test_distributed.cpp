@@ -96,7 +96,7 @@ void expect_same_policy(const std::string& one, const std::string& many) {
   EXPECT_EQ(a.upper_iterations, b.upper_iterations);
   EXPECT_EQ(a.gap, b.gap) << "the interval check's gap differs from the single-process run";
   EXPECT_EQ(a.initial_lower_bound, b.initial_lower_bound) << "bounds at the cell centres differ";
-  // The bound within the verifier's horizon (synth/horizon_bound.hpp), evaluated on the slabs.
+  // The bound within the verifier's horizon (synth/dp/horizon_bound.hpp), evaluated on the slabs.
   EXPECT_GT(a.horizon, 0);
   EXPECT_EQ(a.horizon, b.horizon);
   EXPECT_EQ(a.horizon_sweeps, b.horizon_sweeps);

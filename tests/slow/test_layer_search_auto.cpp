@@ -8,7 +8,7 @@
 
 #include "common/spec/problem.hpp"
 #include "support/test_support.hpp"
-#include "synth/layer_search.hpp"
+#include "synth/search/layer_search.hpp"
 
 namespace mlsr {
 namespace {

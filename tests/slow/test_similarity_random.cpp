@@ -7,7 +7,7 @@
 #include <cmath>
 #include <random>
 
-#include "synth/similarity.hpp"
+#include "synth/relation/similarity.hpp"
 
 namespace mlsr {
 namespace {

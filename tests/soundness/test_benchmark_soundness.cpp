@@ -18,7 +18,7 @@
 #include "common/spec/problem.hpp"
 #include "support/test_support.hpp"
 #include "support/verify_checks.hpp"
-#include "synth/synthesis.hpp"
+#include "synth/pipeline/synthesis.hpp"
 #include "verify/verifier.hpp"
 
 namespace mlsr {

@@ -17,7 +17,7 @@
 #include "support/coupled3d_problem.hpp"
 #include "support/test_support.hpp"
 #include "support/verify_checks.hpp"
-#include "synth/synthesis.hpp"
+#include "synth/pipeline/synthesis.hpp"
 #include "verify/verifier.hpp"
 
 namespace mlsr {

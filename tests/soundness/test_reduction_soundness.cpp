@@ -13,7 +13,7 @@
 #include "common/spec/problem.hpp"
 #include "support/test_support.hpp"
 #include "support/verify_checks.hpp"
-#include "synth/synthesis.hpp"
+#include "synth/pipeline/synthesis.hpp"
 #include "verify/verifier.hpp"
 
 namespace mlsr {
@@ -79,7 +79,7 @@ TEST(ReductionSoundness, ShrunkEpsilonIsFlagged) {
   EXPECT_FALSE(r.pass);
 }
 
-// The same with R_r a box (SPEC §15, [reduction] shape = "box"; synth/reduced_relation_box.hpp):
+// The same with R_r a box (SPEC §15, [reduction] shape = "box"; synth/relation/reduced_relation_box.hpp):
 // verified on the full 7-D model with the exit, truncated-exit and clamp counts, and its power.
 TEST(ReductionSoundness, BoxReducedPolicyHoldsOnTheFullModel) {
   Problem p = small_bas7d();

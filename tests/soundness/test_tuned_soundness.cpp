@@ -14,7 +14,7 @@
 #include "common/spec/problem.hpp"
 #include "support/test_support.hpp"
 #include "support/verify_checks.hpp"
-#include "synth/layer_search.hpp"
+#include "synth/search/layer_search.hpp"
 #include "verify/verifier.hpp"
 
 namespace mlsr {

@@ -10,8 +10,8 @@
 #include "common/model/slab_partition.hpp"
 #include "common/abstraction/separable_abstraction.hpp"
 #include "common/abstraction/snapped_abstraction.hpp"
-#include "synth/progress_policy.hpp"
-#include "synth/robust_dp.hpp"
+#include "synth/pipeline/progress_stage.hpp"
+#include "synth/dp/robust_dp.hpp"
 
 namespace mlsr {
 

@@ -11,7 +11,7 @@
 #include <Eigen/Dense>
 
 #include "common/abstraction/abstraction.hpp"
-#include "synth/synthesis.hpp"
+#include "synth/pipeline/synthesis.hpp"
 
 namespace mlsr {
 
@@ -31,7 +31,7 @@ inline Eigen::MatrixXd no_delta() { return Eigen::MatrixXd::Zero(1, 1); }
 // values, ties → lowest k) instead of the best by the iterate. sweeps: exactly this many sweeps
 // from 0 (the value within that many steps); −1: until a sweep changes less than 1e-14.
 // undecided: instead of the value, the worst-case probability that a run is still undecided
-// (from 1, the maximum over Q⁺, 0 at accepting and sink states, no cost; synth/horizon_bound.hpp).
+// (from 1, the maximum over Q⁺, 0 at accepting and sink states, no cost; synth/dp/horizon_bound.hpp).
 struct DenseEvaluation {
   bool optimise = false;
   const std::vector<double>* controller_values = nullptr;

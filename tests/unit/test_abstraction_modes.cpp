@@ -30,8 +30,8 @@
 #include "common/abstraction/separable_abstraction.hpp"
 #include "common/abstraction/snapped_abstraction.hpp"
 #include "support/test_support.hpp"
-#include "synth/similarity_query.hpp"
-#include "synth/synthesis.hpp"
+#include "synth/relation/similarity_query.hpp"
+#include "synth/pipeline/synthesis.hpp"
 #include "verify/grid_model.hpp"
 
 namespace mlsr {

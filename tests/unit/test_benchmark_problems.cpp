@@ -14,7 +14,7 @@
 #include "common/model/model.hpp"
 #include "common/spec/problem.hpp"
 #include "support/test_support.hpp"
-#include "synth/synthesis.hpp"
+#include "synth/pipeline/synthesis.hpp"
 
 namespace mlsr {
 namespace {

@@ -25,7 +25,7 @@
 #include "common/abstraction/block_abstraction.hpp"
 #include "common/abstraction/block_stage.hpp"
 #include "common/spec/problem.hpp"
-#include "synth/synthesis.hpp"
+#include "synth/pipeline/synthesis.hpp"
 
 namespace mlsr {
 namespace {

@@ -19,8 +19,8 @@
 #include "common/files/policy_table.hpp"
 #include "common/spec/problem.hpp"
 #include "support/test_support.hpp"
-#include "synth/dp_memory.hpp"
-#include "synth/synthesis.hpp"
+#include "synth/pipeline/dp_memory.hpp"
+#include "synth/pipeline/synthesis.hpp"
 
 namespace mlsr {
 namespace {
@@ -176,7 +176,7 @@ TEST(BlockSynthesis, OnADiagonalProblemBlockEqualsSeparable) {
   EXPECT_EQ(block.dp.iterations, separable.dp.iterations);
 }
 
-// The progress optimisation (synth/progress_policy.hpp) runs on the block mode's own kernel:
+// The progress optimisation (synth/dp/progress_policy.hpp) runs on the block mode's own kernel:
 // on the 4-D two-block problem its choices, expected steps and re-evaluated bound are those of
 // the exact mode (within the two kernels' rounding), and it is applied (before, block mode fell
 // through to the exact mode's empty abstraction).

@@ -31,7 +31,7 @@
 #include "common/files/policy_table.hpp"
 #include "common/spec/problem.hpp"
 #include "support/test_support.hpp"
-#include "synth/synthesis.hpp"
+#include "synth/pipeline/synthesis.hpp"
 #include "verify/verifier.hpp"
 #include "verify/verify_file.hpp"
 

@@ -1,4 +1,4 @@
-// The DP's memory (synth/dp_memory.hpp) and what the synthesis does with it:
+// The DP's memory (synth/pipeline/dp_memory.hpp) and what the synthesis does with it:
 //  - the estimate bounds what a DP run really allocates: the growth of the peak resident
 //    set of one robust_dynamic_program call, measured in a fresh child process (this test
 //    binary run again on one test, the peak reset through /proc/self/clear_refs just before
@@ -33,8 +33,8 @@
 #include "common/spec/problem.hpp"
 #include "common/model/slab_partition.hpp"
 #include "support/test_support.hpp"
-#include "synth/dp_memory.hpp"
-#include "synth/synthesis.hpp"
+#include "synth/pipeline/dp_memory.hpp"
+#include "synth/pipeline/synthesis.hpp"
 
 namespace mlsr {
 namespace {

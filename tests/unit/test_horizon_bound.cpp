@@ -1,4 +1,4 @@
-// The stored policy's bound within the verifier's horizon (synth/horizon_bound.hpp, issue #37):
+// The stored policy's bound within the verifier's horizon (synth/dp/horizon_bound.hpp, issue #37):
 // on a 1-D chain where "stay" costs only the cost floor (δ = 0) the DP's policy goes and its bound
 // within H equals its bound, while the same chain with "stay" forced evaluates to 0 (not to V*);
 // on small random problems the bound within H is V − u_H with u_H an independent dense H-step
@@ -18,9 +18,9 @@
 #include "common/model/slab_partition.hpp"
 #include "support/manual_synthesis.hpp"
 #include "support/test_support.hpp"
-#include "synth/horizon_bound.hpp"
-#include "synth/robust_dp.hpp"
-#include "synth/synthesis.hpp"
+#include "synth/dp/horizon_bound.hpp"
+#include "synth/dp/robust_dp.hpp"
+#include "synth/pipeline/synthesis.hpp"
 
 namespace mlsr {
 namespace {
@@ -62,7 +62,7 @@ TEST(HorizonBound, StayThatCostsOnlyTheFloorIsNotStoredAndForcedItsBoundIsZero) 
     ASSERT_EQ(active, 16) << method;
     // The DP's own policy decides within 8 steps: its bound within 1000 steps is its bound, and
     // the geometric tail ends the iteration long before 1000 sweeps.
-    const HorizonBound go = horizon_bound(s, s.layers, s.dp, dp, 1000, 1e-9);
+    const HorizonBound go = horizon_bound(dp_model_of(s), s.layers, s.dp, dp, 1000, 1e-9);
     EXPECT_LT(go.sweeps, 40) << method << ": a chain of 8 steps needs no more sweeps";
     for (size_t k = 0; k < go.value.size(); ++k)
       if (s.dp.input[k] >= 0) {
@@ -76,7 +76,7 @@ TEST(HorizonBound, StayThatCostsOnlyTheFloorIsNotStoredAndForcedItsBoundIsZero) 
     const RobustDpResult solved = evaluate_robust_policy(s.exact_rows, s.dfa, s.successors, s.delta, s.layers, dp,
                                                          FixedPolicy{&stay.input, &stay.next_layer});
     stay.value = solved.value;
-    const HorizonBound waiting = horizon_bound(s, s.layers, stay, dp, 1000, 1e-9);
+    const HorizonBound waiting = horizon_bound(dp_model_of(s), s.layers, stay, dp, 1000, 1e-9);
     EXPECT_EQ(waiting.largest_undecided, 1.0) << method << ": a loop never decides";
     for (size_t k = 0; k < waiting.value.size(); ++k) {
       if (!below_p1(k)) continue;
@@ -101,7 +101,7 @@ TEST(HorizonBound, IsBelowADenseEvaluationOfTheStoredPolicyWithinHSteps) {
     const RobustDpSettings dp = settings_of(s);
     for (const std::int64_t H : {1, 4, 25}) {
       // margin 0: no early stop, so that u_H itself is compared with H dense steps.
-      const HorizonBound h = horizon_bound(s, s.layers, s.dp, dp, H, 0.0);
+      const HorizonBound h = horizon_bound(dp_model_of(s), s.layers, s.dp, dp, H, 0.0);
       const std::vector<double> truth = dense_value(s, s.dp.input, s.dp.next_layer, DenseEvaluation{false, &s.dp.value, H});
       const std::vector<double> undecided =
           dense_value(s, s.dp.input, s.dp.next_layer, DenseEvaluation{false, &s.dp.value, H, true});
@@ -121,7 +121,7 @@ TEST(HorizonBound, IsBelowADenseEvaluationOfTheStoredPolicyWithinHSteps) {
       EXPECT_LE(off_formula, 1e-10) << "trial " << trial << " H " << H << ": not max(V − u_H, V_H)";
     }
     // With the tail (stop once ρ^⌊H/k⌋ ≤ 1e-6) the result stays below the value within H.
-    const HorizonBound stopped = horizon_bound(s, s.layers, s.dp, dp, 1000, 1e-6);
+    const HorizonBound stopped = horizon_bound(dp_model_of(s), s.layers, s.dp, dp, 1000, 1e-6);
     tail_stops += stopped.exact ? 0 : 1;
     const std::vector<double> truth = dense_value(s, s.dp.input, s.dp.next_layer, DenseEvaluation{false, &s.dp.value, 1000});
     for (size_t k = 0; k < truth.size(); ++k)
@@ -162,7 +162,7 @@ TEST(HorizonBound, FollowsTheControllersLayerAfterAStep) {
         swapped.value[static_cast<size_t>(s.dp.index(1, q, c))] = prefer_first[static_cast<size_t>(s.dp.index(0, q, c))] = 0.75;
       }
   const RobustDpSettings dp = settings_of(s);
-  const HorizonBound h = horizon_bound(s, s.layers, swapped, dp, 25, 0.0);
+  const HorizonBound h = horizon_bound(dp_model_of(s), s.layers, swapped, dp, 25, 0.0);
   const std::vector<double> by_controller =
       dense_value(s, swapped.input, swapped.next_layer, DenseEvaluation{false, &swapped.value, 25, true});
   const std::vector<double> by_other = dense_value(s, swapped.input, swapped.next_layer, DenseEvaluation{false, &prefer_first, 25, true});

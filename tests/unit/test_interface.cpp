@@ -15,10 +15,10 @@
 #include "common/spec/problem.hpp"
 #include "support/test_support.hpp"
 #include "support/verify_checks.hpp"
-#include "synth/similarity.hpp"
-#include "synth/similarity_box.hpp"
-#include "synth/similarity_query.hpp"
-#include "synth/synthesis.hpp"
+#include "synth/relation/similarity.hpp"
+#include "synth/relation/similarity_box.hpp"
+#include "synth/relation/similarity_query.hpp"
+#include "synth/pipeline/synthesis.hpp"
 #include "verify/verifier.hpp"
 
 namespace mlsr {

@@ -20,8 +20,8 @@
 #include "common/spec/problem.hpp"
 #include "support/coupled3d_problem.hpp"
 #include "support/test_support.hpp"
-#include "synth/layer_search.hpp"
-#include "synth/synthesis.hpp"
+#include "synth/search/layer_search.hpp"
+#include "synth/pipeline/synthesis.hpp"
 
 namespace mlsr {
 namespace {

@@ -16,7 +16,7 @@
 #include "common/files/policy_table.hpp"
 #include "common/spec/problem.hpp"
 #include "support/test_support.hpp"
-#include "synth/synthesis.hpp"
+#include "synth/pipeline/synthesis.hpp"
 #include "verify/verifier.hpp"
 
 namespace mlsr {

@@ -24,7 +24,7 @@
 #include "plots/tradeoff_chart.hpp"
 #include "plots/verification_chart.hpp"
 #include "support/test_support.hpp"
-#include "synth/synthesis.hpp"
+#include "synth/pipeline/synthesis.hpp"
 
 namespace mlsr {
 namespace {

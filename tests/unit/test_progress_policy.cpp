@@ -1,4 +1,4 @@
-// The progress optimisation after the bound (issue #28; synth/progress_policy.hpp, docs/solver.md
+// The progress optimisation after the bound (issue #28; synth/dp/progress_policy.hpp, docs/solver.md
 // "Steps to acceptance"): on a 1-D chain with a fast and a slow optimal action the fast one is
 // taken (every abstraction mode); progress_slack = 0 is today's policy bit for bit; the
 // re-evaluated bound equals an independent dense evaluation of the stored policy, is never above
@@ -26,9 +26,9 @@
 #include "common/logic/epsilon_labels.hpp"
 #include "support/manual_synthesis.hpp"
 #include "support/test_support.hpp"
-#include "synth/progress_policy.hpp"
-#include "synth/robust_dp.hpp"
-#include "synth/synthesis.hpp"
+#include "synth/pipeline/progress_stage.hpp"
+#include "synth/dp/robust_dp.hpp"
+#include "synth/pipeline/synthesis.hpp"
 
 namespace mlsr {
 namespace {

@@ -16,9 +16,9 @@
 #include "common/reduction/reduction.hpp"
 #include "plots/policy_view.hpp"
 #include "support/test_support.hpp"
-#include "synth/layer_search.hpp"
-#include "synth/reduced_relation.hpp"
-#include "synth/synthesis.hpp"
+#include "synth/search/layer_search.hpp"
+#include "synth/relation/reduced_relation.hpp"
+#include "synth/pipeline/synthesis.hpp"
 #include "verify/verifier.hpp"
 
 namespace mlsr {

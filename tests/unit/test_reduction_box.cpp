@@ -18,10 +18,10 @@
 #include "common/reduction/reduction.hpp"
 #include "support/coupled3d_problem.hpp"
 #include "support/test_support.hpp"
-#include "synth/reduced_relation.hpp"
-#include "synth/reduced_relation_box.hpp"
-#include "synth/reduction_composition.hpp"
-#include "synth/synthesis.hpp"
+#include "synth/relation/reduced_relation.hpp"
+#include "synth/relation/reduced_relation_box.hpp"
+#include "synth/pipeline/reduction_composition.hpp"
+#include "synth/pipeline/synthesis.hpp"
 #include "verify/verifier.hpp"
 
 namespace mlsr {

@@ -19,9 +19,9 @@
 #include "common/spec/problem.hpp"
 #include "support/coupled3d_problem.hpp"
 #include "support/test_support.hpp"
-#include "synth/layer_search.hpp"
-#include "synth/reduction_composition.hpp"
-#include "synth/synthesis.hpp"
+#include "synth/search/layer_search.hpp"
+#include "synth/pipeline/reduction_composition.hpp"
+#include "synth/pipeline/synthesis.hpp"
 
 namespace mlsr {
 namespace {

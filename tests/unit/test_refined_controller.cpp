@@ -9,7 +9,7 @@
 #include "common/core/error.hpp"
 #include "common/spec/problem.hpp"
 #include "support/test_support.hpp"
-#include "synth/synthesis.hpp"
+#include "synth/pipeline/synthesis.hpp"
 #include "verify/coupled_simulation.hpp"
 #include "verify/maximal_coupling.hpp"
 #include "verify/refined_controller.hpp"

@@ -21,9 +21,9 @@
 #include "common/abstraction/separable_abstraction.hpp"
 #include "common/abstraction/snapped_abstraction.hpp"
 #include "support/test_support.hpp"
-#include "synth/layer_structure.hpp"
-#include "synth/robust_dp.hpp"
-#include "synth/synthesis.hpp"
+#include "synth/dp/layer_structure.hpp"
+#include "synth/dp/robust_dp.hpp"
+#include "synth/pipeline/synthesis.hpp"
 
 namespace mlsr {
 namespace {

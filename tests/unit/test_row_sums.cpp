@@ -1,4 +1,4 @@
-// DpCommunication::sum_rows (make_row_sum, synth/distributed_dp.hpp) without MPI: R ranks
+// DpCommunication::sum_rows (make_row_sum, synth/pipeline/distributed_dp.hpp) without MPI: R ranks
 // simulated by R threads over an in-process Communicator. The distributed sum must equal
 // the serial sum of the rows in ascending order bit for bit, for every R and uneven slabs
 // (the same check runs under mpirun in tests/mpi).
@@ -13,7 +13,7 @@
 
 #include "common/core/communicator.hpp"
 #include "common/model/slab_partition.hpp"
-#include "synth/distributed_dp.hpp"
+#include "synth/pipeline/distributed_dp.hpp"
 
 namespace {
 

@@ -30,7 +30,7 @@
 #include "common/spec/problem.hpp"
 #include "common/abstraction/separable_abstraction.hpp"
 #include "support/test_support.hpp"
-#include "synth/synthesis.hpp"
+#include "synth/pipeline/synthesis.hpp"
 
 namespace mlsr {
 namespace {

@@ -13,10 +13,10 @@
 
 #include "common/core/error.hpp"
 #include "support/test_support.hpp"
-#include "synth/sdp_solver.hpp"
-#include "synth/similarity.hpp"
-#include "synth/similarity_check.hpp"
-#include "synth/similarity_query.hpp"
+#include "synth/lmi/sdp_solver.hpp"
+#include "synth/relation/similarity.hpp"
+#include "synth/relation/similarity_check.hpp"
+#include "synth/relation/similarity_query.hpp"
 
 namespace mlsr {
 namespace {

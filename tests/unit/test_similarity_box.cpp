@@ -1,4 +1,4 @@
-// Box relations (synth/similarity_box.hpp, SPEC §15): invariance re-checked on random points
+// Box relations (synth/relation/similarity_box.hpp, SPEC §15): invariance re-checked on random points
 // independently of the solver and of check_box_pair, the 1-D coincidence with the ellipsoid,
 // the default box, infeasible pairs, the re-check's power, and bad input in the problem file.
 #include <gtest/gtest.h>
@@ -10,9 +10,9 @@
 #include "common/core/error.hpp"
 #include "common/spec/problem.hpp"
 #include "support/test_support.hpp"
-#include "synth/similarity.hpp"
-#include "synth/similarity_box.hpp"
-#include "synth/synthesis.hpp"
+#include "synth/relation/similarity.hpp"
+#include "synth/relation/similarity_box.hpp"
+#include "synth/pipeline/synthesis.hpp"
 
 namespace mlsr {
 namespace {

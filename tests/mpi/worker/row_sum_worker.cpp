@@ -1,4 +1,4 @@
-// Under mpirun: checks DpCommunication::sum_rows (make_row_sum, synth/distributed_dp.hpp)
+// Under mpirun: checks DpCommunication::sum_rows (make_row_sum, synth/pipeline/distributed_dp.hpp)
 // against the serial sum. Every rank draws the same partials for all rows of a grid
 // (fixed seed, magnitudes over many orders so that the order of the additions matters),
 // passes its slab's rows to the row sum and compares the result with
@@ -12,7 +12,7 @@
 
 #include "cli/mpi_session.hpp"
 #include "common/model/slab_partition.hpp"
-#include "synth/distributed_dp.hpp"
+#include "synth/pipeline/distributed_dp.hpp"
 
 int main(int argc, char** argv) {
   mlsr::cli::start_mpi(argc, argv);
