@@ -12,7 +12,9 @@ own layer and the layers that layer links in the top-level CMakeLists.txt.
 - verify/: common only (verify may not include synth); plots/: common, synth, verify;
 - cli/ and python/: every layer.
 
-Usage: include_layers.py [ROOT]. Exit 1 listing each include against the layering, 0 when none.
+Usage: include_layers.py [ROOT] [--graph]. Exit 1 listing each include against the layering, 0
+when none. --graph also prints the imports as they are (folder -> folder it includes, with the
+number of includes; common/ as one folder), the drawing of docs/architecture.md.
 """
 
 import os
@@ -48,13 +50,30 @@ def sources(folder):
                 yield os.path.join(dirpath, name)
 
 
+def folder_of(relative):
+    """common, synth/<part> (or synth for a file at its top), verify, plots, cli, python."""
+    pieces = relative.split("/")
+    if pieces[0] == "synth" and len(pieces) >= 3:
+        return "synth/" + pieces[1]
+    return pieces[0]
+
+
+def print_graph(edges):
+    for source in sorted(edges):
+        targets = edges[source]
+        print(f"{source:16} -> " + ", ".join(f"{t} ({targets[t]})" for t in sorted(targets)))
+
+
 def main():
-    root = sys.argv[1] if len(sys.argv) > 1 else os.path.join(os.path.dirname(__file__), "..")
+    arguments = [a for a in sys.argv[1:] if a != "--graph"]
+    graph = len(arguments) != len(sys.argv) - 1
+    root = arguments[0] if arguments else os.path.join(os.path.dirname(__file__), "..")
+    edges = {}
     with open(os.path.join(root, "CMakeLists.txt"), encoding="utf-8") as f:
         cmake_text = f.read()
     allowed_parts = {"common": layer_parts(cmake_text, "common"), "synth": layer_parts(cmake_text, "synth")}
     violations = []
-    for layer in ["common", "synth", *TOP_LAYERS]:
+    for layer in ["common", "synth", *TOP_LAYERS, "cli", "python"]:
         for path in sources(os.path.join(root, layer)):
             relative = os.path.relpath(path, root)
             pieces = relative.split(os.sep)
@@ -63,6 +82,13 @@ def main():
             for top, part in INCLUDE.findall(text):
                 if top not in ("common", "synth", "verify", "plots", "cli", "python"):
                     continue  # a generated header (mlsr/version.hpp) or a library's own
+                target = f"synth/{part}" if top == "synth" and part else top
+                source = folder_of(relative)
+                if target != source:
+                    edges.setdefault(source, {}).setdefault(target, 0)
+                    edges[source][target] += 1
+                if layer in ("cli", "python"):
+                    continue  # every layer
                 if layer in ("common", "synth"):
                     parts = allowed_parts[layer]
                     if len(pieces) < 3:
@@ -83,6 +109,8 @@ def main():
                 elif top not in TOP_LAYERS[layer]:
                     violations.append(f"{relative} includes {top}/ ({layer}/ may include: "
                                       f"{', '.join(sorted(TOP_LAYERS[layer]))})")
+    if graph:
+        print_graph(edges)
     for v in violations:
         print(v)
     if violations:
