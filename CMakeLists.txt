@@ -160,12 +160,15 @@ endforeach()
 #             quantify_layers                                              lmi
 #   pipeline  prepare, synthesise, the memory model, the distributed DP     relation lmi dp
 #   search    the layer search and the tuned problem                       pipeline relation lmi dp
-set(MLSR_SYNTH_PARTS lmi dp relation pipeline search)
+#   report    the commands' reports (info, quantify, synth, query, tune)   search pipeline relation lmi dp
+set(MLSR_SYNTH_PARTS lmi dp relation pipeline search report)
 set(MLSR_SYNTH_lmi_LINKS mlsr::common mlsr_csdp)
 set(MLSR_SYNTH_dp_LINKS mlsr::common OpenMP::OpenMP_CXX)
 set(MLSR_SYNTH_relation_LINKS mlsr::synth_lmi mlsr::common)
 set(MLSR_SYNTH_pipeline_LINKS mlsr::synth_relation mlsr::synth_lmi mlsr::synth_dp mlsr::common)
 set(MLSR_SYNTH_search_LINKS mlsr::synth_pipeline mlsr::synth_relation mlsr::synth_lmi mlsr::synth_dp mlsr::common)
+set(MLSR_SYNTH_report_LINKS mlsr::synth_search mlsr::synth_pipeline mlsr::synth_relation mlsr::synth_lmi mlsr::synth_dp
+    mlsr::common)
 foreach(part ${MLSR_SYNTH_PARTS})
   file(GLOB sources CONFIGURE_DEPENDS synth/${part}/*.cpp)
   mlsr_layer(synth_${part} "${sources}")

@@ -5,7 +5,6 @@
 // D and F are reported in the problem's state frame (D_x = R D_z Rᵀ,
 // F_x = F_z Rᵀ with R the grid frame), so D can be pasted into the problem file.
 // With --json the only thing on stdout is one JSON object; warnings go to stderr.
-#include <chrono>
 #include <cstdio>
 #include <cmath>
 #include <iomanip>
@@ -19,32 +18,14 @@
 
 #include "cli/commands.hpp"
 #include "common/core/error.hpp"
-#include "common/model/grid.hpp"
-#include "common/model/model.hpp"
 #include "common/spec/problem.hpp"
-#include "synth/pipeline/reduction_composition.hpp"
 #include "synth/relation/similarity.hpp"
 #include "synth/relation/similarity_query.hpp"
-#include "synth/pipeline/synthesis.hpp"
+#include "synth/report/quantify_report.hpp"
 
 namespace mlsr::cli {
 
 namespace {
-
-nlohmann::json matrix_json(const Eigen::MatrixXd& m) {
-  nlohmann::json rows = nlohmann::json::array();
-  for (Eigen::Index i = 0; i < m.rows(); ++i) {
-    nlohmann::json row = nlohmann::json::array();
-    for (Eigen::Index j = 0; j < m.cols(); ++j) {
-      if (std::isfinite(m(i, j)))
-        row.push_back(m(i, j));
-      else
-        row.push_back(nullptr);  // r of an infeasible pair
-    }
-    rows.push_back(row);
-  }
-  return rows;
-}
 
 nlohmann::json number_or_null(double value) {
   return std::isfinite(value) ? nlohmann::json(value) : nlohmann::json(nullptr);
@@ -62,19 +43,6 @@ struct Options {
   std::optional<double> reduction_budget;
 };
 
-// With a [reduction]: the reduced-order relation next to the grid layers (SPEC §12), quantified
-// and composed by the library (synth/pipeline/reduction_composition.hpp).
-struct ReductionReport {
-  const ReducedModel* model = nullptr;
-  ReductionQuantification q;
-  bool grid_interface = false;  // the grid layers have an interface: Û is U_r less its margin
-};
-
-nlohmann::json output_set_json(const OutputSet& o) {
-  if (!o.is_box) return o.radius;
-  return std::vector<double>(o.radii.data(), o.radii.data() + o.radii.size());
-}
-
 std::string output_set_text(const OutputSet& o) {
   std::ostringstream s;
   s << std::setprecision(6);
@@ -88,55 +56,17 @@ std::string output_set_text(const OutputSet& o) {
   return s.str();
 }
 
-void add_reduction_json(nlohmann::json& j, const ReductionReport& r) {
-  const ReducedRelation& rel = r.q.relation;
-  nlohmann::json red;
-  red["method"] = r.model->method;
-  red["shape"] = relation_shape_name(rel.shape);
-  red["epsilon"] = rel.epsilon;
-  red["delta"] = rel.delta;
-  red["lambda"] = rel.lambda;
-  if (rel.shape == RelationShape::box) {
-    red["D"] = nullptr;
-    red["box"] = std::vector<double>(rel.box.data(), rel.box.data() + rel.box.size());
-  } else {
-    red["D"] = matrix_json(rel.D);
-  }
-  red["K"] = matrix_json(rel.K);
-  red["Q"] = matrix_json(r.model->Q);
-  red["P"] = matrix_json(r.model->P);
-  red["c"] = std::vector<double>(r.model->c.data(), r.model->c.data() + r.model->c.size());
-  red["truncation_radius"] = rel.truncation_radius;
-  red["truncated_rank"] = rel.truncation_basis.cols();
-  red["vertices"] = rel.shape == RelationShape::box ? nlohmann::json(nullptr) : nlohmann::json(1L << rel.generators.cols());
-  red["sdp_solves"] = rel.sdp_solves;
-  const Box& U = r.q.interface_inputs;
-  red["interface_input_lower"] = std::vector<double>(U.lower.data(), U.lower.data() + U.lower.size());
-  red["interface_input_upper"] = std::vector<double>(U.upper.data(), U.upper.data() + U.upper.size());
-  if (r.grid_interface) {
-    const Box& G = r.q.grid_inputs;
-    red["grid_input_lower"] = std::vector<double>(G.lower.data(), G.lower.data() + G.lower.size());
-    red["grid_input_upper"] = std::vector<double>(G.upper.data(), G.upper.data() + G.upper.size());
-  }
-  red["composed_delta"] = matrix_json(r.q.composed_delta);
-  nlohmann::json outputs = nlohmann::json::array();
-  for (const OutputSet& o : r.q.composed_outputs) outputs.push_back(output_set_json(o));
-  red["composed_output"] = outputs;
-  red["seconds"] = r.q.seconds;
-  j["reduction"] = red;
-}
-
 void print_reduction(std::ostringstream& out, const ReductionReport& r) {
   const ReducedRelation& rel = r.q.relation;
   const Eigen::Index L = r.q.composed_delta.rows();
-  out << "reduction (" << r.model->method << ", r = " << r.model->reduced_dim() << " of n = " << r.model->full_dim()
+  out << "reduction (" << r.model.method << ", r = " << r.model.reduced_dim() << " of n = " << r.model.full_dim()
       << ", " << relation_shape_name(rel.shape) << "): epsilon_r = " << rel.epsilon << ", delta_r = " << rel.delta
       << " (truncation radius " << rel.truncation_radius << " on " << rel.truncation_basis.cols()
       << " Gaussian directions, ";
   if (rel.shape == RelationShape::box) out << rel.generators.cols() << " generators";
   else out << (1L << rel.generators.cols()) << " vertices";
-  out << ", " << rel.sdp_solves << " SDPs, " << r.q.seconds << " s)\nP =\n" << r.model->P << "\nc = "
-      << r.model->c.transpose() << "\nQ = " << r.model->Q << "\nK_r = " << rel.K;
+  out << ", " << rel.sdp_solves << " SDPs, " << r.q.seconds << " s)\nP =\n" << r.model.P << "\nc = "
+      << r.model.c.transpose() << "\nQ = " << r.model.Q << "\nK_r = " << rel.K;
   if (rel.shape == RelationShape::box) out << "\nw_r (|e_k| <= epsilon_r w_k) = " << rel.box.transpose();
   else out << "\nD_r =\n" << rel.D;
   out << "\nU_r (inputs of the grid, U shrunk by the interface) = [" << r.q.interface_inputs.lower.transpose()
@@ -153,71 +83,26 @@ void print_reduction(std::ostringstream& out, const ReductionReport& r) {
   }
 }
 
-void run_layers(const Options& options, const Problem& problem, const LinearModel& model,
-                const SimilarityInput& input, const std::optional<ReducedSetup>& reduced) {
-  const auto start = std::chrono::steady_clock::now();
-  const LayerSimilarity result = quantify_layers(input);
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  std::optional<ReductionReport> reduction;
-  if (reduced)
-    reduction = ReductionReport{&reduced->model,
-                                quantify_and_compose(problem, *reduced, model, result, input.epsilon, options.reduction_budget),
-                                problem.interface.feedback != FeedbackMode::none};
+void run_layers(const Options& options, const Problem& full_problem, const QuantifySetup& setup) {
+  const QuantifyReport report = quantify_report(full_problem, setup, options.reduction_budget);
+  const LayerSimilarity& result = report.layers;
   for (const std::string& warning : result.warnings) std::cerr << "mlsr: warning: " << warning << "\n";
-  const Eigen::MatrixXd& R = model.frame;
-  const bool box = result.shape == RelationShape::box;
-  // The box is axis-aligned in the grid frame, which is the state frame whenever a box is given.
-  const Eigen::MatrixXd D_state = box ? Eigen::MatrixXd() : Eigen::MatrixXd(R * result.D * R.transpose());
-  const int L = problem.num_layers();
   if (options.json) {
-    nlohmann::json j;
-    j["epsilon"] = input.epsilon;
-    j["shape"] = relation_shape_name(result.shape);
-    if (box) {
-      j["D"] = nullptr;
-      j["box"] = std::vector<double>(result.box.data(), result.box.data() + result.box.size());
-      j["box_frame"] = R.isIdentity(0.0) ? "state" : "grid";
-    } else {
-      j["D"] = matrix_json(D_state);
-    }
-    j["delta"] = matrix_json(result.delta);
-    j["r"] = matrix_json(result.r);
-    j["lambda"] = matrix_json(result.lambda);
-    nlohmann::json F = nlohmann::json::array();
-    for (int i = 0; i < L; ++i) {
-      nlohmann::json row = nlohmann::json::array();
-      for (int k = 0; k < L; ++k) row.push_back(matrix_json(result.F[i][k] * R.transpose()));
-      F.push_back(row);
-    }
-    j["F"] = F;
-    if (!result.K.empty()) {  // the interface gains, state frame (u = û + K (x − x̂))
-      nlohmann::json K = nlohmann::json::array();
-      for (int i = 0; i < L; ++i) {
-        nlohmann::json row = nlohmann::json::array();
-        for (int k = 0; k < L; ++k) row.push_back(matrix_json(result.K[i][k] * R.transpose()));
-        K.push_back(row);
-      }
-      j["K"] = K;
-      j["margin"] = std::vector<double>(input.margin.data(), input.margin.data() + input.margin.size());
-    }
-    j["D_given"] = problem.D.has_value();
-    j["warnings"] = result.warnings;
-    j["seconds"] = seconds;
-    if (reduction) add_reduction_json(j, *reduction);
-    std::cout << j.dump(2) << "\n";
+    std::cout << to_json(report).dump(2) << "\n";
     return;
   }
+  const Eigen::MatrixXd& R = report.frame;
+  const int L = static_cast<int>(report.epsilon.size());
   std::ostringstream out;
   out << std::setprecision(6);
-  out << problem.name << ": " << L << " layer(s), epsilon =";
-  for (double e : input.epsilon) out << " " << e;
-  if (box)
-    out << "\nrelation: box |x - x^|_k <= epsilon w_k, w (" << (problem.similarity_box ? "given" : "computed, docs/similarity.md")
+  out << report.name << ": " << L << " layer(s), epsilon =";
+  for (double e : report.epsilon) out << " " << e;
+  if (result.shape == RelationShape::box)
+    out << "\nrelation: box |x - x^|_k <= epsilon w_k, w (" << (report.box_given ? "given" : "computed, docs/similarity.md")
         << ", " << (R.isIdentity(0.0) ? "state" : "grid") << " frame) = " << result.box.transpose() << "\n";
   else
-    out << "\nrelation: ellipsoid\nD (" << (problem.D ? "given" : "computed from layer 1") << ", state frame) =\n"
-        << D_state << "\n";
+    out << "\nrelation: ellipsoid\nD (" << (report.D_given ? "given" : "computed from layer 1") << ", state frame) =\n"
+        << report.state_frame_D() << "\n";
   auto table = [&](const char* title, const Eigen::MatrixXd& m) {
     out << title << " (row = from-layer, column = to-layer):\n";
     for (int i = 0; i < L; ++i) {
@@ -228,8 +113,8 @@ void run_layers(const Options& options, const Problem& problem, const LinearMode
   table("delta", result.delta);
   table("r", result.r);
   table("lambda", result.lambda);
-  out << "(" << seconds << " s)\n";
-  if (reduction) print_reduction(out, *reduction);
+  out << "(" << report.seconds << " s)\n";
+  if (report.reduction) print_reduction(out, *report.reduction);
   std::cout << out.str();
 }
 
@@ -336,15 +221,10 @@ void add_quantify_command(CLI::App& app, int& exit_code) {
       throw Error("--reduction-budget needs a problem with a [reduction] table");
     if (options->reduction_budget && !(*options->reduction_budget > 0.0 && *options->reduction_budget < 0.5))
       throw Error("--reduction-budget must lie in (0, 0.5)");
-    std::optional<ReducedSetup> reduced;
-    if (full_problem.reduction) reduced = reduced_setup(full_problem);
-    // The grid layers are quantified on the grid's model (M_r with a reduction).
-    const Problem& problem = reduced ? reduced->grid_problem : full_problem;
-    const LinearModel model = grid_linear_model(problem, reduced.has_value());
-    const Grid grid = make_grid(problem, model);
-    // The deviation set depends on the abstraction the synthesis would build.
-    const AbstractionChoice choice = problem_abstraction_choice(problem, model, grid, problem_dfa(problem));
-    const SimilarityInput input = similarity_input(problem, model, grid, choice.method);
+    const QuantifySetup setup = quantify_setup(full_problem);
+    const Problem& problem = setup.grid_problem;
+    const SimilarityInput& input = setup.input;
+    const AbstractionChoice& choice = setup.choice;
     std::fprintf(stderr, "mlsr: abstraction %s (%s): deviation set box[-%s g, %s g]\n",
                  abstraction_method_name(choice.method), choice.reason.c_str(),
                  choice.method == AbstractionMethod::snapped ? "1" : "1/2",
@@ -353,11 +233,8 @@ void add_quantify_command(CLI::App& app, int& exit_code) {
       run_sweep(*options, problem, input);
     else if (options->inverse_delta)
       run_inverse(*options, problem, input);
-    else if (problem.layers_auto)
-      throw Error(problem.source_path + ": the problem has [layers_auto], no layers to quantify yet; run `mlsr tune` "
-                  "and quantify the file it writes, or use --sweep");
     else
-      run_layers(*options, reduced ? full_problem : problem, model, input, reduced);
+      run_layers(*options, full_problem, setup);
     exit_code = 0;
   });
 }

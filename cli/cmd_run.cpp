@@ -16,7 +16,7 @@
 #include <nlohmann/json.hpp>
 
 #include "cli/commands.hpp"
-#include "cli/json_util.hpp"
+#include "synth/report/policy_summary_json.hpp"
 #include "cli/tuned_synthesis.hpp"
 #include "common/core/error.hpp"
 #include "common/files/policy_table.hpp"

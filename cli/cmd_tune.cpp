@@ -5,47 +5,19 @@
 // bound without the search. The written file is read back and checked first.
 #include <omp.h>
 
-#include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <iostream>
 
 #include <nlohmann/json.hpp>
 
 #include "cli/commands.hpp"
-#include "cli/json_util.hpp"
 #include "common/core/error.hpp"
-#include "common/files/hdf5_io.hpp"
 #include "plots/tuning_report.hpp"
+#include "synth/report/tune_report.hpp"
+#include "synth/report/tuned_problem_file.hpp"
 #include "synth/search/layer_search.hpp"
 
 namespace mlsr::cli {
-namespace {
-
-bool same_box(const std::optional<Box>& a, const std::optional<Box>& b) {
-  if (a.has_value() != b.has_value()) return false;
-  return !a || (a->lower == b->lower && a->upper == b->upper);
-}
-
-// The written text must read back as exactly the winner (a formatting slip would
-// silently change the bound `mlsr synth` reproduces).
-void check_round_trip(const std::string& text, const std::string& path, const LayerSearchResult& r) {
-  const Problem back = parse_problem(text, path);
-  // The relation: D for an ellipsoid; for a box no D, and the computed w when it was written.
-  const bool relation = back.similarity_shape == r.problem.similarity_shape &&
-                        back.interface.feedback == r.problem.interface.feedback &&
-                        (back.similarity_shape == RelationShape::box
-                             ? !back.D && (!r.box_computed || (back.similarity_box && *back.similarity_box == r.box))
-                             : back.D && *back.D == r.D);
-  bool same = back.layers.size() == r.problem.layers.size() && relation &&
-              back.abstraction_method == r.problem.abstraction_method && !back.layers_auto &&
-              back.max_iterations == r.problem.max_iterations;
-  for (size_t i = 0; same && i < back.layers.size(); ++i)
-    same = back.layers[i].epsilon == r.problem.layers[i].epsilon && same_box(back.layers[i].cover, r.problem.layers[i].cover);
-  if (!same) throw Error("mlsr tune: the written problem does not read back as the chosen layers", ErrorKind::internal);
-}
-
-}  // namespace
 
 void add_tune_command(CLI::App& app, int& exit_code) {
   struct Options {
@@ -73,41 +45,12 @@ void add_tune_command(CLI::App& app, int& exit_code) {
     if (o->memory_limit_gib > 0)
       options.synthesis.memory_limit_bytes = static_cast<std::int64_t>(o->memory_limit_gib * (1 << 30));
     const LayerSearchResult r = search_layers(problem, options);
-    const std::string& text = r.problem.source_text;
-    check_round_trip(text, o->output, r);
-    {
-      AtomicFile file(o->output);
-      std::ofstream f(file.path(), std::ios::binary);
-      if (!f) throw Error("cannot write " + o->output);
-      f << text;
-      f.close();
-      if (!f) throw Error("cannot write " + o->output);
-      file.commit();
-    }
+    write_tuned_problem(o->output, r);
     plots::TuningReportFiles files;
     if (!o->report.empty()) files = plots::write_tuning_report(o->report, r, o->problem);
 
     const auto& w = r.configurations[static_cast<size_t>(r.winner)];
-    nlohmann::json j;
-    j["output"] = o->output;
-    j["objective"] = r.objective_name;
-    j["objective_value"] = w.objective;
-    j["epsilon"] = w.epsilon;
-    j["delta"] = to_json(w.delta);
-    j["D"] = to_json(r.D);  // empty for a box relation
-    j["shape"] = r.problem.similarity_shape == RelationShape::box ? "box" : "ellipsoid";
-    if (r.box.size() > 0) j["box"] = std::vector<double>(r.box.data(), r.box.data() + r.box.size());
-    j["num_layers"] = w.epsilon.size();
-    j["configurations"] = r.configurations.size();
-    j["seconds"] = r.seconds;
-    j["budget_seconds"] = r.budget_seconds;
-    j["budget_exhausted"] = r.budget_exhausted;
-    j["mean_bound"] = w.mean_bound;
-    if (!std::isnan(w.bound_at_initial_state)) {
-      j["initial_state"] = to_json(*problem.initial_state);
-      j["bound_at_initial_state"] = w.bound_at_initial_state;
-    }
-    if (!o->report.empty()) j["report"] = files.markdown;
+    const nlohmann::json j = to_json(TuneReport{&r, o->output, problem.initial_state, files.markdown});
     if (o->json) {
       std::cout << j.dump(2) << "\n";
     } else {

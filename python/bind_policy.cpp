@@ -14,7 +14,10 @@
 #include "common/core/error.hpp"
 #include "common/files/policy_table.hpp"
 #include "python/bindings.hpp"
+#include "python/json_to_python.hpp"
+#include "synth/report/query_report.hpp"
 #include "verify/verifier.hpp"
+#include "verify/verify_report.hpp"
 
 namespace mlsr::python {
 namespace {
@@ -51,22 +54,9 @@ Eigen::VectorXd point(const PolicyTable& t, const std::vector<double>& x0, const
   return Eigen::Map<const Eigen::VectorXd>(x0.data(), static_cast<Eigen::Index>(x0.size()));
 }
 
-py::dict query(const PolicyTable& t, const std::vector<double>& x0_list) {
-  const Eigen::VectorXd x0 = point(t, x0_list, "x0");
-  const InitialDecision d = initial_decision(t, x0);
-  py::dict j;
-  j["x0"] = x0;
-  j["lower_bound"] = d.lower_bound;
-  j["horizon"] = t.horizon > 0 ? py::object(py::int_(t.horizon)) : py::object(py::none());
-  j["horizon_bound"] = t.horizon > 0 ? py::object(py::float_(d.horizon_bound)) : py::object(py::none());
-  j["cell"] = d.cell;
-  j["dfa_state"] = d.dfa_state;
-  j["layer"] = d.layer >= 0 ? py::object(py::int_(d.layer + 1)) : py::object(py::none());  // 1-based, as the CLI
-  j["input_index"] = d.input;
-  j["input"] = d.input >= 0 ? py::object(py::cast(Eigen::VectorXd(t.inputs.row(d.input).transpose()))) : py::object(py::none());
-  j["cell_center"] = d.cell >= 0 ? py::object(py::cast(Eigen::VectorXd(t.frame * t.centers.row(d.cell).transpose())))
-                                 : py::object(py::none());
-  return j;
+// Policy.query: `mlsr query --json` (synth/report/query_report.hpp).
+py::object query(const PolicyTable& t, const std::vector<double>& x0) {
+  return to_python(to_json(query_report(t, point(t, x0, "x0"))));
 }
 
 // The model in the user's state frame, w ~ N(0, I): x⁺ = A x + B u + offset + Bw w.
@@ -108,34 +98,9 @@ py::dict verify(const PolicyTable& t, std::optional<std::int64_t> samples, std::
     table = &with_states;
   }
   const VerifyResult r = long_call([&] { return verify_policy(*table, o); });
-  py::dict d;
-  d["pass"] = r.pass;
-  d["samples"] = o.samples;
-  d["seed"] = o.seed;
-  d["horizon"] = o.horizon;
-  d["checked_horizon"] = r.checked_horizon;
-  py::list states;
-  for (const auto& s : r.states) {
-    py::dict e;
-    e["x0"] = s.x0;
-    e["lower_bound"] = s.lower_bound;
-    e["horizon_bound"] = s.horizon_bound;
-    e["checked_bound"] = s.checked_bound;
-    e["successes"] = s.successes;
-    e["samples"] = s.samples;
-    e["empirical"] = s.empirical;
-    e["ci_low"] = s.interval.low;
-    e["ci_high"] = s.interval.high;
-    e["pass"] = s.pass;
-    states.append(e);
-  }
-  d["initial_states"] = states;
-  d["delta"] = r.delta;
-  d["exit_rate"] = r.exit_rate;
-  d["exit_ci_high"] = r.exit_ci_high;
-  d["coupling_sound"] = r.coupling_sound;
-  d["threads"] = r.threads;
-  d["seconds"] = r.seconds;
+  // `mlsr verify --json` (verify/verify_report.hpp), and the recorded trajectories, which the
+  // command line writes to its -o file only.
+  py::dict d = to_python(to_json(VerifyReport{table, &o, &r, ""})).cast<py::dict>();
   py::list trajectories;
   for (size_t k = 0; k < r.trajectories.size(); ++k) {
     const TrajectoryRecord& rec = r.trajectories[k];
@@ -158,9 +123,11 @@ py::dict verify(const PolicyTable& t, std::optional<std::int64_t> samples, std::
 }  // namespace
 
 void register_policy(py::module_& m) {
-  py::class_<PolicyTable, SharedPolicy> c(m, "Policy",
+  py::class_<PolicyTable, SharedPolicy> c(m, "Policy", py::dynamic_attr(),
       "A synthesised controller and its guarantee (the contents of a policy file, SPEC §7). Arrays are "
       "read-only numpy views without copies; layers and DFA states are 0-based, as in the file.");
+  // A policy from mlsr.synthesize carries its synthesis report (`mlsr synth --json`); a loaded one None.
+  c.attr("report") = py::none();
   const auto L = [](const PolicyTable& t) { return static_cast<py::ssize_t>(t.num_layers()); };
   const auto Q = [](const PolicyTable& t) { return static_cast<py::ssize_t>(t.num_states()); };
   const auto N = [](const PolicyTable& t) { return static_cast<py::ssize_t>(t.num_cells()); };
@@ -222,7 +189,8 @@ void register_policy(py::module_& m) {
       }, "The stored policy's bound within `horizon` steps at the initial_state (None without either).")
       .def_property_readonly("model", &model,
                              "The normalised model in the state frame (w ~ N(0, I)): dict of A, B, C, Bw, offset.")
-      .def("query", &query, py::arg("x0"), "Bound, layer (1-based), DFA state and first input from x0, as `mlsr query`.")
+      .def("query", &query, py::arg("x0"),
+           "Bound, layer (1-based), DFA state, first input and expected steps from x0: the dict of `mlsr query --json`.")
       .def("save", [](const PolicyTable& t, const std::string& path) { write_policy_file(path, t); }, py::arg("path"),
            "Writes the policy file (HDF5, atomically: a temporary file renamed).")
       .def("__repr__", [](const PolicyTable& t) {
@@ -237,8 +205,9 @@ void register_policy(py::module_& m) {
   m.def("verify", &verify, py::arg("policy"), py::arg("samples") = py::none(), py::arg("seed") = py::none(),
         py::arg("horizon") = py::none(), py::arg("threads") = py::none(), py::arg("every") = 1,
         py::arg("initial_states") = py::none(),
-        "Monte-Carlo verification of the coupled M̂‖M (SPEC §8), as `mlsr verify`: per initial state the bound, "
-        "the measured frequency and its Clopper–Pearson interval; exit rates against δ. Releases the GIL.");
+        "Monte-Carlo verification of the coupled M̂‖M (SPEC §8): the dict of `mlsr verify --json` (per initial state "
+        "the bound, the measured frequency and its Clopper–Pearson interval; exit rates against δ) and the recorded "
+        "trajectories. Releases the GIL.");
 }
 
 }  // namespace mlsr::python

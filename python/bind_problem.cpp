@@ -9,17 +9,18 @@
 #include <pybind11/eigen.h>
 #include <pybind11/stl.h>
 
-#include "common/abstraction/abstraction.hpp"
-#include "common/abstraction/abstraction_choice.hpp"
 #include "common/core/error.hpp"
-#include "common/model/grid.hpp"
-#include "common/model/model.hpp"
+#include "common/core/memory.hpp"
 #include "common/spec/problem.hpp"
 #include "python/bindings.hpp"
-#include "synth/search/layer_search.hpp"
-#include "synth/relation/similarity.hpp"
-#include "synth/pipeline/reduction_composition.hpp"
+#include "python/json_to_python.hpp"
 #include "synth/pipeline/synthesis.hpp"
+#include "synth/report/info_report.hpp"
+#include "synth/report/quantify_report.hpp"
+#include "synth/report/synth_report.hpp"
+#include "synth/report/tune_report.hpp"
+#include "synth/report/tuned_problem_file.hpp"
+#include "synth/search/layer_search.hpp"
 
 namespace mlsr::python {
 namespace {
@@ -35,109 +36,49 @@ struct ThreadsFor {
   ~ThreadsFor() { omp_set_num_threads(previous); }
 };
 
-// The grid of a problem (reduced when it has a [reduction]), errors naming the file: the
-// library's grid_setup (synth/pipeline/synthesis.hpp), as `mlsr info` and the synthesis use it.
-
-py::dict problem_info(const Problem& p) {
-  const GridSetup g = grid_setup(p);
-  const Eigen::MatrixXd inputs = make_input_points(g.grid_problem.input_space, g.grid_problem.input_points);
-  const Dfa dfa = problem_dfa(p);
-  const AbstractionSize size = estimate_abstraction_size(g.grid, g.model, inputs.rows(), g.grid_problem.truncation_tolerance);
-  const AbstractionChoice choice = problem_abstraction_choice(g.grid_problem, g.model, g.grid, dfa);
-  py::dict d;
-  d["name"] = p.name;
-  d["state_dimension"] = p.state_dim();
-  d["grid_dimension"] = p.grid_dim();
-  d["input_dimension"] = p.input_dim();
-  d["cells"] = g.grid_problem.cells;
-  d["num_cells"] = g.grid.num_cells;
-  d["inside_cells"] = size.inside_cells;
-  d["num_inputs"] = inputs.rows();
-  d["num_dfa_states"] = dfa.num_states;
-  d["num_layers"] = p.layers_auto ? p.layers_auto->most_layers() : p.num_layers();
-  d["layers_auto"] = p.layers_auto.has_value();
-  d["abstraction_method"] = abstraction_method_name(choice.method);
-  d["abstraction_choice"] = choice.reason;
-  d["exact_nonzeros_bound"] = size.nonzeros_bound;
-  d["exact_bytes_bound"] = size.bytes_bound;
-  return d;
+// mlsr.Problem.info(): `mlsr info --json` (synth/report/info_report.hpp), in one process.
+py::object problem_info(const Problem& p, std::optional<double> memory_limit_gib) {
+  if (memory_limit_gib && !(*memory_limit_gib > 0))
+    throw Error("memory_limit_gib = " + std::to_string(*memory_limit_gib) + ": give a positive number of GiB");
+  return to_python(to_json(info_report(p, {memory_limit_gib.value_or(0.0), nullptr})));
 }
 
-// R_r and the composed numbers (synth/pipeline/reduction_composition.hpp), as `mlsr quantify --json`'s "reduction".
-py::dict reduction_dict(const Problem& p, const GridSetup& g, const LayerSimilarity& s, const std::vector<double>& eps) {
-  const ReducedSetup reduced = reduced_setup(p);
-  const ReductionQuantification q = long_call([&] { return quantify_and_compose(p, reduced, g.model, s, eps); });
-  py::dict d;
-  d["method"] = reduced.model.method;
-  d["shape"] = relation_shape_name(q.relation.shape);
-  d["epsilon"] = q.relation.epsilon;
-  d["delta"] = q.relation.delta;
-  if (q.relation.shape == RelationShape::box) d["box"] = q.relation.box;
-  else d["D"] = q.relation.D;
-  d["K"] = q.relation.K;
-  d["P"] = reduced.model.P;
-  d["c"] = reduced.model.c;
-  d["interface_input_lower"] = q.interface_inputs.lower;
-  d["interface_input_upper"] = q.interface_inputs.upper;
-  if (p.interface.feedback != FeedbackMode::none) {  // Û: U_r less the grid interface's margin
-    d["grid_input_lower"] = q.grid_inputs.lower;
-    d["grid_input_upper"] = q.grid_inputs.upper;
-  }
-  d["composed_delta"] = q.composed_delta;
-  py::list outputs;
-  for (const OutputSet& o : q.composed_outputs) {
-    if (o.is_box) outputs.append(o.radii);
-    else outputs.append(o.radius);
-  }
-  d["composed_output"] = outputs;
-  return d;
+// mlsr.quantify: `mlsr quantify --json` (synth/report/quantify_report.hpp).
+py::object quantify_problem(const Problem& p) {
+  return to_python(long_call([&] { return to_json(quantify_report(p, quantify_setup(p))); }));
 }
 
-py::dict quantify_problem(const Problem& p) {
-  if (p.layers_auto)
-    throw Error(p.source_path + ": [layers_auto] has no layers to quantify; run mlsr.tune first");
-  const GridSetup g = grid_setup(p);
-  const Dfa dfa = problem_dfa(p);
-  const AbstractionChoice choice = problem_abstraction_choice(g.grid_problem, g.model, g.grid, dfa);
-  const SimilarityInput input = similarity_input(g.grid_problem, g.model, g.grid, choice.method);
-  const LayerSimilarity s = long_call([&] { return quantify_layers(input); });
-  py::dict d;
-  std::vector<double> eps;
-  for (const auto& l : p.layers) eps.push_back(l.epsilon);
-  d["epsilon"] = eps;
-  d["D"] = s.D;
-  d["delta"] = s.delta;
-  d["r"] = s.r;
-  d["lambda"] = s.lambda;
-  py::list F;
-  for (const auto& row : s.F) {
-    py::list r;
-    for (const auto& f : row) r.append(f);
-    F.append(r);
-  }
-  d["F"] = F;
-  d["abstraction_method"] = abstraction_method_name(choice.method);
-  d["warnings"] = s.warnings;
-  if (p.reduction) d["reduction"] = reduction_dict(p, g, s, eps);  // the grid layers' own δ above, composed here
-  return d;
+// The Python object of a policy with its synthesis report (`mlsr synth --json`) as .report;
+// output: the policy file written first, as `mlsr synth -o` does.
+py::object policy_with_report(const Synthesis& s, const std::optional<std::string>& output) {
+  auto table = std::make_shared<PolicyTable>(make_policy_table(s));
+  if (output) write_policy_file(*output, *table);
+  const nlohmann::json report =
+      to_json(SynthReport{&s, table.get(), output.value_or(""), {peak_resident_bytes()}, omp_get_max_threads(), 1});
+  py::object policy = py::cast(SharedPolicy(table));
+  policy.attr("report") = to_python(report);
+  return policy;
 }
 
-SharedPolicy synthesize_problem(const Problem& p, std::optional<int> threads, bool progress) {
+py::object synthesize_problem(const Problem& p, std::optional<int> threads, bool progress,
+                              std::optional<std::string> output) {
   ThreadsFor scope(threads);
-  return long_call([&] {
-    SynthesisOptions options;
-    options.progress = progress;
-    if (!p.layers_auto) return std::make_shared<PolicyTable>(make_policy_table(synthesize(p, options)));
-    LayerSearchOptions so;
-    so.synthesis = options;
-    const LayerSearchResult r = search_layers(p, so);
-    return std::make_shared<PolicyTable>(make_policy_table(r.synthesis));
-  });
+  SynthesisOptions options;
+  options.progress = progress;
+  if (!p.layers_auto) {
+    const Synthesis s = long_call([&] { return synthesize(p, options); });
+    return policy_with_report(s, output);
+  }
+  LayerSearchOptions so;
+  so.synthesis = options;
+  const LayerSearchResult r = long_call([&] { return search_layers(p, so); });
+  return policy_with_report(r.synthesis, output);
 }
 
-// The layer search; returns the tuned problem (explicit layers) and the evaluations.
+// The layer search; returns the tuned problem (explicit layers, its .report `mlsr tune --json`),
+// its policy and the evaluations. output: the tuned problem file written, as `mlsr tune -o` does.
 py::tuple tune_problem(const Problem& p, std::optional<double> budget_seconds, std::optional<int> threads,
-                       bool progress) {
+                       bool progress, std::optional<std::string> output) {
   if (!p.layers_auto) throw Error(p.source_path + ": mlsr.tune needs a problem with [layers_auto]");
   Problem q = p;
   if (budget_seconds) {
@@ -151,6 +92,7 @@ py::tuple tune_problem(const Problem& p, std::optional<double> budget_seconds, s
     so.synthesis.progress = progress;
     return search_layers(q, so);
   });
+  if (output) write_tuned_problem(*output, r);
   py::list evaluations;
   for (const auto& c : r.configurations) {
     py::dict e;
@@ -165,14 +107,19 @@ py::tuple tune_problem(const Problem& p, std::optional<double> budget_seconds, s
     e["failure"] = c.failure;
     evaluations.append(e);
   }
-  Problem tuned = parse_problem(tuned_problem_text(q, r), p.source_path);
+  py::object tuned = py::cast(parse_problem(tuned_problem_text(q, r), p.source_path));
+  tuned.attr("report") = to_python(to_json(TuneReport{&r, output.value_or(""), p.initial_state, ""}));
   return py::make_tuple(tuned, std::make_shared<PolicyTable>(make_policy_table(r.synthesis)), evaluations);
 }
 
 }  // namespace
 
 void register_problem(py::module_& m) {
-  py::class_<Problem>(m, "Problem", "A validated problem (SPEC §10): model, grid, formula and layers.")
+  py::class_<Problem> problem(m, "Problem", py::dynamic_attr(),
+                              "A validated problem (SPEC §10): model, grid, formula and layers.");
+  // A problem from mlsr.tune carries the search's report (`mlsr tune --json`); others None.
+  problem.attr("report") = py::none();
+  problem
       .def_static("from_file", &load_problem, py::arg("path"),
                   "Reads and validates a problem file (TOML); raises InputError naming the key, value and what is accepted.")
       .def_static("from_toml", &parse_problem, py::arg("text"), py::arg("source") = "<string>",
@@ -189,20 +136,24 @@ void register_problem(py::module_& m) {
         return e;
       })
       .def_property_readonly("initial_state", [](const Problem& p) { return p.initial_state; })
-      .def("info", &problem_info,
-           "Sizes before any heavy work: cells, inputs, DFA states, the abstraction method auto picks and why.")
+      .def("info", &problem_info, py::arg("memory_limit_gib") = py::none(),
+           "Sizes before any heavy work, as `mlsr info --json`: cells, inputs, DFA states, the abstraction method "
+           "auto picks and why, the memory bounds and the DP's memory (memory_limit_gib None: 80 % of RAM).")
       .def("__repr__", [](const Problem& p) { return "<mlsr.Problem '" + p.name + "' from " + p.source_path + ">"; });
 
   m.def("quantify", &quantify_problem, py::arg("problem"),
-        "Similarity quantification (SPEC §5): D and, per pair of layers, δ, r, λ and F, as `mlsr quantify --json`.");
+        "Similarity quantification (SPEC §5): the relation (D or a box's w) and, per pair of layers, δ, r, λ, F "
+        "(and K with an interface; R_r with a [reduction]), the dict of `mlsr quantify --json`.");
   m.def("synthesize", &synthesize_problem, py::arg("problem"), py::arg("threads") = py::none(),
-        py::arg("progress") = false,
-        "The whole synthesis (as `mlsr synth`; [layers_auto] runs the layer search first). Returns a Policy. "
+        py::arg("progress") = false, py::arg("output") = py::none(),
+        "The whole synthesis (as `mlsr synth`; [layers_auto] runs the layer search first). Returns a Policy whose "
+        ".report is the dict of `mlsr synth --json`; output: write the policy file there too. "
         "Releases the GIL; Ctrl-C stops it between sweeps (KeyboardInterrupt).");
   m.def("tune", &tune_problem, py::arg("problem"), py::arg("budget_seconds") = py::none(),
-        py::arg("threads") = py::none(), py::arg("progress") = false,
+        py::arg("threads") = py::none(), py::arg("progress") = false, py::arg("output") = py::none(),
         "The layer search of [layers_auto] (SPEC §13, as `mlsr tune`): returns (tuned Problem with explicit "
-        "layers, its Policy, the list of evaluated configurations).");
+        "layers and .report the dict of `mlsr tune --json`, its Policy, the list of evaluated configurations); "
+        "output: write the tuned problem file there too.");
 }
 
 }  // namespace mlsr::python
