@@ -84,10 +84,10 @@ def test_verify_passes_and_is_the_command_lines(tmp_path, carpark1d_policy):
     cli = cli_json("verify", path, "--samples", "200", "--seed", "3")
     py = mlsr.verify(carpark1d_policy, samples=200, seed=3)
     assert py["pass"] == cli["pass"] and py["pass"]
-    assert [s["successes"] for s in py["initial_states"]] == [round(e * 200) for e in cli["empirical"]]
+    assert py["empirical"] == cli["empirical"]
     assert py["checked_horizon"] == cli["checked_horizon"] == 1000
-    assert [s["checked_bound"] for s in py["initial_states"]] == cli["checked_bound"]
-    assert [s["horizon_bound"] for s in py["initial_states"]] == cli["horizon_bound"]
+    assert py["checked_bound"] == cli["checked_bound"]
+    assert py["horizon_bound"] == cli["horizon_bound"]
 
 
 def test_a_damaged_or_foreign_policy_file_is_an_input_error(tmp_path, carpark1d_policy):
