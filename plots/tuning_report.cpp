@@ -9,27 +9,12 @@
 #include <vector>
 
 #include "common/core/error.hpp"
+#include "common/files/json_values.hpp"
 #include "plots/gnuplot_driver.hpp"
 #include "plots/tuning_chart.hpp"
 
 namespace mlsr::plots {
 namespace {
-
-nlohmann::json matrix_json(const Eigen::MatrixXd& m) {
-  nlohmann::json rows = nlohmann::json::array();
-  for (Eigen::Index r = 0; r < m.rows(); ++r) {
-    nlohmann::json row = nlohmann::json::array();
-    for (Eigen::Index c = 0; c < m.cols(); ++c) row.push_back(m(r, c));
-    rows.push_back(row);
-  }
-  return rows;
-}
-
-nlohmann::json vector_json(const Eigen::VectorXd& v) {
-  nlohmann::json a = nlohmann::json::array();
-  for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(v(i));
-  return a;
-}
 
 std::string number(double v, int digits = 6) {
   if (std::isnan(v)) return "–";
@@ -63,7 +48,7 @@ nlohmann::json tuning_json(const LayerSearchResult& s) {
   j["budget_seconds"] = s.budget_seconds;
   j["budget_exhausted"] = s.budget_exhausted;
   j["epsilon_range"] = {s.epsilon_low, s.epsilon_high};
-  j["D"] = matrix_json(s.D);
+  j["D"] = to_json(s.D);
   j["D_computed"] = s.D_computed;
   if (s.box.size() > 0) j["box"] = std::vector<double>(s.box.data(), s.box.data() + s.box.size());  // a box relation
   j["sweep"] = nlohmann::json::array();
@@ -76,9 +61,9 @@ nlohmann::json tuning_json(const LayerSearchResult& s) {
     e["epsilon"] = c.epsilon;
     e["cover"] = nlohmann::json::array();
     for (const auto& b : c.cover)
-      e["cover"].push_back(b ? nlohmann::json{{"lower", vector_json(b->lower)}, {"upper", vector_json(b->upper)}}
+      e["cover"].push_back(b ? nlohmann::json{{"lower", to_json(b->lower)}, {"upper", to_json(b->upper)}}
                              : nlohmann::json(nullptr));
-    e["delta"] = matrix_json(c.delta);
+    e["delta"] = to_json(c.delta);
     e["evaluated"] = c.evaluated;
     e["ranking"] = c.ranking;
     e["max_iterations"] = c.max_iterations;

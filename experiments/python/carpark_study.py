@@ -20,9 +20,8 @@ def main():
         problem = mlsr.Problem.from_file(os.path.join(HERE, "..", name + ".toml"))
         policy = mlsr.synthesize(problem)
         check = mlsr.verify(policy, samples=1000, initial_states=[list(problem.initial_state)])
-        state = check["initial_states"][0]
         print(f"{name:18s} layers {policy.num_layers}  bound at x0 = -8: {policy.bound_at_initial_state:.6f}  "
-              f"measured {state['empirical']:.3f} [{state['ci_low']:.3f}, {state['ci_high']:.3f}]  "
+              f"measured {check['empirical'][0]:.3f} [{check['ci_low'][0]:.3f}, {check['ci_high'][0]:.3f}]  "
               f"{'PASS' if check['pass'] else 'FAIL'}")
         ok = ok and check["pass"]
     return 0 if ok else 2

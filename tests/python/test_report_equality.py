@@ -3,18 +3,18 @@ Python dict has the keys and values of the command line's `--json` object (issue
 to_json of the same library report, synth/report/ and verify/verify_report.hpp).
 
 Three small problems cover the relation's forms: a grid interface (u = û + K (x − x̂) with the
-ellipsoid), a box relation (with the optimised interface) and a [reduction]. Timings (seconds,
+ellipsoid), a box relation (with the optimised interface) and a [reduction] (R_r a box; an
+ellipsoid R_r is quantified on its own). Timings (seconds,
 seconds_by_stage) and the process's resident peaks are the only values left out; Python's
 verify adds the recorded trajectories, which the command line writes to its -o file only.
 """
 
 import json
-import os
 
 import pytest
 
 import mlsr
-from conftest import SOURCE, experiment, run_cli
+from conftest import experiment, run_cli
 
 # Measurements of the run, not results: they differ between any two runs.
 TIMINGS = {"seconds", "seconds_by_stage", "peak_memory_bytes", "peak_memory_bytes_by_process"}
@@ -39,11 +39,16 @@ def small_grid_interface(text):
     return text.replace("cells = [400, 400]", "cells = [40, 40]")
 
 
+def box_reduction(text):
+    """R_r as a box (one SDP; the 7-D ellipsoid's vertices take seconds per quantification)."""
+    return text.replace("truncation = 1e-4\n", 'truncation = 1e-4\nshape = "box"\n', 1)
+
+
 # name, source file, edit of its text (smaller grids keep each case to a few seconds), x0 of the query.
 CASES = {
     "grid_interface": ("benchmarks/integrator_chain_2_feedback.toml", small_grid_interface, [0.1, -0.2]),
     "box": ("unstable1d.toml", lambda t: t, [-1.0]),
-    "reduction": ("benchmarks/bas7d_reduced.toml", lambda t: t,
+    "reduction": ("benchmarks/bas7d_reduced.toml", box_reduction,
                   [20.0, 17.53255624, 13.11327975, 11.97736518, 16.18965105, 15.65179556, 19.07600949]),
 }
 
@@ -120,6 +125,12 @@ def test_tune(case):
     tuned, policy, evaluations = mlsr.tune(mlsr.Problem.from_file(auto), threads=2, output=tuned_path)
     assert_same_report(tuned.report, expected)
     assert policy.bound_at_initial_state == expected.get("bound_at_initial_state", policy.bound_at_initial_state)
+
+
+def test_quantify_of_an_ellipsoid_reduction():
+    # R_r as an ellipsoid (the reduction case above has a box), quantification only.
+    path = experiment("benchmarks/bas4d_reduced.toml")
+    assert_same_report(mlsr.quantify(mlsr.Problem.from_file(path)), cli("quantify", path))
 
 
 def test_a_loaded_policy_and_a_plain_problem_have_no_report(case):
