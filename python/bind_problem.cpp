@@ -51,11 +51,14 @@ py::object quantify_problem(const Problem& p) {
 // The Python object of a policy with its synthesis report (`mlsr synth --json`) as .report;
 // output: the policy file written first, as `mlsr synth -o` does.
 py::object policy_with_report(const Synthesis& s, const std::optional<std::string>& output) {
-  auto table = std::make_shared<PolicyTable>(make_policy_table(s));
-  if (output) write_policy_file(*output, *table);
+  const SharedPolicy table = long_call([&] {
+    auto t = std::make_shared<PolicyTable>(make_policy_table(s));
+    if (output) write_policy_file(*output, *t);
+    return t;
+  });
   const nlohmann::json report =
       to_json(SynthReport{&s, table.get(), output.value_or(""), {peak_resident_bytes()}, omp_get_max_threads(), 1});
-  py::object policy = py::cast(SharedPolicy(table));
+  py::object policy = py::cast(table);
   policy.attr("report") = to_python(report);
   return policy;
 }
