@@ -4,7 +4,8 @@
 // Input: a problem with layers_auto (count 1–4 or auto, objective, budget).
 // Output: every evaluated configuration (ε, covers, δ table, bound, time,
 // why it failed) and the winner, re-synthesised at full resolution (its
-// Synthesis is the one `mlsr synth` on the written problem reproduces).
+// Synthesis is the one `mlsr synth` on the written problem reproduces;
+// layer_search_result.hpp, tuned_problem.hpp).
 //
 // Guarantee: every number the search reports as a bound is the bound of a real
 // configuration: its δ come from quantify_pair (the same as quantify_layers)
@@ -14,28 +15,28 @@
 // says so. The winner's synthesis is that of the problem's full settings (plus
 // the cap, written into the problem when the cap was reached): re-run, or,
 // when the budget is spent and the winner was evaluated exactly so, that
-// evaluation's own DP (then without the interval check's gap). D is fixed once for the whole search (the
-// problem's, or computed from one layer-1 self-pair, SPEC §5) and written into
-// the result, so the written problem needs no search to reproduce the bound.
-// A box relation (SPEC §15) fixes its w instead (written when computed); with a box or an
-// interface each candidate's layers are quantified by quantify_layers itself (box pairs,
-// a gain K_ij per pair for feedback "optimised", the closed loop for "given"), the
-// quantifier the synthesis of the written problem uses. feedback "optimised" with the
-// ellipsoid fixes K and D once (D = ρ*² X⁻¹, tight at the invariant ellipsoid's output
-// radius ρ*) and is written as "given"; with [reduction]
-// it is refused.
+// evaluation's own DP (then without the interval check's gap).
+//
+// The relation is fixed once for the whole search and written into the result, so the
+// written problem needs no search to reproduce the bound: D (the problem's, or computed from
+// one layer-1 self-pair, SPEC §5); a box relation (SPEC §15) its w (written when computed);
+// feedback "optimised" with the ellipsoid its K and D (D = ρ*² X⁻¹, tight at the invariant
+// ellipsoid's output radius ρ*), written as "given". With a box or an interface each
+// candidate's layers are quantified by quantify_layers itself (box pairs, a gain K_ij per pair
+// for feedback "optimised", the closed loop for "given"), the quantifier the synthesis of the
+// written problem uses. With a [reduction] (SPEC §12, docs/reduction.md) R_r is quantified
+// once, for grid layers up to reduction.cover_epsilon (the problem's, or ε_high; written into
+// the result), with the D every candidate then uses (for the optimised ellipsoid: its K and D
+// fixed on the reduced grid first); ε_high is lowered so that the composed output set
+// (ε_r + ε_i) fits in a region.
 #pragma once
 
-#include <optional>
-#include <string>
-#include <vector>
+#include <cstdint>
 
-#include <Eigen/Dense>
-
-#include "common/spec/box.hpp"
 #include "common/spec/problem.hpp"
-#include "synth/relation/similarity_query.hpp"
 #include "synth/pipeline/synthesis.hpp"
+#include "synth/search/layer_search_result.hpp"
+#include "synth/search/tuned_problem.hpp"  // what callers write the result with
 
 namespace mlsr {
 
@@ -54,55 +55,10 @@ struct LayerSearchOptions {
   std::int64_t final_sweep_cap = 0;
 };
 
-struct EvaluatedConfiguration {
-  int index = 0;                          // evaluation order, 0-based
-  std::string stage;                      // "sweep", "single", "add", "refine", "cover", "final"
-  std::vector<double> epsilon;            // decreasing
-  std::vector<std::optional<Box>> cover;  // per layer, state frame; none = all of X
-  Eigen::MatrixXd delta;                  // L × L (row = from-layer); 1 = infeasible pair
-  bool evaluated = false;                 // a DP was run (false: refused before the DP)
-  bool ranking = false;                   // DP with fewer sweeps (ranking only)
-  std::int64_t max_iterations = 0;        // the DP's sweep limit (the problem's, or less: the budget's cap)
-  bool capped = false;                    // max_iterations came from the remaining budget
-  int reused = -1;                        // final only: the evaluation whose DP it took (no DP run again)
-  std::int64_t iterations = 0;            // phase-1 sweeps done
-  bool converged = false;
-  double objective = 0.0;                 // what the search maximises
-  double bound_at_initial_state = 0.0;    // NaN without an initial state
-  double mean_bound = 0.0;                // mean over the cell centres inside X
-  double seconds = 0.0;
-  std::string failure;                    // empty, or why: "LMI infeasible …", "DP bound 0"
-};
-
-struct LayerSearchResult {
-  Problem problem;        // the winner as an explicit problem: layers, D, abstraction method
-  Synthesis synthesis;    // the winner's synthesis at full resolution
-  std::vector<EvaluatedConfiguration> configurations;
-  int winner = -1;        // index into configurations (the "final" entry)
-  Eigen::MatrixXd D;      // state frame (what the written problem holds)
-  bool D_computed = false;
-  Eigen::VectorXd box;        // a box relation: the half-widths w every candidate used (grid frame)
-  bool box_computed = false;  // w was computed (not given) and is written as similarity.box
-  // feedback "optimised" with the ellipsoid: the gain K (state frame) fixed once, with D; the
-  // tuned problem states feedback = "given" and K.
-  bool gain_fixed = false;
-  Eigen::MatrixXd K;
-  double epsilon_low = 0.0, epsilon_high = 0.0;  // the ε range tried
-  std::vector<SweepPoint> sweep;                 // the self-pair curve on that range
-  double seconds = 0.0, budget_seconds = 0.0;
-  bool budget_exhausted = false;
-  std::string objective_name;  // "initial_state" or "mean"
-};
-
 // Throws Error (bad_input) when the problem has no layers_auto, when the
 // budget cannot cover preparing and evaluating one configuration (naming
 // layers_auto.budget_seconds and the time measured), and when no
 // configuration is feasible (naming the ε range and each failure).
 LayerSearchResult search_layers(const Problem& problem, const LayerSearchOptions& options = {});
-
-// The TOML text of `input` with [layers_auto] replaced by the winner's
-// explicit [[layers]] (ε, covers), similarity.D and abstraction.method, so
-// that load → synthesize reproduces result.synthesis without the search.
-std::string tuned_problem_text(const Problem& input, const LayerSearchResult& result);
 
 }  // namespace mlsr

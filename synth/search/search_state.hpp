@@ -1,0 +1,145 @@
+// The layer search's state (layer_search.hpp), shared by its stages, one file each:
+//   search_relation.cpp  prepare: the abstraction once, the relation fixed once, the ε range;
+//   epsilon_curve.cpp    sweep: the ε–δ curve and label breakpoints; the δ caches;
+//   evaluation.cpp       evaluate: one candidate's δ, DP and objective; the sweep caps;
+//   refinement.cpp       refine: each ε moved while the objective improves;
+//   covers.cpp           choose_covers: the finer layers' covers;
+//   final_synthesis.cpp  finish: the winner's synthesis and the written problem;
+//   layer_search.cpp     run: the stages in order (single layers, added layers, covers, final).
+//
+// Invariants: base_ holds the abstraction prepared once (its layers replaced by each
+// evaluation); D_ / w_ / the fixed K are set by prepare and never change afterwards; every
+// evaluated candidate appends exactly one row to result_.configurations; kept_ is the best
+// full evaluation so far (ties keep the first). Internal to synth/search/.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Dense>
+
+#include "common/files/policy_table.hpp"
+#include "common/spec/problem.hpp"
+#include "synth/pipeline/synthesis.hpp"
+#include "synth/relation/similarity_query.hpp"
+#include "synth/search/candidates.hpp"
+#include "synth/search/layer_search.hpp"
+
+namespace mlsr::layer_search {
+
+using Clock = std::chrono::steady_clock;
+
+// What synthesize_layers changes in a Synthesis: a full evaluation kept so that the
+// final can take it instead of computing the same DP again.
+struct Outcome {
+  Candidate candidate;      // its layers and covers (evaluated with the full settings)
+  int configuration = -1;   // its row in the report
+  std::vector<LayerSpec> problem_layers, grid_layers;
+  std::vector<EpsilonSuccessors> successors;
+  LayerStructure layers;
+  LayerSimilarity similarity;
+  Eigen::MatrixXd delta;
+  bool delta_overridden = false;
+  std::optional<Eigen::MatrixXd> grid_delta;  // reduction: the grid layers' own δ
+  RobustDpResult dp;
+  SynthesisTimings seconds;
+  std::vector<std::string> warnings;
+};
+
+Outcome keep_outcome(const Synthesis& s, const Candidate& candidate, int configuration);
+void restore_outcome(Synthesis& s, Outcome&& o);
+
+class Search {
+ public:
+  Search(const Problem& problem, const LayerSearchOptions& options)
+      : problem_(problem), options_(options), start_(Clock::now()) {
+    const LayersAuto& a = *problem.layers_auto;
+    budget_ = stage_budget_ = a.budget_seconds;
+    result_.budget_seconds = budget_;
+    result_.objective_name = a.objective == LayerObjective::mean ? "mean" : "initial_state";
+    max_layers_ = a.most_layers();
+  }
+
+  LayerSearchResult run();  // layer_search.cpp
+
+ private:
+  const std::vector<EvaluatedConfiguration>& configurations() const { return result_.configurations; }
+  double elapsed() const { return std::chrono::duration<double>(Clock::now() - start_).count(); }
+
+  // search_relation.cpp
+  void prepare();
+  void prepare_base(const Problem& sized);
+  bool box_shape() const { return problem_.similarity_shape == RelationShape::box; }
+  // The default relation (ellipsoid, u = û): pairs from the cache (pair). Otherwise (a box, or an
+  // interface) every ε list is quantified by quantify_layers itself (layers_of).
+  bool default_relation() const { return !box_shape() && problem_.interface.feedback == FeedbackMode::none; }
+  void fix_relation(double& high);
+  void fix_optimised_gain(double high);
+  void adopt_fixed_gain(const LayerSimilarity& s, double at_epsilon);
+  void fix_box();
+  double label_radius(Eigen::Index axis) const;
+  double reduction_radius(Eigen::Index axis) const;
+  double composed_high(double high) const;
+
+  // epsilon_curve.cpp
+  void sweep();
+  std::vector<double> label_breakpoints(double lo, double hi, int count);
+  const PairSimilarity& pair(double from, double to);
+  const LayerSimilarity& layers_of(const std::vector<double>& epsilon);
+  PairSimilarity self_pair_of(double epsilon);
+
+  // evaluation.cpp
+  std::optional<double> evaluate(const Candidate& c, const std::string& stage, bool full = false);
+  std::optional<double> evaluate_new(const Candidate& c, const std::string& stage, bool full);
+  std::nullopt_t refuse(EvaluatedConfiguration& e, Clock::time_point start, std::string failure);
+  double objective_of(const PolicyTable& t, double& at_x0, double& mean) const;
+  double budget_left_for_one() const;
+  std::int64_t problem_sweep_limit() const;
+  std::int64_t affordable_sweeps(std::size_t layers, double seconds) const;
+  std::int64_t candidate_cap(std::size_t layers) const;
+
+  // refinement.cpp
+  bool try_refined_layer(Candidate& best, double& best_objective, size_t k, double epsilon);
+  void refine(Candidate& best, double& best_objective);
+
+  // covers.cpp
+  std::optional<Box> payoff_cover(int k) const;
+  void choose_covers(Candidate& best, double& best_objective);
+
+  // final_synthesis.cpp
+  Candidate take_kept();
+  void finish(Candidate best);
+  [[noreturn]] void no_feasible_configuration() const;
+
+  const Problem& problem_;
+  LayerSearchOptions options_;
+  Clock::time_point start_;
+  double budget_ = 0.0, stage_budget_ = 0.0;
+  int max_layers_ = 2;
+  Synthesis base_;
+  SimilarityInput system_;
+  Eigen::MatrixXd D_;
+  Eigen::VectorXd w_;  // a box relation's half-widths (grid frame), the same for every candidate
+  std::map<std::vector<double>, LayerSimilarity> layer_sets_;  // box or interface: per ε list
+  double epsilon_reduction_ = 0.0;  // ε_r of the problem's reduction (0 without one)
+  std::map<std::pair<double, double>, PairSimilarity> pairs_;
+  double typical_evaluation_ = 0.0;  // the latest ranking evaluation, or the slowest full one
+  double full_evaluation_ = 0.0;     // the slowest full evaluation (what the final re-synthesis costs)
+  double dp_seconds_ = 0.0, dp_sweep_layers_ = 0.0;  // all DPs so far: seconds, and sweeps × layers
+  std::int64_t final_cap_ = 0;       // the final's sweep cap (0: the problem's limit)
+  std::optional<Outcome> kept_;      // the best full evaluation's DP (ties keep the first)
+  std::map<std::string, std::int64_t> sweeps_done_;  // phase-1 sweeps per candidate_key
+  std::int64_t ranking_iterations_ = 0;
+  int dp_evaluations_ = 0;
+  bool ranking_disabled_ = false;
+  std::map<std::string, std::optional<double>> seen_;
+  std::vector<double> breakpoints_;  // all label breakpoints in the ε range, decreasing
+  LayerSearchResult result_;
+};
+
+}  // namespace mlsr::layer_search
