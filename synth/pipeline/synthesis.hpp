@@ -1,9 +1,15 @@
 // The whole synthesis pipeline (SPEC §1): problem → model, grid and DFA →
-// abstraction M̂ → ε-labels and similarity quantification (D, δ_ij) →
-// multi-layered robust DP → PolicyTable (written to HDF5 by the caller).
+// abstraction M̂ (exact, separable, snapped or block) → similarity quantification
+// (D or the box's w, δ_ij) → ε-labels of each layer's relation output set →
+// multi-layered robust DP → PolicyTable (written to HDF5 by the caller). With a
+// [reduction] the grid layers' similarity and R_r are quantified before the
+// abstraction (they fix Û), and the labels use the composed output set.
+// Files: synthesis_setup.cpp (the helpers below up to grid_input_box),
+// prepare_synthesis.cpp, synthesis.cpp (synthesize_layers, synthesize),
+// record_policy.cpp (make_policy_table).
 //
-// δ_ij come from the LMIs unless the problem overrides them
-// ([similarity] delta); an override is reported as such (it is the user's
+// δ_ij come from the quantification (synth/relation/) unless the problem overrides
+// them ([similarity] delta); an override is reported as such (it is the user's
 // claim, not a computed guarantee).
 #pragma once
 
@@ -78,13 +84,17 @@ Synthesis synthesize(const Problem& problem, const SynthesisOptions& options = {
 
 // The stages that do not depend on the layers' ε and covers: model, grid, DFA
 // and the abstraction (method chosen and memory checked for
-// problem.num_layers() layers). The result has no layers yet.
+// problem.num_layers() layers). The result has no layers yet — but with a
+// [reduction] it holds the similarity of problem.layers and R_r (quantified
+// here: they fix Û), which synthesize_layers must then be given.
 Synthesis prepare_synthesis(const Problem& problem, const SynthesisOptions& options = {});
 
 // The layer stages on a prepared synthesis, replacing any previous layers:
-// ε-labels, layer structure, similarity (quantify_layers, unless `similarity`
-// is given — it must be what quantify_layers returns for these layers) and
-// the DP. Sets s.problem.layers = layers. seconds.total = abstraction + these stages.
+// similarity (quantify_layers, unless `similarity` is given — it must be what
+// quantify_layers returns for these layers), ε-labels, layer structure, δ and
+// the DP; with options.upper_bound (a final synthesis, not a layer search's
+// candidate) also the progress optimisation (synthesis.progress_slack > 0, one
+// process) and the stored policy's bound within the verifier's horizon. Sets s.problem.layers = layers. seconds.total = abstraction + these stages.
 void synthesize_layers(Synthesis& s, const std::vector<LayerSpec>& layers, const SynthesisOptions& options = {},
                        const LayerSimilarity* similarity = nullptr);
 
