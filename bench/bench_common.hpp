@@ -276,7 +276,7 @@ inline std::shared_ptr<const Built> built(benchmark::State& state, const Prepare
 }
 
 // Bytes of the transition matrices that one exact DP call with
-// max_iterations = 1 reads (synth/dp/robust_dp.cpp, sweep_exact): phase 1 reads,
+// max_iterations = 1 reads (synth/dp/sweep_exact.cpp): phase 1 reads,
 // at every cell where some layer exists, the row of every input (values 8 B +
 // column indices 4 B per entry, two row pointers of 4 B); phase 2 reads, per
 // such cell, only the rows of the inputs that its stored choices use. The value

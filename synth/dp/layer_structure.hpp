@@ -31,6 +31,20 @@ struct LayerStructure {
   }
 };
 
+// The layers j a slot of layer i at `cell` may switch to, first ≤ j < end: all layers
+// (optimised switching) or the one its fixed rule gives (fixed switching). The one
+// statement of the switching range: the DP's kernels and the progress policy ask it.
+struct SwitchTargets {
+  int first = 0, end = 0;
+};
+inline SwitchTargets switch_targets(const LayerStructure& layers, int layer, std::int64_t cell) {
+  if (layers.switching == SwitchingMode::fixed) {
+    const int j = layers.fixed_next[static_cast<size_t>(layer)][static_cast<size_t>(cell)];
+    return {j, j + 1};
+  }
+  return {0, layers.num_layers};
+}
+
 // Throws Error (bad input) for an empty cover, and in fixed mode for a
 // (layer, cell) where the layer exists but no rule applies.
 LayerStructure make_layer_structure(const Problem& problem, const LinearModel& model, const Grid& grid,

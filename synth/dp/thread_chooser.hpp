@@ -1,5 +1,5 @@
 // The thread count of each sweep of an iteration, chosen by measurement: the DP's sweeps
-// (synth/dp/robust_dp.cpp) and the progress optimisation's steps sweeps (synth/dp/progress_policy.cpp).
+// (synth/dp/dp_run.cpp) and the progress optimisation's steps sweeps (synth/dp/progress_policy.cpp).
 // Input: the most threads (omp_get_max_threads()); per sweep next() gives the count to run it
 // with and record() takes the seconds it took. The values computed never depend on the count,
 // only the time does.

@@ -27,7 +27,7 @@ DpMemory dp_memory(const DpMemoryInput& in) {
   const bool separable = in.method == AbstractionMethod::separable;
   const bool block = in.method == AbstractionMethod::block;
 
-  // Workspace (robust_dp.cpp, run_dp): V, V_next, W, difference, previous_difference;
+  // Workspace (synth/dp/dp_workspace.hpp, DpRun::allocate): V, V_next, W, difference, previous_difference;
   // choice_input/layer and previous_input/layer; present; the running maximum `best`
   // (exact Jacobi, separable); the saved certified state (saved_V/input/layer) whenever a
   // step or the interval check may have to restore it; cell_any per cell; W_read.

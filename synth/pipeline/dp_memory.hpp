@@ -1,4 +1,4 @@
-// The memory of one robust DP run (synth/dp/robust_dp.cpp), by component, before it runs,
+// The memory of one robust DP run (synth/dp/dp_run.hpp), by component, before it runs,
 // and the synthesis's check of it against the memory limit.
 //
 // Contract: for the sizes given, dp_memory returns at least the bytes that
