@@ -11,46 +11,14 @@
 #include <variant>
 
 #include "common/core/error.hpp"
+#include "common/files/best_layer.hpp"
+#include "synth/dp/slot_layout.hpp"
 #include "synth/dp/thread_chooser.hpp"
 
 namespace mlsr {
 namespace {
 
 constexpr double infinite_steps = std::numeric_limits<double>::infinity();
-
-// The slots of the DP (cells × layers × active DFA states, cell-major as the kernels want)
-// and their place in the result layout.
-struct Slots {
-  int L = 0, A = 0, Q = 0, M = 0;
-  std::int64_t N = 0;
-  std::vector<int> active_states, active_index;
-  std::vector<std::uint8_t> present;  // N × L × A
-  std::int64_t at(std::int64_t cell, int i, int a) const { return (cell * L + i) * A + a; }
-  std::int64_t out(int i, int q, std::int64_t cell) const { return (static_cast<std::int64_t>(i) * Q + q) * N + cell; }
-  std::int64_t out_of(std::int64_t cell, int i, int a) const { return out(i, active_states[static_cast<size_t>(a)], cell); }
-  int K() const { return L * A; }
-};
-
-Slots make_slots(const Dfa& dfa, const LayerStructure& layers, std::int64_t cells, int inputs) {
-  Slots s;
-  s.L = layers.num_layers;
-  s.Q = dfa.num_states;
-  s.N = cells;
-  s.M = inputs;
-  s.active_index.assign(static_cast<size_t>(s.Q), -1);
-  for (int q = 0; q < s.Q; ++q)
-    if (dfa.is_active(q)) {
-      s.active_index[static_cast<size_t>(q)] = static_cast<int>(s.active_states.size());
-      s.active_states.push_back(q);
-    }
-  s.A = static_cast<int>(s.active_states.size());
-  s.present.assign(static_cast<size_t>(s.N * s.K()), 0);
-  for (std::int64_t cell = 0; cell < s.N; ++cell)
-    for (int i = 0; i < s.L; ++i)
-      for (int a = 0; a < s.A; ++a)
-        s.present[static_cast<size_t>(s.at(cell, i, a))] = layers.present(i, cell, s.active_states[static_cast<size_t>(a)]) ? 1 : 0;
-  return s;
-}
 
 // E[x](x̂, û) for all cells and one input, K value vectors per cell (cell-major), from the
 // abstraction the DP used. prepare() takes the values of a sweep (the snapped mode convolves
@@ -117,21 +85,18 @@ struct SnappedSource {
 };
 
 // Per (cell, j, active b): the layer the controller takes at (x̂', q'_b) when switching to j —
-// the best k ≤ j present there by the bound's value, ties → lowest k (verify/refined_controller)
-// — or −1 when none exists.
-std::vector<std::int8_t> controller_layers(const Slots& s, const RobustDpResult& bound) {
+// the best k ≤ j present there by the bound's value (common/files/best_layer.hpp, as
+// verify/refined_controller) — or −1 when none exists.
+std::vector<std::int8_t> controller_layers(const SlotLayout& s, const RobustDpResult& bound) {
   std::vector<std::int8_t> kstar(static_cast<size_t>(s.N * s.K()), -1);
   for (std::int64_t cell = 0; cell < s.N; ++cell)
     for (int j = 0; j < s.L; ++j)
       for (int b = 0; b < s.A; ++b) {
-        int best = -1;
-        double best_value = 0.0;
-        for (int k = 0; k <= j; ++k) {
-          if (!s.present[static_cast<size_t>(s.at(cell, k, b))]) continue;
-          const double v = bound.value[static_cast<size_t>(s.out_of(cell, k, b))];
-          if (best < 0 || v > best_value) best = k, best_value = v;
-        }
-        kstar[static_cast<size_t>(s.at(cell, j, b))] = static_cast<std::int8_t>(best);
+        BestLayer best;
+        for (int k = 0; k <= j; ++k)
+          if (s.present[static_cast<size_t>(s.at(cell, k, b))])
+            best.offer(k, bound.value[static_cast<size_t>(s.out_of(cell, k, b))]);
+        kstar[static_cast<size_t>(s.at(cell, j, b))] = static_cast<std::int8_t>(best.layer);
       }
   return kstar;
 }
@@ -139,7 +104,7 @@ std::vector<std::int8_t> controller_layers(const Slots& s, const RobustDpResult&
 // The successor aggregate per (cell, j, a) over Q⁺_εj(q_a, C x̂'): for the values (minimum of
 // v_V, as the DP) or for the steps (maximum of h_S, divided by `scale` to lie in [0, 1]).
 // Cells outside X, empty Q⁺: 0.
-void successor_values(const Slots& s, const Dfa& dfa, const std::vector<EpsilonSuccessors>& successors,
+void successor_values(const SlotLayout& s, const Dfa& dfa, const std::vector<EpsilonSuccessors>& successors,
                       const std::vector<std::uint8_t>& inside, const std::vector<std::int8_t>& kstar,
                       const RobustDpResult* bound, const std::vector<double>* steps, double scale, std::vector<double>& X,
                       const EpsilonSuccessors* step_labels = nullptr) {
@@ -157,15 +122,13 @@ void successor_values(const Slots& s, const Dfa& dfa, const std::vector<EpsilonS
           if (dfa.accepting[static_cast<size_t>(next)]) {
             v = steps ? 0.0 : 1.0;
           } else if (!dfa.sink[static_cast<size_t>(next)]) {
+            // The controller's layer k* after the step (BestLayer by the bound's values): its
+            // value V(x̂', q', ≤j) for the restriction, its steps for the steps' sweeps.
             const int b = s.active_index[static_cast<size_t>(next)];
-            if (steps) {
-              const int k = kstar[static_cast<size_t>(s.at(cell, j, b))];
-              v = k < 0 ? 0.0 : (*steps)[static_cast<size_t>(s.at(cell, k, b))] / scale;
-            } else {
-              for (int k = 0; k <= j; ++k)
-                if (s.present[static_cast<size_t>(s.at(cell, k, b))])
-                  v = std::max(v, bound->value[static_cast<size_t>(s.out_of(cell, k, b))]);
-            }
+            const int k = kstar[static_cast<size_t>(s.at(cell, j, b))];
+            if (k >= 0)
+              v = steps ? (*steps)[static_cast<size_t>(s.at(cell, k, b))] / scale
+                        : bound->value[static_cast<size_t>(s.out_of(cell, k, b))];
           }
           aggregate = steps ? std::max(aggregate, v) : std::min(aggregate, v);
         }
@@ -184,19 +147,8 @@ struct Allowed {
   }
 };
 
-// The layers j a slot (i, cell) may switch to: all, or the fixed rule's one.
-inline void switch_range(const LayerStructure& layers, int i, std::int64_t cell, int L, int& first, int& end) {
-  if (layers.switching == SwitchingMode::fixed) {
-    first = layers.fixed_next[static_cast<size_t>(i)][static_cast<size_t>(cell)];
-    end = first + 1;
-  } else {
-    first = 0;
-    end = L;
-  }
-}
-
 template <class Source>
-Allowed restrict_actions(const Slots& s, Source& source, const std::vector<double>& W, const Eigen::MatrixXd& delta,
+Allowed restrict_actions(const SlotLayout& s, Source& source, const std::vector<double>& W, const Eigen::MatrixXd& delta,
                          const LayerStructure& layers, const RobustDpResult& bound, double slack) {
   Allowed allowed;
   allowed.words = (s.M * s.L + 63) / 64;
@@ -215,9 +167,8 @@ Allowed restrict_actions(const Slots& s, Source& source, const std::vector<doubl
           const std::int64_t slot = s.at(cell, i, a);
           if (!s.present[static_cast<size_t>(slot)]) continue;
           const double threshold = bound.value[static_cast<size_t>(s.out_of(cell, i, a))] - slack;
-          int first = 0, end = 0;
-          switch_range(layers, i, cell, s.L, first, end);
-          for (int j = first; j < end; ++j) {
+          const SwitchTargets switching = switch_targets(layers, i, cell);
+          for (int j = switching.first; j < switching.end; ++j) {
             const double q = std::clamp(E[static_cast<size_t>(cell * K + j * s.A + a)] - delta(i, j), 0.0, 1.0);
             if (q < threshold) continue;
             const int bit = u * s.L + j;
@@ -249,7 +200,7 @@ struct StepsState {
 
 // One sweep S ← min over allowed (u, j) of 1 + E_u[G_S](j, a); returns the largest change.
 template <class Source>
-double steps_sweep(const Slots& s, Source& source, const Allowed& allowed, const std::vector<double>& G, double scale,
+double steps_sweep(const SlotLayout& s, Source& source, const Allowed& allowed, const std::vector<double>& G, double scale,
                    const RobustDpResult& bound, StepsState& st, std::vector<double>& E) {
   const int K = s.K();
   std::fill(st.next.begin(), st.next.end(), infinite_steps);
@@ -294,7 +245,7 @@ double steps_sweep(const Slots& s, Source& source, const Allowed& allowed, const
 // r = min(d_k / d_{k−1}, ρ), S += θ·r/(1 − r)·d_k, capped. The steps are estimates, so nothing
 // checks the jump; the sweeps after it correct an overshoot (the iteration converges from any
 // start where an allowed proper policy exists), and slots without one run into the cap.
-void extrapolate_steps(const Slots& s, StepsState& st, double rho, double cap) {
+void extrapolate_steps(const SlotLayout& s, StepsState& st, double rho, double cap) {
   for (size_t k = 0; k < st.S.size(); ++k) {
     const double d2 = st.change[k], d1 = st.previous_change[k];
     if (!s.present[k] || !(d2 > 0.0 && d1 > 0.0)) continue;
@@ -335,7 +286,7 @@ class SweepThreads {
 };
 
 template <class Source>
-ProgressChoice choose(const Slots& s, Source& source, const Dfa& dfa, const std::vector<EpsilonSuccessors>& successors,
+ProgressChoice choose(const SlotLayout& s, Source& source, const Dfa& dfa, const std::vector<EpsilonSuccessors>& successors,
                       const Eigen::MatrixXd& delta, const LayerStructure& layers, const std::vector<std::uint8_t>& inside,
                       const RobustDpResult& bound, const ProgressSettings& settings) {
   ensure(static_cast<std::int64_t>(bound.value.size()) == s.N * s.L * s.Q, "the bound has L × Q × cells values");
@@ -427,7 +378,7 @@ ProgressChoice progress_policy(const Abstraction& abstraction, const Dfa& dfa,
                                const std::vector<EpsilonSuccessors>& successors, const Eigen::MatrixXd& delta,
                                const LayerStructure& layers, const std::vector<std::uint8_t>& inside,
                                const RobustDpResult& bound, const ProgressSettings& settings) {
-  const Slots s = make_slots(dfa, layers, abstraction.num_cells(), abstraction.num_inputs());
+  const SlotLayout s = make_slot_layout(dfa, layers, abstraction.num_cells(), abstraction.num_inputs());
   ExactSource source{abstraction};
   return choose(s, source, dfa, successors, delta, layers, inside, bound, settings);
 }
@@ -436,7 +387,7 @@ ProgressChoice progress_policy(const SeparableAbstraction& abstraction, const Df
                                const std::vector<EpsilonSuccessors>& successors, const Eigen::MatrixXd& delta,
                                const LayerStructure& layers, const std::vector<std::uint8_t>& inside,
                                const RobustDpResult& bound, const ProgressSettings& settings) {
-  const Slots s = make_slots(dfa, layers, abstraction.num_cells, abstraction.num_inputs());
+  const SlotLayout s = make_slot_layout(dfa, layers, abstraction.num_cells, abstraction.num_inputs());
   FastSource<SeparableAbstraction> source{abstraction, {}, {}, nullptr, 0};
   return choose(s, source, dfa, successors, delta, layers, inside, bound, settings);
 }
@@ -445,7 +396,7 @@ ProgressChoice progress_policy(const BlockAbstraction& abstraction, const Dfa& d
                                const std::vector<EpsilonSuccessors>& successors, const Eigen::MatrixXd& delta,
                                const LayerStructure& layers, const std::vector<std::uint8_t>& inside,
                                const RobustDpResult& bound, const ProgressSettings& settings) {
-  const Slots s = make_slots(dfa, layers, abstraction.num_cells, abstraction.num_inputs());
+  const SlotLayout s = make_slot_layout(dfa, layers, abstraction.num_cells, abstraction.num_inputs());
   FastSource<BlockAbstraction> source{abstraction, {}, {}, nullptr, 0};
   return choose(s, source, dfa, successors, delta, layers, inside, bound, settings);
 }
@@ -454,7 +405,7 @@ ProgressChoice progress_policy(const SnappedAbstraction& abstraction, const Dfa&
                                const std::vector<EpsilonSuccessors>& successors, const Eigen::MatrixXd& delta,
                                const LayerStructure& layers, const std::vector<std::uint8_t>& inside,
                                const RobustDpResult& bound, const ProgressSettings& settings) {
-  const Slots s = make_slots(dfa, layers, abstraction.num_cells, abstraction.num_inputs());
+  const SlotLayout s = make_slot_layout(dfa, layers, abstraction.num_cells, abstraction.num_inputs());
   SnappedSource source{abstraction, {}, {}, 0};
   return choose(s, source, dfa, successors, delta, layers, inside, bound, settings);
 }
