@@ -1,8 +1,10 @@
 // The layer tie-break (SPEC §6, §8): among the layers offered in ascending order k, the
 // one with the highest value; ties → the lowest k. The DP's selectors of V(x̂', q', ≤j)
-// (synth/dp/robust_dp.cpp), the controller's layer after a step (verify/refined_controller.cpp)
-// and the initial decision (common/files/policy_table.cpp) all use this one rule, so that the
-// layer the controller runs is the one whose value the bound counted. With no layer
+// (synth/dp/successor_values.cpp) and a fixed policy's controller layers
+// (synth/dp/policy_evaluation.cpp, synth/dp/progress_policy.cpp), the controller's layer after
+// a step (verify/refined_controller.cpp) and the initial decision (common/files/policy_table.cpp)
+// all use this one rule, so that the layer the controller runs is the one whose value the bound
+// counted. With no layer
 // offered, layer = -1 and value = 0 (the DP's "no layer present": failure).
 #pragma once
 

@@ -1,7 +1,8 @@
 // The progress optimisation after the bound (issue #28; docs/solver.md, "Steps to acceptance").
 //
 // Input: a converged bound (RobustDpResult of robust_dynamic_program: certified values V and
-// the policy μ0) on one of the three abstractions, and a slack η > 0.
+// the policy μ0) on one of the four abstraction modes (exact, separable, snapped, block), and a
+// slack η > 0.
 //
 // 1. Restriction: at each slot s = (x̂, q, i) the actions a = (û, j) whose Bellman value at V,
 //    Q(s, a) = clip01(Σ P(x̂'|x̂,û) · min_{q' ∈ Q⁺_εj} v_V(x̂', q', j) − δ_ij), is ≥ V(s) − η.
@@ -22,10 +23,11 @@
 //    where the steps have settled (docs/solver.md) — a start only: the solver checks it, lowers
 //    it where needed, and certifies its result by its own monotone sweeps. That value is the bound.
 //
-// Expectations come from the same abstraction objects as the DP (exact rows, separable
-// contractions, snapped convolution); the steps are estimates (no guarantee rests on them),
-// the values of step 3 are the guarantee. One process only. OpenMP over cells; the result does
-// not depend on the thread count.
+// Expectations come from the same abstraction objects as the DP (exact rows, separable or block
+// contractions, snapped convolution), over the DP's slots (synth/dp/slot_layout.hpp), with its
+// switching range (switch_targets) and its layer tie-break (BestLayer); the steps are estimates
+// (no guarantee rests on them), the values of step 3 are the guarantee. One process only.
+// OpenMP over cells; the result does not depend on the thread count.
 #pragma once
 
 #include <cstdint>

@@ -32,10 +32,12 @@
 // not increase any slot; its output U′ then satisfies T_δU′ ≤ U′ and is ≥ the optimal
 // robust value on the abstraction (Knaster–Tarski; docs/solver.md). It reports U′ and the
 // gap max(U′ − V); the values and the policy are those of phase 1.
-// The expectations Σ_x̂' P(x̂'|x̂,û)·(…) come from the exact sparse rows, the
-// separable or block contractions or the snapped convolution (common/*_abstraction.hpp);
-// the three give the same choices and ties for the same kernel.
-// OpenMP over cells; results do not depend on the thread count.
+// The expectations Σ_x̂' P(x̂'|x̂,û)·(…) come from one of the four abstraction modes: the exact
+// sparse rows, the separable or block contractions or the snapped convolution
+// (common/abstraction/*_abstraction.hpp); all four give the same choices and ties for the same
+// kernel. OpenMP over cells; results do not depend on the thread count.
+// The solver's parts, one algorithm a file: synth/dp/dp_run.hpp (the stages of one run) and
+// the files it names.
 #pragma once
 
 #include <cstdint>
