@@ -5,7 +5,6 @@
 #include <algorithm>
 
 #include "common/core/error.hpp"
-#include "common/files/best_layer.hpp"
 #include "synth/dp/dp_run.hpp"
 
 namespace mlsr {
@@ -37,17 +36,7 @@ void load_fixed_policy(Workspace& w, const FixedPolicy& policy) {
   share_used_inputs(w);
   if (!policy.controller_values) return;
   // The controller's layer after a step, from the values it runs by (common/files/best_layer.hpp).
-  w.controller_layer.assign(w.V.size(), -1);
-  for (std::int64_t cell = 0; cell < w.N; ++cell)
-    for (int j = 0; j < w.L; ++j)
-      for (int b = 0; b < w.A; ++b) {
-        BestLayer best;
-        for (int k = 0; k <= j; ++k)
-          if (w.present[static_cast<size_t>(w.at(cell, k, b))])
-            best.offer(k, (*policy.controller_values)[static_cast<size_t>(
-                              (static_cast<std::int64_t>(k) * w.Q + w.active_states[static_cast<size_t>(b)]) * w.N + cell)]);
-        w.controller_layer[static_cast<size_t>(w.at(cell, j, b))] = static_cast<std::int8_t>(best.layer);
-      }
+  w.controller_layer = controller_layers(w, *policy.controller_values);
 }
 
 // Fallback phase 2 (not reached when phase 1 ends with a monotone sweep): evaluation

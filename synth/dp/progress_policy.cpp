@@ -11,7 +11,6 @@
 #include <variant>
 
 #include "common/core/error.hpp"
-#include "common/files/best_layer.hpp"
 #include "synth/dp/slot_layout.hpp"
 #include "synth/dp/thread_chooser.hpp"
 
@@ -83,23 +82,6 @@ struct SnappedSource {
     }
   }
 };
-
-// Per (cell, j, active b): the layer the controller takes at (x̂', q'_b) when switching to j —
-// the best k ≤ j present there by the bound's value (common/files/best_layer.hpp, as
-// verify/refined_controller) — or −1 when none exists.
-std::vector<std::int8_t> controller_layers(const SlotLayout& s, const RobustDpResult& bound) {
-  std::vector<std::int8_t> kstar(static_cast<size_t>(s.N * s.K()), -1);
-  for (std::int64_t cell = 0; cell < s.N; ++cell)
-    for (int j = 0; j < s.L; ++j)
-      for (int b = 0; b < s.A; ++b) {
-        BestLayer best;
-        for (int k = 0; k <= j; ++k)
-          if (s.present[static_cast<size_t>(s.at(cell, k, b))])
-            best.offer(k, bound.value[static_cast<size_t>(s.out_of(cell, k, b))]);
-        kstar[static_cast<size_t>(s.at(cell, j, b))] = static_cast<std::int8_t>(best.layer);
-      }
-  return kstar;
-}
 
 // The successor aggregate per (cell, j, a) over Q⁺_εj(q_a, C x̂'): for the values (minimum of
 // v_V, as the DP) or for the steps (maximum of h_S, divided by `scale` to lie in [0, 1]).
@@ -290,7 +272,8 @@ ProgressChoice choose(const SlotLayout& s, Source& source, const Dfa& dfa, const
                       const Eigen::MatrixXd& delta, const LayerStructure& layers, const std::vector<std::uint8_t>& inside,
                       const RobustDpResult& bound, const ProgressSettings& settings) {
   ensure(static_cast<std::int64_t>(bound.value.size()) == s.N * s.L * s.Q, "the bound has L × Q × cells values");
-  const std::vector<std::int8_t> kstar = controller_layers(s, bound);
+  // k*: the controller's layer after a step, by the bound's values (as verify/refined_controller).
+  const std::vector<std::int8_t> kstar = controller_layers(s, bound.value);
   std::vector<double> X;
   successor_values(s, dfa, successors, inside, kstar, &bound, nullptr, 1.0, X);
   const Allowed allowed = restrict_actions(s, source, X, delta, layers, bound, settings.slack);

@@ -1,5 +1,7 @@
 #include "synth/dp/slot_layout.hpp"
 
+#include "common/files/best_layer.hpp"
+
 namespace mlsr {
 
 void index_active_states(const Dfa& dfa, std::vector<int>& active_states, std::vector<int>& active_index) {
@@ -27,6 +29,19 @@ SlotLayout make_slot_layout(const Dfa& dfa, const LayerStructure& layers, std::i
         s.present[static_cast<size_t>(s.at(cell, i, a))] =
             layers.present(i, cell, s.active_states[static_cast<size_t>(a)]) ? 1 : 0;
   return s;
+}
+
+std::vector<std::int8_t> controller_layers(const SlotLayout& s, const std::vector<double>& values) {
+  std::vector<std::int8_t> layer(static_cast<size_t>(s.N * s.K()), -1);
+  for (std::int64_t cell = 0; cell < s.N; ++cell)
+    for (int j = 0; j < s.L; ++j)
+      for (int b = 0; b < s.A; ++b) {
+        BestLayer best;
+        for (int k = 0; k <= j; ++k)
+          if (s.present[static_cast<size_t>(s.at(cell, k, b))]) best.offer(k, values[static_cast<size_t>(s.out_of(cell, k, b))]);
+        layer[static_cast<size_t>(s.at(cell, j, b))] = static_cast<std::int8_t>(best.layer);
+      }
+  return layer;
 }
 
 }  // namespace mlsr

@@ -38,4 +38,9 @@ void index_active_states(const Dfa& dfa, std::vector<int>& active_states, std::v
 // The layout of `cells` cells and `inputs` inputs, its present slots marked from the layers.
 SlotLayout make_slot_layout(const Dfa& dfa, const LayerStructure& layers, std::int64_t cells, int inputs);
 
+// The controller's layer after a step, per slot (x̂', j, b) of the layout: the layer k ≤ j it
+// takes at (x̂', q_b) when switching to j — the best present k by `values` (result layout
+// L × Q × cells), the one rule of common/files/best_layer.hpp — or −1 when none exists.
+std::vector<std::int8_t> controller_layers(const SlotLayout& s, const std::vector<double>& values);
+
 }  // namespace mlsr

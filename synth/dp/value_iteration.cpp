@@ -112,41 +112,7 @@ bool DpRun::value_iteration() {
 // it was monotone, else the certified state is restored); without one it is a plain sweep.
 // False when a candidate was refused (the iteration goes on from the restored state).
 bool DpRun::settle_pending_check(IterationState& s, const SweepChange& change) {
-  if (s.checking == Pending::extrapolation) {
-    s.checking = Pending::none;
-    s.plain = 0;
-    s.previous_change = s.previous_ratio = -1.0;
-    if (!change.monotone) {
-      // T̃(V_ext) fell below V_ext somewhere: V_ext is not certified; back to the
-      // last certified values, with a smaller step next time.
-      ++result.extrapolations_rejected;
-      s.run_count = 0;
-      restore();
-      s.theta *= 0.5;
-      return false;
-    }
-    ++result.extrapolations_accepted;
-    s.run_count = 0;
-    s.theta = std::min(settings.extrapolation_damping, 2.0 * s.theta);
-  } else if (s.checking == Pending::policy) {
-    s.checking = Pending::none;
-    s.plain = 0;
-    s.previous_change = s.previous_ratio = -1.0;
-    if (!change.monotone) {
-      // The candidate is not below T̃ of itself somewhere (a selector flipped, the solve
-      // was not accurate enough, or the margin was too small): back to the certified state,
-      // and more value iteration before the next try.
-      ++result.policy_steps_rejected;
-      s.run_count = 0;
-      restore();
-      s.policy_wait = s.policy_backoff;
-      s.policy_backoff *= 2;
-      return false;
-    }
-    ++result.policy_steps_accepted;
-    s.run_count = 0;
-    ended_by_policy_step = true;
-  } else {
+  if (s.checking == Pending::none) {
     ++s.plain;
     ended_by_policy_step = false;
     if (change.monotone) {
@@ -155,6 +121,36 @@ bool DpRun::settle_pending_check(IterationState& s, const SweepChange& change) {
     } else {
       s.run_count = 0;
     }
+    return true;
+  }
+  const bool extrapolation = s.checking == Pending::extrapolation;
+  s.checking = Pending::none;
+  s.plain = 0;
+  s.previous_change = s.previous_ratio = -1.0;
+  s.run_count = 0;
+  if (!change.monotone) {
+    restore();
+    if (extrapolation) {
+      // T̃(V_ext) fell below V_ext somewhere: V_ext is not certified; back to the
+      // last certified values, with a smaller step next time.
+      ++result.extrapolations_rejected;
+      s.theta *= 0.5;
+    } else {
+      // The candidate is not below T̃ of itself somewhere (a selector flipped, the solve
+      // was not accurate enough, or the margin was too small): back to the certified state,
+      // and more value iteration before the next try.
+      ++result.policy_steps_rejected;
+      s.policy_wait = s.policy_backoff;
+      s.policy_backoff *= 2;
+    }
+    return false;
+  }
+  if (extrapolation) {
+    ++result.extrapolations_accepted;
+    s.theta = std::min(settings.extrapolation_damping, 2.0 * s.theta);
+  } else {
+    ++result.policy_steps_accepted;
+    ended_by_policy_step = true;
   }
   return true;
 }
