@@ -14,7 +14,7 @@
 #include "common/core/error.hpp"
 #include "plots/tuning_report.hpp"
 #include "synth/report/tune_report.hpp"
-#include "synth/report/tuned_problem_file.hpp"
+#include "synth/search/tuned_problem_file.hpp"
 #include "synth/search/layer_search.hpp"
 
 namespace mlsr::cli {

@@ -19,7 +19,7 @@
 #include "synth/report/quantify_report.hpp"
 #include "synth/report/synth_report.hpp"
 #include "synth/report/tune_report.hpp"
-#include "synth/report/tuned_problem_file.hpp"
+#include "synth/search/tuned_problem_file.hpp"
 #include "synth/search/layer_search.hpp"
 
 namespace mlsr::python {

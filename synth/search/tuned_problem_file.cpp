@@ -1,4 +1,4 @@
-#include "synth/report/tuned_problem_file.hpp"
+#include "synth/search/tuned_problem_file.hpp"
 
 #include <fstream>
 
