@@ -32,9 +32,14 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 namespace mlsr {
+
+// The unit roundoff u = 2⁻⁵³ of the standard model fl(a ∘ b) = (a ∘ b)(1 + θ), |θ| ≤ u: the
+// factor of the elementwise and summation bounds of the relation re-checks (γ_k = k·u terms).
+inline constexpr double unit_roundoff = std::numeric_limits<double>::epsilon() / 2;
 
 // u·(1 + ε) rounded up (u = 2⁻⁵³ ≈ 1.11e-16).
 inline constexpr double rounding_unit_bound = 1.2e-16;

@@ -354,7 +354,8 @@ void read_error_set(const Hdf5Input& in, PolicyTable& t, const PolicyDims& d) {
     return;
   }
   t.D = in.matrix("/layers/D", d.n, d.n);
-  if ((t.D - t.D.transpose()).norm() > 1e-12 * t.D.norm() || Eigen::LLT<Eigen::MatrixXd>(t.D).info() != Eigen::Success)
+  const WeightingDefect defect = weighting_matrix_defect(t.D, t.C);
+  if (defect == WeightingDefect::not_symmetric || defect == WeightingDefect::not_positive_definite)
     in.fail("/layers/D", "is not symmetric positive definite; expected D ≻ 0 with CᵀC ⪯ D");
   ratio = output_condition_ratio(t.C, t.D);
   if (!satisfies_output_condition(ratio))

@@ -174,7 +174,8 @@ ReductionRecord read_reduction_group(const Hdf5Reader& reader, const std::string
       g.fail("box", "violates Σ_l |C_kl| w_l ≤ 1 (ratio " + std::to_string(ratio) + "); expected ≤ 1");
   } else {
     rel.D = g.matrix("D", n, n);
-    if ((rel.D - rel.D.transpose()).norm() > 1e-12 * rel.D.norm() || Eigen::LLT<Eigen::MatrixXd>(rel.D).info() != Eigen::Success)
+    const WeightingDefect defect = weighting_matrix_defect(rel.D, m.C);
+    if (defect == WeightingDefect::not_symmetric || defect == WeightingDefect::not_positive_definite)
       g.fail("D", "is not symmetric positive definite; expected D_r ≻ 0 with CᵀC ⪯ D_r");
     const double ratio = output_condition_ratio(m.C, rel.D);
     if (!satisfies_output_condition(ratio)) g.fail("D", "violates CᵀC ⪯ D_r (ratio " + std::to_string(ratio) + "); expected ≤ 1");

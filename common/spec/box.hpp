@@ -15,10 +15,6 @@ struct Box {
   bool contains(const Eigen::VectorXd& p) const {
     return (p.array() >= lower.array()).all() && (p.array() <= upper.array()).all();
   }
-  // Euclidean distance from p to the box (0 inside).
-  double distance(const Eigen::VectorXd& p) const {
-    return (p.cwiseMax(lower).cwiseMin(upper) - p).norm();
-  }
 };
 
 }  // namespace mlsr

@@ -85,6 +85,41 @@ double output_condition_ratio(const Eigen::MatrixXd& C, const Eigen::MatrixXd& D
   return sigma * sigma;
 }
 
+double repair_output_condition(Eigen::MatrixXd& D, const Eigen::MatrixXd& C) {
+  const double ratio = output_condition_ratio(C, D);
+  if (!(ratio > 1.0)) return 1.0;
+  const double factor = ratio * (1.0 + 1e-12);
+  D *= factor;
+  return factor;
+}
+
+double repair_box_output_condition(Eigen::VectorXd& box, const Eigen::MatrixXd& C) {
+  const double ratio = output_condition_ratio(C, ErrorSet::box_set(box));
+  if (ratio > 1.0) box /= ratio;
+  return std::max(1.0, ratio);
+}
+
+WeightingDefect weighting_matrix_defect(const Eigen::MatrixXd& D, const Eigen::MatrixXd& C) {
+  if ((D - D.transpose()).norm() > 1e-12 * D.norm()) return WeightingDefect::not_symmetric;
+  if (Eigen::LLT<Eigen::MatrixXd>(D).info() != Eigen::Success) return WeightingDefect::not_positive_definite;
+  if (!satisfies_output_condition(output_condition_ratio(C, D))) return WeightingDefect::violates_output_condition;
+  return WeightingDefect::none;
+}
+
+const char* weighting_defect_text(WeightingDefect defect) {
+  switch (defect) {
+    case WeightingDefect::not_symmetric:
+      return "is not symmetric";
+    case WeightingDefect::not_positive_definite:
+      return "is not positive definite";
+    case WeightingDefect::violates_output_condition:
+      return "violates CᵀC ⪯ D";
+    case WeightingDefect::none:
+      break;
+  }
+  return "";
+}
+
 double output_condition_ratio(const Eigen::MatrixXd& C, const ErrorSet& set) {
   if (set.shape == RelationShape::ellipsoid) return output_condition_ratio(C, set.D);
   ensure(C.cols() == set.box.size(), "output_condition_ratio: C and the box differ in dimension");

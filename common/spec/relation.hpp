@@ -15,6 +15,11 @@
 //                             condition (CᵀC ⪯ D, or Σ_l |C_kl| w_l ≤ 1) holds iff it is ≤ 1;
 //                             satisfies_output_condition applies the one acceptance rule
 //                             (≤ 1 + 1e-12: rounding in the ratio; D = CᵀC exactly must pass).
+// - repair_output_condition:  THE repair of a computed D that misses CᵀC ⪯ D by rounding: D
+//                             scaled up by ratio·(1 + 1e-12) (the same set {eᵀDe ≤ ε²} when ε
+//                             is scaled by the square root); a box's w scaled down by the ratio.
+// - weighting_matrix_defect:  THE validation of an ellipsoid's D: symmetric (‖D − Dᵀ‖_F ≤
+//                             1e-12 ‖D‖_F), positive definite, the output condition.
 // - output_set(S, C, ε):      the set C(εS) ⊆ ŷ + O used by the ε-labels: a 2-norm ball of
 //                             radius ε (ellipsoid, by CᵀC ⪯ D) or the box of radii ε Σ_l |C_kl| w_l
 //                             (box: exactly C(εS)'s bounding box).
@@ -64,15 +69,30 @@ double gauge_squared(const ErrorSet& set, const Eigen::VectorXd& e);
 // The membership rule (see above). state_scale ≥ 0: the size of the states whose
 // difference e is (e.g. max |x_k|), 0 when e is exact.
 bool within(const ErrorSet& set, double gauge2, double epsilon, double state_scale);
-inline bool in_relation(const ErrorSet& set, double epsilon, const Eigen::VectorXd& e, double state_scale) {
-  return within(set, gauge_squared(set, e), epsilon, state_scale);
-}
 
 // See above. Throws Error when D is not positive definite or sizes differ.
 double output_condition_ratio(const Eigen::MatrixXd& C, const ErrorSet& set);
 double output_condition_ratio(const Eigen::MatrixXd& C, const Eigen::MatrixXd& D);  // the ellipsoid's
 inline constexpr double output_condition_rounding = 1e-12;
 inline bool satisfies_output_condition(double ratio) { return ratio <= 1.0 + output_condition_rounding; }
+
+// See above. Returns the factor D was multiplied by (1 when CᵀC ⪯ D held: D unchanged). One
+// step: a ratio computed on the scaled D may again exceed 1 by rounding (callers that need the
+// condition exactly repeat until it returns 1).
+double repair_output_condition(Eigen::MatrixXd& D, const Eigen::MatrixXd& C);
+// The box's: w divided by the ratio when it exceeds 1. Returns max(1, ratio).
+double repair_box_output_condition(Eigen::VectorXd& box, const Eigen::MatrixXd& C);
+
+// See above: what is wrong with D as an ellipsoid's weighting matrix for the output map C
+// (`none` when nothing is). D must be square with C.cols() rows and finite entries.
+// One symmetry tolerance for every D: a given D is checked on entry with the same rule as
+// every certificate re-checks it with, so that a D accepted on entry is never rejected by a
+// certificate (computed D's are exactly symmetric; a given one is as written).
+enum class WeightingDefect { none, not_symmetric, not_positive_definite, violates_output_condition };
+WeightingDefect weighting_matrix_defect(const Eigen::MatrixXd& D, const Eigen::MatrixXd& C);
+// "is not symmetric", "is not positive definite", "violates CᵀC ⪯ D" ("" for none): what callers
+// append to the matrix's name in their messages.
+const char* weighting_defect_text(WeightingDefect defect);
 
 // The output set C(εS) ⊆ ŷ + O of the ε-labels: a ball of `radius` or a box of `radii`.
 struct OutputSet {

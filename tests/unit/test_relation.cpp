@@ -42,9 +42,9 @@ TEST(Relation, OneMembershipRuleForEveryShape) {
   }
   // A box point: inside iff every axis is.
   const double eps = 2.0;
-  EXPECT_TRUE(in_relation(box, eps, Eigen::Vector2d(1.0, -4.0), 0.0));
-  EXPECT_FALSE(in_relation(box, eps, Eigen::Vector2d(1.0 + 1e-6, 0.0), 0.0));
-  EXPECT_FALSE(in_relation(box, eps, Eigen::Vector2d(0.0, 4.0 + 1e-6), 0.0));
+  EXPECT_TRUE(within(box, gauge_squared(box, Eigen::VectorXd(Eigen::Vector2d(1.0, -4.0))), eps, 0.0));
+  EXPECT_FALSE(within(box, gauge_squared(box, Eigen::VectorXd(Eigen::Vector2d(1.0 + 1e-6, 0.0))), eps, 0.0));
+  EXPECT_FALSE(within(box, gauge_squared(box, Eigen::VectorXd(Eigen::Vector2d(0.0, 4.0 + 1e-6))), eps, 0.0));
 }
 
 TEST(Relation, OutputConditionOfEachShape) {
