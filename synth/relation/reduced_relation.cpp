@@ -9,6 +9,7 @@
 
 #include "common/core/error.hpp"
 #include "synth/lmi/invariant_ellipsoid.hpp"
+#include "synth/lmi/margin_ladder.hpp"
 #include "synth/relation/reduced_relation_box.hpp"
 #include "synth/relation/similarity.hpp"
 #include "synth/relation/similarity_check.hpp"
@@ -18,9 +19,8 @@ namespace {
 
 constexpr double dropped_generator_threshold = 1e-12;  // relative to the largest generator / centre
 constexpr int max_generators = 12;                      // 4096 vertices
-constexpr double margins[] = {1e-9, 1e-7, 1e-5, 1e-3};
 constexpr int golden_iterations = 12;
-constexpr int candidates_checked = 5;
+constexpr std::size_t candidates_checked = 5;
 
 std::string text(double v) {
   std::ostringstream s;
@@ -67,11 +67,8 @@ bool certify(const ReducedModel& m, const EllipsoidCandidate& c, double scale, R
   if (!(output2 > 0.0)) return false;
   double epsilon = std::sqrt(output2);
   Eigen::MatrixXd D = 0.5 * (X_inverse + X_inverse.transpose()) * output2;
-  const double ratio = output_condition_ratio(m.C, D);
-  if (ratio > 1.0) {  // the same set {eᵀDe ≤ ε²}: scale both
-    D *= ratio * (1.0 + 1e-12);
-    epsilon *= std::sqrt(ratio * (1.0 + 1e-12));
-  }
+  const double factor = repair_output_condition(D, m.C);
+  if (factor != 1.0) epsilon *= std::sqrt(factor);  // the same set {eᵀDe ≤ ε²}: scale both
   ReducedRelation trial = rel;
   trial.D = D;
   trial.K = K;
@@ -191,8 +188,7 @@ ReducedRelation quantify_reduced_relation(const ReducedModel& m, const Box& redu
         if ((next - Dl).norm() <= 1e-14 * next.norm()) break;
         Dl = next;
       }
-      const double ratio = output_condition_ratio(m.C, Dl);
-      if (ratio > 1.0) Dl *= ratio * (1.0 + 1e-12);
+      repair_output_condition(Dl, m.C);
       rel.D = 0.5 * (Dl + Dl.transpose());
       const double kappa = induced_norm(m.A, rel.D);
       if (!(kappa < 1.0))
@@ -221,7 +217,7 @@ ReducedRelation quantify_reduced_relation(const ReducedModel& m, const Box& redu
   sdp.excursion = input_excursion;
   sdp.lambda_grid = options.lambda_grid;
   sdp.golden_iterations = golden_iterations;
-  const std::vector<EllipsoidCandidate> candidates = invariant_ellipsoid_search(sdp, margins[0], rel.sdp_solves);
+  const std::vector<EllipsoidCandidate> candidates = invariant_ellipsoid_search(sdp, margin_ladder[0], rel.sdp_solves);
   if (candidates.empty() || !candidates.front().has_point)
     throw Error(where + ": the reduction LMI is infeasible for every λ: no ellipsoid of the error e = x − P x_r − c "
                 "is invariant under its disturbance set (the mismatches over the box of x_r and U plus the truncated "
@@ -229,18 +225,14 @@ ReducedRelation quantify_reduced_relation(const ReducedModel& m, const Box& redu
                 "[state_space] box of x_r, a larger reduction.truncation budget, a larger reduction.interface_share (room for K_r e "
                 "inside U), shape = \"box\", or an A + BK_r that can be made contractive");
   std::string failure = "no candidate passed the re-check";
-  for (const double margin : margins) {
-    for (size_t c = 0; c < candidates.size() && c < static_cast<size_t>(candidates_checked); ++c) {
-      if (!candidates[c].has_point) break;
-      if (margin == margins[0]) {
-        if (certify(m, candidates[c], scale, rel, failure)) return rel;
-        continue;
-      }
-      const EllipsoidCandidate backed_off = invariant_ellipsoid_at(sdp, candidates[c].lambda, margin);
-      ++rel.sdp_solves;
-      if (certify(m, backed_off, scale, rel, failure)) return rel;
-    }
-  }
+  const bool passed = certify_on_ladder(
+      candidates, candidates_checked,
+      [&](double lambda, double margin) {
+        ++rel.sdp_solves;
+        return invariant_ellipsoid_at(sdp, lambda, margin);
+      },
+      [&](const EllipsoidCandidate& c) { return certify(m, c, scale, rel, failure); });
+  if (passed) return rel;
   throw Error(where + ": the reduction LMI has solver points but none passed the independent re-check (" + failure +
               "); try a larger reduction.truncation budget or a smaller box of x_r");
 }
@@ -258,10 +250,8 @@ ReducedRelationCheck check_reduced_relation(const ReducedModel& m, const Reduced
     return fail("sizes of D_r or K_r do not match the model");
   if (!rel.D.allFinite() || !rel.K.allFinite() || !std::isfinite(rel.epsilon) || rel.epsilon < 0.0)
     return fail("non-finite D_r, K_r or ε_r");
-  if ((rel.D - rel.D.transpose()).norm() > 1e-12 * rel.D.norm()) return fail("D_r is not symmetric");
-  const Eigen::LLT<Eigen::MatrixXd> llt(rel.D);
-  if (llt.info() != Eigen::Success) return fail("D_r is not positive definite");
-  if (!satisfies_output_condition(output_condition_ratio(m.C, rel.D))) return fail("D_r violates CᵀC ⪯ D_r");
+  if (const WeightingDefect defect = weighting_matrix_defect(rel.D, m.C); defect != WeightingDefect::none)
+    return fail(std::string("D_r ") + weighting_defect_text(defect));
   // δ_r from the radius, recomputed.
   const DisturbanceZonotope z = disturbance_zonotope(m, Box{rel.reduced_lower, rel.reduced_upper},
                                                      Box{rel.input_lower, rel.input_upper}, rel.truncation_radius);

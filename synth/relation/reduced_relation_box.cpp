@@ -8,12 +8,14 @@
 #include <sstream>
 
 #include "common/core/error.hpp"
+#include "common/core/rounding_slack.hpp"
+#include "synth/lmi/margin_ladder.hpp"
 #include "synth/lmi/sdp_solver.hpp"
+#include "synth/relation/box_rows.hpp"
 
 namespace mlsr {
 namespace {
 
-constexpr double box_margins[] = {1e-9, 1e-7, 1e-5, 1e-3};
 // Objective t + weight · Σ W: a small box also in unobserved directions, and a bounded LP
 // (no upper bound on W: a large constant would loosen the solver's relative tolerance).
 constexpr double width_weight = 1e-6;
@@ -23,7 +25,6 @@ constexpr double width_weight = 1e-6;
 constexpr double width_floor = 1e-4;
 constexpr double sample_tolerance = 1e-9;     // relative, of the sampled images
 constexpr int max_vertex_dim = 12;
-constexpr double unit_roundoff = std::numeric_limits<double>::epsilon() / 2;
 
 std::string text(double v) {
   std::ostringstream s;
@@ -119,9 +120,8 @@ bool certify_box(const ReducedModel& md, const SdpSolution& solution, const BoxL
   }
   ReducedRelation trial = rel;
   trial.box = W / radius;
-  const double ratio = output_condition_ratio(md.C, ErrorSet::box_set(trial.box));
-  if (ratio > 1.0) trial.box /= ratio;
-  trial.epsilon = radius * std::max(1.0, ratio) * (1.0 + 1e-9);  // ε_r w ⊇ W: a larger box stays invariant
+  const double factor = repair_box_output_condition(trial.box, md.C);
+  trial.epsilon = radius * factor * (1.0 + 1e-9);  // ε_r w ⊇ W: a larger box stays invariant
   trial.K = K;
   trial.lambda = 0.0;
   const ReducedRelationCheck check = check_reduced_box(md, trial);
@@ -170,7 +170,7 @@ ReducedRelation quantify_reduced_box(const ReducedModel& md, const Box& reduced_
       (options.interface_share > 0.0 ? options.interface_share : std::numeric_limits<double>::infinity()) * 0.5 *
       (input_box.upper - input_box.lower) / scale;
   std::string failure = "no LP point";
-  for (const double mu : box_margins) {
+  for (const double mu : margin_ladder) {
     BoxLpLayout at;
     const SdpSolution solution = solve_sdp(box_lp(md, h / scale, limit, mu, at));
     ++rel.sdp_solves;
@@ -216,16 +216,15 @@ ReducedRelationCheck check_reduced_box(const ReducedModel& md, const ReducedRela
     check.passed = true;
     return check;
   }
-  // The rows: Σ_l |M_kl| W_l + h_k ≤ W_k, with |M_exact| ≤ |fl(M)| + γ(|A| + |B||K|) and the sums rounded up.
+  // The rows: Σ_l |M_kl| W_l + h_k ≤ W_k, with |M_exact| ≤ |fl(M)| + γ(|A| + |B||K|) and the sums
+  // rounded up (box_rows.hpp).
   const Eigen::MatrixXd M = md.A + md.B * rel.K;
-  const double gamma = 2.0 * static_cast<double>(m + 3) * unit_roundoff;
-  const Eigen::MatrixXd M_bound = M.cwiseAbs() + gamma * (md.A.cwiseAbs() + md.B.cwiseAbs() * rel.K.cwiseAbs());
-  const double sum_rounding = 1.0 + 2.0 * static_cast<double>(n + 4) * unit_roundoff;
+  const Eigen::VectorXd lhs =
+      box_row_sums(M, md.A.cwiseAbs() + md.B.cwiseAbs() * rel.K.cwiseAbs(), m, 1.0, W, h);
   for (Eigen::Index k = 0; k < n; ++k) {
-    const double lhs = (M_bound.row(k).dot(W) + h(k)) * sum_rounding;
-    check.worst_ratio = std::max(check.worst_ratio, lhs / W(k));
-    if (!(lhs <= W(k)))
-      return fail("row " + std::to_string(k + 1) + " of the box leaves it: Σ_l |M_kl| ε_r w_l + h_k = " + text(lhs) +
+    check.worst_ratio = std::max(check.worst_ratio, lhs(k) / W(k));
+    if (!(lhs(k) <= W(k)))
+      return fail("row " + std::to_string(k + 1) + " of the box leaves it: Σ_l |M_kl| ε_r w_l + h_k = " + text(lhs(k)) +
                   " > ε_r w_k = " + text(W(k)));
   }
   // Sampled: vertices and random points e of the box, zonotope points d (per-row extremes, random vertices).

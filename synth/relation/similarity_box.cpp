@@ -14,16 +14,15 @@
 #include <sstream>
 
 #include "common/core/error.hpp"
+#include "common/core/rounding_slack.hpp"
+#include "synth/lmi/margin_ladder.hpp"
 #include "synth/lmi/sdp_solver.hpp"
+#include "synth/relation/box_rows.hpp"
 
 namespace mlsr {
 
 namespace {
 
-constexpr double box_margins[] = {1e-9, 1e-7, 1e-5, 1e-3};
-constexpr double radius_relative_backoff = 1e-6;  // as the ellipsoid's (similarity.cpp)
-constexpr double radius_absolute_backoff = 1e-9;
-constexpr double unit_roundoff = std::numeric_limits<double>::epsilon() / 2;
 
 std::string text(double value) {
   std::ostringstream out;
@@ -158,7 +157,7 @@ PairSimilarity certified_pair(const SimilarityInput& sys, const Eigen::VectorXd&
                               const Eigen::MatrixXd& F, const Eigen::MatrixXd& K) {
   PairSimilarity pair;
   const double bound = box_input_bound(F, w, eps_i);
-  const double r = bound == 0.0 ? 0.0 : bound * (1.0 + radius_relative_backoff) + radius_absolute_backoff;
+  const double r = bound == 0.0 ? 0.0 : backed_off_radius(bound);
   const BoxPairCheck check = check_box_pair(sys, w, eps_i, eps_j, F, r, K);
   if (!check.passed) {
     pair.failure = check.reason;
@@ -216,7 +215,7 @@ BoxPairCheck check_box_pair(const SimilarityInput& sys, const Eigen::VectorXd& w
     check.reason = "K, B or the margin have the wrong shape, or K non-finite entries";
     return check;
   }
-  // |M_exact| ≤ |fl(A + B K + Bw F)| + γ (|A| + |B| |K| + |Bw| |F|) elementwise, γ = (m + p + 3) u (with margin).
+  // |M_exact| ≤ |fl(A + B K + Bw F)| + γ (|A| + |B| |K| + |Bw| |F|) elementwise (box_rows.hpp).
   const Eigen::Index m = gain ? K.rows() : 0;
   Eigen::MatrixXd M = sys.A + sys.Bw * F;
   Eigen::MatrixXd size = sys.A.cwiseAbs() + sys.Bw.cwiseAbs() * F.cwiseAbs();
@@ -224,16 +223,14 @@ BoxPairCheck check_box_pair(const SimilarityInput& sys, const Eigen::VectorXd& w
     M += sys.B * K;
     size += sys.B.cwiseAbs() * K.cwiseAbs();
   }
-  const double gamma = 2.0 * static_cast<double>(m + p + 3) * unit_roundoff;
-  const Eigen::MatrixXd M_bound = M.cwiseAbs() + gamma * size;
-  const double sum_rounding = 1.0 + 2.0 * static_cast<double>(n + 4) * unit_roundoff;
+  const Eigen::VectorXd lhs = box_row_sums(M, size, m + p, eps_i, w, sys.cell_widths / 2.0);
+  const double sum_rounding = box_sum_rounding(n);
   for (Eigen::Index k = 0; k < n; ++k) {
-    const double lhs = (eps_i * M_bound.row(k).dot(w) + sys.cell_widths(k) / 2.0) * sum_rounding;
-    const double ratio = lhs / (eps_j * w(k));
+    const double ratio = lhs(k) / (eps_j * w(k));
     check.worst_row_ratio = std::max(check.worst_row_ratio, ratio);
     if (!(ratio <= 1.0) && check.reason.empty())
       check.reason = "row " + std::to_string(k + 1) + " of the box leaves ε_j w: Σ_l |M_kl| ε_i w_l + g_k/2 = " +
-                     text(lhs) + " > ε_j w_k = " + text(eps_j * w(k));
+                     text(lhs(k)) + " > ε_j w_k = " + text(eps_j * w(k));
   }
   // The input excursion max_{e ∈ ε_i S} |(K e)_a| = ε_i Σ_l |K_al| w_l ≤ margin_a (rounded up).
   for (Eigen::Index a = 0; a < m && check.reason.empty(); ++a) {
@@ -266,7 +263,7 @@ PairSimilarity quantify_box_pair(const SimilarityInput& sys, const Eigen::Vector
   if (zero.feasible) return zero;
   std::string failure = zero.failure;
   int solves = 0;
-  for (const double margin : box_margins) {
+  for (const double margin : margin_ladder) {
     BoxSdpLayout at;
     const SdpSolution solution = solve_sdp(box_pair_sdp(sys, w, eps_i, eps_j, margin, at));
     ++solves;

@@ -8,12 +8,13 @@
 #include <sstream>
 
 #include "common/core/error.hpp"
+#include "common/core/rounding_slack.hpp"
+#include "common/spec/relation.hpp"
 
 namespace mlsr {
 
 namespace {
 
-constexpr double unit_roundoff = std::numeric_limits<double>::epsilon() / 2.0;
 // Relative tolerance of the sampled implications: far below any margin the
 // SDP leaves, far above rounding in the norms.
 constexpr double sample_tolerance = 1e-9;
@@ -47,6 +48,20 @@ Eigen::MatrixXd deviation_vertices(const Eigen::VectorXd& cell_widths) {
       vertices(d, mask) = ((mask >> k) & 1L) ? 0.5 * cell_widths(d) : -0.5 * cell_widths(d);
     }
   return vertices;
+}
+
+std::vector<Eigen::VectorXd> representative_vertices(const Eigen::VectorXd& cell_widths) {
+  const Eigen::MatrixXd all = deviation_vertices(cell_widths);
+  std::vector<Eigen::VectorXd> kept;
+  Eigen::Index first = -1;
+  for (Eigen::Index d = 0; d < cell_widths.size(); ++d)
+    if (cell_widths(d) > 0.0) {
+      first = d;
+      break;
+    }
+  for (Eigen::Index v = 0; v < all.cols(); ++v)
+    if (first < 0 || all(first, v) > 0.0) kept.push_back(all.col(v));
+  return kept;
 }
 
 std::vector<Eigen::VectorXd> ellipsoid_boundary_points(const Eigen::MatrixXd& D, double epsilon,
@@ -132,9 +147,8 @@ PairCheck check_pair(const SimilarityInput& system, const Eigen::MatrixXd& D,
     return fail("sizes of D or F do not match the system");
   if (!D.allFinite() || !F.allFinite() || !std::isfinite(lambda) || !std::isfinite(r) || r < 0.0)
     return fail("non-finite D, F, lambda or r");
-  if ((D - D.transpose()).norm() > 1e-12 * D.norm()) return fail("D is not symmetric");
-  const Eigen::LLT<Eigen::MatrixXd> cholesky(D);
-  if (cholesky.info() != Eigen::Success) return fail("D is not positive definite");
+  if (const WeightingDefect defect = weighting_matrix_defect(D, system.C); defect != WeightingDefect::none)
+    return fail(std::string("D ") + weighting_defect_text(defect));
   if (!(epsilon_from > 0.0) || !(epsilon_to > 0.0)) return fail("epsilon must be positive");
   const double alpha = epsilon_to / epsilon_from;
   const double alpha2 = alpha * alpha;
@@ -156,7 +170,7 @@ PairCheck check_pair(const SimilarityInput& system, const Eigen::MatrixXd& D,
   std::vector<Eigen::VectorXd> extra;
   {
     // The direction of the largest shift, where the input bound is tight.
-    const Eigen::MatrixXd L = cholesky.matrixL();
+    const Eigen::MatrixXd L = Eigen::LLT<Eigen::MatrixXd>(D).matrixL();
     const Eigen::MatrixXd L_inverse_transpose =
         L.transpose().triangularView<Eigen::Upper>().solve(Eigen::MatrixXd::Identity(n, n));
     Eigen::JacobiSVD<Eigen::MatrixXd> svd(F * L_inverse_transpose, Eigen::ComputeFullV);

@@ -50,6 +50,10 @@ BlockEigen block_eigen(const Eigen::MatrixXd& block);
 // The 2ⁿ vertices of box[−g/2, g/2] as columns (duplicates removed where g_d = 0).
 Eigen::MatrixXd deviation_vertices(const Eigen::VectorXd& cell_widths);
 
+// The representatives of ±β among those vertices: the sign of the first non-degenerate
+// coordinate fixed to + (one LMI block per pair ±β suffices: congruence with diag(I, −1, I)).
+std::vector<Eigen::VectorXd> representative_vertices(const Eigen::VectorXd& cell_widths);
+
 // The λ-LMI certificate of ellipsoid invariance, the one implementation used by the grid
 // pairs (check_pair) and R_r (check_reduced_relation): for every column v of `shifts`
 //   [[λ D, 0, Mᵀ D], [0, corner, vᵀ D], [D M, D v, D]] ⪰ 0   (λ_min ≥ −block_eigen's slack)

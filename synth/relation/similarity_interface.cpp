@@ -9,6 +9,7 @@
 
 #include "common/core/error.hpp"
 #include "synth/lmi/invariant_ellipsoid.hpp"
+#include "synth/lmi/margin_ladder.hpp"
 #include "synth/relation/similarity_box.hpp"
 #include "synth/relation/similarity_check.hpp"
 
@@ -41,7 +42,7 @@ SimilarityInput optimised_ellipsoid_gain(const SimilarityInput& input, std::vect
   sdp.vertices = raw / scale;
   sdp.excursion = input.margin * (1.0 - 1e-6) / scale;  // a little inside the margin: the check adds rounding
   int solves = 0;
-  const std::vector<EllipsoidCandidate> candidates = invariant_ellipsoid_search(sdp, 1e-9, solves);
+  const std::vector<EllipsoidCandidate> candidates = invariant_ellipsoid_search(sdp, margin_ladder[0], solves);
   const double eps = input.epsilon.front();
   for (std::size_t c = 0; c < candidates.size() && c < 5 && candidates[c].has_point; ++c) {
     const Eigen::MatrixXd X = candidates[c].X * (scale * scale);
@@ -50,8 +51,8 @@ SimilarityInput optimised_ellipsoid_gain(const SimilarityInput& input, std::vect
     const Eigen::MatrixXd K = llt.solve((candidates[c].Y * (scale * scale)).transpose()).transpose();
     const Eigen::MatrixXd X_inverse = llt.solve(Eigen::MatrixXd::Identity(X.rows(), X.cols()));
     Eigen::MatrixXd D = 0.5 * (X_inverse + X_inverse.transpose()) * (eps * eps);  // R_1 = the ellipsoid
-    const double ratio = output_condition_ratio(input.C, D);
-    if (ratio > 1.0) D *= ratio * (1.0 + 1e-12);  // ε_1 below the smallest radius: R_1 inside it (δ > 0)
+    // ε_1 below the smallest radius: R_1 inside it (δ > 0)
+    const bool repaired = repair_output_condition(D, input.C) != 1.0;
     const ErrorSet set = ErrorSet::ellipsoid(D);
     bool within_margin = K.allFinite();
     for (Eigen::Index a = 0; a < K.rows() && within_margin; ++a)
@@ -60,7 +61,7 @@ SimilarityInput optimised_ellipsoid_gain(const SimilarityInput& input, std::vect
     std::ostringstream s;
     s << "interface.feedback = \"optimised\" (ellipsoid): K = [" << K << "], the smallest output radius of an "
       << "invariant ellipsoid with |K e| ≤ margin is " << std::sqrt(std::max(0.0, candidates[c].objective)) * scale
-      << " (layer 1's epsilon = " << eps << (ratio > 1.0 ? ", below it: δ > 0" : "") << "; " << solves << " SDPs)";
+      << " (layer 1's epsilon = " << eps << (repaired ? ", below it: δ > 0" : "") << "; " << solves << " SDPs)";
     notes.push_back(s.str());
     SimilarityInput given = input;
     given.feedback = FeedbackMode::given;
