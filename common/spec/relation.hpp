@@ -25,7 +25,7 @@
 //                             (box: exactly C(εS)'s bounding box).
 // - input_excursion(S, ε, k): max_{e ∈ εS} |k e| for a row k: ε √(k D⁻¹ kᵀ) (ellipsoid) or
 //                             ε Σ_l |k_l| w_l (box), as computed (callers add their rounding
-//                             allowance, e.g. the interface box of synthesis.cpp).
+//                             allowance, e.g. the interface box of synth/pipeline/synthesis_setup.cpp).
 // - bounding_half_widths(S, R, ε): the per-axis half-widths of the smallest box around R(εS)
 //                             in the state frame x = R z (S in the grid frame z): ε √diag((R D Rᵀ)⁻¹)
 //                             (ellipsoid) or ε |R| w (box; exact when R is a signed permutation).
