@@ -29,12 +29,8 @@ def skipped(name):
 
 
 def same_values(a, b):
-    if a.shape != b.shape or a.dtype != b.dtype:
-        return False
-    if a.dtype.kind in "fc":
-        return np.array_equal(a.view(np.uint8) if a.shape else np.frombuffer(a.tobytes(), np.uint8),
-                              b.view(np.uint8) if b.shape else np.frombuffer(b.tobytes(), np.uint8))
-    return np.array_equal(a, b)
+    """Equal to the byte (so NaN equals a NaN of the same bits, and -0.0 differs from 0.0)."""
+    return a.shape == b.shape and a.dtype == b.dtype and a.tobytes() == b.tobytes()
 
 
 def items(f):

@@ -5,6 +5,7 @@
 // a new mode is one more alternative of BuiltAbstraction and nothing else.
 #pragma once
 
+#include <cstdint>
 #include <variant>
 #include <vector>
 
@@ -14,6 +15,7 @@
 #include "common/logic/epsilon_labels.hpp"
 #include "synth/dp/built_abstraction.hpp"
 #include "synth/dp/layer_structure.hpp"
+#include "synth/dp/progress_policy.hpp"
 #include "synth/dp/robust_dp.hpp"
 
 namespace mlsr {
@@ -42,6 +44,18 @@ inline RobustDpResult evaluate_policy(const DpModel& m, const LayerStructure& la
   return std::visit(
       [&](const auto& abstraction) {
         return evaluate_robust_policy(abstraction, *m.dfa, *m.successors, delta, layers, settings, policy);
+      },
+      *m.abstraction);
+}
+
+// progress_policy (synth/dp/progress_policy.hpp) on the model's abstraction with the model's δ,
+// for the bound `bound` of the DP on `layers`; `inside` the grid's inside flags per cell.
+inline ProgressChoice progress_policy(const DpModel& m, const LayerStructure& layers,
+                                      const std::vector<std::uint8_t>& inside, const RobustDpResult& bound,
+                                      const ProgressSettings& settings) {
+  return std::visit(
+      [&](const auto& abstraction) {
+        return progress_policy(abstraction, *m.dfa, *m.successors, *m.delta, layers, inside, bound, settings);
       },
       *m.abstraction);
 }

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <chrono>
 #include <string>
-#include <variant>
 
 #include "common/core/error.hpp"
 #include "synth/pipeline/synthesis_dp.hpp"
@@ -60,11 +59,7 @@ void store_progress_policy(Synthesis& s, const ProgressChoice& choice, const Rob
 }  // namespace
 
 ProgressChoice progress_policy_on(const Synthesis& s, const ProgressSettings& settings) {
-  return std::visit(
-      [&](const auto& abstraction) {
-        return progress_policy(abstraction, s.dfa, s.successors, s.delta, s.layers, s.grid.inside, s.dp, settings);
-      },
-      s.abstraction);
+  return progress_policy(dp_model_of(s), s.layers, s.grid.inside, s.dp, settings);
 }
 
 void apply_progress_optimisation(Synthesis& s, const RobustDpSettings& dp, double slack) {

@@ -9,8 +9,7 @@
 
 namespace mlsr {
 
-// progress_policy on s's own abstraction, whichever mode it built (one visit of
-// Synthesis::abstraction), with s's DFA, ε-successors, δ, layers and bound s.dp.
+// progress_policy on s seen as the DP's model (dp_model_of), with s's layers and bound s.dp.
 ProgressChoice progress_policy_on(const Synthesis& s, const ProgressSettings& settings);
 // After the bound's DP of a one-process synthesis (s.dp certified, its interval check done):
 // progress_policy with slack η, then the new policy's robust value by evaluate_robust_policy
