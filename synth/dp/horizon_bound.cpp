@@ -4,9 +4,11 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <variant>
 
 #include "common/core/error.hpp"
+#include "common/logic/decision_depth.hpp"
 
 namespace mlsr {
 namespace {
@@ -37,6 +39,15 @@ HorizonBound horizon_bound(const DpModel& m, const LayerStructure& layers, const
   const auto start = std::chrono::steady_clock::now();
   HorizonBound h;
   h.horizon = horizon;
+  // 0. A formula that decides every run within d ≤ H steps (no cycle among the DFA's active
+  // states, e.g. G[0,6]): u_d = 0 for any policy, so the bound within H is V itself, exactly.
+  // (Computing u would cost d sweeps to find the 0 that the DFA's shape already proves.)
+  if (const std::optional<int> depth = decision_depth(*m.dfa); depth && *depth <= horizon) {
+    h.exact = true;
+    h.value = dp.value;
+    h.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return h;
+  }
   const auto* block = std::get_if<BlockAbstraction>(m.abstraction);
   const double work_before = block ? block->multiply_adds_done() : 0.0;
   // 1. u_k, until its geometric tail reaches the margin, for at most 64 sweeps.

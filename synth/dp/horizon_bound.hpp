@@ -25,6 +25,9 @@
 // with the controller's layer κ, k ≤ H, stopping early once V_k ≥ V − margin everywhere or at a
 // fixed point (every iterate from 0 is a bound within k ≤ H steps) — and the larger is kept. The stored
 // values are min(V, max(V − u_k · ρ^(⌊H/k⌋−1), V_H)) (factor 1 when exact): never above V.
+// A formula whose DFA decides every run within d ≤ H steps (common/logic/decision_depth.hpp: no
+// cycle among the active states, e.g. G[0,N] or X[N]) needs no sweep: u_d = 0 whatever the
+// policy, the stored values are V (sweeps = 0, exact).
 // Runs distributed (settings.communication) as the DP does.
 #pragma once
 
@@ -39,7 +42,7 @@ namespace mlsr {
 
 struct HorizonBound {
   std::int64_t horizon = 0;    // H (0: not computed)
-  std::int64_t sweeps = 0;     // k
+  std::int64_t sweeps = 0;     // k (0: the DFA decides every run within H steps)
   bool exact = false;          // u: k = H or a fixed point of G (u_H = u_k); else its tail
   bool direct = false;         // V_H computed too (the tail did not reach the margin); sweeps counts both
   double largest_undecided = 0.0;  // ρ = max u_k

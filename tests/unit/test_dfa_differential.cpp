@@ -22,6 +22,7 @@
 
 #include <gtest/gtest.h>
 
+#include "common/logic/decision_depth.hpp"
 #include "common/logic/dfa.hpp"
 
 namespace mlsr {
@@ -445,6 +446,51 @@ TEST(DfaDifferential, BoundedOperatorsAgainstHandExpansionAndSemantics) {
   EXPECT_GT(checked_distinguishable, 100);
   EXPECT_GE(max_states, 8);
   for (int r = 0; r < 4; ++r) EXPECT_GT(by_root[r], 150) << "bounded operator " << r;
+}
+
+// decision_depth (common/logic/decision_depth.hpp) against a different computation: the set of
+// states a run can be at after k letters while still active, S_0 = active states, S_{k+1} = the
+// active successors of S_k; d is the first k with S_k empty (none within num_states + 1 steps:
+// a cycle). And its meaning on words: a word of d letters ends decided.
+TEST(DfaDifferential, DecisionDepthAgainstActiveSetIteration) {
+  std::mt19937 rng(777);
+  const std::vector<std::string> ap = {"p0", "p1", "p2", "p3"};
+  int bounded = 0, unbounded = 0;
+  for (int i = 0; i < 1500; ++i) {
+    const Tree tree = i % 2 == 0 ? random_tree(rng, 1 + i % 4, false) : random_bounded_tree(rng, 1 + i % 3);
+    const std::string text = print(tree);
+    const Dfa dfa = build_dfa(text, ap);
+    std::vector<std::uint8_t> now(static_cast<size_t>(dfa.num_states));
+    for (int q = 0; q < dfa.num_states; ++q) now[static_cast<size_t>(q)] = dfa.is_active(q);
+    std::optional<int> oracle;
+    for (int k = 0; k <= dfa.num_states + 1; ++k) {
+      if (std::find(now.begin(), now.end(), 1) == now.end()) {
+        oracle = k;
+        break;
+      }
+      std::vector<std::uint8_t> next(now.size(), 0);
+      for (int q = 0; q < dfa.num_states; ++q)
+        if (now[static_cast<size_t>(q)])
+          for (int letter = 0; letter < dfa.num_letters(); ++letter) {
+            const int to = dfa.next(q, static_cast<std::uint32_t>(letter));
+            if (dfa.is_active(to)) next[static_cast<size_t>(to)] = 1;
+          }
+      now = std::move(next);
+    }
+    ASSERT_EQ(decision_depth(dfa), oracle) << text;
+    if (!oracle) {
+      ++unbounded;
+      continue;
+    }
+    ++bounded;
+    for (int k = 0; k < 20; ++k) {
+      Word w(static_cast<std::size_t>(*oracle));
+      for (auto& letter : w) letter = std::uniform_int_distribution<std::uint32_t>(0, 15)(rng);
+      ASSERT_FALSE(dfa.is_active(run(dfa, w))) << text << ": undecided after " << *oracle << " letters";
+    }
+  }
+  EXPECT_GT(bounded, 300);
+  EXPECT_GT(unbounded, 300);
 }
 
 }  // namespace

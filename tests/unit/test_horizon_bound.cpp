@@ -10,11 +10,13 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <optional>
 #include <random>
 #include <sstream>
 
 #include "common/core/error.hpp"
 #include "common/files/policy_table.hpp"
+#include "common/logic/decision_depth.hpp"
 #include "common/model/slab_partition.hpp"
 #include "support/manual_synthesis.hpp"
 #include "support/test_support.hpp"
@@ -134,6 +136,44 @@ TEST(HorizonBound, IsBelowADenseEvaluationOfTheStoredPolicyWithinHSteps) {
   }
   EXPECT_GT(short_of_bound, 20) << "too few slots where the horizon bites to test anything";
   EXPECT_GT(tail_stops, 3) << "the geometric tail never ended an iteration early";
+}
+
+// A bounded formula (no cycle among the DFA's active states) decides every run within d steps,
+// so for H ≥ d the bound within H is the bound itself with no sweep (decision_depth), and it is
+// never above an independent dense evaluation of the stored policy within H steps; below d the
+// iteration runs as before.
+TEST(HorizonBound, ABoundedFormulaNeedsNoSweepAndItsBoundIsReachedWithinH) {
+  std::mt19937_64 rng(2026122538);
+  const char* formulas[] = {"G[0,3] !p2", "X[3] p1", "G[0,2] !p2 & X[3] p1", "F[0,4] p1", "!p2 U[0,3] p1"};
+  int informative = 0;
+  for (int trial = 0; trial < 10; ++trial) {
+    const int layers = 1 + trial % 2;
+    const std::string text = random_text(rng, 1 + (trial / 2) % 2, formulas[trial % 5], layers, false, 0.0);
+    Eigen::MatrixXd delta = Eigen::MatrixXd::Zero(layers, layers);
+    if (layers > 1) delta << 0.0, 0.01, 0.03, 0.0;
+    const ManualSynthesis s = manual_synthesis(text, delta, 0.0);
+    const RobustDpSettings dp = settings_of(s);
+    const std::optional<int> depth = decision_depth(s.dfa);
+    ASSERT_TRUE(depth.has_value()) << formulas[trial % 5];
+    for (const std::int64_t H : {static_cast<std::int64_t>(*depth), std::int64_t{25}}) {
+      const HorizonBound h = horizon_bound(dp_model_of(s), s.layers, s.dp, dp, H, 0.0);
+      EXPECT_EQ(h.sweeps, 0) << trial << " H " << H;
+      EXPECT_TRUE(h.exact);
+      const std::vector<double> truth = dense_value(s, s.dp.input, s.dp.next_layer, DenseEvaluation{false, &s.dp.value, H});
+      for (size_t k = 0; k < truth.size(); ++k) {
+        if (s.dp.input[k] < 0) continue;
+        EXPECT_EQ(h.value[k], s.dp.value[k]) << trial;
+        EXPECT_LE(h.value[k], truth[k]) << "trial " << trial << " H " << H << " slot " << k << ": V not reached within H";
+        if (s.dp.value[k] > 0.05) ++informative;
+      }
+    }
+    // One step short of d the iteration runs (and ends at the fixed point u = 0 or below V).
+    if (*depth > 1) {
+      const HorizonBound short_h = horizon_bound(dp_model_of(s), s.layers, s.dp, dp, *depth - 1, 0.0);
+      EXPECT_GT(short_h.sweeps, 0) << trial;
+    }
+  }
+  EXPECT_GT(informative, 50) << "too few slots with a positive bound to test anything";
 }
 
 // The layer after a step is the controller's (by the stored values), not another: with the
