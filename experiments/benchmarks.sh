@@ -6,7 +6,7 @@
 # (.png, .svg: every verified initial state, bound against measured satisfaction with its
 # Clopper–Pearson interval). A problem that cannot run (bas7d: singular noise) is listed
 # with the reason mlsr gives.
-# Usage: experiments/benchmarks.sh [OUT_DIR] [NAME ... | variants]   (default out/benchmarks, all)
+# Usage: experiments/benchmarks.sh [OUT_DIR] [NAME ... | variants | arch25]   (default out/benchmarks, all)
 # Environment: MLSR_BUILD_DIR (default build), MLSR_THREADS (default 2),
 #   MLSR_SAMPLES (override the problems' verify samples).
 # Exit status 2 if a verification found a violated bound.
@@ -29,9 +29,13 @@ all=(bas4d bas4d_reduced bas7d bas7d_reduced integrator_chain_2 integrator_chain
 variants=(bas4d_box bas4d_box_block bas4d_reduced_box bas4d_reduced_box_band bas4d_reduced_box_grid integrator_chain_2_feedback
           integrator_chain_3_feedback integrator_chain_3_optimised syscore_carpark2d_feedback
           syscore_package_delivery_feedback bas4d_imdp_reading bas4d_imdp_reading_10)
+# ARCH-COMP25's definitions as its benchmark package states them (docs/benchmarks-field.md);
+# integrator_chain_2/3 are already the package's.
+arch25=(arch25_cs1 arch25_cs1_fine arch25_package_delivery)
 names=("$@")
 [ ${#names[@]} -gt 0 ] || names=("${all[@]}")
 if [ "${names[*]}" = "variants" ]; then names=("${variants[@]}"); fi
+if [ "${names[*]}" = "arch25" ]; then names=("${arch25[@]}"); fi
 
 machine="$(nproc) cores, $(free -g | awk '/Mem:/ {print $2}') GiB RAM, load $(cut -d' ' -f1-3 /proc/loadavg), $(date -u '+%F %H:%M UTC'), commit $(git rev-parse --short HEAD 2>/dev/null || echo '?')"
 echo "benchmarks: $machine" >&2

@@ -79,7 +79,11 @@ INSTANTIATE_TEST_SUITE_P(
         BenchmarkCase{"integrator_chain_3", {56, 56, 56}, {}, {}, {}, 499, 0.05},
         BenchmarkCase{"syscore_carpark2d", {40, 40}, {}, {}, {}, 29, 0.2},
         BenchmarkCase{"syscore_carpark2d_bilayer", {40, 40}, {}, {}, {}, 29, 0.2},
-        BenchmarkCase{"syscore_package_delivery", {80, 80}, {}, {}, {0.3}, 5, 0.05}),
+        BenchmarkCase{"syscore_package_delivery", {80, 80}, {}, {}, {0.3}, 5, 0.05},
+        // ARCH-COMP25's readings (noise as variances): the building's bounds are low on any
+        // grid (0.146 at x0 on the file's 640,000 cells), so the bar is what 12,800 cells give.
+        BenchmarkCase{"arch25_cs1", {20, 20, 8, 8}, {}, {}, {0.12}, 97, 0.05},
+        BenchmarkCase{"arch25_package_delivery", {80, 80}, {}, {}, {0.3}, 41, 0.05}),
     [](const ::testing::TestParamInfo<BenchmarkCase>& param_info) { return std::string(param_info.param.name); });
 
 }  // namespace
