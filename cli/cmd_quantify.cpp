@@ -60,15 +60,15 @@ void print_reduction(std::ostringstream& out, const ReductionReport& r) {
   const ReducedRelation& rel = r.q.relation;
   const Eigen::Index L = r.q.composed_delta.rows();
   out << "reduction (" << r.model.method << ", r = " << r.model.reduced_dim() << " of n = " << r.model.full_dim()
-      << ", " << relation_shape_name(rel.shape) << "): epsilon_r = " << rel.epsilon << ", delta_r = " << rel.delta
+      << ", " << relation_shape_name(rel.set.shape) << "): epsilon_r = " << rel.epsilon << ", delta_r = " << rel.delta
       << " (truncation radius " << rel.truncation_radius << " on " << rel.truncation_basis.cols()
       << " Gaussian directions, ";
-  if (rel.shape == RelationShape::box) out << rel.generators.cols() << " generators";
+  if (rel.set.shape == RelationShape::box) out << rel.generators.cols() << " generators";
   else out << (1L << rel.generators.cols()) << " vertices";
   out << ", " << rel.sdp_solves << " SDPs, " << r.q.seconds << " s)\nP =\n" << r.model.P << "\nc = "
       << r.model.c.transpose() << "\nQ = " << r.model.Q << "\nK_r = " << rel.K;
-  if (rel.shape == RelationShape::box) out << "\nw_r (|e_k| <= epsilon_r w_k) = " << rel.box.transpose();
-  else out << "\nD_r =\n" << rel.D;
+  if (rel.set.shape == RelationShape::box) out << "\nw_r (|e_k| <= epsilon_r w_k) = " << rel.set.box.transpose();
+  else out << "\nD_r =\n" << rel.set.D;
   out << "\nU_r (inputs of the grid, U shrunk by the interface) = [" << r.q.interface_inputs.lower.transpose()
       << "] .. [" << r.q.interface_inputs.upper.transpose() << "]\n";
   if (r.grid_interface)
@@ -97,9 +97,9 @@ void run_layers(const Options& options, const Problem& full_problem, const Quant
   out << std::setprecision(6);
   out << report.name << ": " << L << " layer(s), epsilon =";
   for (double e : report.epsilon) out << " " << e;
-  if (result.shape == RelationShape::box)
+  if (result.set.shape == RelationShape::box)
     out << "\nrelation: box |x - x^|_k <= epsilon w_k, w (" << (report.box_given ? "given" : "computed, docs/similarity.md")
-        << ", " << (R.isIdentity(0.0) ? "state" : "grid") << " frame) = " << result.box.transpose() << "\n";
+        << ", " << (R.isIdentity(0.0) ? "state" : "grid") << " frame) = " << result.set.box.transpose() << "\n";
   else
     out << "\nrelation: ellipsoid\nD (" << (report.D_given ? "given" : "computed from layer 1") << ", state frame) =\n"
         << report.state_frame_D() << "\n";

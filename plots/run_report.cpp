@@ -29,7 +29,7 @@ bool failed(const RunRecord& r) { return r.verification && !r.verification->pass
 // The layers' relation and interface (SPEC §15), and R_r with a reduction (SPEC §12).
 std::string relation_line(const PolicyTable& t) {
   std::ostringstream s;
-  if (t.shape == RelationShape::box) s << "box |x − x̂|_k ≤ ε_i w_k, w = " << vec(t.box) << " (grid frame)";
+  if (t.set.shape == RelationShape::box) s << "box |x − x̂|_k ≤ ε_i w_k, w = " << vec(t.set.box) << " (grid frame)";
   else s << "ellipsoid (x − x̂)ᵀ D (x − x̂) ≤ ε_i² (shared D)";
   if (t.K.empty()) {
     s << "; interface u = û";
@@ -38,7 +38,7 @@ std::string relation_line(const PolicyTable& t) {
   }
   if (t.reduction) {
     const ReducedRelation& rel = t.reduction->relation;
-    s << "; reduced-order relation R_r: " << relation_shape_name(rel.shape) << ", ε_r = " << num(rel.epsilon)
+    s << "; reduced-order relation R_r: " << relation_shape_name(rel.set.shape) << ", ε_r = " << num(rel.epsilon)
       << ", δ_r = " << num(rel.delta) << ", interface u = u_r + Q x_r + K_r e";
   }
   return s.str();

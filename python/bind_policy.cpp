@@ -164,7 +164,7 @@ void register_policy(py::module_& m) {
       .def_property_readonly("epsilon", [](const PolicyTable& t) { return Eigen::VectorXd(t.epsilon); })
       .def_property_readonly("delta", [](const PolicyTable& t) { return Eigen::MatrixXd(t.delta); },
                              "δ_ij used by the DP (row = from-layer).")
-      .def_property_readonly("D", [](const PolicyTable& t) { return Eigen::MatrixXd(t.D); })
+      .def_property_readonly("D", [](const PolicyTable& t) { return Eigen::MatrixXd(t.set.D); })
       .def_property_readonly("num_layers", &PolicyTable::num_layers)
       .def_property_readonly("num_dfa_states", &PolicyTable::num_states)
       .def_property_readonly("num_cells", &PolicyTable::num_cells)

@@ -22,7 +22,7 @@ GridModel::GridModel(const PolicyTable& t)
       C(flat(t.C)),
       B(flat(t.B)),
       offset(t.offset.data(), t.offset.data() + t.offset.size()),
-      relation(t.error_set()),
+      relation(t.set),
       lower(t.grid_lower.data(), t.grid_lower.data() + t.grid_lower.size()),
       upper(t.grid_upper.data(), t.grid_upper.data() + t.grid_upper.size()),
       widths(t.widths.data(), t.widths.data() + t.widths.size()),

@@ -12,7 +12,6 @@ ReducedController::ReducedController(const PolicyTable& table)
     : table_(table),
       m_((ensure(table.reduction.has_value(), "ReducedController needs a policy with /reduction"), table.reduction->model)),
       rel_(table.reduction->relation),
-      rel_set_(table.reduction->relation.error_set()),
       grid_(table) {
   const Eigen::Index n = m_.full_dim(), r = m_.reduced_dim();
   const Eigen::MatrixXd complement = Eigen::MatrixXd::Identity(n, n) - m_.P * m_.P_pinv;
@@ -55,9 +54,9 @@ bool in_grid_relation(const RefinedController& grid) {
 bool ReducedController::related(const Eigen::VectorXd& x, const Eigen::VectorXd& x_r, double* distance2) {
   e_.noalias() = x - m_.c;
   e_.noalias() -= m_.P * x_r;
-  const double d2 = gauge_squared(rel_set_, e_);
+  const double d2 = gauge_squared(rel_.set, e_);
   if (distance2) *distance2 = d2;
-  return within(rel_set_, d2, rel_.epsilon, x.cwiseAbs().maxCoeff());
+  return within(rel_.set, d2, rel_.epsilon, x.cwiseAbs().maxCoeff());
 }
 
 void ReducedController::decide_input() {

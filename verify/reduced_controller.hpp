@@ -65,7 +65,6 @@ class ReducedController {
   const PolicyTable& table_;
   const ReducedModel& m_;
   const ReducedRelation& rel_;
-  ErrorSet rel_set_;  // R_r's unit error set (its D), for the one membership rule
   RefinedController grid_;
   Eigen::MatrixXd truncation_coordinates_;  // H⁺(I − PP⁺): s = this · ν
   Eigen::MatrixXd reduced_noise_;           // S_r⁻¹ P⁺

@@ -38,7 +38,7 @@ InitialDecision initial_decision(const PolicyTable& t, const Eigen::VectorXd& x0
                                           x0_given.cwiseAbs().maxCoeff()))
     return d;
   const Eigen::VectorXd error = z - t.centers.row(d.cell).transpose();
-  const ErrorSet set = t.error_set();
+  const ErrorSet& set = t.set;
   const double gauge2 = gauge_squared(set, error);
   const double scale = std::max(z.cwiseAbs().maxCoeff(), t.centers.row(d.cell).cwiseAbs().maxCoeff());
   // The best layer containing (x̂, x0) (common/files/best_layer.hpp: ties → lowest layer).
@@ -149,9 +149,9 @@ void write_layers(Hdf5Writer& w, const PolicyTable& t) {
   const auto Q = static_cast<std::int64_t>(t.num_states());
   const std::int64_t N = t.num_cells();
   w.vector("/layers/epsilon", t.epsilon);
-  w.strings("/layers/shape", {relation_shape_name(t.shape)});
-  if (t.shape == RelationShape::box) w.vector("/layers/box", t.box);
-  else w.matrix("/layers/D", t.D);
+  w.strings("/layers/shape", {relation_shape_name(t.set.shape)});
+  if (t.set.shape == RelationShape::box) w.vector("/layers/box", t.set.box);
+  else w.matrix("/layers/D", t.set.D);
   w.matrix("/layers/delta", t.delta);
   w.matrix("/layers/r", t.r);
   w.matrix("/layers/lambda", t.lambda);
@@ -339,27 +339,29 @@ void read_dfa_group(const Hdf5Input& in, PolicyTable& t, PolicyDims& d) {
 // relation requires: D symmetric positive definite or w > 0, and the output condition
 // (CᵀC ⪯ D, or Σ_l |C_kl| w_l ≤ 1) by its one rule (common/spec/relation.hpp).
 void read_error_set(const Hdf5Input& in, PolicyTable& t, const PolicyDims& d) {
+  RelationShape shape = RelationShape::ellipsoid;
   if (in.has("/layers/shape")) {
     const std::string name = in.strings("/layers/shape", {"", 1}).front();
-    const auto shape = parse_relation_shape(name);
-    if (!shape) in.fail("/layers/shape", "is '" + name + "'; expected \"ellipsoid\" or \"box\"");
-    t.shape = *shape;
+    const auto parsed = parse_relation_shape(name);
+    if (!parsed) in.fail("/layers/shape", "is '" + name + "'; expected \"ellipsoid\" or \"box\"");
+    shape = *parsed;
   }
   double ratio = 0.0;
-  if (t.shape == RelationShape::box) {
-    t.box = in.vector("/layers/box", d.n, ValueRange::positive());
-    ratio = output_condition_ratio(t.C, ErrorSet::box_set(t.box));
+  if (shape == RelationShape::box) {
+    t.set = ErrorSet::box_set(in.vector("/layers/box", d.n, ValueRange::positive()));
+    ratio = output_condition_ratio(t.C, t.set);
     if (!satisfies_output_condition(ratio))
       in.fail("/layers/box", "violates Σ_l |C_kl| w_l ≤ 1 (largest row sum " + std::to_string(ratio) + "); expected ≤ 1");
     return;
   }
-  t.D = in.matrix("/layers/D", d.n, d.n);
-  const WeightingDefect defect = weighting_matrix_defect(t.D, t.C);
+  const Eigen::MatrixXd D = in.matrix("/layers/D", d.n, d.n);
+  const WeightingDefect defect = weighting_matrix_defect(D, t.C);
   if (defect == WeightingDefect::not_symmetric || defect == WeightingDefect::not_positive_definite)
     in.fail("/layers/D", "is not symmetric positive definite; expected D ≻ 0 with CᵀC ⪯ D");
-  ratio = output_condition_ratio(t.C, t.D);
+  ratio = output_condition_ratio(t.C, D);
   if (!satisfies_output_condition(ratio))
     in.fail("/layers/D", "violates CᵀC ⪯ D (the largest eigenvalue of (CᵀC, D) is " + std::to_string(ratio) + "); expected ≤ 1");
+  t.set = ErrorSet::ellipsoid(D);
 }
 
 // /layers/K and the actuator box, validated: Û inside U shrunk by the margin, and every
@@ -384,7 +386,7 @@ void read_interface(const Hdf5Input& in, PolicyTable& t, const PolicyDims& d) {
       in.fail("/inputs/margin", "does not fit: the abstract inputs on axis " + std::to_string(a + 1) +
                                     " reach beyond [lower + margin, upper − margin] of /inputs/lower, /inputs/upper");
   }
-  const ErrorSet set = t.error_set();
+  const ErrorSet& set = t.set;
   for (std::int64_t i = 0; i < L; ++i)
     for (std::int64_t j = 0; j < L; ++j)
       for (Eigen::Index a = 0; a < m; ++a) {

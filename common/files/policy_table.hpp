@@ -17,6 +17,7 @@
 #include "common/model/cell_rule.hpp"
 #include "common/logic/dfa.hpp"
 #include "common/spec/problem.hpp"
+#include "common/spec/relation.hpp"
 #include "common/reduction/reduction.hpp"
 
 namespace mlsr {
@@ -44,11 +45,9 @@ struct PolicyTable {
 
   // Layers.
   Eigen::VectorXd epsilon;
-  Eigen::MatrixXd D;  // grid frame; the ellipsoid's (empty for a box)
-  // The grid layers' unit error set S (SPEC §15): its shape, and the box's half-widths w
-  // (grid frame; empty for the ellipsoid). error_set() is the relation value.
-  RelationShape shape = RelationShape::ellipsoid;
-  Eigen::VectorXd box;
+  // The grid layers' unit error set S (SPEC §15), the relation value with the gains K below:
+  // its shape and the ellipsoid's D or the box's half-widths w (grid frame).
+  ErrorSet set;
   Eigen::MatrixXd delta, r, lambda;
   std::vector<Eigen::MatrixXd> F;  // [i·L + j]: p × n
   // The interface u = û + K_ij (x − x̂) (SPEC §15), [i·L + j]: m × n (grid frame); empty when
@@ -140,7 +139,6 @@ struct PolicyTable {
   // The user's point of a cell centre: frame · centre, embedded as P x̂_r + c when reduced.
   Eigen::VectorXd cell_point(std::int64_t cell) const;
   int user_state_dim() const { return reduction ? reduction->model.full_dim() : state_dim(); }
-  ErrorSet error_set() const { return shape == RelationShape::box ? ErrorSet::box_set(box) : ErrorSet::ellipsoid(D); }
   const Eigen::MatrixXd& gain(int from, int to) const { return F[static_cast<size_t>(from * num_layers() + to)]; }
 };
 

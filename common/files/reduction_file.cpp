@@ -19,11 +19,11 @@ void write_reduction_group(Hdf5Writer& w, const ReductionRecord& r) {
   w.vector("/reduction/c", m.c);
   w.matrix("/reduction/Q", m.Q);
   w.matrix("/reduction/K", rel.K);
-  if (rel.shape == RelationShape::box) {  // an ellipsoid's file is as before (no /reduction/shape)
-    w.strings("/reduction/shape", {relation_shape_name(rel.shape)});
-    w.vector("/reduction/box", rel.box);
+  if (rel.set.shape == RelationShape::box) {  // an ellipsoid's file is as before (no /reduction/shape)
+    w.strings("/reduction/shape", {relation_shape_name(rel.set.shape)});
+    w.vector("/reduction/box", rel.set.box);
   } else {
-    w.matrix("/reduction/D", rel.D);
+    w.matrix("/reduction/D", rel.set.D);
   }
   w.scalar("/reduction/epsilon", rel.epsilon);
   w.scalar("/reduction/delta", rel.delta);
@@ -160,25 +160,28 @@ ReductionRecord read_reduction_group(const Hdf5Reader& reader, const std::string
     m.method = method.empty() ? "" : method[0];
   }
   rel.K = g.matrix("K", mdim, n);
+  bool is_box = false;
   if (reader.has("/reduction/shape")) {  // absent in files written before box relations: an ellipsoid
     const auto names = reader.strings("/reduction/shape");
     const auto shape = parse_relation_shape(names.empty() ? std::string() : names[0]);
     if (!shape) g.fail("shape", "is not \"ellipsoid\" or \"box\"");
-    rel.shape = *shape;
+    is_box = *shape == RelationShape::box;
   }
-  if (rel.shape == RelationShape::box) {
-    rel.box = g.vector("box", n);
-    if (!(rel.box.array() > 0.0).all()) g.fail("box", "has a half-width ≤ 0; expected w_r > 0");
-    const double ratio = output_condition_ratio(m.C, ErrorSet::box_set(rel.box));
+  if (is_box) {
+    const Eigen::VectorXd w_r = g.vector("box", n);
+    if (!(w_r.array() > 0.0).all()) g.fail("box", "has a half-width ≤ 0; expected w_r > 0");
+    rel.set = ErrorSet::box_set(w_r);
+    const double ratio = output_condition_ratio(m.C, rel.set);
     if (!satisfies_output_condition(ratio))
       g.fail("box", "violates Σ_l |C_kl| w_l ≤ 1 (ratio " + std::to_string(ratio) + "); expected ≤ 1");
   } else {
-    rel.D = g.matrix("D", n, n);
-    const WeightingDefect defect = weighting_matrix_defect(rel.D, m.C);
+    const Eigen::MatrixXd D_r = g.matrix("D", n, n);
+    const WeightingDefect defect = weighting_matrix_defect(D_r, m.C);
     if (defect == WeightingDefect::not_symmetric || defect == WeightingDefect::not_positive_definite)
       g.fail("D", "is not symmetric positive definite; expected D_r ≻ 0 with CᵀC ⪯ D_r");
-    const double ratio = output_condition_ratio(m.C, rel.D);
+    const double ratio = output_condition_ratio(m.C, D_r);
     if (!satisfies_output_condition(ratio)) g.fail("D", "violates CᵀC ⪯ D_r (ratio " + std::to_string(ratio) + "); expected ≤ 1");
+    rel.set = ErrorSet::ellipsoid(D_r);
   }
   rel.epsilon = g.scalar("epsilon");
   if (rel.epsilon < 0.0) g.fail("epsilon", "is negative; expected ε_r ≥ 0");

@@ -219,7 +219,7 @@ namespace mlsr {
 
 bool in_reduced_relation(const ReducedRelation& relation, const Eigen::VectorXd& e, double state_scale,
                          double* distance2) {
-  const ErrorSet set = relation.error_set();  // the relation's one membership rule
+  const ErrorSet& set = relation.set;  // the relation's one membership rule
   const double d2 = gauge_squared(set, e);
   if (distance2) *distance2 = d2;
   return within(set, d2, relation.epsilon, state_scale);
@@ -227,8 +227,8 @@ bool in_reduced_relation(const ReducedRelation& relation, const Eigen::VectorXd&
 
 OutputSet composed_output_set(const OutputSet& grid_set, const ReducedRelation* relation, const Eigen::MatrixXd& C) {
   if (!relation) return grid_set;
-  if (relation->shape == RelationShape::ellipsoid) return enlarged(grid_set, relation->epsilon);  // C(ε_r S) ⊆ ball ε_r
-  return minkowski_sum(grid_set, output_set(relation->error_set(), C, relation->epsilon));
+  if (relation->set.shape == RelationShape::ellipsoid) return enlarged(grid_set, relation->epsilon);  // C(ε_r S) ⊆ ball ε_r
+  return minkowski_sum(grid_set, output_set(relation->set, C, relation->epsilon));
 }
 
 Eigen::MatrixXd composed_delta(const Eigen::MatrixXd& grid_delta, const ReducedRelation* relation) {

@@ -14,7 +14,7 @@
 // The reduced noise covariance must be regular (the grid of x_r needs it); the full one
 // may be singular. Every failure is an Error naming the [reduction] key.
 //
-// ReducedRelation holds ε_r, δ_r, D_r, K_r and the data of the disturbance set; it is
+// ReducedRelation holds S_r (D_r or w_r), ε_r, δ_r, K_r and the data of the disturbance set; it is
 // computed by synth/relation/reduced_relation.hpp and stored in the policy file's /reduction group.
 #pragma once
 
@@ -78,12 +78,12 @@ Problem reduced_grid_problem(const Problem& problem, const ReducedModel& model);
 // the truncated Gaussian part is G = {truncation_basis · s : |s_l| ≤ truncation_radius}
 // with P((I − PP⁺)Bw w ∉ G) = δ (exact: the coordinates s are independent standard normals).
 struct ReducedRelation {
-  RelationShape shape = RelationShape::ellipsoid;
+  // The relation's unit error set S_r (one membership rule, output set and input excursion):
+  // an ellipsoid's D_r (n×n, D_r ⪰ CᵀC) or a box's w (n, w > 0, Σ_l |C_kl| w_l ≤ 1).
+  ErrorSet set;
   double epsilon = 0.0;      // ε_r (0: R_r = {e = 0}, the reduction is exact)
   double delta = 0.0;        // δ_r
   double lambda = 0.0;       // of the invariance LMI (ellipsoid; 0 for a box)
-  Eigen::MatrixXd D;         // D_r (n×n), D_r ⪰ CᵀC (ellipsoid; empty for a box)
-  Eigen::VectorXd box;       // w (n), w > 0, Σ_l |C_kl| w_l ≤ 1 (box; empty for an ellipsoid)
   Eigen::MatrixXd K;         // K_r (m×n)
   Eigen::VectorXd centre;    // of the disturbance zonotope (n)
   Eigen::MatrixXd generators;         // n×g
@@ -92,11 +92,6 @@ struct ReducedRelation {
   Eigen::VectorXd reduced_lower, reduced_upper;  // the box of x_r the vertices cover
   Eigen::VectorXd input_lower, input_upper;      // the box of u_r the vertices cover
   int sdp_solves = 0;
-
-  // The relation's unit error set S (one membership rule, output set and input excursion).
-  ErrorSet error_set() const {
-    return shape == RelationShape::box ? ErrorSet::box_set(box) : ErrorSet::ellipsoid(D);
-  }
 };
 
 // e ∈ R_r (e ∈ ε S by the relation's one membership rule), with a rounding allowance of 1e-10 relative to the size of the

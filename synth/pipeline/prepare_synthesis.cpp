@@ -73,7 +73,7 @@ void quantify_reduction_stage(Synthesis& s, const Problem& problem, const Reduce
   ReductionRecord record;
   record.model = reduced.model;
   record.cover_epsilon = problem.reduction->cover_epsilon.value_or(gp.layers.front().epsilon);
-  record.cover_set = layer_error_set(s.similarity);
+  record.cover_set = s.similarity.set;
   record.relation = quantify_reduction(problem, reduced.model, gp, s.model, record.cover_set, record.cover_epsilon);
   record.input_lower = problem.input_space.lower;
   record.input_upper = problem.input_space.upper;

@@ -38,7 +38,7 @@ void record_model_and_grid(PolicyTable& t, const Synthesis& s) {
   if (s.choice.method == AbstractionMethod::block) t.abstraction_blocks = blocks_text(s.block().blocks);
 }
 
-// The DFA, the layers, their relation (D, shape, box, the interface's K_ij) and δ, r, λ, F.
+// The DFA, the layers, their relation (the unit error set S, the interface's K_ij) and δ, r, λ, F.
 void record_layers(PolicyTable& t, const Synthesis& s) {
   const Problem& p = s.problem;
   t.dfa = s.dfa;
@@ -46,9 +46,7 @@ void record_layers(PolicyTable& t, const Synthesis& s) {
   const int L = p.num_layers();
   t.epsilon.resize(L);
   for (int i = 0; i < L; ++i) t.epsilon(i) = p.layers[static_cast<size_t>(i)].epsilon;
-  t.D = s.similarity.D;
-  t.shape = s.similarity.shape;
-  t.box = s.similarity.box;
+  t.set = s.similarity.set;
   if (!s.similarity.K.empty()) {  // the interface (SPEC §15); U = [inputs], Û inside U − margin
     for (int i = 0; i < L; ++i)
       for (int j = 0; j < L; ++j) t.K.push_back(s.similarity.K[static_cast<size_t>(i)][static_cast<size_t>(j)]);

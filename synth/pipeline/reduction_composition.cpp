@@ -14,7 +14,7 @@ ReductionQuantification quantify_and_compose(const Problem& full_problem, const 
   if (truncation_budget) budgeted.reduction->truncation = *truncation_budget;
   ReductionQuantification q;
   const double cover = budgeted.reduction->cover_epsilon.value_or(epsilon.front());
-  const ErrorSet grid_set = layer_error_set(layers);
+  const ErrorSet& grid_set = layers.set;
   q.relation = quantify_reduction(budgeted, reduced.model, reduced.grid_problem, grid_model, grid_set, cover);
   q.interface_inputs = interface_input_box(budgeted, reduced.model, q.relation);
   q.grid_inputs = grid_input_box(budgeted, q.interface_inputs);

@@ -50,7 +50,7 @@ void set_delta(Synthesis& s) {
   }
   if (s.reduction) {
     // The relation's box of x_r was enlarged by this set (ellipsoid or box): the layers must use it.
-    if (!same_error_set(layer_error_set(s.similarity), s.reduction->cover_set))
+    if (!same_error_set(s.similarity.set, s.reduction->cover_set))
       throw Error(s.problem.source_path + ": the grid layers' relation set differs from the one the reduction was "
                   "quantified with; expected [similarity] D or box fixed (or the same layer 1)", ErrorKind::internal);
     // Per-step failure δ_ij + δ_r (union bound); the grid layers' own δ is kept for the verifier.
@@ -168,12 +168,10 @@ void synthesize_layers(Synthesis& s, const std::vector<LayerSpec>& layers, const
   t = Clock::now();
   // The relation's output set C(ε_i S) (a ball of radius ε_i for the ellipsoid; SPEC §15),
   // composed with R_r's with a reduction (ε_i + ε_r for two ellipsoids; SPEC §12).
-  const ErrorSet label_set = s.similarity.shape == RelationShape::box ? ErrorSet::box_set(s.similarity.box)
-                                                                      : ErrorSet::ellipsoid(Eigen::MatrixXd());
   for (const auto& layer : gp.layers)
     s.successors.push_back(epsilon_successors(
         s.dfa, outputs,
-        composed_output_set(output_set(label_set, s.model.C, layer.epsilon),
+        composed_output_set(output_set(s.similarity.set, s.model.C, layer.epsilon),
                             s.reduction ? &s.reduction->relation : nullptr, s.reduction ? s.reduction->model.C : s.model.C),
         gp.regions));
   s.layers = make_layer_structure(gp, s.model, s.grid, s.dfa);

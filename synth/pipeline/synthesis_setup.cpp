@@ -102,7 +102,7 @@ Box interface_input_box(const Problem& problem, const ReducedModel& model, const
   const Eigen::Index m = model.B.cols();
   const Eigen::VectorXd x_mid = 0.5 * (relation.reduced_lower + relation.reduced_upper);
   const Eigen::VectorXd x_half = 0.5 * (relation.reduced_upper - relation.reduced_lower);
-  const ErrorSet relation_set = relation.error_set();
+  const ErrorSet& relation_set = relation.set;
   Box box = problem.input_space;
   for (Eigen::Index k = 0; k < m; ++k) {
     const double q_mid = model.Q.row(k).dot(x_mid);

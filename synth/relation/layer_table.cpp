@@ -7,12 +7,12 @@
 
 namespace mlsr {
 
-LayerSimilarity assemble_layers(const SimilarityInput& input, const Eigen::MatrixXd& D,
+LayerSimilarity assemble_layers(const SimilarityInput& input, const ErrorSet& set,
                                 const std::function<PairSimilarity(double, double)>& pair_of) {
   const std::size_t layers = input.epsilon.size();
   const Eigen::Index L = static_cast<Eigen::Index>(layers);
   LayerSimilarity result;
-  result.D = D;
+  result.set = set;
   result.delta = Eigen::MatrixXd::Ones(L, L);
   result.r = Eigen::MatrixXd::Constant(L, L, std::numeric_limits<double>::infinity());
   result.lambda = Eigen::MatrixXd::Zero(L, L);

@@ -47,9 +47,9 @@ double dropped_norm(const DisturbanceZonotope& z, const Eigen::MatrixXd& D) {
 // The ε_core of the LMI for a final ε: ε − ρ/(1 − κ). Negative when the allowance does not fit.
 double core_epsilon(const ReducedModel& m, const ReducedRelation& rel, const DisturbanceZonotope& z) {
   if (z.dropped.cols() == 0) return rel.epsilon;
-  const double rho = dropped_norm(z, rel.D);
+  const double rho = dropped_norm(z, rel.set.D);
   if (rho == 0.0) return rel.epsilon;
-  const double kappa = induced_norm(m.A + m.B * rel.K, rel.D);
+  const double kappa = induced_norm(m.A + m.B * rel.K, rel.set.D);
   if (!(kappa < 1.0)) return -1.0;
   return rel.epsilon - rho / (1.0 - kappa);
 }
@@ -70,7 +70,7 @@ bool certify(const ReducedModel& m, const EllipsoidCandidate& c, double scale, R
   const double factor = repair_output_condition(D, m.C);
   if (factor != 1.0) epsilon *= std::sqrt(factor);  // the same set {eᵀDe ≤ ε²}: scale both
   ReducedRelation trial = rel;
-  trial.D = D;
+  trial.set = ErrorSet::ellipsoid(D);
   trial.K = K;
   trial.lambda = c.lambda;
   trial.epsilon = epsilon * (1.0 + 1e-7) + 1e-300;
@@ -178,7 +178,7 @@ ReducedRelation quantify_reduced_relation(const ReducedModel& m, const Box& redu
   if (z.kept.cols() == 0 && z.centre.norm() == 0.0) {
     rel.K = Eigen::MatrixXd::Zero(m.B.cols(), n);
     rel.lambda = 0.5;
-    rel.D = m.C.transpose() * m.C + Eigen::MatrixXd::Identity(n, n);
+    rel.set = ErrorSet::ellipsoid(m.C.transpose() * m.C + Eigen::MatrixXd::Identity(n, n));
     rel.epsilon = 0.0;
     if (z.dropped.cols() > 0) {
       // A contraction norm for A: D solves AᵀDA − D = −I (needs A stable).
@@ -189,12 +189,12 @@ ReducedRelation quantify_reduced_relation(const ReducedModel& m, const Box& redu
         Dl = next;
       }
       repair_output_condition(Dl, m.C);
-      rel.D = 0.5 * (Dl + Dl.transpose());
-      const double kappa = induced_norm(m.A, rel.D);
+      rel.set = ErrorSet::ellipsoid(0.5 * (Dl + Dl.transpose()));
+      const double kappa = induced_norm(m.A, rel.set.D);
       if (!(kappa < 1.0))
         throw Error(where + ": the error dynamics is not contractive and the disturbance is only rounding noise; "
                     "give a projection for which (I − PP⁺)Bw and the mismatches are exactly 0, or a stable A");
-      rel.epsilon = dropped_norm(z, rel.D) / (1.0 - kappa) * (1.0 + 1e-9);
+      rel.epsilon = dropped_norm(z, rel.set.D) / (1.0 - kappa) * (1.0 + 1e-9);
     }
     const ReducedRelationCheck check = check_reduced_relation(m, rel);
     ensure(check.passed, "the exact reduction failed its own check: " + check.reason);
@@ -238,7 +238,7 @@ ReducedRelation quantify_reduced_relation(const ReducedModel& m, const Box& redu
 }
 
 ReducedRelationCheck check_reduced_relation(const ReducedModel& m, const ReducedRelation& rel, int boundary_samples) {
-  if (rel.shape == RelationShape::box) return check_reduced_box(m, rel, boundary_samples);
+  if (rel.set.shape == RelationShape::box) return check_reduced_box(m, rel, boundary_samples);
   ReducedRelationCheck check;
   auto fail = [&check](std::string reason) {
     check.passed = false;
@@ -246,11 +246,12 @@ ReducedRelationCheck check_reduced_relation(const ReducedModel& m, const Reduced
     return check;
   };
   const Eigen::Index n = m.A.rows();
-  if (rel.D.rows() != n || rel.D.cols() != n || rel.K.rows() != m.B.cols() || rel.K.cols() != n)
+  const Eigen::MatrixXd& D = rel.set.D;
+  if (D.rows() != n || D.cols() != n || rel.K.rows() != m.B.cols() || rel.K.cols() != n)
     return fail("sizes of D_r or K_r do not match the model");
-  if (!rel.D.allFinite() || !rel.K.allFinite() || !std::isfinite(rel.epsilon) || rel.epsilon < 0.0)
+  if (!D.allFinite() || !rel.K.allFinite() || !std::isfinite(rel.epsilon) || rel.epsilon < 0.0)
     return fail("non-finite D_r, K_r or ε_r");
-  if (const WeightingDefect defect = weighting_matrix_defect(rel.D, m.C); defect != WeightingDefect::none)
+  if (const WeightingDefect defect = weighting_matrix_defect(D, m.C); defect != WeightingDefect::none)
     return fail(std::string("D_r ") + weighting_defect_text(defect));
   // δ_r from the radius, recomputed.
   const DisturbanceZonotope z = disturbance_zonotope(m, Box{rel.reduced_lower, rel.reduced_upper},
@@ -273,8 +274,8 @@ ReducedRelationCheck check_reduced_relation(const ReducedModel& m, const Reduced
   if (!(rel.lambda > 0.0 && rel.lambda < 1.0)) return fail("λ outside (0, 1)");
   // The λ-LMI at every vertex and the sampled implication on eᵀDe = ε² (similarity_check.hpp).
   const InvarianceCheck invariance = check_ellipsoid_invariance(
-      rel.D, M, vertices, rel.lambda, (1.0 - rel.lambda) * eps * eps, eps,
-      ellipsoid_boundary_points(rel.D, eps, {}, boundary_samples, 20240522));
+      D, M, vertices, rel.lambda, (1.0 - rel.lambda) * eps * eps, eps,
+      ellipsoid_boundary_points(D, eps, {}, boundary_samples, 20240522));
   check.min_eigenvalue = invariance.min_eigenvalue;
   check.worst_ratio = invariance.worst_ratio;
   if (!invariance.passed) return fail(invariance.reason);

@@ -119,8 +119,9 @@ bool certify_box(const ReducedModel& md, const SdpSolution& solution, const BoxL
     return false;
   }
   ReducedRelation trial = rel;
-  trial.box = W / radius;
-  const double factor = repair_box_output_condition(trial.box, md.C);
+  Eigen::VectorXd w = W / radius;
+  const double factor = repair_box_output_condition(w, md.C);
+  trial.set = ErrorSet::box_set(w);
   trial.epsilon = radius * factor * (1.0 + 1e-9);  // ε_r w ⊇ W: a larger box stays invariant
   trial.K = K;
   trial.lambda = 0.0;
@@ -140,7 +141,6 @@ ReducedRelation quantify_reduced_box(const ReducedModel& md, const Box& reduced_
   const std::string where = options.source + ": [reduction] shape = \"box\"";
   const Eigen::Index n = md.A.rows(), m = md.B.cols();
   ReducedRelation rel;
-  rel.shape = RelationShape::box;
   rel.reduced_lower = reduced_box.lower;
   rel.reduced_upper = reduced_box.upper;
   rel.input_lower = input_box.lower;
@@ -159,8 +159,8 @@ ReducedRelation quantify_reduced_box(const ReducedModel& md, const Box& reduced_
   const double scale = h.maxCoeff();
   if (!(scale > 0.0)) {  // the exact case: d ≡ 0, R_r = {e = 0}
     rel.K = Eigen::MatrixXd::Zero(m, n);
-    rel.box = Eigen::VectorXd::Ones(n);
-    rel.box /= std::max(output_condition_ratio(md.C, ErrorSet::box_set(rel.box)), 1e-300);
+    const Eigen::VectorXd ones = Eigen::VectorXd::Ones(n);
+    rel.set = ErrorSet::box_set(ones / std::max(output_condition_ratio(md.C, ErrorSet::box_set(ones)), 1e-300));
     rel.epsilon = 0.0;
     const ReducedRelationCheck check = check_reduced_box(md, rel);
     ensure(check.passed, "the exact box reduction failed its own check: " + check.reason);
@@ -198,18 +198,19 @@ ReducedRelationCheck check_reduced_box(const ReducedModel& md, const ReducedRela
     return check;
   };
   const Eigen::Index n = md.A.rows(), m = md.B.cols();
-  if (rel.box.size() != n || rel.K.rows() != m || rel.K.cols() != n) return fail("sizes of w_r or K_r do not match the model");
-  if (!rel.box.allFinite() || !(rel.box.array() > 0.0).all() || !rel.K.allFinite() || !std::isfinite(rel.epsilon) ||
+  const Eigen::VectorXd& w = rel.set.box;
+  if (w.size() != n || rel.K.rows() != m || rel.K.cols() != n) return fail("sizes of w_r or K_r do not match the model");
+  if (!w.allFinite() || !(w.array() > 0.0).all() || !rel.K.allFinite() || !std::isfinite(rel.epsilon) ||
       rel.epsilon < 0.0)
     return fail("non-finite or non-positive w_r, non-finite K_r or ε_r");
-  if (!satisfies_output_condition(output_condition_ratio(md.C, ErrorSet::box_set(rel.box))))
+  if (!satisfies_output_condition(output_condition_ratio(md.C, rel.set)))
     return fail("w_r violates Σ_l |C_kl| w_l ≤ 1");
   const DisturbanceZonotope z = disturbance_zonotope(md, Box{rel.reduced_lower, rel.reduced_upper},
                                                      Box{rel.input_lower, rel.input_upper}, rel.truncation_radius);
   if (rel.delta < truncation_probability(rel.truncation_radius, z.truncated_rank))
     return fail("δ_r = " + text(rel.delta) + " is below the truncation probability of its radius");
   const Eigen::VectorXd h = row_support(z);
-  const Eigen::VectorXd W = rel.epsilon * rel.box;
+  const Eigen::VectorXd W = rel.epsilon * w;
   check.core_epsilon = rel.epsilon;
   if (rel.epsilon == 0.0) {
     if (h.maxCoeff() > 0.0) return fail("ε_r = 0 but the disturbance set is not {0}");

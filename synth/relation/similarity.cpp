@@ -27,16 +27,12 @@ double delta_from_r(double r) {
   return std::min(1.0, up);
 }
 
-ErrorSet layer_error_set(const LayerSimilarity& layers) {
-  return layers.shape == RelationShape::box ? ErrorSet::box_set(layers.box) : ErrorSet::ellipsoid(layers.D);
-}
-
 LayerSimilarity quantify_layers(const SimilarityInput& input) {
   if (input.feedback != FeedbackMode::none) return quantify_with_interface(input);
   if (input.shape == RelationShape::box) return quantify_box_layers(input);
   validate_similarity_input(input);
   const Eigen::MatrixXd D = input.D ? *input.D : compute_weighting_matrix(input, input.epsilon.front());
-  return assemble_layers(input, D, [&](double from, double to) { return quantify_pair(input, D, from, to); });
+  return assemble_layers(input, ErrorSet::ellipsoid(D), [&](double from, double to) { return quantify_pair(input, D, from, to); });
 }
 
 }  // namespace mlsr

@@ -49,9 +49,9 @@ struct SimilarityInput {
 };
 
 struct LayerSimilarity {
-  RelationShape shape = RelationShape::ellipsoid;
-  Eigen::MatrixXd D;    // the ellipsoid's (empty for a box)
-  Eigen::VectorXd box;  // the box's half-widths w (empty for the ellipsoid)
+  // The relation value of the layers: their shared unit error set S (shape, and the ellipsoid's
+  // D or the box's half-widths w; grid frame). With the gains K below it is the relation.
+  ErrorSet set;
   // L×L, row = from-layer i, column = to-layer j. Infeasible pairs: δ = 1,
   // r = +∞, λ = 0, F = 0.
   Eigen::MatrixXd delta, r, lambda;
@@ -111,13 +111,10 @@ Eigen::MatrixXd compute_weighting_matrix(const SimilarityInput& system, double e
 // every pair with that D. With input.shape = box: quantify_box_layers (similarity_box.hpp).
 LayerSimilarity quantify_layers(const SimilarityInput& input);
 
-// The relation value of the layers (their shared unit error set S).
-ErrorSet layer_error_set(const LayerSimilarity& layers);
-
-// The same with D given (input.D is ignored) and each pair taken from
-// `pair(ε_from, ε_to)`, which must return quantify_pair(input, D, ε_from, ε_to)
-// (e.g. from a cache: the layer search evaluates many layer sets that share pairs).
-LayerSimilarity assemble_layers(const SimilarityInput& input, const Eigen::MatrixXd& D,
+// The table of the layers with the unit error set `set` (input.D is ignored) and each pair taken
+// from `pair(ε_from, ε_to)`, which must return that set's pair, e.g. quantify_pair(input, set.D,
+// ε_from, ε_to) (e.g. from a cache: the layer search evaluates many layer sets that share pairs).
+LayerSimilarity assemble_layers(const SimilarityInput& input, const ErrorSet& set,
                                 const std::function<PairSimilarity(double, double)>& pair);
 
 }  // namespace mlsr

@@ -313,9 +313,7 @@ LayerSimilarity quantify_box_layers(const SimilarityInput& input) {
   for (std::size_t i = 0; i < L; ++i)
     for (std::size_t j = 0; j < L; ++j) pairs[i * L + j] = quantify_box_pair(input, w, input.epsilon[i], input.epsilon[j]);
   std::size_t next = 0;
-  LayerSimilarity result = assemble_layers(input, Eigen::MatrixXd(), [&](double, double) { return pairs[next++]; });
-  result.shape = RelationShape::box;
-  result.box = w;
+  LayerSimilarity result = assemble_layers(input, ErrorSet::box_set(w), [&](double, double) { return pairs[next++]; });
   if (input.feedback == FeedbackMode::optimised) {  // the gains, zero where a pair is infeasible
     result.K.assign(L, std::vector<Eigen::MatrixXd>(L));
     for (std::size_t i = 0; i < L; ++i)

@@ -53,7 +53,7 @@ BoxPairCheck check_box_pair(const SimilarityInput& system, const Eigen::VectorXd
 PairSimilarity quantify_box_pair(const SimilarityInput& system, const Eigen::VectorXd& w, double epsilon_from,
                                  double epsilon_to);
 
-// All pairs with w = box_widths(input); result.shape = box, result.box = w, result.D empty.
+// All pairs with w = box_widths(input); result.set = the box with half-widths w.
 LayerSimilarity quantify_box_layers(const SimilarityInput& input);
 
 }  // namespace mlsr

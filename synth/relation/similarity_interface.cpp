@@ -90,7 +90,7 @@ LayerSimilarity quantify_with_interface(const SimilarityInput& input) {
   closed.A = input.A + input.B * input.K;
   closed.feedback = FeedbackMode::none;
   LayerSimilarity result = quantify_layers(closed);
-  const ErrorSet set = layer_error_set(result);
+  const ErrorSet& set = result.set;
   result.K.assign(L, std::vector<Eigen::MatrixXd>(L, input.K));
   for (std::size_t i = 0; i < L; ++i)
     for (Eigen::Index a = 0; a < input.K.rows(); ++a) {

@@ -87,7 +87,7 @@ std::vector<SweepPoint> sweep_self_pair(const SimilarityInput& system,
         point.r = layer.r(0, 0);
         point.lambda = layer.lambda(0, 0);
       }
-      point.D = layer.D;
+      point.D = layer.set.D;
       points.push_back(point);
       continue;
     }

@@ -43,8 +43,8 @@ QuantifyReport quantify_report(const Problem& full_problem, const QuantifySetup&
 }
 
 Eigen::MatrixXd QuantifyReport::state_frame_D() const {
-  if (layers.shape == RelationShape::box) return {};
-  return frame * layers.D * frame.transpose();
+  if (layers.set.shape == RelationShape::box) return {};
+  return frame * layers.set.D * frame.transpose();
 }
 
 namespace {
@@ -58,15 +58,15 @@ nlohmann::json reduction_json(const ReductionReport& r) {
   const ReducedRelation& rel = r.q.relation;
   nlohmann::json red;
   red["method"] = r.model.method;
-  red["shape"] = relation_shape_name(rel.shape);
+  red["shape"] = relation_shape_name(rel.set.shape);
   red["epsilon"] = rel.epsilon;
   red["delta"] = rel.delta;
   red["lambda"] = rel.lambda;
-  if (rel.shape == RelationShape::box) {
+  if (rel.set.shape == RelationShape::box) {
     red["D"] = nullptr;
-    red["box"] = values_of(rel.box);
+    red["box"] = values_of(rel.set.box);
   } else {
-    red["D"] = to_json_finite(rel.D);
+    red["D"] = to_json_finite(rel.set.D);
   }
   red["K"] = to_json_finite(rel.K);
   red["Q"] = to_json_finite(r.model.Q);
@@ -74,7 +74,7 @@ nlohmann::json reduction_json(const ReductionReport& r) {
   red["c"] = values_of(r.model.c);
   red["truncation_radius"] = rel.truncation_radius;
   red["truncated_rank"] = rel.truncation_basis.cols();
-  red["vertices"] = rel.shape == RelationShape::box ? nlohmann::json(nullptr) : nlohmann::json(1L << rel.generators.cols());
+  red["vertices"] = rel.set.shape == RelationShape::box ? nlohmann::json(nullptr) : nlohmann::json(1L << rel.generators.cols());
   red["sdp_solves"] = rel.sdp_solves;
   red["interface_input_lower"] = values_of(r.q.interface_inputs.lower);
   red["interface_input_upper"] = values_of(r.q.interface_inputs.upper);
@@ -107,10 +107,10 @@ nlohmann::json to_json(const QuantifyReport& r) {
   const LayerSimilarity& s = r.layers;
   nlohmann::json j;
   j["epsilon"] = r.epsilon;
-  j["shape"] = relation_shape_name(s.shape);
-  if (s.shape == RelationShape::box) {
+  j["shape"] = relation_shape_name(s.set.shape);
+  if (s.set.shape == RelationShape::box) {
     j["D"] = nullptr;
-    j["box"] = values_of(s.box);
+    j["box"] = values_of(s.set.box);
     // The box is axis-aligned in the grid frame, which is the state frame whenever a box is given.
     j["box_frame"] = r.frame.isIdentity(0.0) ? "state" : "grid";
   } else {

@@ -52,8 +52,8 @@ void Search::prepare() {
     return m;
   };
   if (reduced) {
-    D_ = base_.similarity.D;
-    w_ = base_.similarity.box;
+    D_ = base_.similarity.set.D;
+    w_ = base_.similarity.set.box;
     result_.D_computed = !problem_.D && !box_shape();
     // The composed precision ε_r + ε_i must fit in a region, and ε_1 ≤ cover_epsilon.
     epsilon_reduction_ = base_.reduction->relation.epsilon;
@@ -156,11 +156,11 @@ void Search::fix_optimised_gain(double high) {
 
 // Every candidate then uses s's layer-1 gain as a given K with s's D.
 void Search::adopt_fixed_gain(const LayerSimilarity& s, double at_epsilon) {
-  if (s.K.empty() || s.K[0].empty() || s.K[0][0].size() == 0 || s.D.size() == 0)
+  if (s.K.empty() || s.K[0].empty() || s.K[0][0].size() == 0 || s.set.D.size() == 0)
     throw Error(problem_.source_path + ": key 'interface.feedback': \"optimised\" with the ellipsoid found no gain at "
                 "ε = " + format(at_epsilon) + " (layer 1's self-pair); expected a larger interface.margin, "
                 "feedback = \"given\" with K, or [similarity] shape = \"box\"");
-  D_ = s.D;
+  D_ = s.set.D;
   system_.feedback = FeedbackMode::given;
   system_.K = s.K[0][0];
   const Eigen::MatrixXd K_state = system_.K * base_.model.frame.transpose();
@@ -197,9 +197,9 @@ double Search::label_radius(Eigen::Index axis) const {
 // R_r's part of the composed output set on output `axis` (composed_output_set, SPEC §12/§15):
 // ε_r for an ellipsoid (a ball), ε_r Σ_l |C_kl| w_l for a box; 0 without a reduction.
 double Search::reduction_radius(Eigen::Index axis) const {
-  if (!base_.reduction || base_.reduction->relation.shape != RelationShape::box) return epsilon_reduction_;
+  if (!base_.reduction || base_.reduction->relation.set.shape != RelationShape::box) return epsilon_reduction_;
   const ReducedRelation& rel = base_.reduction->relation;
-  return output_set(rel.error_set(), base_.reduction->model.C, rel.epsilon).radii(axis);
+  return output_set(rel.set, base_.reduction->model.C, rel.epsilon).radii(axis);
 }
 
 // ε_high with R_r: the largest grid-layer ε whose composed output set fits in a region — per
@@ -207,7 +207,7 @@ double Search::reduction_radius(Eigen::Index axis) const {
 // (`high` − ε_r for an ellipsoid R_r, whose radius is the same on every axis).
 // A box grid layer divides each axis by its radius per unit ε (label_radius).
 double Search::composed_high(double high) const {
-  const bool box_reduction = base_.reduction && base_.reduction->relation.shape == RelationShape::box;
+  const bool box_reduction = base_.reduction && base_.reduction->relation.set.shape == RelationShape::box;
   if ((!box_reduction && !box_shape()) || problem_.regions.empty()) return high - epsilon_reduction_;
   double best = -std::numeric_limits<double>::infinity();
   for (const Region& r : problem_.regions) {

@@ -82,21 +82,21 @@ TEST(SimilaritySlow, RandomStableSystemsFullGrid) {
       SCOPED_TRACE("n = " + std::to_string(n) + ", seed = " + std::to_string(seed));
       const SimilarityInput input = random_system(n, seed);
       const LayerSimilarity result = quantify_layers(input);
-      EXPECT_LE(output_condition_ratio(input.C, result.D), 1.0);
+      EXPECT_LE(output_condition_ratio(input.C, result.set.D), 1.0);
       EXPECT_LT(result.delta(0, 0), 1.0);
       for (int i = 0; i < 3; ++i)
         for (int j = 0; j < 3; ++j) {
           const double eps_i = input.epsilon[i], eps_j = input.epsilon[j];
-          const PairSimilarity grid = quantify_pair(input, result.D, eps_i, eps_j, LambdaSearch::grid);
+          const PairSimilarity grid = quantify_pair(input, result.set.D, eps_i, eps_j, LambdaSearch::grid);
           if (!std::isfinite(result.r(i, j))) {  // infeasible (δ = 1 alone is not: r may be large)
             // The joint SDP found it infeasible: so must the grid.
             EXPECT_FALSE(grid.feasible) << i << "," << j;
             continue;
           }
-          expect_valid(input, result.D, eps_i, eps_j, result.F[i][j], result.lambda(i, j),
+          expect_valid(input, result.set.D, eps_i, eps_j, result.F[i][j], result.lambda(i, j),
                        result.r(i, j));
           if (grid.feasible) {
-            expect_valid(input, result.D, eps_i, eps_j, grid.F, grid.lambda, grid.r);
+            expect_valid(input, result.set.D, eps_i, eps_j, grid.F, grid.lambda, grid.r);
             EXPECT_LE(result.r(i, j), grid.r * (1.0 + 1e-4) + 1e-5) << i << "," << j;
           }
         }

@@ -41,8 +41,8 @@ void print_exits(const std::string& name, const PolicyTable& t, const VerifyResu
 
 TEST(BoxSoundness, TwoBoxLayersOnTheTwoDimensionalCarPark) {
   const PolicyTable t = box_policy("carpark2d", "D = [[1.0, 0.0], [0.0, 1.0]]");
-  ASSERT_EQ(t.shape, RelationShape::box);
-  std::printf("carpark2d box: w = (%g, %g), δ = [[%g, %g], [%g, %g]]\n", t.box(0), t.box(1), t.delta(0, 0), t.delta(0, 1),
+  ASSERT_EQ(t.set.shape, RelationShape::box);
+  std::printf("carpark2d box: w = (%g, %g), δ = [[%g, %g], [%g, %g]]\n", t.set.box(0), t.set.box(1), t.delta(0, 0), t.delta(0, 1),
               t.delta(1, 0), t.delta(1, 1));
   const VerifyResult r = verify_policy(t, test::soundness_verify_options(37, 20261220, 1000));
   print_exits("carpark2d box", t, r);
@@ -65,7 +65,7 @@ TEST(BoxSoundness, OneDimensionalCarParkWithABox) {
 
 TEST(BoxSoundnessPower, ABoxTooSmallToBeInvariantIsFlagged) {
   PolicyTable t = box_policy("carpark2d", "D = [[1.0, 0.0], [0.0, 1.0]]");
-  t.box *= 0.5;  // the δ's and gains were certified for the full box
+  t.set = ErrorSet::box_set(t.set.box * 0.5);  // the δ's and gains were certified for the full box
   const VerifyResult r = verify_policy(t, test::soundness_verify_options(37, 20261220, 1000));
   print_exits("carpark2d box halved", t, r);
   // Exits under a holding coupling: the halved box is not invariant under M = A + Bw F.

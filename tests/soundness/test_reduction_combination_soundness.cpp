@@ -69,8 +69,8 @@ void expect_sound(const PolicyTable& t, const VerifyResult& r, const std::string
 
 TEST(ReductionCombinationSoundness, BoxGridLayerWithBoxReduction) {
   const PolicyTable t = combination_policy(0.6, "[similarity]\nshape = \"box\"\n");
-  ASSERT_EQ(t.shape, RelationShape::box);
-  ASSERT_EQ(t.reduction->relation.shape, RelationShape::box);
+  ASSERT_EQ(t.set.shape, RelationShape::box);
+  ASSERT_EQ(t.reduction->relation.set.shape, RelationShape::box);
   expect_sound(t, verify_policy(t, options()), "coupled3d, grid box × R_r box");
 }
 

@@ -86,10 +86,10 @@ TEST(ReductionSoundness, BoxReducedPolicyHoldsOnTheFullModel) {
   p.reduction->shape = RelationShape::box;
   const PolicyTable t = make_policy_table(synthesize(p));
   ASSERT_TRUE(t.reduction.has_value());
-  ASSERT_EQ(t.reduction->relation.shape, RelationShape::box);
+  ASSERT_EQ(t.reduction->relation.set.shape, RelationShape::box);
   const VerifyResult r = verify_policy(t, options());
   std::printf("bas7d reduced, box R_r: ε_r = %.3g, δ_r = %.2g, w_r(1) = %.4f\n", t.reduction->relation.epsilon,
-              t.reduction->relation.delta, t.reduction->relation.box(0));
+              t.reduction->relation.delta, t.reduction->relation.set.box(0));
   int informative = 0;
   for (const auto& s : r.states) {
     std::printf("  x0_1 = %.2f: bound %.4f, empirical %.4f [%.4f, %.4f]%s\n", s.x0(0), s.lower_bound, s.empirical,

@@ -374,12 +374,12 @@ TEST(SnappedAbstraction, ExactModeGainIsNotInvariantForTheSnappedDeviation) {
   SimilarityInput exact_input = similarity_input(p, model, grid, AbstractionMethod::exact);
   SimilarityInput snapped_input = similarity_input(p, model, grid, AbstractionMethod::snapped);
   const LayerSimilarity exact = quantify_layers(exact_input);
-  snapped_input.D = exact.D;  // the same D: only the deviation set differs
+  snapped_input.D = exact.set.D;  // the same D: only the deviation set differs
   const LayerSimilarity snapped = quantify_layers(snapped_input);
   const double epsilon = p.layers[0].epsilon;
   const Eigen::VectorXd doubled = 2.0 * grid.widths;
-  const double with_exact_gain = worst_next_distance(model.A, model.Bw, exact.F[0][0], exact.D, epsilon, doubled);
-  const double with_snapped_gain = worst_next_distance(model.A, model.Bw, snapped.F[0][0], exact.D, epsilon, doubled);
+  const double with_exact_gain = worst_next_distance(model.A, model.Bw, exact.F[0][0], exact.set.D, epsilon, doubled);
+  const double with_snapped_gain = worst_next_distance(model.A, model.Bw, snapped.F[0][0], exact.set.D, epsilon, doubled);
   std::printf("layer 1 self-pair, β ∈ box[−g, g]: worst ‖x_Δ⁺‖_D = %.5f (exact-box gain), %.5f (snapped gain), ε = %g\n",
               with_exact_gain, with_snapped_gain, epsilon);
   EXPECT_GT(with_exact_gain, epsilon * (1 + 1e-3));

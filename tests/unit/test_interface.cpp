@@ -65,14 +65,14 @@ TEST(Interface, OptimisedGainKeepsTheBoxOnRandomPointsAndStaysInTheMargin) {
       for (int s = 0; s < 400; ++s, ++checked) {
         Eigen::Vector2d e(unit(rng), unit(rng));
         if (s < 4) e = Eigen::Vector2d(s & 1 ? 1.0 : -1.0, s & 2 ? 1.0 : -1.0);  // the vertices
-        e = (ei * e.array() * with.box.array()).matrix();
+        e = (ei * e.array() * with.set.box.array()).matrix();
         EXPECT_LE((K * e).cwiseAbs().maxCoeff(), sys.margin(0) * (1.0 + 1e-12));
         EXPECT_LE((F * e).norm(), with.r(i, j));
         for (int b = 0; b < 4; ++b) {
           const Eigen::Vector2d beta(b & 1 ? 0.01 : -0.01, b & 2 ? 0.01 : -0.01);
           const Eigen::Vector2d next = M * e - beta;
-          EXPECT_LE(std::abs(next(0)), ej * with.box(0) * (1.0 + 1e-12));
-          EXPECT_LE(std::abs(next(1)), ej * with.box(1) * (1.0 + 1e-12));
+          EXPECT_LE(std::abs(next(0)), ej * with.set.box(0) * (1.0 + 1e-12));
+          EXPECT_LE(std::abs(next(1)), ej * with.set.box(1) * (1.0 + 1e-12));
         }
       }
     }
@@ -98,8 +98,8 @@ TEST(Interface, OptimisedGainAloneKeepsTheBoxOfAnUnstableSystem) {
   const Eigen::MatrixXd M = sys.A + sys.B * with.K[0][0];
   // Exact check: Σ_l |M_kl| ε w_l + g_k/2 ≤ ε w_k and Σ_l |K_ml| ε w_l ≤ margin_m, row by row.
   for (int k = 0; k < 2; ++k) {
-    EXPECT_LE(0.1 * M.row(k).cwiseAbs().dot(with.box) + 0.01, 0.1 * with.box(k) * (1.0 + 1e-12));
-    EXPECT_LE(0.1 * with.K[0][0].row(k).cwiseAbs().dot(with.box), 0.5 * (1.0 + 1e-12));
+    EXPECT_LE(0.1 * M.row(k).cwiseAbs().dot(with.set.box) + 0.01, 0.1 * with.set.box(k) * (1.0 + 1e-12));
+    EXPECT_LE(0.1 * with.K[0][0].row(k).cwiseAbs().dot(with.set.box), 0.5 * (1.0 + 1e-12));
   }
 }
 
@@ -158,7 +158,7 @@ TEST(Interface, OptimisedEllipsoidGainKeepsTheEllipsoidIndependentOfTheSolver) {
   ASSERT_EQ(with.K.size(), 1u);
   EXPECT_GT(without.delta(0, 0), 1e-3);  // the gain is what helps
   const Eigen::MatrixXd& K = with.K[0][0];
-  const Eigen::MatrixXd& D = with.D;
+  const Eigen::MatrixXd& D = with.set.D;
   EXPECT_LE(eps * std::sqrt((K * D.inverse() * K.transpose())(0, 0)), 0.5);
   const Eigen::MatrixXd M = sys.A + sys.B * K;  // F ≈ 0: check the gain alone
   const Eigen::LLT<Eigen::MatrixXd> llt(D);

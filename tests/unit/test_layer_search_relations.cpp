@@ -63,8 +63,8 @@ void expect_reproduced(const Problem& input, const LayerSearchResult& r) {
   ASSERT_EQ(written.layers.size(), w.epsilon.size());
   for (size_t i = 0; i < w.epsilon.size(); ++i) EXPECT_EQ(written.layers[i].epsilon, w.epsilon[i]);
   const Synthesis s = synthesize(written);
-  EXPECT_EQ(s.similarity.shape, r.synthesis.similarity.shape);
-  EXPECT_EQ(s.similarity.box, r.synthesis.similarity.box);
+  EXPECT_EQ(s.similarity.set.shape, r.synthesis.similarity.set.shape);
+  EXPECT_EQ(s.similarity.set.box, r.synthesis.similarity.set.box);
   EXPECT_EQ(s.similarity.delta, r.synthesis.similarity.delta);
   ASSERT_EQ(s.similarity.K.size(), r.synthesis.similarity.K.size());
   for (size_t i = 0; i < s.similarity.K.size(); ++i)
@@ -94,9 +94,9 @@ TEST(LayerSearchRelations, BoxShapeSearchesBoxPairsAndWritesTheBox) {
   text = replaced(text, "budget_seconds = 60", "budget_seconds = 20");
   const Problem p = parse_problem(text, "carpark_box_auto.toml");
   const LayerSearchResult r = search_layers(p);
-  ASSERT_EQ(r.synthesis.similarity.shape, RelationShape::box);
+  ASSERT_EQ(r.synthesis.similarity.set.shape, RelationShape::box);
   EXPECT_TRUE(r.box_computed);
-  EXPECT_EQ(r.box, r.synthesis.similarity.box);
+  EXPECT_EQ(r.box, r.synthesis.similarity.set.box);
   EXPECT_EQ(r.D.size(), 0);
   // On the car park (C = 1) the default box is normalised to w = 1: its output set is the
   // interval ±ε, and ε_high is the ellipsoid's, half of p2 = [6, 10].
@@ -154,7 +154,7 @@ TEST(LayerSearchRelations, BoxInterfaceWithAReduction) {
   const Problem p = parse_problem(text, "combo_auto.toml");
   const LayerSearchResult r = search_layers(p);
   ASSERT_TRUE(r.synthesis.reduction.has_value());
-  EXPECT_EQ(r.synthesis.similarity.shape, RelationShape::box);
+  EXPECT_EQ(r.synthesis.similarity.set.shape, RelationShape::box);
   expect_reproduced(p, r);
 }
 

@@ -158,7 +158,7 @@ TEST(Reduction, InputMismatchOnlyGivesZeroDeltaAndAnEpsilonThatBoundsSimulatedEr
       const double u = (rng() & 1) ? 1.0 : -1.0;
       e = M * e + m.input_mismatch.col(0) * u;
       reached = std::max(reached, (m.C * e).norm());
-      ASSERT_LE(e.dot(rel.D * e), rel.epsilon * rel.epsilon * (1 + 1e-9));
+      ASSERT_LE(e.dot(rel.set.D * e), rel.epsilon * rel.epsilon * (1 + 1e-9));
     }
   }
   EXPECT_LE(reached, rel.epsilon);
@@ -186,7 +186,7 @@ TEST(Reduction, InvarianceHoldsForRandomErrorsAndDisturbanceVertices) {
   // here from their definitions, sample e in R_r and random corners (and interior points).
   const Eigen::MatrixXd M = m.A + m.B * rel.K;
   Eigen::JacobiSVD<Eigen::MatrixXd> svd(m.truncated_noise, Eigen::ComputeThinU);
-  const Eigen::LLT<Eigen::MatrixXd> llt(rel.D);
+  const Eigen::LLT<Eigen::MatrixXd> llt(rel.set.D);
   const Eigen::MatrixXd L_inv_t = Eigen::MatrixXd(llt.matrixU()).inverse();
   std::mt19937_64 rng(11);
   std::uniform_real_distribution<double> unit(-1.0, 1.0);
@@ -210,7 +210,7 @@ TEST(Reduction, InvarianceHoldsForRandomErrorsAndDisturbanceVertices) {
     const Eigen::Vector3d d = (m.A * m.P + m.B * m.Q - m.P * m.A_r) * x_r + (m.B - m.P * m.B_r) * u_r +
                               (Eigen::Matrix3d::Identity() - m.P * m.P_pinv) * (m.a + m.A * m.c - m.c) + g;
     const Eigen::Vector3d next = M * e + d;
-    worst = std::max(worst, std::sqrt(next.dot(rel.D * next)) / rel.epsilon);
+    worst = std::max(worst, std::sqrt(next.dot(rel.set.D * next)) / rel.epsilon);
   }
   EXPECT_LE(worst, 1.0 + 1e-9);
   EXPECT_GT(worst, 0.5);  // the samples reach the boundary region: the test can fail
@@ -309,7 +309,7 @@ TEST(Reduction, PolicyFileReductionGroupIsValidatedOnRead) {
   const std::string dir = test::make_temp_dir("reduction_bad_group");
   const std::string path = dir + "/policy.h5";
   PolicyTable t = make_policy_table(synthesize(p));
-  t.reduction->relation.D(0, 0) = -1.0;
+  t.reduction->relation.set.D(0, 0) = -1.0;
   write_policy_file(path, t);
   try {
     (void)read_policy_file(path);

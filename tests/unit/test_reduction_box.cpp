@@ -42,7 +42,7 @@ ReducedRelation box_relation(const Problem& p, const ReducedModel& m) {
 // max over samples of max_k |(M e + d)_k| / (ε_r w_k), with d rebuilt from SPEC §12's formula.
 double worst_image_ratio(const Problem& p, const ReducedModel& m, const ReducedRelation& rel, int samples) {
   const Eigen::MatrixXd M = m.A + m.B * rel.K;
-  const Eigen::VectorXd W = rel.epsilon * rel.box;
+  const Eigen::VectorXd W = rel.epsilon * rel.set.box;
   Eigen::JacobiSVD<Eigen::MatrixXd> svd(m.truncated_noise, Eigen::ComputeThinU);
   std::mt19937_64 rng(29);
   std::uniform_real_distribution<double> unit(-1.0, 1.0);
@@ -73,14 +73,14 @@ TEST(ReductionBox, InvarianceHoldsForRandomAndVertexErrorsIndependentOfTheSolver
   const Problem p = parse_problem(coupled_problem());
   const ReducedModel m = model_of(p);
   const ReducedRelation rel = box_relation(p, m);
-  ASSERT_EQ(rel.shape, RelationShape::box);
-  ASSERT_EQ(rel.box.size(), 3);
+  ASSERT_EQ(rel.set.shape, RelationShape::box);
+  ASSERT_EQ(rel.set.box.size(), 3);
   EXPECT_GT(rel.epsilon, 0.0);
   EXPECT_GT(rel.delta, 0.0);
   EXPECT_LE(rel.delta, 0.02);
   EXPECT_TRUE(check_reduced_relation(m, rel).passed);
   // The box's output condition: ‖C e‖_∞ ≤ ε_r on R_r.
-  EXPECT_LE((m.C.cwiseAbs() * rel.box).maxCoeff(), 1.0 + 1e-12);
+  EXPECT_LE((m.C.cwiseAbs() * rel.set.box).maxCoeff(), 1.0 + 1e-12);
   const double worst = worst_image_ratio(p, m, rel, 30000);
   EXPECT_LE(worst, 1.0 + 1e-9);
   EXPECT_GT(worst, 0.6);  // the samples reach the box's faces: the test can fail
@@ -89,11 +89,11 @@ TEST(ReductionBox, InvarianceHoldsForRandomAndVertexErrorsIndependentOfTheSolver
   double excursion = 0.0;
   for (int v = 0; v < 8; ++v) {
     Eigen::VectorXd e(3);
-    for (int k = 0; k < 3; ++k) e(k) = ((v >> k) & 1 ? -1.0 : 1.0) * rel.epsilon * rel.box(k);
+    for (int k = 0; k < 3; ++k) e(k) = ((v >> k) & 1 ? -1.0 : 1.0) * rel.epsilon * rel.set.box(k);
     excursion = std::max(excursion, std::abs((rel.K * e)(0)));
   }
   EXPECT_LE(excursion, share * (1 + 1e-9));
-  EXPECT_NEAR(excursion, input_excursion(rel.error_set(), rel.epsilon, rel.K.row(0)), 1e-12);
+  EXPECT_NEAR(excursion, input_excursion(rel.set, rel.epsilon, rel.K.row(0)), 1e-12);
 }
 
 TEST(ReductionBox, TheCheckHasPower) {
@@ -118,8 +118,8 @@ TEST(ReductionBox, BoxOutputSetLiesWithinItsEpsilon) {
   const ReducedRelation ellipsoid = quantify_reduced_relation(m, Box{Eigen::Vector2d(-4, -4), Eigen::Vector2d(4, 4)},
                                                               p.input_space, 0.02);
   const ReducedRelation box = box_relation(parse_problem(coupled_problem()), m);
-  EXPECT_EQ(ellipsoid.shape, RelationShape::ellipsoid);
-  const OutputSet o = output_set(box.error_set(), m.C, box.epsilon);
+  EXPECT_EQ(ellipsoid.set.shape, RelationShape::ellipsoid);
+  const OutputSet o = output_set(box.set, m.C, box.epsilon);
   std::printf("ε_r: ellipsoid %.4f, box %.4f (output radii %.4f, %.4f)\n", ellipsoid.epsilon, box.epsilon, o.radii(0),
               o.radii(1));
   EXPECT_LE(o.radii.maxCoeff(), box.epsilon * (1 + 1e-12));
@@ -130,7 +130,7 @@ TEST(ReductionBox, SynthesisComposesVerifiesAndRoundTripsThePolicyFile) {
   const Synthesis s = synthesize(p);
   ASSERT_TRUE(s.reduction.has_value());
   const ReducedRelation& rel = s.reduction->relation;
-  ASSERT_EQ(rel.shape, RelationShape::box);
+  ASSERT_EQ(rel.set.shape, RelationShape::box);
   // Composition (the library's one rule): δ_ij + δ_r, and the quantify report's numbers agree.
   EXPECT_EQ(s.delta, composed_delta(s.reduction->grid_delta, &rel));
   const ReducedSetup setup = reduced_setup(p);
@@ -140,7 +140,7 @@ TEST(ReductionBox, SynthesisComposesVerifiesAndRoundTripsThePolicyFile) {
   EXPECT_EQ(q.composed_delta, s.delta);
   ASSERT_EQ(q.composed_outputs.size(), 1u);
   ASSERT_TRUE(q.composed_outputs[0].is_box);
-  const OutputSet r_out = output_set(rel.error_set(), setup.model.C, rel.epsilon);
+  const OutputSet r_out = output_set(rel.set, setup.model.C, rel.epsilon);
   EXPECT_NEAR(q.composed_outputs[0].radii(0), 0.3 + r_out.radii(0), 1e-12);
 
   const std::string dir = test::make_temp_dir("reduction_box_roundtrip");
@@ -148,10 +148,10 @@ TEST(ReductionBox, SynthesisComposesVerifiesAndRoundTripsThePolicyFile) {
   write_policy_file(path, make_policy_table(s));
   const PolicyTable t = read_policy_file(path);
   ASSERT_TRUE(t.reduction.has_value());
-  EXPECT_EQ(t.reduction->relation.shape, RelationShape::box);
-  EXPECT_EQ(t.reduction->relation.box, rel.box);
+  EXPECT_EQ(t.reduction->relation.set.shape, RelationShape::box);
+  EXPECT_EQ(t.reduction->relation.set.box, rel.set.box);
   EXPECT_EQ(t.reduction->relation.epsilon, rel.epsilon);
-  EXPECT_EQ(t.reduction->relation.D.size(), 0);
+  EXPECT_EQ(t.reduction->relation.set.D.size(), 0);
   EXPECT_TRUE(check_reduced_relation(t.reduction->model, t.reduction->relation).passed);
   VerifyOptions o = default_verify_options(t);
   o.samples = 400;

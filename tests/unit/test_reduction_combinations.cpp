@@ -37,12 +37,12 @@ void expect_composed_box(RelationShape reduction_shape) {
   const Problem p = parse_problem(combination_problem(shape_line(reduction_shape), 0.6, "[similarity]\nshape = \"box\"\n"));
   const Synthesis s = synthesize(p);
   ASSERT_TRUE(s.reduction.has_value());
-  ASSERT_EQ(s.similarity.shape, RelationShape::box);
+  ASSERT_EQ(s.similarity.set.shape, RelationShape::box);
   ASSERT_TRUE(s.model.frame.isIdentity(0.0));  // Bw_r Bw_rᵀ is diagonal: the grid frame is x_r's
   const ReducedRelation& rel = s.reduction->relation;
-  ASSERT_EQ(rel.shape, reduction_shape);
+  ASSERT_EQ(rel.set.shape, reduction_shape);
   const double eps = p.layers.front().epsilon;
-  const Eigen::VectorXd& w = s.similarity.box;
+  const Eigen::VectorXd& w = s.similarity.set.box;
   const Eigen::MatrixXd& C_r = s.model.C;           // the grid's outputs (C P)
   const Eigen::MatrixXd& C = s.reduction->model.C;  // the full model's
   const Eigen::Index q = C.rows();
@@ -53,7 +53,7 @@ void expect_composed_box(RelationShape reduction_shape) {
     double grid = 0.0, reduced = 0.0;
     for (Eigen::Index l = 0; l < C_r.cols(); ++l) grid += std::abs(C_r(k, l)) * eps * w(l);
     if (reduction_shape == RelationShape::box) {
-      for (Eigen::Index l = 0; l < C.cols(); ++l) reduced += std::abs(C(k, l)) * rel.epsilon * rel.box(l);
+      for (Eigen::Index l = 0; l < C.cols(); ++l) reduced += std::abs(C(k, l)) * rel.epsilon * rel.set.box(l);
     } else {
       reduced = rel.epsilon;  // C(ε_r S_r) lies in the 2-norm ball of ε_r, so within ε_r per output
     }
@@ -80,7 +80,7 @@ void expect_composed_box(RelationShape reduction_shape) {
   // and the vertices reach its faces (the test can fail).
   std::mt19937_64 rng(2412);
   std::uniform_real_distribution<double> unit(-1.0, 1.0);
-  const ErrorSet reduced_set = rel.error_set();
+  const ErrorSet reduced_set = rel.set;
   double reached = 0.0;
   for (int sample = 0; sample < 20000; ++sample) {
     const bool vertex = sample % 2 == 0;
@@ -88,7 +88,7 @@ void expect_composed_box(RelationShape reduction_shape) {
     for (Eigen::Index l = 0; l < e.size(); ++l) e(l) = eps * w(l) * (vertex ? (rng() & 1 ? 1.0 : -1.0) : unit(rng));
     if (reduction_shape == RelationShape::box) {
       for (Eigen::Index l = 0; l < e_r.size(); ++l)
-        e_r(l) = rel.epsilon * rel.box(l) * (vertex ? (rng() & 1 ? 1.0 : -1.0) : unit(rng));
+        e_r(l) = rel.epsilon * rel.set.box(l) * (vertex ? (rng() & 1 ? 1.0 : -1.0) : unit(rng));
     } else {
       for (Eigen::Index l = 0; l < e_r.size(); ++l) e_r(l) = unit(rng);
       e_r *= rel.epsilon / std::sqrt(gauge_squared(reduced_set, e_r));  // on the ellipsoid's boundary
@@ -134,7 +134,7 @@ TEST(ReductionCombinations, GridInterfaceLeavesItsMarginInsideTheReductionsInput
     EXPECT_GE(s.inputs.minCoeff(), U_r.lower(0) + 0.2 - 1e-12);
     EXPECT_LE(s.inputs.maxCoeff(), U_r.upper(0) - 0.2 + 1e-12);
     // The gain's excursion on layer 1's relation stays within the margin.
-    const ErrorSet grid_set = layer_error_set(s.similarity);
+    const ErrorSet grid_set = s.similarity.set;
     EXPECT_LE(input_excursion(grid_set, 0.5, s.similarity.K[0][0].row(0)), 0.2 * (1 + 1e-9)) << grid_shape;
 
     const std::string dir = test::make_temp_dir(std::string("reduction_interface_") + grid_shape);
@@ -241,13 +241,13 @@ TEST(ReductionCombinations, LayerSearchRangesOverTheComposedOutputBoxOfABoxReduc
   const LayerSearchResult r = search_layers(p);
   ASSERT_TRUE(r.synthesis.reduction.has_value());
   const ReducedRelation& rel = r.synthesis.reduction->relation;
-  ASSERT_EQ(rel.shape, RelationShape::box);
+  ASSERT_EQ(rel.set.shape, RelationShape::box);
   const Eigen::MatrixXd& C = r.synthesis.reduction->model.C;
   double expected = -1.0, largest_half = 0.0;
   for (const Region& region : p.regions) {
     double smallest = 1e300;
     for (Eigen::Index k = 0; k < C.rows(); ++k) {
-      const double radius = rel.epsilon * C.row(k).cwiseAbs().dot(rel.box);
+      const double radius = rel.epsilon * C.row(k).cwiseAbs().dot(rel.set.box);
       smallest = std::min(smallest, 0.5 * (region.box.upper(k) - region.box.lower(k)) - radius);
     }
     expected = std::max(expected, smallest);
@@ -255,7 +255,7 @@ TEST(ReductionCombinations, LayerSearchRangesOverTheComposedOutputBoxOfABoxReduc
   }
   const double cover = largest_half;  // reduction.cover_epsilon's default in the search: the largest half-side
   std::printf("ε_r = %.4f, w_r = (%.3f, %.3f, %.3f): ε range [%.4f, %.4f], the scalar rule's end %.4f\n", rel.epsilon,
-              rel.box(0), rel.box(1), rel.box(2), r.epsilon_low, r.epsilon_high, largest_half - rel.epsilon);
+              rel.set.box(0), rel.set.box(1), rel.set.box(2), r.epsilon_low, r.epsilon_high, largest_half - rel.epsilon);
   EXPECT_NEAR(r.epsilon_high, std::min(cover, expected), 1e-12);
   EXPECT_GT(r.epsilon_high, largest_half - rel.epsilon + 0.05);  // wider than the scalar ε_r allowed
   EXPECT_GT(r.configurations[static_cast<size_t>(r.winner)].objective, 0.0);

@@ -52,7 +52,7 @@ PolicyTable make_line_table(double noise = 1.5, int switch_from_1 = 0) {
   t.regions = {Region{"goal", Box{Eigen::VectorXd::Constant(1, 8.0), Eigen::VectorXd::Constant(1, 10.0)}}};
   const int L = 2, Q = t.dfa.num_states;
   t.epsilon = Eigen::Vector2d(0.5, 0.2);
-  t.D = one(1.0);
+  t.set = ErrorSet::ellipsoid(one(1.0));
   t.delta = Eigen::MatrixXd::Zero(L, L);
   t.r = Eigen::MatrixXd::Zero(L, L);
   t.lambda = Eigen::MatrixXd::Constant(L, L, 0.5);

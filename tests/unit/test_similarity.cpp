@@ -102,7 +102,7 @@ TEST(SdpSolver, RejectsMalformedProblems) {
 TEST(Similarity, CarparkMatchesThePaper) {
   const LayerSimilarity result = quantify_layers(carpark());
   EXPECT_TRUE(result.warnings.empty());
-  EXPECT_DOUBLE_EQ(result.D(0, 0), 1.0);
+  EXPECT_DOUBLE_EQ(result.set.D(0, 0), 1.0);
   EXPECT_LT(result.delta(0, 0), 1e-4);
   EXPECT_NEAR(result.delta(0, 1), 0.120, 0.002);
   EXPECT_NEAR(result.delta(1, 1), 0.0120, 0.0003);
@@ -110,7 +110,7 @@ TEST(Similarity, CarparkMatchesThePaper) {
   // Every pair's certificate passes the independent re-check.
   for (int i = 0; i < 2; ++i)
     for (int j = 0; j < 2; ++j) {
-      const PairCheck check = check_pair(carpark(), result.D, carpark().epsilon[i],
+      const PairCheck check = check_pair(carpark(), result.set.D, carpark().epsilon[i],
                                          carpark().epsilon[j], result.F[i][j], result.lambda(i, j),
                                          result.r(i, j));
       EXPECT_TRUE(check.passed) << i << "," << j << ": " << check.reason;
@@ -122,9 +122,9 @@ TEST(Similarity, CarparkComputedDIsOne) {
   input.D.reset();
   const LayerSimilarity result = quantify_layers(input);
   // Any d <= 1 makes layer 1 exactly invariant and C'C <= D needs d >= 1.
-  EXPECT_NEAR(result.D(0, 0), 1.0, 1e-3);
+  EXPECT_NEAR(result.set.D(0, 0), 1.0, 1e-3);
   EXPECT_LT(result.delta(0, 0), 1e-4);
-  EXPECT_GE(result.D(0, 0), 1.0);
+  EXPECT_GE(result.set.D(0, 0), 1.0);
   EXPECT_NEAR(result.delta(0, 1), 0.120, 0.002);
 }
 
@@ -293,11 +293,11 @@ void expect_certified(SimilarityInput input, bool compare_with_grid) {
   const int n = static_cast<int>(input.A.rows());
   const LayerSimilarity result = quantify_layers(input);
   // One D, symmetric positive definite, with C'C ⪯ D.
-  ASSERT_EQ(result.D.rows(), n);
-  EXPECT_LT((result.D - result.D.transpose()).norm(), 1e-12 * result.D.norm());
-  const Eigen::MatrixXd gap = result.D - input.C.transpose() * input.C;
+  ASSERT_EQ(result.set.D.rows(), n);
+  EXPECT_LT((result.set.D - result.set.D.transpose()).norm(), 1e-12 * result.set.D.norm());
+  const Eigen::MatrixXd gap = result.set.D - input.C.transpose() * input.C;
   EXPECT_GE(Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd>(gap).eigenvalues()(0),
-            -1e-12 * result.D.norm());
+            -1e-12 * result.set.D.norm());
   const int L = static_cast<int>(input.epsilon.size());
   int feasible = 0;
   for (int i = 0; i < L; ++i)
@@ -309,10 +309,10 @@ void expect_certified(SimilarityInput input, bool compare_with_grid) {
       const double r = result.r(i, j), lambda = result.lambda(i, j);
       EXPECT_GT(lambda, 0.0);
       EXPECT_LT(lambda, eps_j * eps_j / (eps_i * eps_i));
-      EXPECT_GE(smallest_lmi_eigenvalue(input, result.D, eps_i, eps_j, F, lambda, r), -1e-13)
+      EXPECT_GE(smallest_lmi_eigenvalue(input, result.set.D, eps_i, eps_j, F, lambda, r), -1e-13)
           << i << "," << j;
       const auto [input_ratio, contraction_ratio] =
-          worst_implication_ratios(input, result.D, eps_i, eps_j, F, r);
+          worst_implication_ratios(input, result.set.D, eps_i, eps_j, F, r);
       EXPECT_LE(input_ratio, 1.0 + 1e-9) << i << "," << j;
       EXPECT_LE(contraction_ratio, 1.0 + 1e-9) << i << "," << j;
       EXPECT_EQ(result.delta(i, j), delta_from_r(r));
@@ -320,7 +320,7 @@ void expect_certified(SimilarityInput input, bool compare_with_grid) {
       if (compare_with_grid) {
         SimilarityInput full = input;
         full.lambda_grid = 100;
-        const PairSimilarity grid = quantify_pair(full, result.D, eps_i, eps_j, LambdaSearch::grid);
+        const PairSimilarity grid = quantify_pair(full, result.set.D, eps_i, eps_j, LambdaSearch::grid);
         ASSERT_TRUE(grid.feasible) << grid.failure;
         EXPECT_LE(r, grid.r * (1.0 + 1e-4) + 1e-5) << i << "," << j;  // margins: δ within 4e-6
       }

@@ -86,7 +86,7 @@ TEST(SimilarityBox, InvarianceHoldsOnRandomPointsIndependentOfTheSolver) {
     const double own = (sys.cell_widths(0) / 2.0) / w(0);  // ≥ this for the deviation alone
     sys.epsilon = {6.0 * own, 4.0 * own};
     const LayerSimilarity layers = quantify_box_layers(sys);
-    ASSERT_EQ(layers.shape, RelationShape::box);
+    ASSERT_EQ(layers.set.shape, RelationShape::box);
     for (int i = 0; i < 2; ++i)
       for (int j = 0; j < 2; ++j) {
         PairSimilarity pair;
@@ -96,7 +96,7 @@ TEST(SimilarityBox, InvarianceHoldsOnRandomPointsIndependentOfTheSolver) {
         if (!pair.feasible) continue;
         ++checked_pairs;
         if (pair.F.norm() > 0.0) ++pairs_with_gain;
-        EXPECT_GT(expect_box_invariance(sys, layers.box, sys.epsilon[i], sys.epsilon[j], pair, rng), 300);
+        EXPECT_GT(expect_box_invariance(sys, layers.set.box, sys.epsilon[i], sys.epsilon[j], pair, rng), 300);
         EXPECT_NEAR(layers.delta(i, j), delta_from_r(pair.r), 1e-15);
       }
   }
@@ -141,8 +141,8 @@ TEST(SimilarityBox, BoxAndEllipsoidCoincideInOneDimension) {
   ellipsoid.D = scalar(1.0);
   const LayerSimilarity e = quantify_layers(ellipsoid);
   const LayerSimilarity b = quantify_layers(carpark_box());
-  ASSERT_EQ(b.shape, RelationShape::box);
-  EXPECT_NEAR(b.box(0), 1.0, 1e-12);
+  ASSERT_EQ(b.set.shape, RelationShape::box);
+  EXPECT_NEAR(b.set.box(0), 1.0, 1e-12);
   for (int i = 0; i < 2; ++i)
     for (int j = 0; j < 2; ++j) EXPECT_NEAR(b.delta(i, j), e.delta(i, j), 2e-5) << i << "→" << j;
   EXPECT_NEAR(b.delta(0, 1), 0.12, 0.01);  // the paper's δ_12
@@ -156,7 +156,7 @@ TEST(SimilarityBox, BoxAndEllipsoidSynthesesCoincideInOneDimension) {
   box_text.replace(box_text.find(key), key.size(), "[similarity]\nshape = \"box\"");
   const PolicyTable e = make_policy_table(synthesize(parse_problem(text, "carpark1d.toml")));
   const PolicyTable b = make_policy_table(synthesize(parse_problem(box_text, "carpark1d_box.toml")));
-  ASSERT_EQ(b.shape, RelationShape::box);
+  ASSERT_EQ(b.set.shape, RelationShape::box);
   ASSERT_EQ(e.value.size(), b.value.size());
   EXPECT_EQ(e.epsilon, b.epsilon);
   double worst = 0.0;
@@ -217,29 +217,29 @@ TEST(SimilarityBox, PolicyFileHoldsTheShapeAndIsValidatedOnReading) {
   const std::string path = test::make_temp_dir("relation_policy") + "/policy.h5";
   write_policy_file(path, t);
   const PolicyTable back = read_policy_file(path);
-  EXPECT_EQ(back.shape, RelationShape::box);
-  EXPECT_EQ(back.box, t.box);
-  EXPECT_EQ(back.D.size(), 0);
+  EXPECT_EQ(back.set.shape, RelationShape::box);
+  EXPECT_EQ(back.set.box, t.set.box);
+  EXPECT_EQ(back.set.D.size(), 0);
   EXPECT_EQ(back.value, t.value);
   PolicyTable bad = t;
-  bad.box(0) = -1.0;
+  bad.set.box(0) = -1.0;
   expect_read_error(bad, "/layers/box", "");
-  bad.box(0) = 3.0;  // |C| w = 3 > 1
+  bad.set.box(0) = 3.0;  // |C| w = 3 > 1
   expect_read_error(bad, "/layers/box", "Σ_l |C_kl| w_l ≤ 1");
   // The ellipsoid's D is checked too: C'C ⪯ D, positive definite.
   const PolicyTable e = make_policy_table(synthesize(load_problem(test::source_path("experiments/carpark1d_layer2.toml"))));
   PolicyTable bad_d = e;
-  bad_d.D(0, 0) = 0.5;
+  bad_d.set.D(0, 0) = 0.5;
   expect_read_error(bad_d, "/layers/D", "CᵀC ⪯ D");
-  bad_d.D(0, 0) = -1.0;
+  bad_d.set.D(0, 0) = -1.0;
   expect_read_error(bad_d, "/layers/D", "positive definite");
   const PolicyTable e_back = [&] {
     const std::string p = test::make_temp_dir("relation_policy") + "/e.h5";
     write_policy_file(p, e);
     return read_policy_file(p);
   }();
-  EXPECT_EQ(e_back.shape, RelationShape::ellipsoid);
-  EXPECT_EQ(e_back.D, e.D);
+  EXPECT_EQ(e_back.set.shape, RelationShape::ellipsoid);
+  EXPECT_EQ(e_back.set.D, e.set.D);
 }
 
 // ----- problem file ------------------------------------------------------------
