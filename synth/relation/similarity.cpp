@@ -32,7 +32,8 @@ LayerSimilarity quantify_layers(const SimilarityInput& input) {
   if (input.shape == RelationShape::box) return quantify_box_layers(input);
   validate_similarity_input(input);
   const Eigen::MatrixXd D = input.D ? *input.D : compute_weighting_matrix(input, input.epsilon.front());
-  return assemble_layers(input, ErrorSet::ellipsoid(D), [&](double from, double to) { return quantify_pair(input, D, from, to); });
+  return assemble_layers(input, ErrorSet::ellipsoid(D),
+                         [&](double from, double to) { return quantify_pair(input, D, from, to); });
 }
 
 }  // namespace mlsr

@@ -34,7 +34,7 @@ void Search::sweep() {
     s.delta = p.feasible ? p.delta : 1.0;
     s.r = p.feasible ? p.r : std::numeric_limits<double>::infinity();
     s.lambda = p.lambda;
-    s.D = D_;
+    s.D = set_.D;
     result_.sweep.push_back(s);
     if (!s.feasible) {
       EvaluatedConfiguration c;
@@ -83,7 +83,7 @@ std::vector<double> Search::label_breakpoints(double lo, double hi, int count) {
 const PairSimilarity& Search::pair(double from, double to) {
   auto key = std::make_pair(from, to);
   auto it = pairs_.find(key);
-  if (it == pairs_.end()) it = pairs_.emplace(key, quantify_pair(system_, D_, from, to)).first;
+  if (it == pairs_.end()) it = pairs_.emplace(key, quantify_pair(system_, set_.D, from, to)).first;
   return it->second;
 }
 

@@ -93,7 +93,7 @@ std::optional<double> Search::evaluate_new(const Candidate& c, const std::string
   if (default_relation()) {
     SimilarityInput in = system_;
     in.epsilon = c.epsilon;
-    similarity = assemble_layers(in, ErrorSet::ellipsoid(D_), [&](double a, double b) { return pair(a, b); });
+    similarity = assemble_layers(in, set_, [&](double a, double b) { return pair(a, b); });
   } else {
     try {
       similarity = layers_of(c.epsilon);

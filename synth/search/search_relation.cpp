@@ -41,7 +41,7 @@ void Search::prepare() {
     fix_optimised_gain(std::min(top, high));
     sized.interface.feedback = FeedbackMode::given;
     sized.interface.K = result_.K;
-    sized.D = base_.model.frame * D_ * base_.model.frame.transpose();
+    sized.D = base_.model.frame * set_.D * base_.model.frame.transpose();
     prepare_base(sized);
   }
   const Eigen::MatrixXd vertices = deviation_vertices(system_.cell_widths);
@@ -52,8 +52,7 @@ void Search::prepare() {
     return m;
   };
   if (reduced) {
-    D_ = base_.similarity.set.D;
-    w_ = base_.similarity.set.box;
+    set_ = base_.similarity.set;
     result_.D_computed = !problem_.D && !box_shape();
     // The composed precision ε_r + ε_i must fit in a region, and ε_1 ≤ cover_epsilon.
     epsilon_reduction_ = base_.reduction->relation.epsilon;
@@ -66,8 +65,8 @@ void Search::prepare() {
   }
   // ε_low: just above the deviation set's D-radius, or for a box the largest ratio g_k / (2 w_k)
   // (below it no relation is invariant).
-  const double low = box_shape() ? 1.02 * (system_.cell_widths.array() / (2.0 * w_.array())).maxCoeff()
-                                 : 1.02 * deviation_norm(D_);
+  const double low = box_shape() ? 1.02 * (system_.cell_widths.array() / (2.0 * set_.box.array())).maxCoeff()
+                                 : 1.02 * deviation_norm(set_.D);
   if (reduced && !(high > low)) {
     result_.epsilon_low = low;
     result_.epsilon_high = high;
@@ -84,10 +83,10 @@ void Search::prepare() {
   if (box_shape()) {
     fix_box();
   } else {
-    result_.D = base_.model.frame * D_ * base_.model.frame.transpose();
+    result_.D = base_.model.frame * set_.D * base_.model.frame.transpose();
     base_.problem.D = result_.D;
     base_.grid_problem.D = result_.D;
-    system_.D = D_;
+    system_.D = set_.D;
   }
   if (options_.synthesis.progress)
     std::fprintf(stderr, "mlsr tune: prepared the abstraction (%s) in %.2f s; ε range [%.4g, %.4g]\n",
@@ -121,18 +120,18 @@ void Search::fix_relation(double& high) {
   if (relation.feedback == FeedbackMode::given) relation.A = system_.A + system_.B * system_.K;
   relation.feedback = FeedbackMode::none;
   if (box_shape()) {
-    w_ = box_widths(relation);
+    set_ = ErrorSet::box_set(box_widths(relation));
     high = composed_high(high);
   } else if (problem_.interface.feedback == FeedbackMode::optimised) {
     fix_optimised_gain(high);
   } else if (problem_.D) {
-    D_ = base_.model.frame.transpose() * *problem_.D * base_.model.frame;
+    set_ = ErrorSet::ellipsoid(base_.model.frame.transpose() * *problem_.D * base_.model.frame);
   } else {
     try {
-      D_ = compute_weighting_matrix(relation, high);
+      set_ = ErrorSet::ellipsoid(compute_weighting_matrix(relation, high));
     } catch (const Error& e) {
       if (e.kind() != ErrorKind::bad_input) throw;
-      D_ = compute_weighting_matrix(relation, 2.0 * high);
+      set_ = ErrorSet::ellipsoid(compute_weighting_matrix(relation, 2.0 * high));
     }
     result_.D_computed = true;
   }
@@ -160,7 +159,7 @@ void Search::adopt_fixed_gain(const LayerSimilarity& s, double at_epsilon) {
     throw Error(problem_.source_path + ": key 'interface.feedback': \"optimised\" with the ellipsoid found no gain at "
                 "ε = " + format(at_epsilon) + " (layer 1's self-pair); expected a larger interface.margin, "
                 "feedback = \"given\" with K, or [similarity] shape = \"box\"");
-  D_ = s.set.D;
+  set_ = s.set;
   system_.feedback = FeedbackMode::given;
   system_.K = s.K[0][0];
   const Eigen::MatrixXd K_state = system_.K * base_.model.frame.transpose();
@@ -180,18 +179,18 @@ void Search::adopt_fixed_gain(const LayerSimilarity& s, double at_epsilon) {
 // (similarity.box, state frame = grid frame only, and not with a reduction, whose x_r box the
 // parser cannot check against C_r: otherwise it is recomputed, the same way).
 void Search::fix_box() {
-  result_.box = w_;
+  result_.box = set_.box;
   if (!problem_.similarity_box && !problem_.reduction && base_.model.frame.isIdentity(0.0)) {
     result_.box_computed = true;
-    base_.problem.similarity_box = w_;
-    base_.grid_problem.similarity_box = w_;
+    base_.problem.similarity_box = set_.box;
+    base_.grid_problem.similarity_box = set_.box;
   }
 }
 
 // The grid layer's output set C(ε S) on output `axis` per unit ε: 1 for an ellipsoid (a ball),
 // (|C| w)_axis for a box.
 double Search::label_radius(Eigen::Index axis) const {
-  return box_shape() ? (base_.model.C.cwiseAbs() * w_)(axis) : 1.0;
+  return box_shape() ? (base_.model.C.cwiseAbs() * set_.box)(axis) : 1.0;
 }
 
 // R_r's part of the composed output set on output `axis` (composed_output_set, SPEC §12/§15):

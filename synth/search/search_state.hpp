@@ -8,7 +8,7 @@
 //   layer_search.cpp     run: the stages in order (single layers, added layers, covers, final).
 //
 // Invariants: base_ holds the abstraction prepared once (its layers replaced by each
-// evaluation); D_ / w_ / the fixed K are set by prepare and never change afterwards; every
+// evaluation); set_ (the relation's D or w) and the fixed K are set by prepare and never change afterwards; every
 // evaluated candidate appends exactly one row to result_.configurations; kept_ is the best
 // full evaluation so far (ties keep the first). Internal to synth/search/.
 #pragma once
@@ -25,6 +25,7 @@
 
 #include "common/files/policy_table.hpp"
 #include "common/spec/problem.hpp"
+#include "common/spec/relation.hpp"
 #include "synth/pipeline/synthesis.hpp"
 #include "synth/relation/similarity_query.hpp"
 #include "synth/search/candidates.hpp"
@@ -123,8 +124,7 @@ class Search {
   int max_layers_ = 2;
   Synthesis base_;
   SimilarityInput system_;
-  Eigen::MatrixXd D_;
-  Eigen::VectorXd w_;  // a box relation's half-widths (grid frame), the same for every candidate
+  ErrorSet set_;  // the unit error set every candidate uses (grid frame): the ellipsoid's D or a box's w
   std::map<std::vector<double>, LayerSimilarity> layer_sets_;  // box or interface: per ε list
   double epsilon_reduction_ = 0.0;  // ε_r of the problem's reduction (0 without one)
   std::map<std::pair<double, double>, PairSimilarity> pairs_;
