@@ -16,7 +16,9 @@
 #include "common/core/error.hpp"
 #include "common/core/memory.hpp"
 #include "common/files/policy_table.hpp"
+#include "cli/checkpoint_signals.hpp"
 #include "cli/tuned_synthesis.hpp"
+#include "synth/pipeline/dp_checkpoint_file.hpp"
 #include "synth/pipeline/synthesis.hpp"
 #include "synth/report/synth_report.hpp"
 
@@ -25,7 +27,8 @@ namespace mlsr::cli {
 namespace {
 
 struct SynthOptions {
-  std::string problem, output, report;
+  std::string problem, output, report, checkpoint;
+  double checkpoint_every = 300.0;
   int threads = 0;
   double memory_limit_gib = 0;
   bool json = false;
@@ -98,7 +101,17 @@ void run_synth(const SynthOptions& opts) {
                 "run `mlsr tune` first or give [[layers]]");
   if (options.communicator && options.progress)
     std::fprintf(stderr, "mlsr: distributed over %d processes (slabs of the first grid axis)\n", options.communicator->size());
-  Synthesis s = synthesize_problem(problem, options, o->report);
+  const CheckpointSignals signals(o->checkpoint, options.communicator != nullptr);
+  options.checkpoint_dir = o->checkpoint;
+  options.checkpoint_every = o->checkpoint_every;
+  Synthesis s = [&] {
+    try {
+      return synthesize_problem(problem, options, o->report);
+    } catch (const Error& e) {
+      signals.explain(e);
+      throw;
+    }
+  }();
   // Per-process peaks, collected on rank 0 after it wrote the file (its peak includes that).
   auto process_peaks = [&options] {
     std::vector<std::int64_t> peaks(static_cast<size_t>(options.communicator ? options.communicator->size() : 1));
@@ -123,6 +136,7 @@ void run_synth(const SynthOptions& opts) {
     std::vector<std::int32_t>().swap(s.dp.next_layer);
   }
   write_policy_file(o->output, table);
+  if (!o->checkpoint.empty()) remove_checkpoint(o->checkpoint);
 
   const SynthReport report{&s, &table, o->output, process_peaks(), omp_get_max_threads(),
                            options.communicator ? options.communicator->size() : 1};
@@ -145,6 +159,7 @@ void add_synth_command(CLI::App& app, int& exit_code) {
   sub->add_option("--memory-limit", o->memory_limit_gib, "memory limit in GiB (default: 80 % of RAM)")->check(CLI::PositiveNumber);
   sub->add_option("--report", o->report, "with [layers_auto]: directory for the layer search's report");
   sub->add_flag("--json", o->json, "print one JSON object on stdout");
+  add_checkpoint_options(sub, o->checkpoint, o->checkpoint_every);
   sub->callback([o, &exit_code] {
     run_synth(*o);
     exit_code = 0;

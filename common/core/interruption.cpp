@@ -16,10 +16,14 @@ void set_interruption_check(InterruptionCheck check) {
   installed_check.store(check, std::memory_order_release);
 }
 
-void check_interruption() {
+bool interruption_requested() {
   const InterruptionCheck check = installed_check.load(std::memory_order_acquire);
-  if (check == nullptr || std::this_thread::get_id() != check_thread.load(std::memory_order_relaxed)) return;
-  if (check()) throw Error(interrupted_message);
+  if (check == nullptr || std::this_thread::get_id() != check_thread.load(std::memory_order_relaxed)) return false;
+  return check();
+}
+
+void check_interruption() {
+  if (interruption_requested()) throw Error(interrupted_message);
 }
 
 }  // namespace mlsr

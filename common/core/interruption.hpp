@@ -21,4 +21,8 @@ inline constexpr const char* interrupted_message = "interrupted";
 // Throws Error(interrupted_message) when the installed check asks to stop.
 void check_interruption();
 
+// Whether the installed check asks to stop now (false without one, or from another thread):
+// for a caller that writes a checkpoint before it stops (synth/dp/dp_checkpoint.hpp).
+bool interruption_requested();
+
 }  // namespace mlsr

@@ -28,9 +28,17 @@ RobustDpResult DpRun::run() {
   allocate();
   if (w.A > 0) {
     if (w.fixed && fixed->start && !w.undecided) certify_start();
-    result.certified = value_iteration();
+    if (checkpoint && checkpoint->resume && checkpoint->resume->phase == DpCheckpointPhase::after_value_iteration) {
+      IterationState s;
+      resume_from(*checkpoint->resume, s);  // phase 1 is done; what follows runs from its start
+      result.certified = s.certified;
+    } else {
+      result.certified = value_iteration();
+    }
     if (w.undecided) result.largest_value = largest_value();
+    stage = DpSweepPhase::upper_check;
     if (settings.upper_bound && result.certified && !w.fixed) upper_check();
+    stage = DpSweepPhase::policy_evaluation;
     if ((!result.certified && !w.undecided) || settings.force_policy_evaluation) {
       w.input_used.assign(static_cast<size_t>(w.M), 0);
       for (size_t k = 0; k < w.present.size(); ++k)
@@ -79,6 +87,8 @@ void DpRun::allocate() {
     w.saved_layer.assign(size, -1);
   }
   comm = settings.communication;
+  checkpoint = settings.checkpoint;
+  ensure(!checkpoint || (!fixed && !comm), "checkpoints are of an optimising DP in one process");
   if (comm) w.W_read.assign(static_cast<size_t>(comm->read_cells * w.L * w.A), 0.0);
   allocate_kernel_buffers(size);
   if (fixed) load_fixed_policy(w, *fixed);
@@ -152,7 +162,8 @@ SweepChange DpRun::kernel_sweep(bool evaluate) {
 }
 
 SweepChange DpRun::sweep(bool evaluate) {
-  check_interruption();  // between sweeps: a stop leaves no half-updated values behind
+  if (!defer_stop) check_interruption();  // between sweeps: a stop leaves no half-updated values behind
+  if (checkpoint) announce_sweep();
   const int threads = chooser.next();
   if (threads != current_threads) omp_set_num_threads(current_threads = threads);
   const auto sweep_start = Clock::now();

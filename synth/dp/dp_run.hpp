@@ -111,6 +111,16 @@ class DpRun {
   // choices at present slots, 0 and −1 elsewhere; U′ the same way when it was certified.
   void write_result();
 
+  // dp_run_checkpoint.cpp: the state of a checkpoint (dp_checkpoint.hpp) taken, and resumed
+  // from (sizes checked: an Error when it is not of this run's workspace).
+  DpCheckpointState checkpoint_state(const IterationState& s, DpCheckpointPhase phase) const;
+  void resume_from(const DpCheckpointState& c, IterationState& s);
+  // At a phase-1 sweep boundary with no candidate pending: a checkpoint when due or when a
+  // stop was asked for, and then the stop (check_interruption throws).
+  void checkpoint_boundary(const IterationState& s);
+  // The test hook (DpCheckpoint::at_sweep) before a sweep.
+  void announce_sweep();
+
   // value_iteration.cpp: phase 1 and its stopping rules.
   bool value_iteration();
   bool settle_pending_check(IterationState& s, const SweepChange& change);
@@ -153,6 +163,11 @@ class DpRun {
   FastBuffers buffers;
   RobustDpResult result;
   const DpCommunication* comm = nullptr;
+  const DpCheckpoint* checkpoint = nullptr;  // settings.checkpoint
+  // While phase 1 writes checkpoints a stop waits for its next boundary (checkpoint_boundary).
+  bool defer_stop = false;
+  DpSweepPhase stage = DpSweepPhase::value_iteration;  // the phase of the sweeps now (announce_sweep)
+  std::int64_t stage_sweeps[4] = {};
   std::int64_t row_cells = 1;
   bool policy_steps = false;  // policy steps can run on this problem (policy_steps_can_run and the rows)
 

@@ -52,6 +52,7 @@
 #include "common/abstraction/snapped_abstraction.hpp"
 #include "common/logic/dfa.hpp"
 #include "common/logic/epsilon_labels.hpp"
+#include "synth/dp/dp_checkpoint.hpp"
 #include "synth/dp/layer_structure.hpp"
 
 namespace mlsr {
@@ -119,6 +120,10 @@ struct RobustDpSettings {
   double stop_margin = 0.0;
   std::int64_t tail_horizon = 0;  // H of the tail rule (≥ max_iterations)
   const DpCommunication* communication = nullptr;  // distributed run (not owned)
+  // Checkpoints of an optimising run in one process (synth/dp/dp_checkpoint.hpp; not owned):
+  // the state at phase 1's sweep boundaries when due and at its end, a resume from one. While
+  // it writes, a stop (check_interruption) is taken at the next boundary, after a checkpoint.
+  const DpCheckpoint* checkpoint = nullptr;
 };
 
 struct RobustDpResult {

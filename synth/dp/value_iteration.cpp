@@ -71,7 +71,10 @@ bool DpRun::value_iteration() {
   auto last_report = phase_start;
   IterationState s;
   s.theta = settings.extrapolation_damping;
+  if (checkpoint && checkpoint->resume) resume_from(*checkpoint->resume, s);
+  defer_stop = checkpoint && checkpoint->write;
   while (result.iterations < settings.max_iterations) {
+    if (s.checking == Pending::none) checkpoint_boundary(s);
     const SweepChange change = sweep(false);
     ++result.iterations;
     report("value iteration", result.iterations, change.change, phase_start, last_report);
@@ -101,6 +104,12 @@ bool DpRun::value_iteration() {
   // stops only after a check is settled: no candidate is pending, so V and the choices are
   // those of the last certified sweep.
   assert(s.checking == Pending::none);
+  if (defer_stop) {
+    // The end of phase 1 is always kept: a stop in the interval check, phase 2 or the stages
+    // after the DP resumes from here.
+    checkpoint->write(checkpoint_state(s, DpCheckpointPhase::after_value_iteration));
+    defer_stop = false;
+  }
   if (settings.progress && result.policy_steps_accepted + result.policy_steps_rejected > 0)
     std::fprintf(stderr, "mlsr: policy steps: %lld kept, %lld refused, %lld of the %lld sweeps\n",
                  static_cast<long long>(result.policy_steps_accepted), static_cast<long long>(result.policy_steps_rejected),

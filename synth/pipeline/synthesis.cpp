@@ -7,6 +7,7 @@
 #include <cstdio>
 
 #include "common/core/error.hpp"
+#include "synth/pipeline/checkpoint_stage.hpp"
 #include "synth/pipeline/distributed_dp.hpp"
 #include "synth/pipeline/dp_memory.hpp"
 #include "synth/pipeline/progress_stage.hpp"
@@ -119,7 +120,12 @@ void solve_layers_dp(Synthesis& s, const RobustDpSettings& dp, const SynthesisOp
   const std::int64_t horizon = final_synthesis && gp.verify.horizon_bound ? gp.verify.horizon : 0;
   s.horizon = HorizonBound{};
   if (s.slab) {
+    if (!options.checkpoint_dir.empty())
+      throw Error("checkpoints (--checkpoint) are written by a synthesis in one process only; under mpirun run "
+                  "without --checkpoint");
     run_distributed_dp(s, dp, *options.communicator, horizon, horizon_margin(gp));
+  } else if (final_synthesis && !options.checkpoint_dir.empty()) {
+    s.dp = solve_checkpointed_dp(s, dp, options);
   } else {
     s.dp = solve_robust_dp(s, s.layers, dp);
   }
@@ -128,8 +134,10 @@ void solve_layers_dp(Synthesis& s, const RobustDpSettings& dp, const SynthesisOp
     if (s.slab)
       s.warnings.push_back("synthesis.progress_slack is not applied in a distributed run (mpirun): the stored policy is "
                            "the bound's own; run the synthesis in one process for the progress optimisation");
-    else
+    else {
+      if (!options.checkpoint_dir.empty()) test_stop_point("progress");
       apply_progress_optimisation(s, dp, gp.progress_slack);
+    }
   }
   if (horizon > 0 && !s.slab && s.dp.num_cells > 0) s.horizon = horizon_bound(dp_model_of(s), s.layers, s.dp, dp, horizon, horizon_margin(gp));
   if (!s.dp.converged)

@@ -46,6 +46,10 @@ struct SynthesisOptions {
   // only; memory_limit_bytes is then per rank. After synthesize only rank 0 holds the whole
   // value and policy arrays (dp); the other ranks' dp arrays are empty.
   Communicator* communicator = nullptr;
+  // Checkpoints of the final synthesis's DP in one process (synth/pipeline/checkpoint_stage.hpp,
+  // docs/checkpoint.md): the folder ("" none) and the seconds between two of them.
+  std::string checkpoint_dir;
+  double checkpoint_every = 300.0;
 };
 
 struct SynthesisTimings {

@@ -1,0 +1,26 @@
+// The DP of a final synthesis with checkpoints (issue #36; docs/checkpoint.md): resumes from
+// the checkpoint in options.checkpoint_dir when there is one of this run (says so on stderr:
+// "resuming from sweep K"), refuses one of another run (dp_checkpoint_file.hpp), and writes
+// the DP's state there every options.checkpoint_every seconds at a phase-1 sweep boundary, at
+// the end of phase 1, and at the next boundary after a stop was asked for (then the stop:
+// check_interruption throws). The folder is the caller's to remove once the result is written.
+//
+// Tests stop a run at a chosen point with the hidden environment variable
+// MLSR_TEST_STOP_AT=PHASE:N[:TERM] (PHASE value_iteration, policy_step, upper_check,
+// policy_evaluation: before that phase's N-th sweep of this process; progress: when the
+// progress optimisation starts, N ignored): the process raises SIGKILL (or SIGTERM) on itself.
+#pragma once
+
+#include <string>
+
+#include "synth/dp/robust_dp.hpp"
+#include "synth/pipeline/synthesis_state.hpp"
+
+namespace mlsr {
+
+RobustDpResult solve_checkpointed_dp(const Synthesis& s, const RobustDpSettings& dp, const SynthesisOptions& options);
+
+// The test stop of MLSR_TEST_STOP_AT at a named point outside the DP's sweeps ("progress").
+void test_stop_point(const std::string& point);
+
+}  // namespace mlsr
