@@ -1,5 +1,6 @@
 // `mlsr run PROBLEM [PROBLEM2 …] -o DIR [--samples N] [--every K] [--horizon H] [--seed S]
-//   [--threads N] [--no-verify] [--no-sweep] [--sweep-points N] [--no-svg] [--json]`:
+//   [--threads N] [--no-verify] [--no-sweep] [--sweep-points N] [--no-svg] [--json]
+//   [--checkpoint DIR [--checkpoint-every S]]`:
 // for each problem: synthesis (DIR/<name>.policy.h5) and verification (DIR/<name>.verify.h5);
 // then the ε–δ sweep of the model of the problem with the most layers (DIR/sweep.csv), every figure of
 // plots/plot_set.hpp over all the policies, and DIR/report.md (plots/run_report.hpp).
@@ -17,7 +18,9 @@
 
 #include "cli/commands.hpp"
 #include "synth/report/policy_summary_json.hpp"
+#include "cli/checkpoint_signals.hpp"
 #include "cli/tuned_synthesis.hpp"
+#include "synth/pipeline/dp_checkpoint_file.hpp"
 #include "common/core/error.hpp"
 #include "common/files/policy_table.hpp"
 #include "plots/plot_set.hpp"
@@ -40,6 +43,8 @@ struct RunOptions {
   std::int64_t samples = 0, horizon = 0, seed = -1;
   int every = 1, threads = 0, sweep_points = 15;
   bool no_verify = false, no_sweep = false, no_svg = false, json = false;
+  std::string checkpoint;  // checkpoints of problem <name> in checkpoint/<name> (docs/checkpoint.md)
+  double checkpoint_every = 300.0;
 };
 
 // What the run collects over its problems: the policies, measurements and report records.
@@ -87,6 +92,8 @@ nlohmann::json run_problem(RunState& run, size_t k, const RunOptions& options) {
   std::fprintf(stderr, "mlsr run: [%zu/%zu] %s: synthesis\n", k + 1, P, problem.name.c_str());
   SynthesisOptions so;
   so.progress = true;
+  if (!o->checkpoint.empty()) so.checkpoint_dir = (fs::path(o->checkpoint) / problem.name).string();
+  so.checkpoint_every = o->checkpoint_every;
   // [layers_auto]: the layer search first, its report in DIR/<name>.tuning/.
   const Synthesis s = synthesize_problem(
       problem, so, problem.layers_auto ? (fs::path(o->output) / (problem.name + ".tuning")).string() : "");
@@ -105,6 +112,7 @@ nlohmann::json run_problem(RunState& run, size_t k, const RunOptions& options) {
   r.synthesis_seconds = s.seconds.total;
   r.policy_file = problem.name + ".policy.h5";
   write_policy_file((fs::path(o->output) / r.policy_file).string(), t);
+  if (!so.checkpoint_dir.empty()) remove_checkpoint(so.checkpoint_dir);
   nlohmann::json pj;
   pj["name"] = problem.name;
   pj["problem"] = o->problems[k];
@@ -191,7 +199,17 @@ int run_all(const RunOptions& options) {
   nlohmann::json& j = run.j;
   j["output"] = o->output;
   j["problems"] = nlohmann::json::array();
-  for (size_t k = 0; k < P; ++k) j["problems"].push_back(run_problem(run, k, options));
+  {
+    const CheckpointSignals signals(o->checkpoint, false);
+    try {
+      for (size_t k = 0; k < P; ++k) j["problems"].push_back(run_problem(run, k, options));
+    } catch (const Error& e) {
+      signals.explain(e);
+      throw;
+    }
+    std::error_code ec;
+    if (!o->checkpoint.empty() && fs::is_empty(o->checkpoint, ec)) fs::remove(o->checkpoint, ec);
+  }
 
   std::vector<plots::RenderedFigure> drawn;
   const std::string report = draw_and_report(run, options, drawn);
@@ -230,6 +248,7 @@ void add_run_command(CLI::App& app, int& exit_code) {
   sub->add_flag("--no-sweep", o->no_sweep, "skip the ε–δ sweep and its figure");
   sub->add_flag("--no-svg", o->no_svg, "PNG figures only");
   sub->add_flag("--json", o->json, "print one JSON object on stdout");
+  add_checkpoint_options(sub, o->checkpoint, o->checkpoint_every);  // problem <name>'s in DIR/<name>
   sub->callback([o, &exit_code] { exit_code = run_all(*o); });
 }
 

@@ -14,6 +14,7 @@
 #include "common/spec/problem.hpp"
 #include "python/bindings.hpp"
 #include "python/json_to_python.hpp"
+#include "synth/pipeline/dp_checkpoint_file.hpp"
 #include "synth/pipeline/synthesis.hpp"
 #include "synth/report/info_report.hpp"
 #include "synth/report/quantify_report.hpp"
@@ -64,18 +65,26 @@ py::object policy_with_report(const Synthesis& s, const std::optional<std::strin
 }
 
 py::object synthesize_problem(const Problem& p, std::optional<int> threads, bool progress,
-                              std::optional<std::string> output) {
+                              std::optional<std::string> output, std::optional<std::string> checkpoint,
+                              double checkpoint_every) {
   ThreadsFor scope(threads);
   SynthesisOptions options;
   options.progress = progress;
+  if (!(checkpoint_every >= 0.0)) throw Error("checkpoint_every = " + std::to_string(checkpoint_every) + ": give seconds ≥ 0");
+  options.checkpoint_dir = checkpoint.value_or("");  // docs/checkpoint.md
+  options.checkpoint_every = checkpoint_every;
+  py::object policy;
   if (!p.layers_auto) {
     const Synthesis s = long_call([&] { return synthesize(p, options); });
-    return policy_with_report(s, output);
+    policy = policy_with_report(s, output);
+  } else {
+    LayerSearchOptions so;
+    so.synthesis = options;
+    const LayerSearchResult r = long_call([&] { return search_layers(p, so); });
+    policy = policy_with_report(r.synthesis, output);
   }
-  LayerSearchOptions so;
-  so.synthesis = options;
-  const LayerSearchResult r = long_call([&] { return search_layers(p, so); });
-  return policy_with_report(r.synthesis, output);
+  if (checkpoint) remove_checkpoint(*checkpoint);
+  return policy;
 }
 
 // The layer search; returns the tuned problem (explicit layers, its .report `mlsr tune --json`),
@@ -148,10 +157,13 @@ void register_problem(py::module_& m) {
         "Similarity quantification (SPEC §5): the relation (D or a box's w) and, per pair of layers, δ, r, λ, F "
         "(and K with an interface; R_r with a [reduction]), the dict of `mlsr quantify --json`.");
   m.def("synthesize", &synthesize_problem, py::arg("problem"), py::arg("threads") = py::none(),
-        py::arg("progress") = false, py::arg("output") = py::none(),
+        py::arg("progress") = false, py::arg("output") = py::none(), py::arg("checkpoint") = py::none(),
+        py::arg("checkpoint_every") = 300.0,
         "The whole synthesis (as `mlsr synth`; [layers_auto] runs the layer search first). Returns a Policy whose "
         ".report is the dict of `mlsr synth --json`; output: write the policy file there too. "
-        "Releases the GIL; Ctrl-C stops it between sweeps (KeyboardInterrupt).");
+        "Releases the GIL; Ctrl-C stops it between sweeps (KeyboardInterrupt). checkpoint: a folder for the DP's "
+        "checkpoints (as `mlsr synth --checkpoint`, docs/checkpoint.md): written every checkpoint_every seconds, "
+        "at the end of value iteration and on Ctrl-C; the same call resumes from it; removed on success.");
   m.def("tune", &tune_problem, py::arg("problem"), py::arg("budget_seconds") = py::none(),
         py::arg("threads") = py::none(), py::arg("progress") = false, py::arg("output") = py::none(),
         "The layer search of [layers_auto] (SPEC §13, as `mlsr tune`): returns (tuned Problem with explicit "

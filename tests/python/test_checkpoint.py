@@ -162,3 +162,52 @@ def test_an_unsealed_checkpoint_is_refused(stopped_checkpoint, tmp_path):
     p = synth(problem, tmp_path / "out.h5", checkpoint=ck)
     assert p.returncode == 1, p.stderr
     assert "checkpoint" in p.stderr and not (tmp_path / "out.h5").exists()
+
+
+PYTHON_SYNTH = r"""
+import sys, mlsr
+problem = mlsr.Problem.from_file(sys.argv[1])
+mlsr.synthesize(problem, threads=int(sys.argv[4]), output=sys.argv[2], checkpoint=sys.argv[3], checkpoint_every=0)
+"""
+
+
+def test_python_synthesize_takes_the_same_checkpoints(setup):
+    import sys
+    d, problems, bases = setup
+    problem, base = problems["carpark1d"], bases["carpark1d"]
+    out, ck = d / "python.h5", d / "ck_python"
+    env = os.environ.copy()
+    env["MLSR_TEST_STOP_AT"] = "policy_step:20"
+    args = [sys.executable, "-c", PYTHON_SYNTH, str(problem), str(out), str(ck)]
+    p = subprocess.run(args + ["2"], capture_output=True, text=True, timeout=600, env=env)
+    assert p.returncode == -signal.SIGKILL, p.stderr
+    assert (ck / "dp_state.h5").exists() and not out.exists()
+    env.pop("MLSR_TEST_STOP_AT")
+    p = subprocess.run(args + ["1"], capture_output=True, text=True, timeout=600, env=env)
+    assert p.returncode == 0, p.stderr
+    assert "resuming from sweep" in p.stderr
+    same, why = same_policy(base, out)
+    assert same, why
+    assert not ck.exists()
+
+
+def test_mlsr_run_checkpoints_each_problem_in_its_folder(setup, tmp_path):
+    import shutil
+    if not shutil.which("gnuplot") and not os.environ.get("MLSR_GNUPLOT"):
+        pytest.skip("mlsr run needs gnuplot")
+    _, problems, bases = setup
+    out, ck = tmp_path / "run", tmp_path / "ck"
+    args = [BINARY, "run", str(problems["carpark1d"]), "-o", str(out), "--no-verify", "--no-sweep", "--no-svg",
+            "--checkpoint", str(ck), "--checkpoint-every", "0"]
+    env = os.environ.copy()
+    env["MLSR_TEST_STOP_AT"] = "policy_step:20"
+    p = subprocess.run(args, capture_output=True, text=True, timeout=600, env=env)
+    assert p.returncode == -signal.SIGKILL, p.stderr
+    assert (ck / "carpark1d" / "dp_state.h5").exists()
+    env.pop("MLSR_TEST_STOP_AT")
+    p = subprocess.run(args, capture_output=True, text=True, timeout=600, env=env)
+    assert p.returncode == 0, p.stderr
+    assert "resuming from sweep" in p.stderr
+    same, why = same_policy(bases["carpark1d"], out / "carpark1d.policy.h5")
+    assert same, why
+    assert not ck.exists()
