@@ -1,7 +1,9 @@
 // The DP's state at a sweep boundary and the hooks a checkpointing caller gives the solver
 // (issue #36; docs/checkpoint.md). The solver (dp_run.hpp) fills a DpCheckpointState at
 // phase 1's sweep boundaries where no candidate (extrapolation or policy step) is pending,
-// and once more when phase 1 has ended (before the interval check); from such a state it
+// and when phase 1 has ended (before the interval check), each time when `due` says so or a
+// stop was asked for; the arrays are the workspace's own, lent for the call of `write` (no
+// copy: hold no reference after it returns). From such a state it
 // continues exactly as the run that wrote it would have (the same bits, whatever the thread
 // count: the values never depend on it). The interval check and phase 2 are not checkpointed
 // inside: a resume from the end of phase 1 runs them again from their start (deterministic).

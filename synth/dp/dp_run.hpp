@@ -113,11 +113,13 @@ class DpRun {
 
   // dp_run_checkpoint.cpp: the state of a checkpoint (dp_checkpoint.hpp) taken, and resumed
   // from (sizes checked: an Error when it is not of this run's workspace).
-  DpCheckpointState checkpoint_state(const IterationState& s, DpCheckpointPhase phase) const;
+  // The state's arrays are the workspace's own, lent (swapped in and back) for the write:
+  // no copy, no memory beyond the file's buffers.
+  void write_checkpoint(const IterationState& s, DpCheckpointPhase phase);
   void resume_from(const DpCheckpointState& c, IterationState& s);
-  // At a phase-1 sweep boundary with no candidate pending: a checkpoint when due or when a
-  // stop was asked for, and then the stop (check_interruption throws).
-  void checkpoint_boundary(const IterationState& s);
+  // At a phase-1 sweep boundary with no candidate pending (or at its end, `phase`): a
+  // checkpoint when due or when a stop was asked for, and then the stop (check_interruption throws).
+  void checkpoint_boundary(const IterationState& s, DpCheckpointPhase phase = DpCheckpointPhase::value_iteration);
   // The test hook (DpCheckpoint::at_sweep) before a sweep.
   void announce_sweep();
 

@@ -14,19 +14,13 @@
 namespace mlsr {
 namespace dp {
 
-DpCheckpointState DpRun::checkpoint_state(const IterationState& s, DpCheckpointPhase phase) const {
+void DpRun::write_checkpoint(const IterationState& s, DpCheckpointPhase phase) {
   DpCheckpointState c;
   c.phase = phase;
   c.cells = w.N;
   c.layers = w.L;
   c.active_states = w.A;
   c.inputs = w.M;
-  c.V = w.V;
-  c.difference = w.difference;
-  c.previous_difference = w.previous_difference;
-  if (ended_by_policy_step) c.saved_V = w.saved_V;  // the interval check's first start reads it
-  c.choice_input = w.choice_input;
-  c.choice_layer = w.choice_layer;
   c.certified = s.certified;
   c.ended_by_policy_step = ended_by_policy_step;
   c.theta = s.theta;
@@ -49,7 +43,24 @@ DpCheckpointState DpRun::checkpoint_state(const IterationState& s, DpCheckpointP
   c.policy_sweeps = result.policy_sweeps;
   c.converged = result.converged;
   c.residual = result.residual;
-  return c;
+  // The arrays lent by swapping (and swapped back, also when the write throws).
+  const bool with_saved = ended_by_policy_step;  // the interval check's first start reads saved_V
+  auto lend = [&] {
+    c.V.swap(w.V);
+    c.difference.swap(w.difference);
+    c.previous_difference.swap(w.previous_difference);
+    c.choice_input.swap(w.choice_input);
+    c.choice_layer.swap(w.choice_layer);
+    if (with_saved) c.saved_V.swap(w.saved_V);
+  };
+  lend();
+  try {
+    checkpoint->write(c);
+  } catch (...) {
+    lend();
+    throw;
+  }
+  lend();
 }
 
 namespace {
@@ -109,11 +120,10 @@ void DpRun::resume_from(const DpCheckpointState& c, IterationState& s) {
   result.residual = c.residual;
 }
 
-void DpRun::checkpoint_boundary(const IterationState& s) {
+void DpRun::checkpoint_boundary(const IterationState& s, DpCheckpointPhase phase) {
   if (!defer_stop) return;
   const bool stop = interruption_requested();
-  if (stop || (checkpoint->due && checkpoint->due()))
-    checkpoint->write(checkpoint_state(s, DpCheckpointPhase::value_iteration));
+  if (stop || (checkpoint->due && checkpoint->due())) write_checkpoint(s, phase);
   if (stop) check_interruption();  // throws (the installed check still asks to stop)
 }
 

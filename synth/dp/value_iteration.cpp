@@ -104,12 +104,10 @@ bool DpRun::value_iteration() {
   // stops only after a check is settled: no candidate is pending, so V and the choices are
   // those of the last certified sweep.
   assert(s.checking == Pending::none);
-  if (defer_stop) {
-    // The end of phase 1 is always kept: a stop in the interval check, phase 2 or the stages
-    // after the DP resumes from here.
-    checkpoint->write(checkpoint_state(s, DpCheckpointPhase::after_value_iteration));
-    defer_stop = false;
-  }
+  // The end of phase 1 when due (or stopped): a stop in the interval check, phase 2 or the stages
+  // after the DP then resumes from here.
+  checkpoint_boundary(s, DpCheckpointPhase::after_value_iteration);
+  defer_stop = false;
   if (settings.progress && result.policy_steps_accepted + result.policy_steps_rejected > 0)
     std::fprintf(stderr, "mlsr: policy steps: %lld kept, %lld refused, %lld of the %lld sweeps\n",
                  static_cast<long long>(result.policy_steps_accepted), static_cast<long long>(result.policy_steps_rejected),

@@ -1,8 +1,8 @@
 // The DP of a final synthesis with checkpoints (issue #36; docs/checkpoint.md): resumes from
 // the checkpoint in options.checkpoint_dir when there is one of this run (says so on stderr:
 // "resuming from sweep K"), refuses one of another run (dp_checkpoint_file.hpp), and writes
-// the DP's state there every options.checkpoint_every seconds at a phase-1 sweep boundary, at
-// the end of phase 1, and at the next boundary after a stop was asked for (then the stop:
+// the DP's state there every options.checkpoint_every seconds at a phase-1 sweep boundary or
+// at the end of phase 1, and at the next boundary after a stop was asked for (then the stop:
 // check_interruption throws). The folder is the caller's to remove once the result is written.
 //
 // Tests stop a run at a chosen point with the hidden environment variable
