@@ -211,3 +211,19 @@ def test_mlsr_run_checkpoints_each_problem_in_its_folder(setup, tmp_path):
     same, why = same_policy(bases["carpark1d"], out / "carpark1d.policy.h5")
     assert same, why
     assert not ck.exists()
+
+
+def test_checkpoints_are_refused_under_mpirun(setup, tmp_path):
+    import shutil
+    mpirun = shutil.which("mpirun")
+    if not mpirun:
+        pytest.skip("no mpirun")
+    problem = setup[1]["carpark1d"]
+    out, ck = tmp_path / "mpi.h5", tmp_path / "ck"
+    p = subprocess.run([mpirun, "--allow-run-as-root", "--oversubscribe", "-np", "2", BINARY, "synth", str(problem),
+                        "-o", str(out), "--checkpoint", str(ck)], capture_output=True, text=True, timeout=300)
+    if "distributed over 2 processes" not in p.stderr:
+        pytest.skip("this mlsr is built without MPI")
+    assert p.returncode != 0
+    assert "checkpoints are written by a synthesis in one process only" in p.stderr
+    assert not out.exists() and not ck.exists()
