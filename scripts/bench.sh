@@ -2,7 +2,10 @@
 # Builds the Google Benchmark programs in bench/ and runs them all (not part of CI).
 # See docs/benchmarks.md.
 #
-# Usage: scripts/bench.sh [FILTER] [benchmark arguments...]
+# Usage: scripts/bench.sh [kernels] [FILTER] [benchmark arguments...]
+#   kernels (first argument): only bench_kernels, the DP kernels against the FMA peak and the
+#     triad measured in the same run (docs/benchmarks.md "Kernels"), e.g.
+#     scripts/bench.sh kernels 'BlockStage'
 #   FILTER (first argument, when it does not start with '-') is a regular expression
 #   passed to every program as --benchmark_filter=FILTER, e.g.
 #     scripts/bench.sh 'carpark2d/'            # everything on the 40×40 car park
@@ -23,6 +26,11 @@ if ! dpkg-query -W -f='${Status}' libbenchmark-dev 2>/dev/null | grep -q "instal
   $SUDO apt-get install -y -qq --no-install-recommends libbenchmark-dev
 fi
 
+programs=${MLSR_BENCH_PROGRAMS:-$(for f in bench/bench_*.cpp; do basename "$f" .cpp; done | tr '\n' ' ')}
+if [ "${1:-}" = "kernels" ]; then
+  programs=bench_kernels
+  shift
+fi
 args=()
 if [ $# -gt 0 ] && [ "${1#-}" = "$1" ]; then
   args+=("--benchmark_filter=$1")
@@ -30,7 +38,6 @@ if [ $# -gt 0 ] && [ "${1#-}" = "$1" ]; then
 fi
 args+=("$@")
 
-programs=${MLSR_BENCH_PROGRAMS:-$(for f in bench/bench_*.cpp; do basename "$f" .cpp; done | tr '\n' ' ')}
 build=${MLSR_BENCH_BUILD_DIR:-build-bench}
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release -DMLSR_BUILD_BENCH=ON -DMLSR_BUILD_TESTS=OFF >/dev/null
 # shellcheck disable=SC2086
