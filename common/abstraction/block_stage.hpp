@@ -12,7 +12,10 @@
 // term would give back the same acc. Per job (a line o, and a tile of the inner axis when
 // inner > 8) the stage finds the first and the last source state with a non-zero value in the
 // job's lanes and runs each row over its entries in that column range only (the columns are
-// ascending: two binary searches); a job without one writes zeros. Why it pays: a DP's values
+// ascending: two binary searches); a job without one writes zeros. With 3–8 lanes a job is a
+// pair of lines (o, o + 1) that share each entry's loads and run over the union of their two
+// ranges (the extra terms are zeros: no bit changes), a line without non-zeros being written
+// as zeros and the other run alone. Why it pays: a DP's values
 // are 0 wherever every DFA successor is the sink (outside the safe set of a G, …), which on
 // bas4d is 84 % of the cells — 60 % of the first stage's lines and about half of each row.
 //

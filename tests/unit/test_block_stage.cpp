@@ -11,7 +11,10 @@
 //  - the whole block DP (two layers, three DFAs) gives the same bits either way and skips
 //    work (multiply_adds_done below the structure's count);
 //  - the estimate with live cells: all live = the structure's count, none = 0, a box of
-//    live cells a share of it.
+//    live cells a share of it;
+//  - every kernel path (register blocks of rows, pairs of lines, vector loads past a state's
+//    lanes, the rows that reach the source's end, tiles and their short last tile) gives the
+//    bits of the stage's definition, one chain per entry in column order, fused or not.
 #include <gtest/gtest.h>
 #include <omp.h>
 
@@ -85,6 +88,77 @@ TEST(BlockStage, SkippingZerosChangesNoBitAndCountsLessWork) {
     std::vector<double> full(v.size());
     for (size_t k = 0; k < full.size(); ++k) full[k] = 0.5 + 0.25 * static_cast<double>(k % 3);
     EXPECT_EQ(block_stage(P, lines, inner, full.data(), skipped.data(), false), all);
+  }
+}
+
+// The stage by its definition, one entry at a time: each entry's chain over its row's terms in
+// ascending column order, every multiply-add either fused (fma) or rounded twice (the kernel's
+// build has FMA or not: its AVX2/AVX-512 clones fuse, the baseline one does not).
+std::vector<double> stage_oracle(const TransitionMatrix& P, std::int64_t lines, std::int64_t inner,
+                                 const std::vector<double>& source, bool fused) {
+  const std::int64_t S = P.outerSize();
+  std::vector<double> target(static_cast<size_t>(lines * S * inner));
+  for (std::int64_t o = 0; o < lines; ++o)
+    for (std::int64_t s = 0; s < S; ++s)
+      for (std::int64_t i = 0; i < inner; ++i) {
+        double acc = 0.0;
+        for (TransitionMatrix::InnerIterator it(P, s); it; ++it) {
+          const double x = source[static_cast<size_t>((o * S + it.col()) * inner + i)];
+          if (fused) {
+            acc = std::fma(it.value(), x, acc);
+          } else {
+            volatile double product = it.value() * x;  // rounded on its own
+            acc = acc + product;
+          }
+        }
+        target[static_cast<size_t>((o * S + s) * inner + i)] = acc;
+      }
+  return target;
+}
+
+// Rows of very different lengths (so register blocks of rows have long tails), some empty, and
+// rows that reach the last state (the vector loads must not read past the source: those rows
+// go one by one).
+TransitionMatrix uneven_rows(std::mt19937_64& rng, int S) {
+  std::uniform_real_distribution<double> uni(0.0, 1.0);
+  std::vector<Eigen::Triplet<double, std::int32_t>> entries;
+  for (int s = 0; s < S; ++s) {
+    if (s % 11 == 5) continue;  // empty
+    const bool to_last = s % 7 == 3;
+    const int half = 1 + static_cast<int>(uni(rng) * (s % 3 == 0 ? 12 : 3));
+    const int centre = to_last ? S - 1 : static_cast<int>(uni(rng) * S);
+    for (int c = std::max(0, centre - half); c <= std::min(S - 1, centre + half); ++c)
+      if (uni(rng) < 0.9 || c == S - 1) entries.emplace_back(s, c, uni(rng) / (2 * half + 1));
+  }
+  TransitionMatrix P(S, S);
+  P.setFromTriplets(entries.begin(), entries.end());
+  P.makeCompressed();
+  return P;
+}
+
+TEST(BlockStage, EveryPathIsTheDefinitionsChainBitForBit) {
+  std::mt19937_64 rng(77);
+  for (std::int64_t inner : {1, 2, 3, 4, 5, 6, 7, 8, 9, 16, 63, 64, 65, 130}) {
+    for (int S : {1, 3, 9, 37}) {
+      const TransitionMatrix P = uneven_rows(rng, S);
+      for (std::int64_t lines : {1, 3}) {
+        const std::vector<double> v = patterned_values(rng, lines, S, inner);
+        const std::vector<double> fused = stage_oracle(P, lines, inner, v, true);
+        const std::vector<double> rounded = stage_oracle(P, lines, inner, v, false);
+        for (bool skip : {false, true})
+          for (int threads : {1, 2}) {
+            omp_set_num_threads(threads);
+            std::vector<double> out(v.size(), -1.0);
+            block_stage(P, whole_block_stage(P, lines, inner), v.data(), out.data(), threads > 1, skip);
+            const size_t bytes = v.size() * sizeof(double);
+            const bool same = std::memcmp(out.data(), fused.data(), bytes) == 0 ||
+                              std::memcmp(out.data(), rounded.data(), bytes) == 0;
+            EXPECT_TRUE(same) << "inner " << inner << ", S " << S << ", lines " << lines << ", skip " << skip
+                              << ", threads " << threads;
+          }
+        omp_set_num_threads(omp_get_num_procs());
+      }
+    }
   }
 }
 
