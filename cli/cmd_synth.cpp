@@ -1,6 +1,5 @@
 // `mlsr synth PROBLEM -o POLICY.h5 [--threads N] [--memory-limit GIB] [--json]`:
 // the whole synthesis; writes the policy table atomically (SPEC §7, §11).
-#include <omp.h>
 
 #include <algorithm>
 #include <cstdint>
@@ -85,13 +84,13 @@ void print_synthesis_text(const Synthesis& s, const PolicyTable& table, const Po
 
 void run_synth(const SynthOptions& opts) {
   const SynthOptions* o = &opts;
-  if (o->threads > 0) omp_set_num_threads(o->threads);
   const Problem problem = load_problem(o->problem);
   SynthesisOptions options;
   // Under mpirun (docs/distributed.md): slabs per rank, --memory-limit per rank; rank 0
   // logs, assembles the policy and writes the file (the same file as one process's).
   options.communicator = communicator();
   options.progress = is_root();
+  options.threads = o->threads;
   if (o->memory_limit_gib > 0) options.memory_limit_bytes = static_cast<std::int64_t>(o->memory_limit_gib * (1 << 30));
   if (options.communicator && problem.layers_auto)
     throw mlsr::Error(problem.source_path + ": [layers_auto] runs in one process (the layer search is not distributed); "
@@ -124,7 +123,7 @@ void run_synth(const SynthOptions& opts) {
   }
   write_policy_file(o->output, table);
 
-  const SynthReport report{&s, &table, o->output, process_peaks(), omp_get_max_threads(),
+  const SynthReport report{&s, &table, o->output, process_peaks(), s.threads,
                            options.communicator ? options.communicator->size() : 1};
   const nlohmann::json j = to_json(report);
   const PolicySummary summary = summarize_policy(table);

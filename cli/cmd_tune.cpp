@@ -3,7 +3,6 @@
 // winner as a plain problem file (explicit [[layers]], covers, similarity.D or a box's w,
 // abstraction.method) atomically, so that `mlsr synth OUT.toml` reproduces the
 // bound without the search. The written file is read back and checked first.
-#include <omp.h>
 
 #include <cstdio>
 #include <iostream>
@@ -35,13 +34,13 @@ void add_tune_command(CLI::App& app, int& exit_code) {
   sub->add_option("--memory-limit", o->memory_limit_gib, "memory limit in GiB (default: 80 % of RAM)")->check(CLI::PositiveNumber);
   sub->add_flag("--json", o->json, "print one JSON object on stdout");
   sub->callback([o, &exit_code] {
-    if (o->threads > 0) omp_set_num_threads(o->threads);
     const Problem problem = load_problem(o->problem);
     if (!problem.layers_auto)
       throw Error(o->problem + ": mlsr tune needs a [layers_auto] table (count, objective, budget_seconds) in place "
                   "of [[layers]]; this problem lists its layers");
     LayerSearchOptions options;
     options.synthesis.progress = true;
+    options.synthesis.threads = o->threads;
     if (o->memory_limit_gib > 0)
       options.synthesis.memory_limit_bytes = static_cast<std::int64_t>(o->memory_limit_gib * (1 << 30));
     const LayerSearchResult r = search_layers(problem, options);

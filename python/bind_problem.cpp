@@ -1,8 +1,6 @@
 // mlsr.Problem, mlsr.quantify, mlsr.synthesize and mlsr.tune (docs/python.md).
 // Problems are validated by the same parser as the command line (common/spec/problem.hpp);
 // the synthesis is synth/pipeline/synthesis.hpp's, so its results are the CLI's bit for bit.
-#include <omp.h>
-
 #include <optional>
 #include <string>
 
@@ -25,16 +23,14 @@
 namespace mlsr::python {
 namespace {
 
-// OpenMP threads for one call (None: as configured), restored afterwards.
-struct ThreadsFor {
-  int previous = omp_get_max_threads();
-  explicit ThreadsFor(std::optional<int> threads) {
-    if (!threads) return;
-    if (*threads < 1) throw Error("threads = " + std::to_string(*threads) + ": give a positive count, or None for all cores");
-    omp_set_num_threads(*threads);
-  }
-  ~ThreadsFor() { omp_set_num_threads(previous); }
-};
+// The OpenMP threads of one call (None: 0, OpenMP's default), passed down in the options
+// (common/core/thread_count.hpp): OpenMP's own count is never set, so calls from two Python
+// threads with different counts (the GIL released by long_call) do not interfere.
+int threads_of(std::optional<int> threads) {
+  if (!threads) return 0;
+  if (*threads < 1) throw Error("threads = " + std::to_string(*threads) + ": give a positive count, or None for all cores");
+  return *threads;
+}
 
 // mlsr.Problem.info(): `mlsr info --json` (synth/report/info_report.hpp), in one process.
 py::object problem_info(const Problem& p, std::optional<double> memory_limit_gib) {
@@ -57,7 +53,7 @@ py::object policy_with_report(const Synthesis& s, const std::optional<std::strin
     return t;
   });
   const nlohmann::json report =
-      to_json(SynthReport{&s, table.get(), output.value_or(""), {peak_resident_bytes()}, omp_get_max_threads(), 1});
+      to_json(SynthReport{&s, table.get(), output.value_or(""), {peak_resident_bytes()}, s.threads, 1});
   py::object policy = py::cast(table);
   policy.attr("report") = to_python(report);
   return policy;
@@ -65,8 +61,8 @@ py::object policy_with_report(const Synthesis& s, const std::optional<std::strin
 
 py::object synthesize_problem(const Problem& p, std::optional<int> threads, bool progress,
                               std::optional<std::string> output) {
-  ThreadsFor scope(threads);
   SynthesisOptions options;
+  options.threads = threads_of(threads);
   options.progress = progress;
   if (!p.layers_auto) {
     const Synthesis s = long_call([&] { return synthesize(p, options); });
@@ -89,9 +85,10 @@ py::tuple tune_problem(const Problem& p, std::optional<double> budget_seconds, s
       throw Error("budget_seconds = " + std::to_string(*budget_seconds) + ": give a positive number of seconds");
     q.layers_auto->budget_seconds = *budget_seconds;
   }
-  ThreadsFor scope(threads);
+  const int count = threads_of(threads);
   LayerSearchResult r = long_call([&] {
     LayerSearchOptions so;
+    so.synthesis.threads = count;
     so.synthesis.progress = progress;
     return search_layers(q, so);
   });

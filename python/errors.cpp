@@ -11,7 +11,7 @@ namespace mlsr::python {
 
 bool python_interrupted() {
   using Clock = std::chrono::steady_clock;
-  static Clock::time_point last{};
+  static thread_local Clock::time_point last{};  // per calling thread (two Python threads at once)
   const Clock::time_point now = Clock::now();
   if (now - last < std::chrono::milliseconds(50)) return false;
   last = now;

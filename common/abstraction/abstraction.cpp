@@ -11,6 +11,7 @@
 #include "common/abstraction/axis_masses.hpp"
 #include "common/model/gaussian.hpp"
 #include "common/core/memory.hpp"
+#include "common/core/thread_count.hpp"
 
 namespace mlsr {
 
@@ -185,7 +186,8 @@ void make_columns_relative(Abstraction& abs, std::int64_t first) {
 }  // namespace
 
 Abstraction build_abstraction(const LinearModel& model, const Grid& grid, const Eigen::MatrixXd& inputs,
-                              double tolerance, std::int64_t memory_limit_bytes, std::optional<CellRange> rows) {
+                              double tolerance, std::int64_t memory_limit_bytes, std::optional<CellRange> rows,
+                              int threads) {
   const CellRange range = rows.value_or(CellRange{0, grid.num_cells});
   ensure(range.first >= 0 && range.first <= range.end && range.end <= grid.num_cells, "abstraction rows within the grid");
   const AbstractionSize size = estimate_abstraction_size(grid, model, inputs.rows(), tolerance, range);
@@ -207,7 +209,7 @@ Abstraction build_abstraction(const LinearModel& model, const Grid& grid, const 
 
   // One contiguous block of rows per thread of the team the runtime actually
   // grants (it may be smaller than asked: thread limits, nested regions).
-  const int max_threads = omp_get_max_threads();
+  const int max_threads = thread_count(threads);
   std::vector<RowBuffers> buffers(static_cast<size_t>(max_threads));
   int team = 1;
 

@@ -73,8 +73,9 @@ AbstractionSize estimate_abstraction_size(const Grid& grid, const LinearModel& m
 // the rows are bitwise those of the whole build). Refuses (Error naming the numbers) when the size bound exceeds
 // memory_limit_bytes. Uses OpenMP over rows; the result does not depend on
 // the thread count.
+// threads: the OpenMP team (≤ 0: omp_get_max_threads(), common/core/thread_count.hpp).
 Abstraction build_abstraction(const LinearModel& model, const Grid& grid, const Eigen::MatrixXd& inputs,
                               double tolerance, std::int64_t memory_limit_bytes,
-                              std::optional<CellRange> rows = std::nullopt);
+                              std::optional<CellRange> rows = std::nullopt, int threads = 0);
 
 }  // namespace mlsr

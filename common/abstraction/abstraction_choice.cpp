@@ -9,6 +9,7 @@
 #include "common/logic/epsilon_labels.hpp"
 #include "common/model/gaussian.hpp"
 #include "common/core/memory.hpp"
+#include "common/core/thread_count.hpp"
 #include "common/abstraction/separable_abstraction.hpp"
 #include "common/abstraction/snapped_abstraction.hpp"
 
@@ -153,9 +154,9 @@ AbstractionChoice choose_abstraction_method(AbstractionMethod requested, const L
 }
 
 std::vector<std::uint8_t> live_cells(const std::vector<Region>& regions, const LinearModel& model, const Grid& grid,
-                                     const Dfa& dfa) {
+                                     const Dfa& dfa, int threads) {
   std::vector<std::uint8_t> live(static_cast<size_t>(grid.num_cells), 0);
-#pragma omp parallel for schedule(static) if (grid.num_cells > 65536)
+#pragma omp parallel for schedule(static) num_threads(thread_count(threads)) if (grid.num_cells > 65536)
   for (std::int64_t cell = 0; cell < grid.num_cells; ++cell) {
     if (!grid.inside[static_cast<size_t>(cell)]) continue;
     const std::uint32_t letter = letter_at(model.C * grid.center(cell), regions);

@@ -97,8 +97,9 @@ AbstractionChoice choose_abstraction_method(AbstractionMethod requested, const L
 // common/abstraction/block_stage.hpp): inside X, and some active DFA state's successor on the letter of
 // the cell centre's output is not the sink. The ε-labels move the regions' edges by ε; this
 // is for estimates only.
+// threads: the OpenMP team (≤ 0: omp_get_max_threads(), common/core/thread_count.hpp).
 std::vector<std::uint8_t> live_cells(const std::vector<Region>& regions, const LinearModel& model, const Grid& grid,
-                                     const Dfa& dfa);
+                                     const Dfa& dfa, int threads = 0);
 
 // The sweeps a DP of this DFA is expected to take: with a cycle among the active states
 // auto_cyclic_sweeps; else the values are exact after the longest chain of active states,

@@ -13,6 +13,7 @@
 #include "common/model/gaussian.hpp"
 #include "common/core/memory.hpp"
 #include "common/core/rounding_slack.hpp"
+#include "common/core/thread_count.hpp"
 
 namespace mlsr {
 
@@ -302,12 +303,12 @@ void check_block_memory(const BlockEstimate& e, std::int64_t limit, std::int64_t
 
 // The truncation figures per row (cell, û) of the object's cells: Π in_b − Π kept_b and Σ_b
 // bound_b (a slab's maxima; the maximum over the ranks is the whole grid's, bitwise).
-void block_truncation(BlockAbstraction& s, const Grid& grid) {
+void block_truncation(BlockAbstraction& s, const Grid& grid, int threads) {
   const auto B = static_cast<size_t>(s.num_blocks());
   const int M = s.num_inputs();
   double worst_mass = 0.0, worst_bound = 0.0;
   const std::int64_t first = s.first_cell, end = s.first_cell + s.num_cells;
-#pragma omp parallel for reduction(max : worst_mass, worst_bound) schedule(static) if (s.num_cells > 4096)
+#pragma omp parallel for reduction(max : worst_mass, worst_bound) schedule(static) num_threads(threads) if (s.num_cells > 4096)
   for (std::int64_t cell = first; cell < end; ++cell) {
     if (!grid.inside[static_cast<size_t>(cell)]) continue;
     std::int64_t state[16];
@@ -374,12 +375,13 @@ void set_block_index(BlockAbstraction& s, const Grid& grid) {
 }
 
 // The rows of every block (whole, also in a slab), the drives, the slack and the stage keys.
-void build_block_rows(BlockAbstraction& s, const LinearModel& model, const Grid& grid, std::int64_t memory_limit_bytes) {
+void build_block_rows(BlockAbstraction& s, const LinearModel& model, const Grid& grid, std::int64_t memory_limit_bytes,
+                      int threads) {
   std::vector<std::int64_t> terms;
   std::vector<int> factors;
   for (const auto& dims : s.blocks) {
     const BlockSetup setup = block_setup(model, grid, s.inputs, dims);
-    s.rows.push_back(build_abstraction(setup.model, setup.grid, setup.drives, s.tolerance, memory_limit_bytes));
+    s.rows.push_back(build_abstraction(setup.model, setup.grid, setup.drives, s.tolerance, memory_limit_bytes, std::nullopt, threads));
     s.drive_index.push_back(setup.drive_of);
     std::int64_t widest = 0;
     for (const TransitionMatrix& P : s.rows.back().transitions)
@@ -401,7 +403,9 @@ void build_block_rows(BlockAbstraction& s, const LinearModel& model, const Grid&
 }  // namespace
 
 BlockAbstraction build_block_abstraction(const LinearModel& model, const Grid& grid, const Eigen::MatrixXd& inputs,
-                                         double tolerance, std::int64_t memory_limit_bytes, std::optional<CellRange> rows) {
+                                         double tolerance, std::int64_t memory_limit_bytes, std::optional<CellRange> rows,
+                                         int requested_threads) {
+  const int threads = thread_count(requested_threads);
   const CellRange range = rows.value_or(CellRange{0, grid.num_cells});
   ensure(range.first < range.end && is_whole_rows(range, grid.cells), "a block slab is whole axis-0 rows of the grid");
   const BlockEstimate e = estimate_block_abstraction(model, grid, inputs, tolerance, 1);
@@ -423,16 +427,17 @@ BlockAbstraction build_block_abstraction(const LinearModel& model, const Grid& g
   s.block_cells = e.block_cells;
   s.inside.assign(grid.inside.begin() + range.first, grid.inside.begin() + range.end);
   s.all_inside = std::all_of(s.inside.begin(), s.inside.end(), [](std::uint8_t b) { return b != 0; });
-  build_block_rows(s, model, grid, memory_limit_bytes);
+  build_block_rows(s, model, grid, memory_limit_bytes, threads);
   const CellRange read = block_read_cells(s, grid);
   s.read_first = read.first;
   s.read_cells = read.size();
   set_block_index(s, grid);
-  block_truncation(s, grid);
+  block_truncation(s, grid, threads);
   return s;
 }
 
-std::int64_t BlockAbstraction::contract(int b, int drive, const double* source, int lanes, double* target) const {
+std::int64_t BlockAbstraction::contract(int b, int drive, const double* source, int lanes, double* target,
+                                       int threads) const {
   std::int64_t state_cells = 1;  // the cells of one state of block b (the blocks after it)
   for (int c = b + 1; c < num_blocks(); ++c) state_cells *= block_cells[static_cast<size_t>(c)];
   const TransitionMatrix& P = rows[static_cast<size_t>(b)].transitions[static_cast<size_t>(drive)];
@@ -442,7 +447,8 @@ std::int64_t BlockAbstraction::contract(int b, int drive, const double* source, 
   BlockStageShape shape{read_cells / (S * state_cells), state_cells * lanes, 0, S, 0, S};
   if (b == 0) shape = {1, state_cells * lanes, first_cell / state_cells, (first_cell + num_cells) / state_cells,
                        read_first / state_cells, read_cells / state_cells};
-  return block_stage(P, shape, source, target, skip_zeros && num_cells * lanes >= parallel_threshold, skip_zeros);
+  return block_stage(P, shape, source, target, skip_zeros && num_cells * lanes >= parallel_threshold, skip_zeros,
+                     threads);
 }
 
 void BlockAbstraction::allocate_work(int K) const {
@@ -464,13 +470,13 @@ void BlockAbstraction::allocate_work(int K) const {
 
 // Whether `values` is the array last prepared, by content: the kept lanes bit for bit and
 // the dropped ones 0.
-bool BlockAbstraction::same_values(const double* values, int K) const {
+bool BlockAbstraction::same_values(const double* values, int K, int threads) const {
   const Work& w = handle_.work;
   if (!w.valid_values) return false;
   const bool permuted = !block_index.empty();
   const int L = w.lanes;
   bool same = true;
-#pragma omp parallel for schedule(static) reduction(&& : same) if (read_cells * K >= parallel_threshold)
+#pragma omp parallel for schedule(static) reduction(&& : same) num_threads(threads) if (read_cells * K >= parallel_threshold)
   for (std::int64_t cell = 0; cell < read_cells; ++cell) {
     const double* a = values + cell * K;
     const double* c = w.values.data() + (permuted ? block_index[static_cast<size_t>(cell)] : cell) * L;
@@ -482,11 +488,11 @@ bool BlockAbstraction::same_values(const double* values, int K) const {
   return same;
 }
 
-void BlockAbstraction::prepare(const double* values, int K) const {
+void BlockAbstraction::prepare(const double* values, int K, int threads) const {
   Work& w = handle_.work;
   if (w.K != K) allocate_work(K);
   // The same value array (by content) keeps the shared partial results.
-  if (same_values(values, K)) return;
+  if (same_values(values, K, threads)) return;
   // The lanes: the value vectors with a non-zero entry (a zero vector's expectation is 0).
   std::vector<std::uint8_t> nonzero(static_cast<size_t>(K), skip_zeros ? 0 : 1);
   for (std::int64_t i = 0; i < read_cells * K && skip_zeros; ++i)
@@ -497,7 +503,7 @@ void BlockAbstraction::prepare(const double* values, int K) const {
   for (int k = 0; k < K; ++k) w.lane_of[static_cast<size_t>(k)] = nonzero[static_cast<size_t>(k)] ? w.lanes++ : -1;
   const int L = w.lanes;
   const bool permuted = !block_index.empty();
-#pragma omp parallel for schedule(static) if (read_cells * K >= parallel_threshold)
+#pragma omp parallel for schedule(static) num_threads(threads) if (read_cells * K >= parallel_threshold)
   for (std::int64_t cell = 0; cell < read_cells; ++cell) {
     double* to = w.values.data() + (permuted ? block_index[static_cast<size_t>(cell)] : cell) * L;
     for (int k = 0; k < K; ++k)
@@ -507,10 +513,12 @@ void BlockAbstraction::prepare(const double* values, int K) const {
   for (auto& v : w.valid) std::fill(v.begin(), v.end(), 0);
 }
 
-void BlockAbstraction::expectation(int input, const double* values, int K, double* out, double* /*scratch*/) const {
+void BlockAbstraction::expectation(int input, const double* values, int K, double* out, double* /*scratch*/,
+                                   int requested_threads) const {
+  const int threads = thread_count(requested_threads);
   Work& w = handle_.work;
   std::lock_guard<std::mutex> lock(w.mutex);
-  prepare(values, K);
+  prepare(values, K, threads);
   const int L = w.lanes;
   if (L == 0) {  // every vector 0: so is every expectation
     std::fill(out, out + num_cells * K, 0.0);
@@ -539,7 +547,7 @@ void BlockAbstraction::expectation(int input, const double* values, int K, doubl
     } else {
       target = source == w.ping.data() ? w.pong.data() : w.ping.data();
     }
-    handle_.multiply_adds += contract(b, drive_index[static_cast<size_t>(b)][u], source, L, target);
+    handle_.multiply_adds += contract(b, drive_index[static_cast<size_t>(b)][u], source, L, target, threads);
     if (b >= 1 && key_shared[static_cast<size_t>(b)][key]) w.valid[static_cast<size_t>(b)][key] = 1;
     source = target;
   }
@@ -547,7 +555,7 @@ void BlockAbstraction::expectation(int input, const double* values, int K, doubl
   // stage's target starts at the slab's first cell (read index `shift`; one process: 0).
   const bool permuted = !block_index.empty();
   const std::int64_t shift = first_cell - read_first;
-#pragma omp parallel for schedule(static) if (num_cells * K >= parallel_threshold)
+#pragma omp parallel for schedule(static) num_threads(threads) if (num_cells * K >= parallel_threshold)
   for (std::int64_t cell = 0; cell < num_cells; ++cell) {
     double* to = out + cell * K;
     if (!all_inside && !inside[static_cast<size_t>(cell)]) {

@@ -138,7 +138,8 @@ struct BlockAbstraction {
   std::int64_t stored_entries() const;
   std::int64_t bytes() const;  // the block rows and the index (not the work arrays)
   std::int64_t work_bytes(int K) const;  // the work arrays for K vectors (over the read cells)
-  void expectation(int input, const double* values, int K, double* out, double* scratch) const;
+  // threads: the OpenMP team (≤ 0: omp_get_max_threads(), common/core/thread_count.hpp).
+  void expectation(int input, const double* values, int K, double* out, double* scratch, int threads = 0) const;
   // Multiply-adds of one sweep (every input once) with K vectors, the shared stages once,
   // no zero skipped, on the whole grid: the structure's figure (an upper bound of what a
   // one-process sweep does; the same on every rank of a distributed run).
@@ -185,9 +186,9 @@ struct BlockAbstraction {
     std::int64_t multiply_adds = 0;  // done by expectation(), guarded by work.mutex
   };
   void allocate_work(int K) const;
-  bool same_values(const double* values, int K) const;
-  void prepare(const double* values, int K) const;
-  std::int64_t contract(int b, int drive, const double* source, int lanes, double* target) const;
+  bool same_values(const double* values, int K, int threads) const;
+  void prepare(const double* values, int K, int threads) const;
+  std::int64_t contract(int b, int drive, const double* source, int lanes, double* target, int threads) const;
   mutable WorkHandle handle_;
 };
 
@@ -196,6 +197,6 @@ struct BlockAbstraction {
 // rows: a slab of whole axis-0 rows (all cells when absent).
 BlockAbstraction build_block_abstraction(const LinearModel& model, const Grid& grid, const Eigen::MatrixXd& inputs,
                                          double tolerance, std::int64_t memory_limit_bytes,
-                                         std::optional<CellRange> rows = std::nullopt);
+                                         std::optional<CellRange> rows = std::nullopt, int threads = 0);
 
 }  // namespace mlsr

@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cstring>
 
+#include "common/core/thread_count.hpp"
+
 namespace mlsr {
 
 namespace {
@@ -143,13 +145,13 @@ BlockStageShape whole_block_stage(const TransitionMatrix& P, std::int64_t lines,
 }
 
 std::int64_t block_stage(const TransitionMatrix& P, const BlockStageShape& shape, const double* source, double* target,
-                         bool parallel, bool skip_zeros) {
+                         bool parallel, bool skip_zeros, int threads) {
   const std::int64_t inner = shape.inner;
   const std::int64_t tile = inner <= kShortInner ? inner : kTile;
   const std::int64_t tiles = (inner + tile - 1) / tile;
   std::int64_t done = 0;
   // Dynamic: with zeros skipped the jobs' costs differ widely (a zero line costs a scan).
-#pragma omp parallel for schedule(dynamic, 4) reduction(+ : done) if (parallel)
+#pragma omp parallel for schedule(dynamic, 4) reduction(+ : done) num_threads(thread_count(threads)) if (parallel)
   for (std::int64_t job = 0; job < shape.lines * tiles; ++job) {
     const std::int64_t o = job / tiles, t0 = (job % tiles) * tile;
     done += stage_job(P, shape, o, t0, std::min(tile, inner - t0), source, target, skip_zeros);
@@ -158,8 +160,8 @@ std::int64_t block_stage(const TransitionMatrix& P, const BlockStageShape& shape
 }
 
 std::int64_t block_stage(const TransitionMatrix& P, std::int64_t lines, std::int64_t inner, const double* source,
-                         double* target, bool parallel) {
-  return block_stage(P, whole_block_stage(P, lines, inner), source, target, parallel, true);
+                         double* target, bool parallel, int threads) {
+  return block_stage(P, whole_block_stage(P, lines, inner), source, target, parallel, true, threads);
 }
 
 std::int64_t block_stage_dense(const TransitionMatrix& P, std::int64_t lines, std::int64_t inner, const double* source,

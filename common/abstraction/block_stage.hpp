@@ -48,11 +48,12 @@ struct BlockStageShape {
 // The whole stage: every row, every state (S = P's rows).
 BlockStageShape whole_block_stage(const TransitionMatrix& P, std::int64_t lines, std::int64_t inner);
 
+// threads: the team when parallel (≤ 0: omp_get_max_threads(), common/core/thread_count.hpp).
 std::int64_t block_stage(const TransitionMatrix& P, const BlockStageShape& shape, const double* source, double* target,
-                         bool parallel, bool skip_zeros);
+                         bool parallel, bool skip_zeros, int threads = 0);
 
 std::int64_t block_stage(const TransitionMatrix& P, std::int64_t lines, std::int64_t inner, const double* source,
-                         double* target, bool parallel);
+                         double* target, bool parallel, int threads = 0);
 
 // The same without skipping zeros (every term of every row): the reference the tests hold
 // block_stage to, bit for bit.

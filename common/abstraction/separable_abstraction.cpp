@@ -14,6 +14,7 @@
 #include "common/model/gaussian.hpp"
 #include "common/core/memory.hpp"
 #include "common/core/rounding_slack.hpp"
+#include "common/core/thread_count.hpp"
 
 namespace mlsr {
 
@@ -236,10 +237,10 @@ void find_read_rows(SeparableAbstraction& s, const Grid& grid, int M, bool slab)
 // Truncation per row (cell, u): in_box − kept = Π in_box_d − Π kept_d ≤ Σ_d dropped_d; the
 // maxima over the slab's rows.
 void record_truncation(SeparableAbstraction& s, const Grid& grid, const CellRange& range, int M,
-                       const std::vector<double>& in_box, const std::vector<double>& dropped) {
+                       const std::vector<double>& in_box, const std::vector<double>& dropped, int threads) {
   const int n = grid.dim();
   double worst_mass = 0.0, worst_bound = 0.0;
-#pragma omp parallel for reduction(max : worst_mass, worst_bound) schedule(static) if (range.size() * M > 100000)
+#pragma omp parallel for reduction(max : worst_mass, worst_bound) schedule(static) num_threads(threads) if (range.size() * M > 100000)
   for (std::int64_t row = 0; row < range.size() * M; ++row) {
     const std::int64_t cell = range.first + row / M;
     const int u = static_cast<int>(row % M);
@@ -266,7 +267,7 @@ void record_truncation(SeparableAbstraction& s, const Grid& grid, const CellRang
 SeparableAbstraction build_separable_abstraction(const LinearModel& model, const Grid& grid,
                                                  const Eigen::MatrixXd& inputs, double tolerance,
                                                  std::int64_t memory_limit_bytes, std::optional<CellRange> rows,
-                                                 SeparableOptions options) {
+                                                 SeparableOptions options, int threads) {
   check_separable_applies(model, grid, inputs, tolerance, memory_limit_bytes);
 
   const int n = grid.dim();
@@ -300,7 +301,7 @@ SeparableAbstraction build_separable_abstraction(const LinearModel& model, const
   find_read_rows(s, grid, M, rows.has_value());
   s.workspace_cells = std::max(s.num_cells, s.read_rows * row_cells);
 
-  record_truncation(s, grid, range, M, in_box, dropped);
+  record_truncation(s, grid, range, M, in_box, dropped, thread_count(threads));
   return s;
 }
 
@@ -341,14 +342,14 @@ struct StageShape {
 __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
 #endif
 void band_stage(const SeparableAbstraction& s, std::int64_t row_base, std::int64_t block_base, const StageShape& g,
-                const double* source, double* target, bool parallel) {
+                const double* source, double* target, bool parallel, int threads) {
   const std::int64_t per_line4 = g.inner / 4, scalar_first = per_line4 * 4, per_line1 = g.inner - scalar_first;
   const std::int64_t vector_columns = g.lines * per_line4, scalar_columns = g.lines * per_line1;
   const std::int64_t vector_groups = (vector_columns + kVectors - 1) / kVectors;
   const std::int64_t groups = vector_groups + (scalar_columns + kVectors - 1) / kVectors;
   const std::int64_t block_lo = g.output_first / kBlockRows;
   const std::int64_t block_hi = (g.output_first + g.outputs + kBlockRows - 1) / kBlockRows;
-#pragma omp parallel for schedule(static) if (parallel)
+#pragma omp parallel for schedule(static) num_threads(threads) if (parallel)
   for (std::int64_t group = 0; group < groups; ++group) {
     const bool vec = group < vector_groups;
     const std::int64_t c0 = vec ? group * kVectors : (group - vector_groups) * kVectors;
@@ -390,7 +391,7 @@ void band_stage(const SeparableAbstraction& s, std::int64_t row_base, std::int64
 
 }  // namespace
 
-void SeparableAbstraction::contract(int d, int input, const double* source, int K, double* target) const {
+void SeparableAbstraction::contract(int d, int input, const double* source, int K, double* target, int threads) const {
   const int n = state_dim;
   std::int64_t grid_cells = 1;
   for (int c : cells) grid_cells *= c;
@@ -406,10 +407,12 @@ void SeparableAbstraction::contract(int d, int input, const double* source, int 
   g.output_first = d > 0 ? 0 : first_row;
   g.source_first = d > 0 ? 0 : read_first_row;
   band_stage(*this, row_base[static_cast<size_t>(input * n + d)], block_base[static_cast<size_t>(input * n + d)], g,
-             source, target, num_cells * K >= parallel_threshold);
+             source, target, num_cells * K >= parallel_threshold, threads);
 }
 
-void SeparableAbstraction::expectation(int input, const double* values, int K, double* out, double* scratch) const {
+void SeparableAbstraction::expectation(int input, const double* values, int K, double* out, double* scratch,
+                                       int requested_threads) const {
+  const int threads = thread_count(requested_threads);
   const int n = state_dim;
   const std::int64_t N = num_cells;
   if (!share_stages) {
@@ -417,7 +420,7 @@ void SeparableAbstraction::expectation(int input, const double* values, int K, d
     for (int d = n - 1; d >= 0; --d) {  // contract the last dimension first
       // The last stage (d = 0) writes to out; earlier stages alternate so that it does.
       double* target = (d % 2 == 0) ? out : scratch;
-      contract(d, input, source, K, target);
+      contract(d, input, source, K, target, threads);
       source = target;
     }
   } else {
@@ -443,12 +446,12 @@ void SeparableAbstraction::expectation(int input, const double* values, int K, d
       const double* source = values;
       for (int d = n - 1; d >= 1; --d) {
         double* target = d == 1 ? partial.data() : (d % 2 == 0 ? scratch : out);
-        contract(d, input, source, K, target);
+        contract(d, input, source, K, target, threads);
         source = target;
       }
       cache_.valid[g] = 1;
     }
-    contract(0, input, partial.data(), K, out);
+    contract(0, input, partial.data(), K, out, threads);
   }
   if (!all_inside)
     for (std::int64_t cell = 0; cell < N; ++cell)

@@ -129,13 +129,14 @@ struct SeparableAbstraction {
   int num_inputs() const { return static_cast<int>(inputs.rows()); }
   std::int64_t factor_entries() const { return static_cast<std::int64_t>(masses.size()); }
   std::int64_t bytes() const;
-  void expectation(int input, const double* values, int K, double* out, double* scratch) const;
+  // threads: the OpenMP team (≤ 0: omp_get_max_threads(), common/core/thread_count.hpp).
+  void expectation(int input, const double* values, int K, double* out, double* scratch, int threads = 0) const;
   // Multiply-adds of one sweep (every input once) with K value vectors, stages shared or not.
   double sweep_multiply_adds(int K) const;
 
  private:
   // One 1-D contraction on axis d with the factor rows of `input`.
-  void contract(int d, int input, const double* source, int K, double* target) const;
+  void contract(int d, int input, const double* source, int K, double* target, int threads) const;
   mutable SeparableStageCache cache_;
 };
 
@@ -172,6 +173,6 @@ SeparableAbstraction build_separable_abstraction(const LinearModel& model, const
                                                  const Eigen::MatrixXd& inputs, double tolerance,
                                                  std::int64_t memory_limit_bytes,
                                                  std::optional<CellRange> rows = std::nullopt,
-                                                 SeparableOptions options = {});
+                                                 SeparableOptions options = {}, int threads = 0);
 
 }  // namespace mlsr

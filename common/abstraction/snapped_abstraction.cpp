@@ -13,6 +13,7 @@
 #include "common/core/memory.hpp"
 #include "common/core/rounding_slack.hpp"
 #include "common/abstraction/weighted_rows.hpp"
+#include "common/core/thread_count.hpp"
 
 namespace mlsr {
 namespace {
@@ -149,10 +150,10 @@ std::int64_t size_extended_grid(SnappedAbstraction& s, const Grid& grid, const L
 
 // target(x̂, û): the extended index of Π(A x̂ + B û + a), or −1 (beyond: value 0).
 void fill_targets(SnappedAbstraction& s, const Grid& grid, const LatticeTargets& lattice_target,
-                  const CellRange& range, int M, std::int64_t axis0_shift) {
+                  const CellRange& range, int M, std::int64_t axis0_shift, int threads) {
   const int n = grid.dim();
   s.target.assign(static_cast<size_t>(range.size() * M), -1);
-#pragma omp parallel for schedule(static) if (range.size() * M > 100000)
+#pragma omp parallel for schedule(static) num_threads(threads) if (range.size() * M > 100000)
   for (std::int64_t row = 0; row < range.size(); ++row) {
     const std::int64_t cell = range.first + row;
     if (!grid.inside[static_cast<size_t>(cell)]) continue;
@@ -178,7 +179,8 @@ void fill_targets(SnappedAbstraction& s, const Grid& grid, const LatticeTargets&
 
 SnappedAbstraction build_snapped_abstraction(const LinearModel& model, const Grid& grid,
                                              const Eigen::MatrixXd& inputs, double tolerance,
-                                             std::int64_t memory_limit_bytes, std::optional<CellRange> rows) {
+                                             std::int64_t memory_limit_bytes, std::optional<CellRange> rows,
+                                             int threads) {
   const int n = grid.dim();
   const auto M = static_cast<int>(inputs.rows());
   const CellRange range = rows.value_or(CellRange{0, grid.num_cells});
@@ -205,11 +207,12 @@ SnappedAbstraction build_snapped_abstraction(const LinearModel& model, const Gri
   const std::int64_t read_begin = size_extended_grid(s, grid, lattice_target, range, M, rows.has_value(), row_cells);
 
   const std::int64_t axis0_shift = rows ? read_begin : 0;  // lattice_target is in grid rows
-  fill_targets(s, grid, lattice_target, range, M, axis0_shift);
+  fill_targets(s, grid, lattice_target, range, M, axis0_shift, thread_count(threads));
   return s;
 }
 
-void SnappedAbstraction::convolve(const double* values, int K, double* out, double* scratch) const {
+void SnappedAbstraction::convolve(const double* values, int K, double* out, double* scratch, int requested_threads) const {
+  const int threads = thread_count(requested_threads);
   const int n = state_dim;
   const double* source = values;
   // Before stage d the dimensions < d have grid sizes, those > d extended sizes.
@@ -224,7 +227,7 @@ void SnappedAbstraction::convolve(const double* values, int K, double* out, doub
     // Tiles of the inner block: the input column of one tile stays in cache for all outputs e.
     const std::int64_t tile = weighted_rows_tile_for(inner, outer);
     const std::int64_t tiles = (inner + tile - 1) / tile;
-#pragma omp parallel for schedule(static) if (outer * extended * inner >= parallel_threshold)
+#pragma omp parallel for schedule(static) num_threads(threads) if (outer * extended * inner >= parallel_threshold)
     for (std::int64_t b = 0; b < outer * tiles; ++b) {
       const std::int64_t o = b / tiles, first = (b % tiles) * tile;
       const std::int64_t length_here = std::min(tile, inner - first);

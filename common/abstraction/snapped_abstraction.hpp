@@ -59,7 +59,8 @@ struct SnappedAbstraction {
 
   int num_inputs() const { return static_cast<int>(inputs.rows()); }
   std::int64_t bytes() const;
-  void convolve(const double* values, int K, double* out, double* scratch) const;
+  // threads: the OpenMP team (≤ 0: omp_get_max_threads(), common/core/thread_count.hpp).
+  void convolve(const double* values, int K, double* out, double* scratch, int threads = 0) const;
 };
 
 // Memory of the tables and of one K-vector convolution workspace (2 extended arrays).
@@ -72,7 +73,7 @@ std::int64_t estimate_snapped_bytes(const Grid& grid, const LinearModel& model, 
 SnappedAbstraction build_snapped_abstraction(const LinearModel& model, const Grid& grid,
                                              const Eigen::MatrixXd& inputs, double tolerance,
                                              std::int64_t memory_limit_bytes,
-                                             std::optional<CellRange> rows = std::nullopt);
+                                             std::optional<CellRange> rows = std::nullopt, int threads = 0);
 
 // The deviation box of the snapped abstraction: widths 2g (box[−g, g]).
 Eigen::VectorXd snapped_deviation_widths(const Grid& grid);

@@ -1,25 +1,17 @@
 #include "common/core/interruption.hpp"
 
-#include <atomic>
-#include <thread>
-
 #include "common/core/error.hpp"
 
 namespace mlsr {
 namespace {
-std::atomic<InterruptionCheck> installed_check{nullptr};
-std::atomic<std::thread::id> check_thread{};
+// Per thread: two calls from two threads (Python threads) each install and remove their own.
+thread_local InterruptionCheck installed_check = nullptr;
 }  // namespace
 
-void set_interruption_check(InterruptionCheck check) {
-  check_thread.store(std::this_thread::get_id(), std::memory_order_relaxed);
-  installed_check.store(check, std::memory_order_release);
-}
+void set_interruption_check(InterruptionCheck check) { installed_check = check; }
 
 void check_interruption() {
-  const InterruptionCheck check = installed_check.load(std::memory_order_acquire);
-  if (check == nullptr || std::this_thread::get_id() != check_thread.load(std::memory_order_relaxed)) return;
-  if (check()) throw Error(interrupted_message);
+  if (installed_check != nullptr && installed_check()) throw Error(interrupted_message);
 }
 
 }  // namespace mlsr

@@ -5,9 +5,10 @@
 // stop, check_interruption throws Error(interrupted_message, bad_input) and the call
 // unwinds like any other error: no policy or verification file is written.
 //
-// Without an installed check (the command line) check_interruption costs one relaxed
-// atomic load. The check is only consulted from the thread that installed it (OpenMP's
-// thread 0 of a region started there is that thread), so it needs no locking of its own.
+// Without an installed check (the command line) check_interruption costs one thread-local
+// load. The check is installed per thread and only consulted from the thread that installed
+// it (OpenMP's thread 0 of a region started there is that thread; the other threads of a
+// team have none), so two calls from two threads each keep their own and need no locking.
 #pragma once
 
 namespace mlsr {

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "common/core/error.hpp"
+#include "common/core/thread_count.hpp"
 
 namespace mlsr {
 namespace {
@@ -264,14 +265,14 @@ std::vector<std::uint32_t> letters_in_output_set(const Eigen::VectorXd& center, 
 }
 
 EpsilonSuccessors epsilon_successors(const Dfa& dfa, const Eigen::MatrixXd& outputs, double radius,
-                                     const std::vector<Region>& regions) {
+                                     const std::vector<Region>& regions, int threads) {
   OutputSet ball;
   ball.radius = radius;
-  return epsilon_successors(dfa, outputs, ball, regions);
+  return epsilon_successors(dfa, outputs, ball, regions, threads);
 }
 
 EpsilonSuccessors epsilon_successors(const Dfa& dfa, const Eigen::MatrixXd& outputs, const OutputSet& set,
-                                     const std::vector<Region>& regions) {
+                                     const std::vector<Region>& regions, int threads) {
   if (set.is_box && (set.radii.size() != outputs.cols() || !set.radii.allFinite() || !(set.radii.array() >= 0.0).all()))
     throw Error("epsilon_successors: the output box needs " + std::to_string(outputs.cols()) +
                 " finite radii ≥ 0, got " + std::to_string(set.radii.size()));
@@ -304,7 +305,7 @@ EpsilonSuccessors epsilon_successors(const Dfa& dfa, const Eigen::MatrixXd& outp
   };
   // One pass: `use(i, list)` for every (cell, q), i = cell·Q + q, with its sorted successors.
   auto each_successor_list = [&](auto&& use) {
-#pragma omp parallel if (cells >= 1024)
+#pragma omp parallel num_threads(thread_count(threads)) if (cells >= 1024)
     {
       std::vector<std::int32_t> list;  // one per thread, reused
 #pragma omp for schedule(dynamic, 64)

@@ -58,10 +58,11 @@ struct EpsilonSuccessors {
 
 // outputs: cells × q, row = C x̂ of the cell. dfa.ap must equal the region names
 // in order. Throws Error for mismatched dimensions or names, or a negative radius.
+// threads: the OpenMP team (≤ 0: omp_get_max_threads(), common/core/thread_count.hpp).
 EpsilonSuccessors epsilon_successors(const Dfa& dfa, const Eigen::MatrixXd& outputs, double radius,
-                                     const std::vector<Region>& regions);
+                                     const std::vector<Region>& regions, int threads = 0);
 // The same for a relation's output set C(εS) (a ball: exactly the above).
 EpsilonSuccessors epsilon_successors(const Dfa& dfa, const Eigen::MatrixXd& outputs, const OutputSet& set,
-                                     const std::vector<Region>& regions);
+                                     const std::vector<Region>& regions, int threads = 0);
 
 }  // namespace mlsr

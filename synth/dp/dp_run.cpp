@@ -6,6 +6,7 @@
 
 #include "common/core/error.hpp"
 #include "common/core/interruption.hpp"
+#include "common/core/thread_count.hpp"
 
 namespace mlsr {
 namespace dp {
@@ -51,6 +52,7 @@ void DpRun::allocate() {
   ensure(delta.rows() == layers.num_layers && delta.cols() == layers.num_layers, "δ is L × L");
   static_cast<SlotLayout&>(w) = make_slot_layout(dfa, layers, num_cells, num_inputs);
   w.min_parallel_cells = settings.min_parallel_cells;
+  w.threads = most_threads = thread_count(settings.threads);
   w.communication = settings.communication;
   const auto size = static_cast<size_t>(w.N * w.L * w.A);
   w.V.assign(size, 0.0);
@@ -153,8 +155,7 @@ SweepChange DpRun::kernel_sweep(bool evaluate) {
 
 SweepChange DpRun::sweep(bool evaluate) {
   check_interruption();  // between sweeps: a stop leaves no half-updated values behind
-  const int threads = chooser.next();
-  if (threads != current_threads) omp_set_num_threads(current_threads = threads);
+  const int threads = w.threads = chooser.next();
   const auto sweep_start = Clock::now();
   // Jacobi sweeps reduce their change and flags over the ranks (one max, in
   // swap_values_and_measure_change): every rank sees the same SweepChange.

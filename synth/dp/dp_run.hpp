@@ -18,7 +18,6 @@
 // order of operations are those of the single function this replaced (SPEC §6, docs/solver.md).
 #pragma once
 
-#include <omp.h>
 
 #include <chrono>
 #include <cstdint>
@@ -156,17 +155,11 @@ class DpRun {
   std::int64_t row_cells = 1;
   bool policy_steps = false;  // policy steps can run on this problem (policy_steps_can_run and the rows)
 
-  // The chosen count stays in force between sweeps too (extrapolation, checks, policy steps,
-  // the interval check): on a busy machine each region run with the full team can wait a
-  // scheduler time slice for its descheduled thread. Restored when the DP returns or throws.
-  struct RestoreThreads {
-    int count;
-    ~RestoreThreads() { omp_set_num_threads(count); }
-  };
-  int most_threads = omp_get_max_threads();
+  // The chosen count (w.threads) stays in force between sweeps too (extrapolation, checks,
+  // policy steps, the interval check): on a busy machine each region run with the full team
+  // can wait a scheduler time slice for its descheduled thread.
+  int most_threads = 1;  // thread_count(settings.threads), set by allocate()
   ThreadChooser chooser{1};
-  RestoreThreads restore_threads{most_threads};
-  int current_threads = most_threads;
 
   static constexpr int recent = 8;  // rate_estimate's window
   double ratios[recent] = {};

@@ -20,7 +20,7 @@ SweepChange swap_values_and_measure_change(Workspace& w) {
   double change = 0.0;
   int decreased = 0, increased = 0;
   std::swap(w.difference, w.previous_difference);
-#pragma omp parallel for reduction(max : change) reduction(| : decreased, increased) schedule(static) if (w.N >= w.min_parallel_cells)
+#pragma omp parallel for reduction(max : change) reduction(| : decreased, increased) schedule(static) num_threads(w.threads) if (w.N >= w.min_parallel_cells)
   for (size_t k = 0; k < w.V.size(); ++k) {
     const double d = w.V_next[k] - w.V[k];
     w.difference[k] = d;

@@ -51,6 +51,7 @@ struct Workspace : SlotLayout {
   std::vector<std::uint8_t> input_used;                  // M: some slot's choice is this input
   const std::vector<std::uint8_t>* inside = nullptr;     // fast modes: W is 0 at cells not inside X
   std::int64_t min_parallel_cells = 0;
+  int threads = 1;  // every parallel region's num_threads: the count the ThreadChooser chose for this sweep
   const DpCommunication* communication = nullptr;
   // The upper operator T̂ (docs/solver.md, interval check): expectations rounded up
   // (cost δ_ij − slack − cost_floor) instead of down.

@@ -11,9 +11,9 @@ namespace {
 // y ← y + Σ_i a_i·x_i (i ascending), in one pass: per element the same additions as
 // the axpys one after another, with one thread team instead of one per vector.
 void add_combination(const std::vector<std::vector<double>>& x, const double* a, int count, std::vector<double>& y,
-                     std::int64_t min_parallel) {
+                     const GmresOperator& op) {
   const auto n = static_cast<std::int64_t>(y.size());
-#pragma omp parallel for schedule(static) if (n >= min_parallel)
+#pragma omp parallel for schedule(static) num_threads(op.threads) if (n >= op.min_parallel)
   for (std::int64_t k = 0; k < n; ++k) {
     double v = y[static_cast<size_t>(k)];
     for (int i = 0; i < count; ++i) v += a[i] * x[static_cast<size_t>(i)][static_cast<size_t>(k)];
@@ -21,9 +21,9 @@ void add_combination(const std::vector<std::vector<double>>& x, const double* a,
   }
 }
 
-void scaled_copy(double a, const std::vector<double>& x, std::vector<double>& y, std::int64_t min_parallel) {
+void scaled_copy(double a, const std::vector<double>& x, std::vector<double>& y, const GmresOperator& op) {
   const auto n = static_cast<std::int64_t>(y.size());
-#pragma omp parallel for schedule(static) if (n >= min_parallel)
+#pragma omp parallel for schedule(static) num_threads(op.threads) if (n >= op.min_parallel)
   for (std::int64_t k = 0; k < n; ++k) y[static_cast<size_t>(k)] = a * x[static_cast<size_t>(k)];
 }
 
@@ -68,7 +68,7 @@ GmresResult Gmres::solve(const GmresOperator& op, const GmresSettings& settings,
     // cycle's start scales it into an estimate of max |r|; the cycle ends once that estimate is
     // below the target, the explicit residual then decides, and a miss costs one restart.
     const double spread = std::max(1.0, beta / result.residual);
-    scaled_copy(1.0 / beta, r, r, op.min_parallel);
+    scaled_copy(1.0 / beta, r, r, op);
     std::fill(g_.begin(), g_.end(), 0.0);
     g_[0] = beta;
     int k = 0;  // Arnoldi vectors in use
@@ -79,17 +79,17 @@ GmresResult Gmres::solve(const GmresOperator& op, const GmresSettings& settings,
       ++result.products;
       const std::vector<double>& v = basis_[static_cast<size_t>(j)];
       const auto size = static_cast<std::int64_t>(n);
-#pragma omp parallel for schedule(static) if (size >= op.min_parallel)
+#pragma omp parallel for schedule(static) num_threads(op.threads) if (size >= op.min_parallel)
       for (std::int64_t e = 0; e < size; ++e) w_[static_cast<size_t>(e)] = v[static_cast<size_t>(e)] - w_[static_cast<size_t>(e)];
       op.dots(pointers_.data(), j + 1, w_, h_.data());
       for (int i = 0; i <= j; ++i) y_[static_cast<size_t>(i)] = -h_[static_cast<size_t>(i)];
-      add_combination(basis_, y_.data(), j + 1, w_, op.min_parallel);
+      add_combination(basis_, y_.data(), j + 1, w_, op);
       op.dots(pointers_.data(), j + 1, w_, h2_.data());
       for (int i = 0; i <= j; ++i) {
         y_[static_cast<size_t>(i)] = -h2_[static_cast<size_t>(i)];
         H(i, j) = h_[static_cast<size_t>(i)] + h2_[static_cast<size_t>(i)];
       }
-      add_combination(basis_, y_.data(), j + 1, w_, op.min_parallel);
+      add_combination(basis_, y_.data(), j + 1, w_, op);
       double norm = 0.0;
       const std::vector<double>* wp = &w_;
       op.dots(&wp, 1, w_, &norm);
@@ -112,7 +112,7 @@ GmresResult Gmres::solve(const GmresOperator& op, const GmresSettings& settings,
       g_[static_cast<size_t>(j)] = c * g_[static_cast<size_t>(j)];
       k = j + 1;
       if (!(norm > 0.0) || !(rho > 0.0)) break;  // the Krylov space is invariant: x is exact
-      if (j + 1 < m) scaled_copy(1.0 / norm, w_, basis_[static_cast<size_t>(j + 1)], op.min_parallel);
+      if (j + 1 < m) scaled_copy(1.0 / norm, w_, basis_[static_cast<size_t>(j + 1)], op);
       if (std::abs(g_[static_cast<size_t>(j + 1)]) <= spread * settings.target) break;
     }
     // x += V y with H y = g (upper triangular k × k).
@@ -121,7 +121,7 @@ GmresResult Gmres::solve(const GmresOperator& op, const GmresSettings& settings,
       for (int l = i + 1; l < k; ++l) sum -= H(i, l) * y_[static_cast<size_t>(l)];
       y_[static_cast<size_t>(i)] = H(i, i) != 0.0 ? sum / H(i, i) : 0.0;
     }
-    add_combination(basis_, y_.data(), k, x, op.min_parallel);
+    add_combination(basis_, y_.data(), k, x, op);
     if (result.products >= settings.max_products) {
       // The budget is spent: the caller gets x without a fresh residual (not converged).
       break;

@@ -28,6 +28,7 @@ struct GmresOperator {
   // max_k |v_k| over the whole vector (every process's part).
   std::function<double(const std::vector<double>& v)> sup_norm;
   std::int64_t min_parallel = 512;  // element-wise loops run threaded from this size on
+  int threads = 1;                  // ... with this many threads (num_threads: the caller's count)
 };
 
 struct GmresSettings {

@@ -29,7 +29,7 @@ namespace dp {
 // From U_0 = min(1, V + margin) (V the saved certified values), sweeps of T̂ until one
 // increases no slot, at most `rounds`; U′ and the gap are stored when one passes.
 void DpRun::upper_sweeps_from(const std::vector<double>& margin, int rounds) {
-#pragma omp parallel for schedule(static) if (w.N >= w.min_parallel_cells)
+#pragma omp parallel for schedule(static) num_threads(w.threads) if (w.N >= w.min_parallel_cells)
   for (size_t k = 0; k < w.V.size(); ++k) w.V[k] = std::min(1.0, w.saved_V[k] + margin[k]);
   w.upper = true;
   for (int round = 0; round < rounds && !result.upper_certified; ++round) {
@@ -90,6 +90,7 @@ void DpRun::upper_sweeps_from_expected_steps(std::vector<double>& margin) {
   gs.restart = settings.policy_restart;
   gs.max_products = settings.upper_rounds;
   gs.target = 0.25;
+  op.threads = w.threads;
   result.upper_iterations += gmres.solve(op, gs, candidate).products;
   unit_rhs = false;
   const double eta = 4.0 * result.residual;

@@ -43,7 +43,7 @@ void DpRun::set_up_linear_operator() {
     linear_sweep(x, r, !unit_rhs);
     w.unit = false;
     const auto n = static_cast<std::int64_t>(r.size());
-#pragma omp parallel for schedule(static) if (n >= op.min_parallel)
+#pragma omp parallel for schedule(static) num_threads(w.threads) if (n >= op.min_parallel)
     for (std::int64_t k = 0; k < n; ++k) r[static_cast<size_t>(k)] -= x[static_cast<size_t>(k)];
   };
   op.dots = [this](const std::vector<double>* const* vectors, int count, const std::vector<double>& v,
@@ -51,7 +51,7 @@ void DpRun::set_up_linear_operator() {
   op.sup_norm = [this](const std::vector<double>& v) {
     double m = 0.0;
     const auto n = static_cast<std::int64_t>(v.size());
-#pragma omp parallel for reduction(max : m) schedule(static) if (n >= op.min_parallel)
+#pragma omp parallel for reduction(max : m) schedule(static) num_threads(w.threads) if (n >= op.min_parallel)
     for (std::int64_t k = 0; k < n; ++k) m = std::max(m, std::abs(v[static_cast<size_t>(k)]));
     global_max(w, &m, 1);
     return m;
@@ -63,7 +63,7 @@ void DpRun::row_ordered_dots(const std::vector<double>* const* vectors, int coun
                       double* out) {
   if (row_partials.size() < static_cast<size_t>(rows * count)) row_partials.resize(static_cast<size_t>(rows * count));
   const std::int64_t per_row = row_cells * w.L * w.A;
-#pragma omp parallel for schedule(static) if (w.N >= w.min_parallel_cells)
+#pragma omp parallel for schedule(static) num_threads(w.threads) if (w.N >= w.min_parallel_cells)
   for (std::int64_t row = 0; row < rows; ++row) {
     for (int i = 0; i < count; ++i) {
       const std::vector<double>& a = *vectors[i];
@@ -109,11 +109,12 @@ bool DpRun::policy_step(double last_change) {
   const double inexact = settings.policy_forcing * last_change;
   step_margin = kappa < 0.0 || inexact < settings.tolerance ? kappa : std::max(kappa, inexact);
   gs.target = 0.5 * std::abs(step_margin);
+  op.threads = w.threads;
   const GmresResult solved = gmres.solve(op, gs, candidate);
   result.iterations += solved.products;
   result.policy_sweeps += solved.products;
   const auto n = static_cast<std::int64_t>(candidate.size());
-#pragma omp parallel for schedule(static) if (n >= op.min_parallel)
+#pragma omp parallel for schedule(static) num_threads(w.threads) if (n >= op.min_parallel)
   for (std::int64_t k = 0; k < n; ++k)
     w.V[static_cast<size_t>(k)] = w.present[static_cast<size_t>(k)] ? std::clamp(candidate[static_cast<size_t>(k)], 0.0, 1.0) : 0.0;
   std::fill(w.V_next.begin(), w.V_next.end(), 0.0);

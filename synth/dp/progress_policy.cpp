@@ -1,7 +1,5 @@
 #include "synth/dp/progress_policy.hpp"
 
-#include <omp.h>
-
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -11,6 +9,7 @@
 #include <variant>
 
 #include "common/core/error.hpp"
+#include "common/core/thread_count.hpp"
 #include "synth/dp/slot_layout.hpp"
 #include "synth/dp/thread_chooser.hpp"
 
@@ -24,13 +23,14 @@ constexpr double infinite_steps = std::numeric_limits<double>::infinity();
 // them once), expectation() fills N × K.
 struct ExactSource {
   const Abstraction& abs;
+  int threads;  // the parallel regions' team (the sweep's chosen count)
   const double* x = nullptr;
   int K = 0;
   void prepare(const double* values, int k) { x = values, K = k; }
   void expectation(int u, double* out) const {
     const TransitionMatrix& P = abs.transitions[static_cast<size_t>(u)];
     const std::int64_t N = abs.num_cells();
-#pragma omp parallel for schedule(static) if (N >= 512)
+#pragma omp parallel for schedule(static) num_threads(threads) if (N >= 512)
     for (std::int64_t cell = 0; cell < N; ++cell) {
       double* acc = out + cell * K;
       std::fill(acc, acc + K, 0.0);
@@ -48,6 +48,7 @@ struct ExactSource {
 template <class FastAbstraction>
 struct FastSource {
   const FastAbstraction& abs;
+  int threads;
   std::vector<double> scratch, buffer;  // the contraction's rows (≥ the grid's)
   const double* x = nullptr;
   int K = 0;
@@ -57,25 +58,26 @@ struct FastSource {
     buffer.resize(scratch.size());
   }
   void expectation(int u, double* out) {
-    abs.expectation(u, x, K, buffer.data(), scratch.data());
+    abs.expectation(u, x, K, buffer.data(), scratch.data(), threads);
     std::copy(buffer.begin(), buffer.begin() + abs.num_cells * K, out);
   }
 };
 
 struct SnappedSource {
   const SnappedAbstraction& abs;
+  int threads;
   std::vector<double> G, scratch;
   int K = 0;
   void prepare(const double* values, int k) {
     K = k;
     G.resize(static_cast<size_t>(abs.workspace_cells * K));
     scratch.resize(G.size());
-    abs.convolve(values, K, G.data(), scratch.data());
+    abs.convolve(values, K, G.data(), scratch.data(), threads);
   }
   void expectation(int u, double* out) const {
     const std::int64_t N = abs.num_cells;
     const int M = abs.num_inputs();
-#pragma omp parallel for schedule(static) if (N >= 512)
+#pragma omp parallel for schedule(static) num_threads(threads) if (N >= 512)
     for (std::int64_t cell = 0; cell < N; ++cell) {
       const std::int32_t t = abs.target[static_cast<size_t>(cell * M + u)];
       for (int k = 0; k < K; ++k) out[cell * K + k] = t < 0 ? 0.0 : G[static_cast<size_t>(static_cast<std::int64_t>(t) * K + k)];
@@ -89,9 +91,9 @@ struct SnappedSource {
 void successor_values(const SlotLayout& s, const Dfa& dfa, const std::vector<EpsilonSuccessors>& successors,
                       const std::vector<std::uint8_t>& inside, const std::vector<std::int8_t>& kstar,
                       const RobustDpResult* bound, const std::vector<double>* steps, double scale, std::vector<double>& X,
-                      const EpsilonSuccessors* step_labels = nullptr) {
+                      int threads, const EpsilonSuccessors* step_labels = nullptr) {
   X.assign(static_cast<size_t>(s.N * s.K()), 0.0);
-#pragma omp parallel for schedule(static) if (s.N >= 512)
+#pragma omp parallel for schedule(static) num_threads(threads) if (s.N >= 512)
   for (std::int64_t cell = 0; cell < s.N; ++cell) {
     if (!inside[static_cast<size_t>(cell)]) continue;
     for (int j = 0; j < s.L; ++j)
@@ -142,7 +144,7 @@ Allowed restrict_actions(const SlotLayout& s, Source& source, const std::vector<
   for (int u = 0; u < s.M; ++u) {
     source.expectation(u, E.data());
     std::uint8_t any = 0;
-#pragma omp parallel for schedule(static) reduction(| : any) if (s.N >= 512)
+#pragma omp parallel for schedule(static) reduction(| : any) num_threads(source.threads) if (s.N >= 512)
     for (std::int64_t cell = 0; cell < s.N; ++cell)
       for (int i = 0; i < s.L; ++i)
         for (int a = 0; a < s.A; ++a) {
@@ -190,7 +192,7 @@ double steps_sweep(const SlotLayout& s, Source& source, const Allowed& allowed, 
   for (int u = 0; u < s.M; ++u) {
     if (!allowed.input_any[static_cast<size_t>(u)]) continue;
     source.expectation(u, E.data());
-#pragma omp parallel for schedule(static) if (s.N >= 512)
+#pragma omp parallel for schedule(static) num_threads(source.threads) if (s.N >= 512)
     for (std::int64_t cell = 0; cell < s.N; ++cell)
       for (int i = 0; i < s.L; ++i)
         for (int a = 0; a < s.A; ++a) {
@@ -244,17 +246,14 @@ inline bool diverging(const StepsState& st, size_t k, std::int64_t sweep, double
 
 // The steps sweeps' thread count, chosen per sweep by measurement as the DP's (a team of two
 // on a busy machine spends most of a steps sweep at its barriers: syscore_carpark2d's 54 steps
-// sweeps took 3.8 s with 2 threads and 0.57 s with 1 at load 9). The count before is restored.
+// sweeps took 3.8 s with 2 threads and 0.57 s with 1 at load 9). The count goes to the
+// source's parallel regions (num_threads); OpenMP's own count is never set.
 class SweepThreads {
  public:
-  explicit SweepThreads(std::int64_t cells) : most_(omp_get_max_threads()), chooser_(cells >= 512 ? most_ : 1) {}
-  SweepThreads(const SweepThreads&) = delete;
-  SweepThreads& operator=(const SweepThreads&) = delete;
-  ~SweepThreads() { omp_set_num_threads(most_); }
+  SweepThreads(std::int64_t cells, int most) : chooser_(cells >= 512 ? most : 1) {}
   template <class Sweep>
-  auto run(Sweep&& sweep) {
-    const int threads = chooser_.next();
-    if (threads != current_) omp_set_num_threads(current_ = threads);
+  auto run(int& threads, Sweep&& sweep) {
+    threads = chooser_.next();
     const auto start = std::chrono::steady_clock::now();
     auto result = sweep();
     chooser_.record(threads, std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count());
@@ -262,9 +261,7 @@ class SweepThreads {
   }
 
  private:
-  int most_;
   ThreadChooser chooser_;
-  int current_ = most_;
 };
 
 template <class Source>
@@ -275,7 +272,7 @@ ProgressChoice choose(const SlotLayout& s, Source& source, const Dfa& dfa, const
   // k*: the controller's layer after a step, by the bound's values (as verify/refined_controller).
   const std::vector<std::int8_t> kstar = controller_layers(s, bound.value);
   std::vector<double> X;
-  successor_values(s, dfa, successors, inside, kstar, &bound, nullptr, 1.0, X);
+  successor_values(s, dfa, successors, inside, kstar, &bound, nullptr, 1.0, X, source.threads);
   const Allowed allowed = restrict_actions(s, source, X, delta, layers, bound, settings.slack);
   ProgressChoice result;
   result.sweeps = 1;
@@ -294,10 +291,10 @@ ProgressChoice choose(const SlotLayout& s, Source& source, const Dfa& dfa, const
   const double scale = settings.cap;
   std::int64_t sweep = 0;
   double previous = -1.0, previous_ratio = -1.0;
-  SweepThreads threads(s.N);
+  SweepThreads threads(s.N, source.threads);
   while (sweep < settings.max_sweeps) {
-    const double change = threads.run([&] {
-      successor_values(s, dfa, successors, inside, kstar, nullptr, &st.S, scale, X, settings.step_labels);
+    const double change = threads.run(source.threads, [&] {
+      successor_values(s, dfa, successors, inside, kstar, nullptr, &st.S, scale, X, source.threads, settings.step_labels);
       return steps_sweep(s, source, allowed, X, scale, bound, st, E);
     });
     ++sweep;
@@ -362,7 +359,7 @@ ProgressChoice progress_policy(const Abstraction& abstraction, const Dfa& dfa,
                                const LayerStructure& layers, const std::vector<std::uint8_t>& inside,
                                const RobustDpResult& bound, const ProgressSettings& settings) {
   const SlotLayout s = make_slot_layout(dfa, layers, abstraction.num_cells(), abstraction.num_inputs());
-  ExactSource source{abstraction};
+  ExactSource source{abstraction, thread_count(settings.threads)};
   return choose(s, source, dfa, successors, delta, layers, inside, bound, settings);
 }
 
@@ -371,7 +368,7 @@ ProgressChoice progress_policy(const SeparableAbstraction& abstraction, const Df
                                const LayerStructure& layers, const std::vector<std::uint8_t>& inside,
                                const RobustDpResult& bound, const ProgressSettings& settings) {
   const SlotLayout s = make_slot_layout(dfa, layers, abstraction.num_cells, abstraction.num_inputs());
-  FastSource<SeparableAbstraction> source{abstraction, {}, {}, nullptr, 0};
+  FastSource<SeparableAbstraction> source{abstraction, thread_count(settings.threads), {}, {}, nullptr, 0};
   return choose(s, source, dfa, successors, delta, layers, inside, bound, settings);
 }
 
@@ -380,7 +377,7 @@ ProgressChoice progress_policy(const BlockAbstraction& abstraction, const Dfa& d
                                const LayerStructure& layers, const std::vector<std::uint8_t>& inside,
                                const RobustDpResult& bound, const ProgressSettings& settings) {
   const SlotLayout s = make_slot_layout(dfa, layers, abstraction.num_cells, abstraction.num_inputs());
-  FastSource<BlockAbstraction> source{abstraction, {}, {}, nullptr, 0};
+  FastSource<BlockAbstraction> source{abstraction, thread_count(settings.threads), {}, {}, nullptr, 0};
   return choose(s, source, dfa, successors, delta, layers, inside, bound, settings);
 }
 
@@ -389,7 +386,7 @@ ProgressChoice progress_policy(const SnappedAbstraction& abstraction, const Dfa&
                                const LayerStructure& layers, const std::vector<std::uint8_t>& inside,
                                const RobustDpResult& bound, const ProgressSettings& settings) {
   const SlotLayout s = make_slot_layout(dfa, layers, abstraction.num_cells, abstraction.num_inputs());
-  SnappedSource source{abstraction, {}, {}, 0};
+  SnappedSource source{abstraction, thread_count(settings.threads), {}, {}, 0};
   return choose(s, source, dfa, successors, delta, layers, inside, bound, settings);
 }
 

@@ -52,6 +52,7 @@ struct ProgressSettings {
   // The DFA successors the steps follow: nullptr — the worst case over Q⁺_εj (max over q');
   // else these (per cell and state, e.g. the labels of the cell centres, ε = 0: the nominal run).
   const EpsilonSuccessors* step_labels = nullptr;
+  int threads = 0;  // the most OpenMP threads (≤ 0: omp_get_max_threads(), common/core/thread_count.hpp)
 };
 
 struct ProgressChoice {

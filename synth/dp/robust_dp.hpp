@@ -87,7 +87,10 @@ struct RobustDpSettings {
   // value by the upper operator (expectations rounded up), in at most `upper_rounds` sweeps.
   bool upper_bound = true;
   int upper_rounds = 32;
-  // Choose 1 or all threads per sweep by measured sweep times (results do not depend on it).
+  // The most OpenMP threads (≤ 0: omp_get_max_threads() of the caller), passed to every
+  // parallel region (common/core/thread_count.hpp); the DP never sets OpenMP's count.
+  int threads = 0;
+  // Choose 1 or `threads` per sweep by measured sweep times (results do not depend on it).
   bool adaptive_threads = true;
   // Policy steps (docs/solver.md): at a certified point, the linear evaluation of the current
   // policy (its choices and min/max selectors fixed, cost raised by a margin κ) is solved by

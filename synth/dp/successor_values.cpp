@@ -51,7 +51,7 @@ void successor_minimum_at(Workspace& w, const Dfa& dfa, const std::vector<Epsilo
 }
 
 void build_successor_minimum(Workspace& w, const Dfa& dfa, const std::vector<EpsilonSuccessors>& successors) {
-#pragma omp parallel for schedule(static) if (w.N >= w.min_parallel_cells)
+#pragma omp parallel for schedule(static) num_threads(w.threads) if (w.N >= w.min_parallel_cells)
   for (std::int64_t cell = 0; cell < w.N; ++cell) successor_minimum_at(w, dfa, successors, cell);
 }
 
@@ -61,7 +61,7 @@ void build_successor_minimum(Workspace& w, const Dfa& dfa, const std::vector<Eps
 // no layer present, outside X), −2 (1: accepting). frozen: present slots whose value is
 // 0 (their clamp is active; the linear evaluation keeps them at 0).
 void build_selectors(Workspace& w, const Dfa& dfa, const std::vector<EpsilonSuccessors>& successors) {
-#pragma omp parallel for schedule(static) if (w.N >= w.min_parallel_cells)
+#pragma omp parallel for schedule(static) num_threads(w.threads) if (w.N >= w.min_parallel_cells)
   for (std::int64_t cell = 0; cell < w.N; ++cell) {
     const std::int64_t base = w.at(cell, 0, 0);
     for (int k = 0; k < w.L * w.A; ++k) w.frozen[static_cast<size_t>(base + k)] = w.present[static_cast<size_t>(base + k)] && w.V[static_cast<size_t>(base + k)] <= 0.0;
@@ -108,7 +108,7 @@ void build_selectors(Workspace& w, const Dfa& dfa, const std::vector<EpsilonSucc
 void fill_selected(Workspace& w, const std::vector<double>& x) {
   const double one = w.affine ? 1.0 : 0.0;
   const auto n = static_cast<std::int64_t>(w.W.size());
-#pragma omp parallel for schedule(static) if (w.N >= w.min_parallel_cells)
+#pragma omp parallel for schedule(static) num_threads(w.threads) if (w.N >= w.min_parallel_cells)
   for (std::int64_t k = 0; k < n; ++k) {
     const std::int64_t sel = w.selector[static_cast<size_t>(k)];
     w.W[static_cast<size_t>(k)] = sel >= 0 ? x[static_cast<size_t>(sel)] : (sel == -2 ? one : 0.0);

@@ -22,9 +22,9 @@ SweepChange sweep_by_contraction(Workspace& w, const Contracted& fast, FastBuffe
   if (!evaluate) std::fill(w.best.begin(), w.best.end(), -1.0);
   for (int u = 0; u < w.M; ++u) {
     if (evaluate && !w.input_used[static_cast<size_t>(u)]) continue;
-    fast.expectation(u, w.read(), LA, buffers.expectation.data(), buffers.scratch.data());
+    fast.expectation(u, w.read(), LA, buffers.expectation.data(), buffers.scratch.data(), w.threads);
     const double* E = buffers.expectation.data();
-#pragma omp parallel for schedule(static) if (w.N >= w.min_parallel_cells)
+#pragma omp parallel for schedule(static) num_threads(w.threads) if (w.N >= w.min_parallel_cells)
     for (std::int64_t cell = 0; cell < w.N; ++cell) {
       if (!w.cell_any[static_cast<size_t>(cell)]) continue;
       fold_candidates(w, cell, u, E + cell * LA, row_cost(w, fast.slack), delta, layers, evaluate,

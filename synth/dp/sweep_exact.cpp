@@ -116,7 +116,7 @@ SweepChange sweep_exact_by_input(Workspace& w, const Abstraction& abs, const Eig
                                  const LayerStructure& layers, bool evaluate) {
   const int LA = w.L * w.A;
   if (!evaluate) std::fill(w.best.begin(), w.best.end(), -1.0);
-#pragma omp parallel if (w.N >= w.min_parallel_cells)
+#pragma omp parallel num_threads(w.threads) if (w.N >= w.min_parallel_cells)
   {
     std::vector<double> acc(static_cast<size_t>(LA));
     for (int u = 0; u < w.M; ++u) {

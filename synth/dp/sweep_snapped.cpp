@@ -17,12 +17,12 @@ SweepChange sweep_snapped(Workspace& w, const SnappedAbstraction& fast, FastBuff
   const int LA = w.L * w.A;
   // One convolution, then cell by cell (one parallel loop): each input's
   // expectations are a row of G.
-  fast.convolve(w.read(), LA, buffers.expectation.data(), buffers.scratch.data());
+  fast.convolve(w.read(), LA, buffers.expectation.data(), buffers.scratch.data(), w.threads);
   const double* G = buffers.expectation.data();
   std::vector<double> cost(static_cast<size_t>(w.L * w.L));  // δ_ij + s + floor
   for (int i = 0; i < w.L; ++i)
     for (int j = 0; j < w.L; ++j) cost[static_cast<size_t>(i * w.L + j)] = delta(i, j) + row_cost(w, fast.slack);
-#pragma omp parallel if (w.N >= w.min_parallel_cells)
+#pragma omp parallel num_threads(w.threads) if (w.N >= w.min_parallel_cells)
   {
     std::vector<double> best(static_cast<size_t>(LA)), zeros(static_cast<size_t>(LA), 0.0);
     std::vector<std::int32_t> best_input(static_cast<size_t>(LA)), best_layer(static_cast<size_t>(LA));

@@ -18,7 +18,7 @@ namespace {
 // r = min(d₂/d₁, ρ) (ρ the sup-norm ratio, < 1) and V += θ·r/(1 − r)·d₂ (Aitken's
 // geometric tail, damped by θ < 1), clipped to 1. The next sweep is its check.
 void extrapolate(Workspace& w, double rho, double theta) {
-#pragma omp parallel for schedule(static) if (w.N >= w.min_parallel_cells)
+#pragma omp parallel for schedule(static) num_threads(w.threads) if (w.N >= w.min_parallel_cells)
   for (size_t k = 0; k < w.V.size(); ++k) {
     const double d2 = w.difference[k], d1 = w.previous_difference[k];
     if (!(d2 > 0.0 && d1 > 0.0)) continue;
@@ -35,7 +35,7 @@ bool DpRun::reached_stop_values() {
   if (!settings.stop_values) return false;
   double short_of = 0.0;
   const auto n = static_cast<std::int64_t>(w.V.size());
-#pragma omp parallel for reduction(max : short_of) schedule(static) if (w.N >= w.min_parallel_cells)
+#pragma omp parallel for reduction(max : short_of) schedule(static) num_threads(w.threads) if (w.N >= w.min_parallel_cells)
   for (std::int64_t k = 0; k < n; ++k)
     if (w.present[static_cast<size_t>(k)]) short_of = std::max(short_of, stop_target[static_cast<size_t>(k)] - w.V[static_cast<size_t>(k)]);
   global_max(w, &short_of, 1);
@@ -46,7 +46,7 @@ bool DpRun::reached_stop_values() {
 double DpRun::largest_value() {
   double largest = 0.0;
   const auto n = static_cast<std::int64_t>(w.V.size());
-#pragma omp parallel for reduction(max : largest) schedule(static) if (w.N >= w.min_parallel_cells)
+#pragma omp parallel for reduction(max : largest) schedule(static) num_threads(w.threads) if (w.N >= w.min_parallel_cells)
   for (std::int64_t k = 0; k < n; ++k)
     if (w.present[static_cast<size_t>(k)]) largest = std::max(largest, w.V[static_cast<size_t>(k)]);
   global_max(w, &largest, 1);

@@ -6,6 +6,7 @@
 #include <cstdio>
 
 #include "common/core/error.hpp"
+#include "common/core/thread_count.hpp"
 #include "synth/pipeline/dp_memory.hpp"
 #include "synth/pipeline/pipeline_stage.hpp"
 
@@ -57,7 +58,7 @@ void choose_method(Synthesis& s, std::int64_t limit, Communicator* comm) {
                   "(mpirun) needs \"jacobi\" (the default)");
     s.slab = slab_of(s.grid.cells, comm->rank(), comm->size());
   }
-  s.choice = problem_abstraction_choice(gp, s.model, s.grid, s.dfa, comm ? limit * comm->size() : limit);
+  s.choice = problem_abstraction_choice(gp, s.model, s.grid, s.dfa, comm ? limit * comm->size() : limit, s.threads);
 }
 
 // With a [reduction]: the grid layers' similarity (its D fixes the box of x_r the reduction
@@ -98,16 +99,17 @@ void build_chosen_abstraction(Synthesis& s, std::int64_t limit) {
   try {
     switch (s.choice.method) {
       case AbstractionMethod::separable:
-        s.abstraction = build_separable_abstraction(s.model, s.grid, s.inputs, tolerance, limit, s.slab, s.choice.separable);
+        s.abstraction =
+            build_separable_abstraction(s.model, s.grid, s.inputs, tolerance, limit, s.slab, s.choice.separable, s.threads);
         break;
       case AbstractionMethod::block:
-        s.abstraction = build_block_abstraction(s.model, s.grid, s.inputs, tolerance, limit, s.slab);
+        s.abstraction = build_block_abstraction(s.model, s.grid, s.inputs, tolerance, limit, s.slab, s.threads);
         break;
       case AbstractionMethod::snapped:
-        s.abstraction = build_snapped_abstraction(s.model, s.grid, s.inputs, tolerance, limit, s.slab);
+        s.abstraction = build_snapped_abstraction(s.model, s.grid, s.inputs, tolerance, limit, s.slab, s.threads);
         break;
       default:
-        s.abstraction = build_abstraction(s.model, s.grid, s.inputs, tolerance, limit, s.slab);
+        s.abstraction = build_abstraction(s.model, s.grid, s.inputs, tolerance, limit, s.slab, s.threads);
     }
     record_abstraction_figures(s);
   } catch (const Error& e) {
@@ -137,6 +139,7 @@ Synthesis prepare_synthesis(const Problem& problem, const SynthesisOptions& opti
   const auto start = Clock::now();
   Synthesis s;
   s.problem = problem;
+  s.threads = thread_count(options.threads);
   GridSetup setup = grid_setup(problem);
   s.grid_problem = std::move(setup.grid_problem);
   s.model = std::move(setup.model);

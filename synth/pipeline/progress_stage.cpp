@@ -67,11 +67,12 @@ void apply_progress_optimisation(Synthesis& s, const RobustDpSettings& dp, doubl
   const auto start_time = std::chrono::steady_clock::now();
   ProgressSettings ps;
   ps.slack = slack;
+  ps.threads = s.threads;
   // The steps follow the cell centres' own labels (ε = 0): the nominal run, which the real one
   // follows within ε (docs/solver.md); the worst case over Q⁺_εj counts the label ambiguity at
   // every region's border as delay.
   const Eigen::MatrixXd outputs = s.grid.centers() * s.model.C.transpose();
-  const EpsilonSuccessors nominal = epsilon_successors(s.dfa, outputs, 0.0, s.grid_problem.regions);
+  const EpsilonSuccessors nominal = epsilon_successors(s.dfa, outputs, 0.0, s.grid_problem.regions, s.threads);
   ps.step_labels = &nominal;
   // The extra DP's budget is the bound's own sweeps B (issue #28): the steps at most ⌈B/2⌉, the
   // re-evaluation what they left; floors for tiny problems, whose B is a chain's length.

@@ -67,6 +67,7 @@ RobustDpSettings dp_settings(Synthesis& s, const SynthesisOptions& options) {
   dp.tolerance = gp.synthesis_tolerance;
   dp.max_iterations = options.max_iterations > 0 ? options.max_iterations : gp.max_iterations;
   dp.progress = options.progress;
+  dp.threads = s.threads;
   // Gauss–Seidel is the exact mode's sweep; the fast modes sweep by input (Jacobi).
   dp.gauss_seidel = gp.gauss_seidel && s.choice.method == AbstractionMethod::exact;
   if (gp.gauss_seidel && !dp.gauss_seidel)
@@ -175,7 +176,7 @@ void synthesize_layers(Synthesis& s, const std::vector<LayerSpec>& layers, const
         s.dfa, outputs,
         composed_output_set(output_set(label_set, s.model.C, layer.epsilon),
                             s.reduction ? &s.reduction->relation : nullptr, s.reduction ? s.reduction->model.C : s.model.C),
-        gp.regions));
+        gp.regions, s.threads));
   s.layers = make_layer_structure(gp, s.model, s.grid, s.dfa);
   s.seconds.labels += since(t);
   s.warnings = s.similarity.warnings;

@@ -37,7 +37,7 @@ Dfa problem_dfa(const Problem& problem);
 // The abstraction method the synthesis of this problem uses (auto resolved),
 // with K = layers × active DFA states value vectors. memory_limit_bytes 0: default.
 AbstractionChoice problem_abstraction_choice(const Problem& problem, const LinearModel& model, const Grid& grid,
-                                             const Dfa& dfa, std::int64_t memory_limit_bytes = 0);
+                                             const Dfa& dfa, std::int64_t memory_limit_bytes = 0, int threads = 0);
 
 // The similarity input (grid frame) of a problem and model. The deviation set is
 // box[−g/2, g/2] for the exact, separable and block abstractions and box[−g, g] for

@@ -19,12 +19,12 @@ Dfa problem_dfa(const Problem& problem) {
 }
 
 AbstractionChoice problem_abstraction_choice(const Problem& problem, const LinearModel& model, const Grid& grid,
-                                             const Dfa& dfa, std::int64_t memory_limit_bytes) {
+                                             const Dfa& dfa, std::int64_t memory_limit_bytes, int threads) {
   const int active = dfa.num_active();
   // The points themselves: the separable estimate counts the inputs that share stages.
   const Eigen::MatrixXd inputs = make_input_points(problem.input_space, problem.input_points);
   std::vector<std::uint8_t> live;  // the block estimate's (only where the block mode may apply)
-  if (grid.dim() >= 2 && model_blocks(model).size() >= 2) live = live_cells(problem.regions, model, grid, dfa);
+  if (grid.dim() >= 2 && model_blocks(model).size() >= 2) live = live_cells(problem.regions, model, grid, dfa, threads);
   return choose_abstraction_method(problem.abstraction_method, model, grid, inputs, problem.truncation_tolerance,
                                    problem.num_layers() * active,
                                    memory_limit_bytes > 0 ? memory_limit_bytes : default_memory_limit_bytes(),

@@ -46,6 +46,9 @@ struct SynthesisOptions {
   // only; memory_limit_bytes is then per rank. After synthesize only rank 0 holds the whole
   // value and policy arrays (dp); the other ranks' dp arrays are empty.
   Communicator* communicator = nullptr;
+  // The most OpenMP threads of this synthesis (≤ 0: omp_get_max_threads() of the calling thread),
+  // passed to every parallel region (common/core/thread_count.hpp); OpenMP's own count is never set.
+  int threads = 0;
 };
 
 struct SynthesisTimings {
@@ -56,6 +59,7 @@ struct SynthesisTimings {
 
 struct Synthesis {
   Problem problem;
+  int threads = 1;  // thread_count(SynthesisOptions::threads), set by prepare_synthesis
   // The problem of the grid: `problem` itself, or with a [reduction] the problem of x_r
   // (reduced_grid_problem, Û in U shrunk by the interface's worst case).
   Problem grid_problem;
