@@ -1,7 +1,5 @@
 #include "synth/pipeline/dp_memory.hpp"
 
-#include <omp.h>
-
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -9,6 +7,7 @@
 #include <cstdint>
 
 #include "common/core/error.hpp"
+#include "common/core/thread_count.hpp"
 #include "common/core/memory.hpp"
 #include "common/abstraction/separable_abstraction.hpp"
 #include "common/model/slab_partition.hpp"
@@ -69,6 +68,18 @@ DpMemory dp_memory(const DpMemoryInput& in) {
              in.layers * (static_cast<double>(in.structure_cells) * (in.fixed_switching ? 2.0 : 1.0) + in.dfa_states) +
              m.labels_heap;
   m.abstraction = static_cast<double>(in.abstraction_bytes);
+  if (in.progress) {
+    const double words = std::ceil(std::max(in.inputs, 1) * static_cast<double>(in.layers) / 64.0);
+    const double nominal = (static_cast<double>(in.cells) * in.dfa_states + 1.0) * sizeof(std::int64_t) +
+                           static_cast<double>(in.cells) * in.dfa_states * i32 +
+                           static_cast<double>(in.cells) * in.output_dim * d;
+    const double choice = result_slots * (2 * i32 + 2 * d);
+    const double steps = slots * (1 + 7 * d + 8 * words + 2 * i32) + m.fast_buffers + nominal + choice;
+    const double dp_peak = m.total();
+    const double steps_peak = m.result + m.upper_bound + m.allowance + m.labels + m.abstraction + m.stage_cache + steps;
+    const double evaluation_extra = m.result + nominal + choice + result_slots * d;
+    m.progress = std::max(steps_peak - dp_peak, evaluation_extra);
+  }
   return m;
 }
 
@@ -152,6 +163,7 @@ std::string describe_dp_memory(const DpMemory& m, bool with_policy_steps) {
   part("threads and small buffers", m.allowance);
   part("ε-labels and layer structure", m.labels);
   part("the abstraction, held alongside", m.abstraction);
+  part("progress optimisation", m.progress);
   return text + ")";
 }
 
@@ -174,7 +186,7 @@ DpMemoryInput dp_memory_bound(const DpMemorySetup& setup, int layers, const Synt
   settings.tolerance = gp.synthesis_tolerance;
   in.policy_steps = policy_steps_can_run(setup.dfa, settings);  // the GMRES basis only where steps can run
   in.policy_restart = RobustDpSettings{}.policy_restart;
-  in.threads = omp_get_max_threads();
+  in.threads = thread_count(options.threads);
   in.read_cells = setup.slab ? in.cells : 0;
   switch (in.method) {
     case AbstractionMethod::separable:
@@ -208,6 +220,8 @@ DpMemoryInput dp_memory_bound(const DpMemorySetup& setup, int layers, const Synt
   in.output_dim = static_cast<int>(setup.model.C.rows());
   in.structure_cells = grid.num_cells + (setup.slab ? setup.slab->size() : 0);
   in.fixed_switching = gp.switching_mode == SwitchingMode::fixed;
+  in.progress = gp.progress_slack > 0.0 && !setup.slab && options.upper_bound;  // as solve_layers_dp
+  in.inputs = static_cast<int>(setup.inputs.rows());
   return in;
 }
 

@@ -79,6 +79,10 @@ struct DpMemoryInput {
   // The built abstraction's tables (Abstraction / SeparableAbstraction / SnappedAbstraction
   // ::bytes()), held during the DP; 0 before the build (the builder checks them on its own).
   std::int64_t abstraction_bytes = 0;
+  // The progress optimisation after the DP (synthesis.progress_slack > 0, one process and the
+  // final synthesis: synth/pipeline/progress_stage.cpp) and the inputs (its restriction's mask).
+  bool progress = false;
+  int inputs = 0;
 };
 
 // Bytes by component; total() is their sum.
@@ -94,10 +98,21 @@ struct DpMemory {
   double labels = 0;              // ε-labels, their output points, the layer structure and labels_heap
   double labels_heap = 0;         // of labels: the heap the labels' construction can leave resident
   double abstraction = 0;         // the built abstraction's tables (DpMemoryInput::abstraction_bytes)
+  // What the progress optimisation adds to the DP's peak (0 without it): the larger of its
+  // two phases beyond the DP's own peak. Its steps sweeps run after the DP's workspace is
+  // freed, with the DP's result, labels and abstraction held: per slot k*, X, the
+  // restriction's mask, an expectation array and the steps state (S, next, μ0's value, two
+  // changes, the best input and layer), the source's buffers (the fast modes' two, as the
+  // DP's), the nominal labels (ε = 0: offsets, one successor per cell and state, the output
+  // points) and the choice (two int32 and two doubles per result slot). Its fixed-policy
+  // evaluation is a second DP (as large as the first, bounded by it) while the first one's
+  // result, the nominal labels, the choice and its start (a double per result slot) are
+  // held, and leaves its own result.
+  double progress = 0;
 
   double total() const {
     return workspace + fast_buffers + stage_cache + policy_steps + upper_bound + result + allowance + labels +
-           abstraction;
+           abstraction + progress;
   }
   double without_policy_steps() const { return total() - policy_steps; }
 };

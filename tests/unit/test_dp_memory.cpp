@@ -13,7 +13,11 @@
 //  - a --memory-limit between the DP without and with the policy steps' GMRES basis runs
 //    without policy steps and says so; below it the synthesis is refused (exit 1, the
 //    message, no policy file);
-//  - sweep = "gauss-seidel" is reported as unused in the separable and snapped modes.
+//  - sweep = "gauss-seidel" is reported as unused in the separable and snapped modes;
+//  - with synthesis.progress_slack, the progress optimisation's growth of the peak resident set
+//    after the DP (its steps sweeps and its fixed-policy re-evaluation, measured in a child as
+//    above) is within what the estimate allows beyond the arrays held after the DP, and the
+//    estimate has no progress part without it.
 #include <gtest/gtest.h>
 #include <malloc.h>
 
@@ -34,6 +38,7 @@
 #include "common/model/slab_partition.hpp"
 #include "support/test_support.hpp"
 #include "synth/pipeline/dp_memory.hpp"
+#include "synth/pipeline/progress_stage.hpp"
 #include "synth/pipeline/synthesis.hpp"
 
 namespace mlsr {
@@ -146,6 +151,37 @@ TEST(DpMemoryChild, MeasureOneRun) {
               static_cast<long long>(labels_grown), estimate.labels_heap, estimate.abstraction);
 }
 
+// The child of the progress test: MLSR_PROGRESS_MEMORY_CHILD = "<problem file>". The DP as the
+// synthesis runs it, then the peak growth of apply_progress_optimisation, printed with the
+// estimate and the parts of it held before (the DP's result and upper values, labels,
+// abstraction, stage cache).
+TEST(DpMemoryChild, MeasureProgressOptimisation) {
+  const char* spec = std::getenv("MLSR_PROGRESS_MEMORY_CHILD");
+  if (!spec) GTEST_SKIP() << "run in a child process by DpMemory.ProgressOptimisationIsCounted";
+  mallopt(M_MMAP_THRESHOLD, 64 * 1024);
+  mallopt(M_TRIM_THRESHOLD, 64 * 1024);
+  Synthesis s = prepare_synthesis(load_problem(spec));
+  const Problem& gp = s.grid_problem;
+  const Eigen::MatrixXd outputs = s.grid.centers() * s.model.C.transpose();
+  for (const auto& layer : gp.layers) s.successors.push_back(epsilon_successors(s.dfa, outputs, layer.epsilon, gp.regions));
+  s.layers = make_layer_structure(gp, s.model, s.grid, s.dfa);
+  s.delta = quantify_layers(similarity_input(gp, s.model, s.grid, s.choice.method)).delta;
+  RobustDpSettings dp;
+  dp.tolerance = gp.synthesis_tolerance;
+  dp.max_iterations = gp.max_iterations;
+  dp.row_cells = slab_row_cells(s.grid.cells);
+  s.dp = solve_robust_dp(s, s.layers, dp);
+  const DpMemory estimate = dp_memory(dp_memory_input(s, gp.num_layers(), SynthesisOptions{}, true));
+  const double held = estimate.result + estimate.upper_bound + estimate.labels + estimate.abstraction + estimate.stage_cache;
+  const std::int64_t before = status_bytes("VmRSS");
+  { std::ofstream("/proc/self/clear_refs") << "5"; }
+  apply_progress_optimisation(s, dp, gp.progress_slack);
+  const std::int64_t peak = peak_resident_bytes();
+  std::printf("progress-memory-measurement before %lld peak %lld estimate %.0f held %.0f progress %.0f sweeps %lld\n",
+              static_cast<long long>(before), static_cast<long long>(peak), estimate.total(), held, estimate.progress,
+              static_cast<long long>(s.progress.sweeps + s.progress.evaluation_sweeps));
+}
+
 struct Measurement {
   long long before = 0, reset = 0, peak = 0, policy_sweeps = 0, sweeps = 0, labels_grown = 0;
   double estimate = 0, without = 0, labels = 0, labels_real = 0, labels_bound = 0, labels_heap = 0, abstraction = 0;
@@ -216,6 +252,45 @@ TEST(DpMemory, EstimateBoundsTheMeasuredPeakInEveryMode) {
               d.labels / (1 << 20), static_cast<double>(d.labels_grown) / (1 << 20));
   EXPECT_GE(d.labels, static_cast<double>(d.labels_grown)) << "the labels' construction left more resident";
   EXPECT_EQ(d.labels - d.labels_heap, d.labels_real);
+  std::filesystem::remove_all(dir);
+}
+
+TEST(DpMemory, ProgressOptimisationIsCounted) {
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "resident-set measurements do not apply under AddressSanitizer (scripts/sanitize.sh)";
+#endif
+  const std::string dir = test::make_temp_dir("progress_memory");
+  for (const std::string method : {"exact", "separable"}) {
+    SCOPED_TRACE(method);
+    const std::string text = measured_problem(method);
+    const std::string path = dir + "/" + method + ".toml";
+    test::write_file(path, text + "progress_slack = 1e-4\n");
+    // Without the progress optimisation the estimate has no progress part.
+    const Problem plain = parse_problem(text, "plain");
+    const Synthesis without = prepare_synthesis(plain);
+    EXPECT_EQ(dp_memory(dp_memory_input(without, plain.num_layers(), SynthesisOptions{}, true)).progress, 0.0);
+
+    const std::string self = std::filesystem::read_symlink("/proc/self/exe").string();
+    const test::CommandResult r = test::run_command("MLSR_PROGRESS_MEMORY_CHILD='" + path + "' '" + self +
+                                                    "' --gtest_filter=DpMemoryChild.MeasureProgressOptimisation");
+    ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+    const auto at = r.out.find("progress-memory-measurement");
+    ASSERT_NE(at, std::string::npos) << r.out << r.err;
+    std::istringstream line(r.out.substr(at));
+    std::string word;
+    long long before = 0, peak = 0, sweeps = 0;
+    double estimate = 0, held = 0, progress = 0;
+    line >> word >> word >> before >> word >> peak >> word >> estimate >> word >> held >> word >> progress >> word >> sweeps;
+    const double grown = static_cast<double>(peak - before), allowed = estimate - held;
+    std::printf("%s: the progress optimisation (%lld sweeps) grew the peak by %.1f MiB; the estimate allows %.1f MiB "
+                "(%.2f×), of which its progress part %.1f MiB\n",
+                method.c_str(), sweeps, grown / (1 << 20), allowed / (1 << 20), allowed / grown, progress / (1 << 20));
+    EXPECT_GT(sweeps, 0);
+    EXPECT_GT(progress, 0.0);
+    ASSERT_GT(grown, 4.0 * (1 << 20)) << "the progress optimisation should dominate the measurement noise";
+    EXPECT_GE(allowed, grown);
+    EXPECT_LE(allowed, 4.0 * grown);
+  }
   std::filesystem::remove_all(dir);
 }
 
