@@ -5,11 +5,9 @@
 // plots/plot_set.hpp over all the policies, and DIR/report.md (plots/run_report.hpp).
 // Several problems on one grid (e.g. the car park's variants) share the bounds chart.
 // Exit code 2 when a verification found a violated bound or exit rate.
-#include <omp.h>
 
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <iostream>
 #include <memory>
 
@@ -20,6 +18,7 @@
 #include "cli/tuned_synthesis.hpp"
 #include "common/core/error.hpp"
 #include "common/files/policy_table.hpp"
+#include "common/files/text_file.hpp"
 #include "plots/plot_set.hpp"
 #include "plots/run_report.hpp"
 #include "plots/sweep_data.hpp"
@@ -87,6 +86,7 @@ nlohmann::json run_problem(RunState& run, size_t k, const RunOptions& options) {
   std::fprintf(stderr, "mlsr run: [%zu/%zu] %s: synthesis\n", k + 1, P, problem.name.c_str());
   SynthesisOptions so;
   so.progress = true;
+  so.threads = o->threads;
   // [layers_auto]: the layer search first, its report in DIR/<name>.tuning/.
   const Synthesis s = synthesize_problem(
       problem, so, problem.layers_auto ? (fs::path(o->output) / (problem.name + ".tuning")).string() : "");
@@ -163,19 +163,13 @@ std::string draw_and_report(RunState& run, const RunOptions& options, std::vecto
   for (const auto& s : skipped) notes.push_back("not drawn: " + s);
 
   const std::string report = (fs::path(o->output) / "report.md").string();
-  {
-    std::ofstream f(report, std::ios::binary);
-    if (!f) throw Error("cannot write " + report);
-    f << plots::run_report(run.records, drawn, notes);
-    if (!f) throw Error("cannot write " + report);
-  }
+  write_text_file(report, plots::run_report(run.records, drawn, notes));
   return report;
 }
 
 // The whole run; 2 when a verification found a violated guarantee, else 0.
 int run_all(const RunOptions& options) {
   const RunOptions* o = &options;
-  if (o->threads > 0) omp_set_num_threads(o->threads);
   if (!plots::gnuplot_available())
     throw Error("mlsr run: gnuplot not found (install gnuplot-nox, or set MLSR_GNUPLOT); nothing was run",
                 ErrorKind::internal);

@@ -3,6 +3,7 @@
 // (cli/mpi_session.hpp) only synth, verify and info run; an error on any rank is
 // printed by that rank and aborts all ranks (MPI_Abort, exit code 1).
 #include <chrono>
+#include <csignal>
 #include <cstdio>
 #include <exception>
 #include <iostream>
@@ -74,6 +75,10 @@ int run(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // A write beyond the file-size limit (ulimit -f) fails with EFBIG instead of killing the
+  // process (SIGXFSZ's default), so the writer reports it and removes its temporary file
+  // (common/files/hdf5_io.hpp, AtomicFile): exit 1 and nothing partial, as for a full disk.
+  std::signal(SIGXFSZ, SIG_IGN);
   try {
     mlsr::cli::start_mpi(argc, argv);
   } catch (const mlsr::Error& e) {

@@ -3,10 +3,10 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <sstream>
 
 #include "common/core/error.hpp"
+#include "common/files/text_file.hpp"
 
 namespace mlsr::plots {
 
@@ -40,10 +40,7 @@ void write_figure_data(const Figure& figure, const std::string& dir) {
   std::filesystem::create_directories(dir, ec);
   for (const auto& table : figure.data) {
     const std::string path = (std::filesystem::path(dir) / table.file).string();
-    std::ofstream f(path, std::ios::binary);
-    if (!f) throw Error("cannot write plot data file " + path);
-    f << format_table(table, figure.name);
-    if (!f) throw Error("cannot write plot data file " + path);
+    write_text_file(path, format_table(table, figure.name));
   }
 }
 

@@ -11,6 +11,7 @@
 #include <gnuplot-iostream.h>
 
 #include "common/core/error.hpp"
+#include "common/files/text_file.hpp"
 
 namespace mlsr::plots {
 
@@ -120,12 +121,12 @@ RenderedFigure render_figure(const Figure& figure, const std::string& dir, const
   for (const auto& t : figure.data) r.data.push_back(t.file);
   r.script = figure.name + ".gp";
   {
-    std::ofstream f(fs::path(dir) / r.script, std::ios::binary);
-    if (!f) throw Error("cannot write " + (fs::path(dir) / r.script).string());
+    std::ostringstream f;
     f << "# mlsr figure " << figure.name << ": " << figure.title << "\n"
       << "# Re-draw from this directory with: gnuplot " << r.script << "\n"
       << terminal("png", figure) << "set output " << gnuplot_quote(figure.name + ".png") << "\n"
       << common_style << figure.script << "\nunset output\n";
+    write_text_file((fs::path(dir) / r.script).string(), f.str());
   }
   if (options.png) {
     r.png = figure.name + ".png";

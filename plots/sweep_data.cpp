@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/core/error.hpp"
+#include "common/files/text_file.hpp"
 #include "plots/figure.hpp"
 
 namespace mlsr::plots {
@@ -161,14 +162,13 @@ std::vector<SweepRow> read_sweep_file(const std::string& path) {
 }
 
 void write_sweep_csv(const std::string& path, const std::vector<SweepRow>& rows) {
-  std::ofstream f(path, std::ios::binary);
-  if (!f) throw Error("cannot write sweep file " + path);
+  std::ostringstream f;
   f << "# single-layer trade-off: delta = delta_11 of one layer with precision epsilon (SPEC §5)\n";
   f << "epsilon,delta,feasible,r\n";
   for (const auto& r : rows)
     f << format_number(r.epsilon) << "," << format_number(r.delta) << "," << (r.feasible ? 1 : 0) << ","
       << format_number(r.r) << "\n";
-  if (!f) throw Error("cannot write sweep file " + path);
+  write_text_file(path, f.str());
 }
 
 }  // namespace mlsr::plots

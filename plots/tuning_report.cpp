@@ -3,13 +3,13 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <sstream>
 #include <string>
 #include <vector>
 
 #include "common/core/error.hpp"
 #include "common/files/json_values.hpp"
+#include "common/files/text_file.hpp"
 #include "plots/gnuplot_driver.hpp"
 #include "plots/tuning_chart.hpp"
 
@@ -31,12 +31,7 @@ std::string box_text(const std::optional<Box>& b) {
   return s.str();
 }
 
-void write_text(const std::string& path, const std::string& text) {
-  std::ofstream f(path, std::ios::binary);
-  if (!f) throw Error("cannot write " + path);
-  f << text;
-  if (!f) throw Error("cannot write " + path);
-}
+void write_text(const std::string& path, const std::string& text) { write_text_file(path, text); }
 
 }  // namespace
 

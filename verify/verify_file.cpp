@@ -101,8 +101,8 @@ void write_trajectories(Hdf5Writer& w, const PolicyTable& table, const VerifyRes
 
 void write_verify_file(const std::string& path, const PolicyTable& table, const VerifyResult& r) {
   AtomicFile atomic(path);
-  {
-    Hdf5Writer w(atomic.path());
+  atomic.write([&](const std::string& temporary) {
+    Hdf5Writer w(temporary);
     const auto L = static_cast<std::int64_t>(table.num_layers());
     w.attribute("mlsr_version", version_string);
     w.attribute("format", verify_file_format);
@@ -141,7 +141,7 @@ void write_verify_file(const std::string& path, const PolicyTable& table, const 
 
     write_trajectories(w, table, r);
     w.close();
-  }
+  });
   atomic.commit();
 }
 

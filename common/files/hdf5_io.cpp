@@ -6,7 +6,9 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 
 #include "common/core/error.hpp"
@@ -429,10 +431,29 @@ AtomicFile::~AtomicFile() {
   if (!committed_) std::remove(temporary_.c_str());
 }
 
+void AtomicFile::write(const std::function<void(const std::string& temporary)>& fill) {
+  errno = 0;
+  try {
+    fill(temporary_);
+  } catch (const Error& e) {
+    // The system's reason of the failed call (EFBIG, ENOSPC, EROFS, EACCES, ENOENT); the
+    // writers' own messages (HDF5's "H5Dwrite failed") do not say it.
+    const int code = errno;
+    std::remove(temporary_.c_str());
+    if (code == 0) throw Error("cannot write '" + final_ + "': " + e.what(), e.kind());
+    throw Error("cannot write '" + final_ + "': " + std::strerror(code) + " (" + e.what() + "); '" + final_ +
+                "' was not changed");
+  }
+}
+
 void AtomicFile::commit() {
   std::error_code ec;
   std::filesystem::rename(temporary_, final_, ec);
-  if (ec) throw Error("cannot move " + temporary_ + " to " + final_ + ": " + ec.message());
+  if (ec) {
+    std::remove(temporary_.c_str());
+    throw Error("cannot write '" + final_ + "': moving the finished " + temporary_ + " there failed: " + ec.message() +
+                "; '" + final_ + "' was not changed");
+  }
   committed_ = true;
 }
 

@@ -20,6 +20,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -94,14 +95,19 @@ class Hdf5Reader {
   std::unique_ptr<H5::H5File> file_;
 };
 
-// Temporary-file-and-rename for any writer: path() is where to write;
-// commit() renames it to the final name; the destructor removes an
-// uncommitted temporary file.
+// Temporary-file-and-rename for any writer: write(fill) runs fill(path()) on the
+// temporary file; commit() renames it to the final name; the destructor removes an
+// uncommitted temporary file. A failed write or rename (a full disk, a file-size limit,
+// a read-only or removed folder) becomes an Error naming the final file and the system's
+// reason (errno), of kind bad_input (the command line exits 1); the temporary file is
+// removed at once and the final name is left as it was (nothing partial).
 class AtomicFile {
  public:
   explicit AtomicFile(std::string final_path);
   ~AtomicFile();
   const std::string& path() const { return temporary_; }
+  const std::string& final_path() const { return final_; }
+  void write(const std::function<void(const std::string& temporary)>& fill);
   void commit();
 
  private:

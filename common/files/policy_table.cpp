@@ -224,8 +224,8 @@ void write_convergence_and_abstraction(Hdf5Writer& w, const PolicyTable& t) {
 
 void write_policy_file(const std::string& path, const PolicyTable& t) {
   AtomicFile atomic(path);
-  {
-    Hdf5Writer w(atomic.path());
+  atomic.write([&](const std::string& temporary) {
+    Hdf5Writer w(temporary);
     w.attribute("mlsr_version", t.mlsr_version);
     w.attribute("problem", t.problem_text);
     w.attribute("problem_name", t.problem_name);
@@ -248,7 +248,7 @@ void write_policy_file(const std::string& path, const PolicyTable& t) {
     if (t.threshold) w.scalar("/problem/threshold", *t.threshold);
     if (t.reduction) write_reduction_group(w, *t.reduction);
     w.close();
-  }
+  });
   atomic.commit();
 }
 

@@ -1,9 +1,8 @@
 #include "synth/search/tuned_problem_file.hpp"
 
-#include <fstream>
 
 #include "common/core/error.hpp"
-#include "common/files/hdf5_io.hpp"
+#include "common/files/text_file.hpp"
 
 namespace mlsr {
 namespace {
@@ -34,13 +33,7 @@ void check_round_trip(const std::string& text, const std::string& path, const La
 void write_tuned_problem(const std::string& path, const LayerSearchResult& r) {
   const std::string& text = r.problem.source_text;
   check_round_trip(text, path, r);
-  AtomicFile file(path);
-  std::ofstream f(file.path(), std::ios::binary);
-  if (!f) throw Error("cannot write " + path);
-  f << text;
-  f.close();
-  if (!f) throw Error("cannot write " + path);
-  file.commit();
+  write_text_file(path, text);
 }
 
 }  // namespace mlsr

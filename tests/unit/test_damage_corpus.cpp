@@ -115,11 +115,12 @@ std::string quoted(const std::string& s) { return "'" + s + "'"; }
 
 // The command under `timeout`: a hang is exit 124, a signal 128 + its number. `mlsr plot`
 // is given an output directory below a regular file: it reads its inputs and makes the
-// figures' data, then fails to write them (exit 1, "cannot write plot data file") instead
+// figures' data, then fails to write them (exit 1, "cannot write '…/figures/…'") instead
 // of spending a second in gnuplot; that outcome counts as exit 0 (the inputs were read).
 test::CommandResult run_limited(const std::string& arguments) {
   test::CommandResult r = test::run_command("timeout -k 5 60 " + test::mlsr_binary() + " " + arguments);
-  if (arguments.rfind("plot ", 0) == 0 && r.exit_code == 1 && r.err.find("cannot write plot data file") != std::string::npos)
+  if (arguments.rfind("plot ", 0) == 0 && r.exit_code == 1 && r.err.find("cannot write '") != std::string::npos &&
+      r.err.find("/figures/") != std::string::npos)
     r.exit_code = 0;
   return r;
 }
