@@ -6,6 +6,8 @@
 #include <cstring>
 #include <type_traits>
 
+#include "common/core/thread_count.hpp"
+
 namespace mlsr {
 
 namespace {
@@ -300,7 +302,7 @@ BlockStageShape whole_block_stage(const TransitionMatrix& P, std::int64_t lines,
 }
 
 std::int64_t block_stage(const TransitionMatrix& P, const BlockStageShape& shape, const double* source, double* target,
-                         bool parallel, bool skip_zeros) {
+                         bool parallel, bool skip_zeros, int threads) {
   const std::int64_t inner = shape.inner;
   const std::int64_t tile = inner <= kShortInner ? inner : kTile;
   const std::int64_t tiles = (inner + tile - 1) / tile;
@@ -309,7 +311,7 @@ std::int64_t block_stage(const TransitionMatrix& P, const BlockStageShape& shape
   const std::int64_t line_jobs = (shape.lines + per_job - 1) / per_job;
   std::int64_t done = 0;
   // Dynamic: with zeros skipped the jobs' costs differ widely (a zero line costs a scan).
-#pragma omp parallel for schedule(dynamic, 4) reduction(+ : done) if (parallel)
+#pragma omp parallel for schedule(dynamic, 4) reduction(+ : done) num_threads(thread_count(threads)) if (parallel)
   for (std::int64_t job = 0; job < line_jobs * tiles; ++job) {
     const std::int64_t o = (job / tiles) * per_job, t0 = (job % tiles) * tile;
     const int pair = static_cast<int>(std::min<std::int64_t>(per_job, shape.lines - o));
@@ -319,8 +321,8 @@ std::int64_t block_stage(const TransitionMatrix& P, const BlockStageShape& shape
 }
 
 std::int64_t block_stage(const TransitionMatrix& P, std::int64_t lines, std::int64_t inner, const double* source,
-                         double* target, bool parallel) {
-  return block_stage(P, whole_block_stage(P, lines, inner), source, target, parallel, true);
+                         double* target, bool parallel, int threads) {
+  return block_stage(P, whole_block_stage(P, lines, inner), source, target, parallel, true, threads);
 }
 
 std::int64_t block_stage_dense(const TransitionMatrix& P, std::int64_t lines, std::int64_t inner, const double* source,
