@@ -25,4 +25,11 @@ cd "$build"
 export ASAN_OPTIONS=abort_on_error=0:halt_on_error=1:detect_leaks=1
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 export LSAN_OPTIONS=suppressions=$root/scripts/lsan.supp:print_suppressions=0
-ctest -L 'unit|soundness' --output-on-failure --timeout 900 -j"$(nproc)" "$@"
+# Left to the Release run (scripts/test.sh runs them there): the five longest numeric runs under
+# the sanitizers (measured 2026-12-25, 2 cores: 268, 224, 129, 71 and 53 s), whose code paths
+# shorter tests of the same suites cover — the horizon bound's hovering policy (the unit tests HorizonBound.*),
+# package_delivery_200 (its _scaled twin), arch25_package_delivery (syscore_package_delivery),
+# the car park's statistical power checks (CarparkSoundness.*). With them the whole pass took
+# 37 min (14.5 build + 22.3 tests), too much for CI's 45.
+skip='HoveringPolicyIsJudgedByItsBoundWithinTheHorizon|SeparableSoundness.*/package_delivery_200 |arch25_package_delivery|CarparkSoundnessPower'
+ctest -L 'unit|soundness' -E "$skip" --output-on-failure --timeout 900 -j"$(nproc)" "$@"
