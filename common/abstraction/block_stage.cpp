@@ -102,7 +102,6 @@ constexpr int vector_width() {
   return I <= 4 ? 4 : 8;
 }
 
-//
 // N lines at once (N = 2: the same rows of two consecutive lines, `line` doubles apart in
 // the source and `line_out` in the target): each entry's column and weight are loaded once
 // for both lines' chains.
@@ -116,28 +115,23 @@ __attribute__((always_inline)) inline void gather_rows_vector(const std::int32_t
   V acc[N][R];
   for (int n = 0; n < N; ++n)
     for (int r = 0; r < R; ++r) acc[n][r] = V{};
+  // Entry e of row r into both lines' chains (the same operations in the same order in both loops).
+  const auto add_entry = [&](int r, std::int64_t e) __attribute__((always_inline)) {
+    const double p = probs[r][e];
+    const double* x = source + (static_cast<std::int64_t>(cols[r][e]) - first) * stride;
+    for (int n = 0; n < N; ++n) {
+      V xn;
+      std::memcpy(&xn, x + n * line, sizeof xn);
+      acc[n][r] += p * xn;
+    }
+  };
   std::int64_t common = count[0];
   for (int r = 1; r < R; ++r) common = std::min(common, count[r]);
+  // The rows' common length interleaved (their loads overlap), then each row's remainder.
   for (std::int64_t e = 0; e < common; ++e)
-    for (int r = 0; r < R; ++r) {
-      const double p = probs[r][e];
-      const double* x = source + (static_cast<std::int64_t>(cols[r][e]) - first) * stride;
-      for (int n = 0; n < N; ++n) {
-        V xn;
-        std::memcpy(&xn, x + n * line, sizeof xn);
-        acc[n][r] += p * xn;
-      }
-    }
+    for (int r = 0; r < R; ++r) add_entry(r, e);
   for (int r = 0; r < R; ++r)
-    for (std::int64_t e = common; e < count[r]; ++e) {
-      const double p = probs[r][e];
-      const double* x = source + (static_cast<std::int64_t>(cols[r][e]) - first) * stride;
-      for (int n = 0; n < N; ++n) {
-        V xn;
-        std::memcpy(&xn, x + n * line, sizeof xn);
-        acc[n][r] += p * xn;
-      }
-    }
+    for (std::int64_t e = common; e < count[r]; ++e) add_entry(r, e);
   for (int n = 0; n < N; ++n)
     for (int r = 0; r < R; ++r)
       std::memcpy(target[r] + n * line_out, &acc[n][r], static_cast<size_t>(I) * sizeof(double));
