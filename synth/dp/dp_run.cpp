@@ -29,6 +29,7 @@ RobustDpResult DpRun::run() {
   allocate();
   if (w.A > 0) {
     if (w.fixed && fixed->start && !w.undecided) certify_start();
+    PhaseClock clock(*this);
     if (checkpoint && checkpoint->resume && checkpoint->resume->phase == DpCheckpointPhase::after_value_iteration) {
       IterationState s;
       resume_from(*checkpoint->resume, s);  // phase 1 is done; what follows runs from its start
@@ -37,14 +38,17 @@ RobustDpResult DpRun::run() {
       result.certified = value_iteration();
     }
     if (w.undecided) result.largest_value = largest_value();
+    clock.end(result.value_iteration_cost, result.iterations);
     stage = DpSweepPhase::upper_check;
     if (settings.upper_bound && result.certified && !w.fixed) upper_check();
+    clock.end(result.upper_check_cost, result.upper_iterations);
     stage = DpSweepPhase::policy_evaluation;
     if ((!result.certified && !w.undecided) || settings.force_policy_evaluation) {
       w.input_used.assign(static_cast<size_t>(w.M), 0);
       for (size_t k = 0; k < w.present.size(); ++k)
         if (w.present[k] && w.choice_input[k] >= 0) w.input_used[static_cast<size_t>(w.choice_input[k])] = 1;
       policy_evaluation();
+      clock.end(result.policy_evaluation_cost, result.evaluation_iterations);
     } else {
       result.evaluation_converged = true;
     }
@@ -53,6 +57,24 @@ RobustDpResult DpRun::run() {
   }
   write_result();
   return std::move(result);
+}
+
+double DpRun::kernel_multiply_adds() const {
+  const auto* block = std::get_if<const BlockAbstraction*>(&kernel);
+  return block ? (*block)->multiply_adds_done() : -1.0;
+}
+
+DpRun::PhaseClock::PhaseClock(const DpRun& the_run)
+    : run(the_run), since(Clock::now()), work(the_run.kernel_multiply_adds()) {}
+
+void DpRun::PhaseClock::end(DpPhaseCost& cost, std::int64_t sweeps) {
+  const auto now = Clock::now();
+  const double work_now = run.kernel_multiply_adds();
+  cost.sweeps = sweeps;
+  cost.seconds = std::chrono::duration<double>(now - since).count();
+  cost.multiply_adds = work_now >= 0.0 ? work_now - work : -1.0;
+  since = now;
+  work = work_now;
 }
 
 void DpRun::allocate() {

@@ -86,6 +86,17 @@ class DpRun {
     int run_count = 0;
   };
 
+  // The cost of each phase (RobustDpResult::*_cost): seconds and the kernel's multiply-adds
+  // since the previous phase ended.
+  struct PhaseClock {
+    explicit PhaseClock(const DpRun& the_run);
+    void end(DpPhaseCost& cost, std::int64_t sweeps);
+    const DpRun& run;
+    Clock::time_point since;
+    double work;
+  };
+  double kernel_multiply_adds() const;  // the block kernel's count so far; −1 for the other kernels
+
   // dp_run.cpp: the set-up, the sweep, save/restore, progress reports and the result.
   // Sizes the workspace (every slot absent, V ≡ 0), the buffers of the kernel, of policy
   // steps and of save/restore; marks the present slots; loads a fixed policy; sets up the
@@ -128,7 +139,10 @@ class DpRun {
   bool try_policy_step(IterationState& s, const SweepChange& change);
   bool reached_stop_values();
   double largest_value();
+
+  // undecided_tail.cpp: the certified tail of the undecided probability and its stopping rule.
   bool reached_tail_margin();
+  void tail_ratios(double out[3]);
 
   // policy_steps.cpp: the policy's linear evaluation solved by GMRES.
   void linear_sweep(const std::vector<double>& x, std::vector<double>& y, bool affine);
@@ -161,6 +175,11 @@ class DpRun {
 
   Workspace w;
   std::vector<double> stop_target;  // settings.stop_values by workspace slot
+  // settings.undecided: the values at the last power-of-two sweep tail_copy_at, and the recent
+  // bounds f · max ũ (undecided_tail.cpp).
+  std::vector<double> tail_copy;
+  std::int64_t tail_copy_at = 0;
+  double tail_bounds[33] = {};
   FastBuffers buffers;
   RobustDpResult result;
   const DpCommunication* comm = nullptr;

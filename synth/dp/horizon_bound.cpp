@@ -28,8 +28,10 @@ RobustDpSettings policy_sweeps(const RobustDpSettings& dp_settings, std::int64_t
   return settings;
 }
 
-// The tail's attempt: a policy that decides fast has a small ρ = max u_k after a few dozen sweeps.
-constexpr std::int64_t tail_sweeps = 64;
+// The tail's attempt: a policy that decides fast has a small bound after a few dozen sweeps, one
+// that decides slowly but steadily once its decay rate has settled (undecided_tail.cpp); the
+// tail stops when its bound stalls, and it never costs more than a quarter of the direct sweeps.
+std::int64_t tail_sweeps(std::int64_t horizon) { return std::min(horizon, std::max<std::int64_t>(64, horizon / 4)); }
 
 }  // namespace
 
@@ -50,8 +52,8 @@ HorizonBound horizon_bound(const DpModel& m, const LayerStructure& layers, const
   }
   const auto* block = std::get_if<BlockAbstraction>(m.abstraction);
   const double work_before = block ? block->multiply_adds_done() : 0.0;
-  // 1. u_k, until its geometric tail reaches the margin, for at most 64 sweeps.
-  RobustDpSettings settings = policy_sweeps(dp_settings, std::min<std::int64_t>(horizon, tail_sweeps));
+  // 1. u_k, until its certified tail reaches the margin or stalls.
+  RobustDpSettings settings = policy_sweeps(dp_settings, tail_sweeps(horizon));
   settings.undecided = true;
   settings.tail_margin = margin;
   settings.tail_horizon = horizon;
@@ -61,14 +63,18 @@ HorizonBound horizon_bound(const DpModel& m, const LayerStructure& layers, const
   h.sweeps = u.iterations;
   h.exact = u.iterations >= horizon || u.residual == 0.0;
   h.largest_undecided = u.largest_value;
-  const double factor =
-      h.exact ? 1.0 : std::pow(u.largest_value, static_cast<double>(horizon / std::max<std::int64_t>(u.iterations, 1) - 1));
+  const double factor = h.exact ? 1.0 : u.tail_factor;
+  h.tail_factor = factor;
   h.value = dp.value;  // 1 at accepting states, 0 where no layer exists
   for (size_t k = 0; k < h.value.size(); ++k)
     if (dp.input[k] >= 0) h.value[k] = std::clamp(dp.value[k] - u.value[k] * factor, 0.0, dp.value[k]);
-  // 2. A slow policy (the tail did not reach the margin): its value within H steps itself, by H
-  // sweeps from 0 (every iterate from 0 is a bound within that many steps), where higher.
-  if (!u.converged) {
+  // 2. A slow policy (the tail did not reach the margin, nor certified a decay: f > 1/2, or f = 1
+  // when u_H itself was computed): its
+  // value within H steps itself, by H sweeps from 0 (every iterate from 0 is a bound within that
+  // many steps), where higher. Where the tail has settled on a decay rate (f ≤ 1/2), f·u is
+  // close to the true u_H, and V_H could only add the part of u_H that would fail anyway (on
+  // syscore_package_delivery_bilayer 1.2·10⁻⁴ at x0 for 1,000 sweeps): not run.
+  if (factor * u.largest_value > margin && factor > 0.5) {
     RobustDpSettings direct = policy_sweeps(dp_settings, horizon);
     direct.stop_values = &dp.value;  // within the margin of V everywhere: no need to go on
     direct.stop_margin = margin;

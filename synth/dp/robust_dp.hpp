@@ -113,8 +113,9 @@ struct RobustDpSettings {
   // every slot, and controller_values) is still undecided after k steps: sweeps of
   // u ← Σ P·max_{q' ∈ Q⁺} u(x̂', q', κ) with 0 at accepting and sink states, no cost, each
   // expectation rounded up by its slack (an upper bound; synth/dp/horizon_bound.hpp). The sweeps
-  // decrease, so no phase 2; result.largest_value is max u. tail_margin > 0: stop once
-  // (max u_k)^⌊tail_horizon/k⌋ ≤ tail_margin.
+  // decrease, so no phase 2; result.largest_value is max u and result.tail_factor a factor f with
+  // u_H ≤ f · u (H = tail_horizon; synth/dp/undecided_tail.cpp). tail_margin > 0: stop once
+  // f · max u ≤ tail_margin, or once that bound has stalled (< 1 % gained in 32 sweeps).
   bool undecided = false;
   double tail_margin = 0.0;
   // Phase 1 also stops (as converged) after a monotone sweep that leaves no present slot more
@@ -127,6 +128,14 @@ struct RobustDpSettings {
   // the state at phase 1's sweep boundaries when due and at its end, a resume from one. While
   // it writes, a stop (check_interruption) is taken at the next boundary, after a checkpoint.
   const DpCheckpoint* checkpoint = nullptr;
+};
+
+// What one phase of the DP cost: its sweeps, seconds and, where the kernel counts them (the
+// block mode, common/abstraction/block_stage.hpp: zeros skipped), its multiply-adds (−1: not counted).
+struct DpPhaseCost {
+  std::int64_t sweeps = 0;
+  double seconds = 0.0;
+  double multiply_adds = -1.0;
 };
 
 struct RobustDpResult {
@@ -159,6 +168,9 @@ struct RobustDpResult {
   double evaluation_residual = 0.0;
   double seconds = 0.0;
   double largest_value = 0.0;  // RobustDpSettings::undecided: max over present slots of the values
+  double tail_factor = 1.0;    // RobustDpSettings::undecided: u_H ≤ tail_factor · value
+  // Phase 1 (its policy steps' sweeps included), the interval check, phase 2.
+  DpPhaseCost value_iteration_cost, upper_check_cost, policy_evaluation_cost;
 
   std::int64_t sweeps() const { return iterations + evaluation_iterations + upper_iterations; }
 

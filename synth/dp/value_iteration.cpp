@@ -53,16 +53,6 @@ double DpRun::largest_value() {
   return largest;
 }
 
-// settings.undecided with tail_margin > 0: after k sweeps the undecided probability u_k has
-// u_H ≤ u_k · ρ^(⌊H/k⌋−1) with ρ = max u_k (H = tail_horizon; synth/dp/horizon_bound.hpp), so
-// the iteration may stop once ρ^⌊H/k⌋ ≤ tail_margin.
-bool DpRun::reached_tail_margin() {
-  if (!w.undecided || !(settings.tail_margin > 0.0)) return false;
-  const double rho = largest_value();
-  return std::pow(rho, static_cast<double>(settings.tail_horizon / std::max<std::int64_t>(result.iterations, 1))) <=
-         settings.tail_margin;
-}
-
 // Phase 1: value iteration from V ≡ 0 with extrapolation and policy steps that are kept
 // only when the next sweep is monotone. Returns `certified`: the current values and choices
 // came out of a monotone sweep (V ≤ T̃^μ(V) up to the certificate of docs/solver.md).

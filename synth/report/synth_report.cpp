@@ -11,6 +11,26 @@ namespace mlsr {
 namespace {
 
 // The synthesis's figures: the solver, the stages' times, the abstraction, δ and the reduction.
+// One phase's cost; multiply-adds only where the kernel counts them (the block mode), else null.
+nlohmann::json phase_json(std::int64_t sweeps, double seconds, double multiply_adds) {
+  nlohmann::json j = {{"sweeps", sweeps}, {"seconds", seconds}, {"multiply_adds", nullptr}};
+  if (multiply_adds >= 0.0) j["multiply_adds"] = multiply_adds;
+  return j;
+}
+
+nlohmann::json phase_json(const DpPhaseCost& c) { return phase_json(c.sweeps, c.seconds, c.multiply_adds); }
+
+// What each phase of the DP cost (docs/solver.md): phase 1 with its policy steps, the interval
+// check, phase 2, the bound within the horizon, the progress optimisation.
+nlohmann::json dp_phases_json(const Synthesis& s) {
+  const bool block = s.choice.method == AbstractionMethod::block;
+  return {{"value_iteration", phase_json(s.dp.value_iteration_cost)},
+          {"upper_check", phase_json(s.dp.upper_check_cost)},
+          {"policy_evaluation", phase_json(s.dp.policy_evaluation_cost)},
+          {"horizon", phase_json(s.horizon.sweeps, s.horizon.seconds, block ? s.horizon.block_multiply_adds : -1.0)},
+          {"progress", phase_json(s.progress.sweeps + s.progress.evaluation_sweeps, s.progress.seconds, -1.0)}};
+}
+
 nlohmann::json synthesis_json(const Synthesis& s, const std::string& output) {
   nlohmann::json j;
   j["output"] = output;
@@ -37,6 +57,7 @@ nlohmann::json synthesis_json(const Synthesis& s, const std::string& output) {
   j["seconds_by_stage"] = {{"abstraction", s.seconds.abstraction}, {"dfa", s.seconds.dfa + s.seconds.labels},
                            {"similarity", s.seconds.similarity}, {"dp", s.seconds.dp},
                            {"horizon", s.horizon.seconds}};  // a part of dp: the bound within the horizon
+  j["dp_phases"] = dp_phases_json(s);
   j["num_cells"] = s.grid.num_cells;
   j["num_inputs"] = s.inputs.rows();
   j["abstraction_method"] = abstraction_method_name(s.choice.method);

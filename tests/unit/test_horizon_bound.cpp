@@ -138,6 +138,50 @@ TEST(HorizonBound, IsBelowADenseEvaluationOfTheStoredPolicyWithinHSteps) {
   EXPECT_GT(tail_stops, 3) << "the geometric tail never ended an iteration early";
 }
 
+// A slow but steady policy: a chain on [0, 10] (100 cells) towards p1 = [9, 10] with a small
+// drift against noise, so runs take hundreds of steps and u_k decays at a settled rate. The tail's
+// certificate (u_H ≤ f·ũ_k, synth/dp/undecided_tail.cpp) ends the iteration long before H, and the
+// deficit it stores (V − stored) covers an independent dense H-step evaluation of u_H at every
+// slot; the stored bound stays below the dense value within H.
+std::string slow_chain_text(double drift, double noise) {
+  std::ostringstream s;
+  s << "[model]\nA = [[1.0]]\nB = [[1.0]]\nC = [[1.0]]\nBw = [[" << noise << "]]\n"
+    << "[state_space]\nlower = [0.0]\nupper = [10.0]\ncells = [100]\n"
+    << "[inputs]\nlower = [0.0]\nupper = [" << drift << "]\npoints = [2]\n"
+    << "[abstraction]\ntolerance = 1e-12\nmethod = \"exact\"\n"
+    << "[spec]\nformula = \"F p1\"\n[spec.regions.p1]\nlower = [9.0]\nupper = [10.0]\n"
+    << "[[layers]]\nepsilon = 0.01\n[synthesis]\ntolerance = 1e-10\n";
+  return s.str();
+}
+
+TEST(HorizonBound, ASettledDecayCertifiesTheTailWithoutTheDirectSweeps) {
+  int certified_early = 0;
+  for (const double drift : {0.05, 0.02})
+    for (const double noise : {0.05, 0.15}) {
+      const ManualSynthesis s = manual_synthesis(slow_chain_text(drift, noise), no_delta(), 0.0);
+      const RobustDpSettings dp = settings_of(s);
+      for (const std::int64_t H : {400, 1500}) {
+        const HorizonBound h = horizon_bound(dp_model_of(s), s.layers, s.dp, dp, H, 1e-9);
+        const std::vector<double> truth = dense_value(s, s.dp.input, s.dp.next_layer, DenseEvaluation{false, &s.dp.value, H});
+        const std::vector<double> undecided =
+            dense_value(s, s.dp.input, s.dp.next_layer, DenseEvaluation{false, &s.dp.value, H, true});
+        double uncovered = 0.0, above_truth = 0.0, largest_deficit = 0.0;
+        for (size_t k = 0; k < truth.size(); ++k) {
+          if (s.dp.input[k] < 0) continue;
+          above_truth = std::max(above_truth, h.value[k] - truth[k]);
+          const double deficit = s.dp.value[k] - h.value[k];
+          largest_deficit = std::max(largest_deficit, deficit);
+          if (!h.direct) uncovered = std::max(uncovered, std::min(s.dp.value[k], undecided[k]) - deficit);
+        }
+        const std::string what = "drift " + std::to_string(drift) + " noise " + std::to_string(noise) + " H " + std::to_string(H);
+        EXPECT_LE(above_truth, 0.0) << what << ": above the policy's value within H steps";
+        EXPECT_LE(uncovered, 1e-12) << what << ": the tail's deficit is below the dense u_H";
+        if (!h.exact && !h.direct && h.tail_factor < 0.5 && largest_deficit < 0.5 && h.sweeps < H / 2) ++certified_early;
+      }
+    }
+  EXPECT_GE(certified_early, 2) << "the settled decay never ended the tail early with a useful bound";
+}
+
 // A bounded formula (no cycle among the DFA's active states) decides every run within d steps,
 // so for H ≥ d the bound within H is the bound itself with no sweep (decision_depth), and it is
 // never above an independent dense evaluation of the stored policy within H steps; below d the
