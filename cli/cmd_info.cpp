@@ -47,6 +47,17 @@ std::string layer_relations_text(const nlohmann::json& layer_relations) {
   return s.str();
 }
 
+// "auto" (synth/pipeline/relation_choice.hpp): the reason, then one line a candidate.
+std::string relation_choice_text(const InfoReport& f) {
+  if (!f.relation_choice) return "";
+  std::ostringstream s;
+  s << "relation     chosen by \"auto\": " << f.relation_choice->reason << "\n";
+  for (const RelationCandidate& c : f.relation_choice->candidates)
+    s << "  candidate  " << relation_candidate_text(c) << ": "
+      << (c.feasible ? "score " + std::to_string(c.score) + ", " : std::string()) << c.verdict << "\n";
+  return s.str();
+}
+
 struct InfoOptions {
   std::string problem;
   bool json = false;
@@ -69,6 +80,7 @@ void print_size_text(const InfoReport& f, const nlohmann::json& j, const InfoOpt
             << "layers       " << layers_line(problem) << "\n"
             << "relation     " << relation_line(problem) << "\n"
             << layer_relations_text(j["layer_relations"])
+            << relation_choice_text(f)
             << "formula      " << problem.formula << " (" << f.dfa.num_states << " DFA states, " << f.active
             << " active)\n"
             << "abstraction  " << abstraction_method_name(choice.method) << " — " << choice.reason << "\n"

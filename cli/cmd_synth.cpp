@@ -41,6 +41,7 @@ void print_synthesis_text(const Synthesis& s, const PolicyTable& table, const Po
               static_cast<long long>(s.grid.num_cells), static_cast<int>(s.inputs.rows()), s.dfa.num_states,
               s.problem.num_layers(), abstraction_method_name(s.choice.method),
               static_cast<long long>(s.stored_entries), s.choice.reason.c_str());
+  if (s.relation_choice) std::printf("relation chosen by \"auto\": %s\n", s.relation_choice->reason.c_str());
   std::printf("value iteration: %lld sweeps, %s (residual %.3g), %lld extrapolations kept, %lld rejected; %s\n",
               static_cast<long long>(s.dp.iterations), s.dp.converged ? "converged" : "NOT converged",
               s.dp.residual, static_cast<long long>(s.dp.extrapolations_accepted),

@@ -84,6 +84,10 @@ struct InterfaceSpec {
   std::optional<Eigen::MatrixXd> K;  // with given
   Eigen::VectorXd margin;            // with feedback (m), empty otherwise
   Box actuator;                      // with feedback: the [inputs] box U; Problem::input_space is then Û's box
+  // feedback = "auto" (SPEC §16): none or optimised, chosen by the pipeline before any DP
+  // (synth/pipeline/relation_choice.hpp); until then feedback is none, input_space stays U and
+  // margin is the given one (empty: the choice tries its own margins).
+  bool feedback_auto = false;
 };
 
 // block: the exact masses per block of coupled coordinates (block_abstraction.hpp); appended
@@ -127,6 +131,9 @@ struct Problem {
   // [similarity] shape and box (SPEC §15): the grid layers' unit error set S; a given box
   // w > 0 (state frame; none = computed, docs/similarity.md), only with shape = "box".
   RelationShape similarity_shape = RelationShape::ellipsoid;
+  // shape = "auto" (SPEC §16): the pipeline chooses the shape before any DP
+  // (synth/pipeline/relation_choice.hpp); until then similarity_shape is the default.
+  bool similarity_shape_auto = false;
   std::optional<Eigen::VectorXd> similarity_box;
   std::optional<Eigen::MatrixXd> delta_override;  // L×L in [0, 1]
   int lambda_grid = 100;

@@ -504,13 +504,36 @@ void parse_layers(const Reader& r, const toml::table& root, Problem& p) {
   }
 }
 
+// "auto" (SPEC §16) is chosen from the quantified layers before any DP: it needs [[layers]] and
+// is not (yet) offered with a [reduction] (R_r is quantified with the grid layers' set).
+void check_relation_auto(const Reader& r, const toml::node* node, const std::string& key, const Problem& p) {
+  if (p.reduction)
+    r.fail(node, key, "is \"auto\" with [reduction]; expected an explicit value there (the automatic choice is for "
+                      "problems without a reduction)");
+  if (p.layers_auto)
+    r.fail(node, key, "is \"auto\" with [layers_auto]; expected an explicit value with [layers_auto] (`mlsr tune` "
+                      "searches the relation too), or [[layers]] with \"auto\"");
+}
+
 // shape and box (SPEC §15); the box's output condition Σ_l |C_kl| w_l ≤ 1 is the relation's
 // (common/spec/relation.hpp).
 void parse_similarity_shape(const Reader& r, const toml::table& t, Problem& p) {
   const Eigen::Index n = p.grid_dim();
   if (const auto* node = find(t, "shape")) {
-    const auto shape = parse_relation_shape(r.string(*node, "similarity.shape"));
-    if (!shape) r.fail_value(*node, "similarity.shape", "\"ellipsoid\" (the default) or \"box\"");
+    const std::string name = r.string(*node, "similarity.shape");
+    const auto shape = parse_relation_shape(name);
+    if (name == "auto") {
+      p.similarity_shape_auto = true;
+      check_relation_auto(r, node, "similarity.shape", p);
+      for (const char* fixed : {"D", "box"})
+        if (const auto* given = find(t, fixed))
+          r.fail(given, std::string("similarity.") + fixed,
+                 std::string("is given with shape = \"auto\"; ") + fixed + " fixes the shape (" +
+                     (fixed[0] == 'D' ? "an ellipsoid" : "a box") + "); expected shape = \"" +
+                     (fixed[0] == 'D' ? "ellipsoid" : "box") + "\" with it, or no " + fixed + " with \"auto\"");
+      return;
+    }
+    if (!shape) r.fail_value(*node, "similarity.shape", "\"ellipsoid\" (the default), \"box\" or \"auto\" (chosen by mlsr)");
     p.similarity_shape = *shape;
   }
   const bool box = p.similarity_shape == RelationShape::box;
@@ -589,7 +612,12 @@ void parse_interface(const Reader& r, const toml::table& root, Problem& p) {
     if (f == "none") in.feedback = FeedbackMode::none;
     else if (f == "optimised") in.feedback = FeedbackMode::optimised;
     else if (f == "given") in.feedback = FeedbackMode::given;
-    else r.fail_value(*feedback, "interface.feedback", "\"none\" (the default), \"optimised\" or \"given\"");
+    else if (f == "auto") {
+      in.feedback_auto = true;
+      check_relation_auto(r, feedback, "interface.feedback", p);
+    } else
+      r.fail_value(*feedback, "interface.feedback",
+                   "\"none\" (the default), \"optimised\", \"given\" or \"auto\" (chosen by mlsr)");
   }
   const Eigen::Index m = p.input_dim(), n = p.grid_dim();
   if (const auto* k = find(t, "K")) {
@@ -602,7 +630,8 @@ void parse_interface(const Reader& r, const toml::table& root, Problem& p) {
     r.fail(feedback, "interface.feedback", "is \"given\" without K; expected K = [[...]] (m×n) with feedback = \"given\"");
   }
   const auto* margin = find(t, "margin");
-  if (in.feedback == FeedbackMode::none) {
+  if (in.feedback_auto && !margin) return;  // the choice tries its own margins
+  if (in.feedback == FeedbackMode::none && !in.feedback_auto) {
     if (margin) r.fail(margin, "interface.margin", "is given without feedback; expected feedback = \"optimised\" or \"given\" with it");
     return;
   }
@@ -624,7 +653,8 @@ void parse_interface(const Reader& r, const toml::table& root, Problem& p) {
   }
   // With [reduction] U stays whole here: R_r is quantified over u_r ∈ U, and the synthesis
   // places Û in U_r (U shrunk by the reduction's interface) shrunk by the margin (grid_input_box).
-  if (p.reduction) return;
+  // With "auto" U stays whole until the choice (feedback none keeps it).
+  if (p.reduction || in.feedback_auto) return;
   p.input_space.lower = in.actuator.lower + in.margin;
   p.input_space.upper = in.actuator.upper - in.margin;
 }

@@ -61,6 +61,21 @@ void choose_method(Synthesis& s, std::int64_t limit, Communicator* comm) {
   s.choice = problem_abstraction_choice(gp, s.model, s.grid, s.dfa, comm ? limit * comm->size() : limit, s.threads);
 }
 
+// shape or feedback "auto": the relation chosen on the grid (relation_choice.hpp) and named in
+// the problem, before anything depends on it; the method again when Û's box changed.
+void choose_relation_stage(Synthesis& s, std::int64_t limit, Communicator* comm, bool progress) {
+  const auto t = Clock::now();
+  s.relation_choice = choose_relation(s.grid_problem, s.model, s.grid, s.choice.method);
+  const RelationCandidate& winner = s.relation_choice->winner();
+  s.problem = with_relation(s.problem, winner);
+  const Box before = s.grid_problem.input_space;
+  s.grid_problem = with_relation(s.grid_problem, winner);
+  if (s.grid_problem.input_space.lower != before.lower || s.grid_problem.input_space.upper != before.upper)
+    choose_method(s, limit, comm);
+  s.relation_choice->seconds = since(t);
+  if (progress) std::fprintf(stderr, "mlsr: relation (auto): %s, %.2f s\n", s.relation_choice->reason.c_str(), since(t));
+}
+
 // With a [reduction]: the grid layers' similarity (its D fixes the box of x_r the reduction
 // covers), the reduction's relation, and Û (U shrunk by the interface) in s.grid_problem —
 // all before the abstraction is built.
@@ -155,6 +170,7 @@ Synthesis prepare_synthesis(const Problem& problem, const SynthesisOptions& opti
   const std::int64_t limit = memory_limit(options);
   Communicator* comm = options.communicator;
   choose_method(s, limit, comm);
+  if (relation_is_auto(problem)) choose_relation_stage(s, limit, comm, options.progress);
   if (setup.reduced) quantify_reduction_stage(s, problem, *setup.reduced, options);
   s.inputs = make_input_points(gp.input_space, gp.input_points);
   // The DP's own arrays come on top of the abstraction; refuse before anything large is

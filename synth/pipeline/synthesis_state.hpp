@@ -26,6 +26,7 @@
 #include "synth/dp/layer_structure.hpp"
 #include "synth/dp/progress_policy.hpp"
 #include "synth/dp/robust_dp.hpp"
+#include "synth/pipeline/relation_choice.hpp"
 #include "synth/relation/similarity.hpp"
 
 namespace mlsr {
@@ -68,6 +69,9 @@ struct Synthesis {
   // (reduced_grid_problem, Û in U shrunk by the interface's worst case).
   Problem grid_problem;
   std::optional<ReductionRecord> reduction;
+  // shape or feedback "auto" (relation_choice.hpp): the candidates and the one chosen; problem and
+  // grid_problem then name the chosen relation explicitly.
+  std::optional<RelationChoice> relation_choice;
   LinearModel model;
   Grid grid;
   AbstractionChoice choice;            // the method used (never auto) and why

@@ -11,6 +11,7 @@
 #include "common/abstraction/snapped_abstraction.hpp"
 #include "common/core/memory.hpp"
 #include "synth/pipeline/synthesis.hpp"
+#include "synth/report/relation_choice_json.hpp"
 
 namespace mlsr {
 
@@ -201,6 +202,7 @@ nlohmann::json to_json(const InfoReport& f) {
                                                     : nlohmann::json(nullptr);
   j["relation"] = relation_line(problem);
   j["layer_relations"] = layer_relations_json(problem);
+  if (f.relation_choice) j["relation_choice"] = relation_choice_json(*f.relation_choice);
   if (problem.layers_auto)
     j["layers_auto"] = {{"count", problem.layers_auto->count == 0 ? nlohmann::json("auto") : nlohmann::json(problem.layers_auto->count)},
                         {"objective", problem.layers_auto->objective == LayerObjective::mean ? "mean" : "initial_state"},
@@ -240,6 +242,13 @@ InfoReport info_report(const Problem& loaded, const InfoRequest& request) {
   InfoReport f;
   abstraction_size_facts(f, loaded, request);
   method_facts(f);
+  if (relation_is_auto(f.problem)) {
+    // As prepare_synthesis: chosen with the method, which is chosen again for Û's box.
+    f.relation_choice = choose_relation(f.problem, f.model, f.grid, f.choice.method);
+    f.problem = with_relation(f.problem, f.relation_choice->winner());
+    f.inputs = make_input_points(f.problem.input_space, f.problem.input_points);
+    method_facts(f);
+  }
   dp_memory_facts(f, request.comm);
   return f;
 }

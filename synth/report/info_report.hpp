@@ -22,6 +22,7 @@
 #include "common/model/slab_partition.hpp"
 #include "common/spec/problem.hpp"
 #include "synth/pipeline/dp_memory.hpp"
+#include "synth/pipeline/relation_choice.hpp"
 
 namespace mlsr {
 
@@ -57,6 +58,9 @@ struct InfoReport {
   std::int64_t held_bound = 0;
   double together = 0.0;
   bool together_fits = false;
+  // shape or feedback "auto" (synth/pipeline/relation_choice.hpp): the candidates and the one
+  // chosen, as the synthesis chooses it; `problem` and `sized` then name the chosen relation.
+  std::optional<RelationChoice> relation_choice;
   // `--build` (add_built_size): the exact abstraction's stored entries and largest truncated mass.
   std::optional<std::int64_t> built_nonzeros;
   double built_max_truncated_mass = 0.0;

@@ -4,6 +4,7 @@
 
 #include "common/core/error.hpp"
 #include "common/files/json_values.hpp"
+#include "synth/pipeline/relation_choice.hpp"
 
 namespace mlsr {
 
@@ -15,6 +16,8 @@ QuantifySetup quantify_setup(const Problem& full_problem) {
   s.model = grid_linear_model(s.grid_problem, s.reduced.has_value());
   s.grid = make_grid(s.grid_problem, s.model);
   s.choice = problem_abstraction_choice(s.grid_problem, s.model, s.grid, problem_dfa(s.grid_problem));
+  if (relation_is_auto(s.grid_problem))  // "auto": the relation the synthesis would choose
+    s.grid_problem = with_relation(s.grid_problem, choose_relation(s.grid_problem, s.model, s.grid, s.choice.method).winner());
   s.input = similarity_input(s.grid_problem, s.model, s.grid, s.choice.method);
   return s;
 }

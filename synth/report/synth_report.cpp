@@ -6,6 +6,7 @@
 #include "common/abstraction/block_abstraction.hpp"
 #include "common/files/json_values.hpp"
 #include "synth/report/policy_summary_json.hpp"
+#include "synth/report/relation_choice_json.hpp"
 
 namespace mlsr {
 namespace {
@@ -63,6 +64,7 @@ nlohmann::json synthesis_json(const Synthesis& s, const std::string& output) {
                       {"delta", s.reduction->relation.delta},
                       {"grid_delta", to_json(s.reduction->grid_delta)}};
   j["dropped_mass_bound"] = s.max_truncation_bound;
+  if (s.relation_choice) j["relation_choice"] = relation_choice_json(*s.relation_choice);
   return j;
 }
 
