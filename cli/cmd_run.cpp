@@ -16,6 +16,7 @@
 
 #include "cli/commands.hpp"
 #include "synth/report/policy_summary_json.hpp"
+#include "synth/report/relation_choice_json.hpp"
 #include "cli/checkpoint_signals.hpp"
 #include "cli/tuned_synthesis.hpp"
 #include "synth/pipeline/dp_checkpoint_file.hpp"
@@ -110,6 +111,7 @@ nlohmann::json run_problem(RunState& run, size_t k, const RunOptions& options) {
   r.delta_overridden = s.delta_overridden;
   r.warnings = s.warnings;
   r.synthesis_seconds = s.seconds.total;
+  if (s.relation_choice) r.relation_choice = s.relation_choice->reason;
   r.policy_file = problem.name + ".policy.h5";
   write_policy_file((fs::path(o->output) / r.policy_file).string(), t);
   if (!so.checkpoint_dir.empty()) remove_checkpoint(so.checkpoint_dir);
@@ -120,6 +122,7 @@ nlohmann::json run_problem(RunState& run, size_t k, const RunOptions& options) {
   pj["synthesis_seconds"] = s.seconds.total;
   pj["converged"] = s.dp.converged;
   pj["delta"] = to_json(s.delta);
+  if (s.relation_choice) pj["relation_choice"] = relation_choice_json(*s.relation_choice);
   add_policy_summary(pj, t, summarize_policy(t));
   if (!o->no_verify) {
     std::fprintf(stderr, "mlsr run: [%zu/%zu] %s: verification\n", k + 1, P, problem.name.c_str());

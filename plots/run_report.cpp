@@ -197,6 +197,7 @@ std::string run_report(const std::vector<RunRecord>& runs, const std::vector<Ren
     }
     s << "; switching " << (t.optimised_switching ? "optimised" : "fixed (problem rules)") << "\n";
     s << "- relation of every layer: " << relation_line(t) << "\n";
+    if (!r.relation_choice.empty()) s << "- relation chosen by \"auto\": " << r.relation_choice << "\n";
     s << "- synthesis: " << t.iterations << " value-iteration sweeps, " << (t.converged ? "converged" : "NOT converged")
       << " (residual " << num(t.residual, 3) << "), " << num(r.synthesis_seconds, 3) << " s\n";
     for (const auto& w : r.warnings) s << "- warning: " << w << "\n";

@@ -26,6 +26,7 @@ struct RunRecord {
   bool delta_overridden = false;
   std::vector<std::string> warnings;
   double synthesis_seconds = 0.0;
+  std::string relation_choice;  // shape or feedback "auto": what was chosen and why ("" otherwise)
 };
 
 // "PASS (…)", "FAIL (…)" or "not run (…)" for one record.

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <string>
 
@@ -106,7 +107,19 @@ TEST(RelationChoice, ChosenRelationIsTheExplicitFilesRelation) {
     EXPECT_FALSE(r.verdict.empty());
     EXPECT_EQ(r.feasible, r.failure.empty()) << r.failure;
     EXPECT_LE(r.score, c.winner().score + relation_score_tie) << relation_candidate_text(r);
+    if (!r.feasible) {
+      EXPECT_EQ(r.verdict.rfind("failed: ", 0), 0u) << r.verdict;
+    }
+    // κ by hand: the ball of radius ε = 0.15 leaves 0.7 of the goal's width 1 per axis and 3.5
+    // of the safe box's 3.8 (inside X's outputs [−2, 2]).
+    if (r.feasible && r.shape == RelationShape::ellipsoid) {
+      EXPECT_NEAR(r.label_kept(0), 0.7 * 0.7 * (3.5 / 3.8) * (3.5 / 3.8), 1e-12);
+    }
+    if (r.feasible) {
+      EXPECT_NEAR(r.score, std::pow(1.0 - r.self_delta(0), c.steps) * r.label_kept(0), 1e-15);
+    }
   }
+  EXPECT_EQ(c.steps, 100);  // "safe U goal" is unbounded: verify.horizon
   const RelationCandidate& w = c.winner();
   EXPECT_EQ(w.verdict, "chosen");
   // Without feedback the unstable axes pay δ every step: the winner has an interface.
