@@ -488,11 +488,11 @@ bool BlockAbstraction::same_values(const double* values, int K, int threads) con
   return same;
 }
 
-void BlockAbstraction::prepare(const double* values, int K, int threads) const {
+void BlockAbstraction::prepare(const double* values, int K, int threads, bool unchanged) const {
   Work& w = handle_.work;
   if (w.K != K) allocate_work(K);
-  // The same value array (by content) keeps the shared partial results.
-  if (same_values(values, K, threads)) return;
+  // The same value array (by content, or as the caller guarantees) keeps the shared partial results.
+  if ((unchanged && w.valid_values) || same_values(values, K, threads)) return;
   // The lanes: the value vectors with a non-zero entry (a zero vector's expectation is 0).
   std::vector<std::uint8_t> nonzero(static_cast<size_t>(K), skip_zeros ? 0 : 1);
   for (std::int64_t i = 0; i < read_cells * K && skip_zeros; ++i)
@@ -514,11 +514,11 @@ void BlockAbstraction::prepare(const double* values, int K, int threads) const {
 }
 
 void BlockAbstraction::expectation(int input, const double* values, int K, double* out, double* /*scratch*/,
-                                   int requested_threads) const {
+                                   int requested_threads, bool unchanged) const {
   const int threads = thread_count(requested_threads);
   Work& w = handle_.work;
   std::lock_guard<std::mutex> lock(w.mutex);
-  prepare(values, K, threads);
+  prepare(values, K, threads, unchanged);
   const int L = w.lanes;
   if (L == 0) {  // every vector 0: so is every expectation
     std::fill(out, out + num_cells * K, 0.0);

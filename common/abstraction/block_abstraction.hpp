@@ -139,7 +139,11 @@ struct BlockAbstraction {
   std::int64_t bytes() const;  // the block rows and the index (not the work arrays)
   std::int64_t work_bytes(int K) const;  // the work arrays for K vectors (over the read cells)
   // threads: the OpenMP team (≤ 0: omp_get_max_threads(), common/core/thread_count.hpp).
-  void expectation(int input, const double* values, int K, double* out, double* scratch, int threads = 0) const;
+  // unchanged: the caller guarantees that `values` holds what it held at the previous call
+  // on this object (a sweep's inputs after the first read one unchanged array), so the
+  // content comparison of the kept partial results is skipped (110 MB read per call on bas4d).
+  void expectation(int input, const double* values, int K, double* out, double* scratch, int threads = 0,
+                   bool unchanged = false) const;
   // Multiply-adds of one sweep (every input once) with K vectors, the shared stages once,
   // no zero skipped, on the whole grid: the structure's figure (an upper bound of what a
   // one-process sweep does; the same on every rank of a distributed run).
@@ -187,7 +191,7 @@ struct BlockAbstraction {
   };
   void allocate_work(int K) const;
   bool same_values(const double* values, int K, int threads) const;
-  void prepare(const double* values, int K, int threads) const;
+  void prepare(const double* values, int K, int threads, bool unchanged) const;
   std::int64_t contract(int b, int drive, const double* source, int lanes, double* target, int threads) const;
   mutable WorkHandle handle_;
 };

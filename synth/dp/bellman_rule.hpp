@@ -80,6 +80,42 @@ inline void fold_candidates(Workspace& w, std::int64_t cell, int u, const double
   }
 }
 
+// fold_candidates for an input u after the sweep's first (phase 1) whose expectations at
+// the cell are all 0 (acc nullptr or every lane ±0): the same result with one test per slot.
+// Why it holds: candidate_value is non-decreasing in the expectation and every expectation is
+// ≥ 0, so each of u's candidates is ≤ the first input's candidate for the same j, which the
+// running best already holds; u can only win a tie as the incumbent (candidate_wins), so only
+// the slots whose previous choice is (u, j), j in the switching range, are looked at.
+// (A bas4d sweep folds 15 inputs at 1.96 M cells; most cells' expectations are 0.)
+inline void fold_zero_candidates(Workspace& w, std::int64_t cell, int u, double slack, const Eigen::MatrixXd& delta,
+                                 const LayerStructure& layers, double* best) {
+  const std::int64_t base = w.at(cell, 0, 0);
+  for (int i = 0; i < w.L; ++i) {
+    for (int a = 0; a < w.A; ++a) {
+      const auto slot = static_cast<size_t>(base + i * w.A + a);
+      if (w.previous_input[slot] != u || !w.present[slot]) continue;
+      const int j = w.previous_layer[slot];
+      const SwitchTargets switching = switch_targets(layers, i, cell);
+      if (j < switching.first || j >= switching.end) continue;
+      const double c = candidate_value(0.0, delta(i, j) + slack);
+      double& b = best[i * w.A + a];
+      if (candidate_wins(c, b, true)) {
+        b = c;
+        w.V_next[slot] = c;
+        w.choice_input[slot] = u;
+        w.choice_layer[slot] = j;
+      }
+    }
+  }
+}
+
+// Whether every one of the `count` expectations is 0 (either sign).
+inline bool all_zero(const double* acc, int count) {
+  bool zero = true;
+  for (int k = 0; k < count; ++k) zero = zero && acc[k] == 0.0;
+  return zero;
+}
+
 // The cost of a row besides δ_ij: its rounding slack and the floor that makes c_min > 0
 // (lower operator T̃). For the upper operator T̂ both are given back: the expectation is
 // rounded up by its slack, and the floor covers the rounding of the subtraction itself,

@@ -3,6 +3,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <type_traits>
 
 #include "synth/dp/bellman_rule.hpp"
 #include "synth/dp/dp_workspace.hpp"
@@ -20,15 +21,24 @@ SweepChange sweep_by_contraction(Workspace& w, const Contracted& fast, FastBuffe
                                  const Eigen::MatrixXd& delta, const LayerStructure& layers, bool evaluate) {
   const int LA = w.L * w.A;
   if (!evaluate) std::fill(w.best.begin(), w.best.end(), -1.0);
+  bool visited = false;  // an input's expectation was taken in this sweep
   for (int u = 0; u < w.M; ++u) {
     if (evaluate && !w.input_used[static_cast<size_t>(u)]) continue;
-    fast.expectation(u, w.read(), LA, buffers.expectation.data(), buffers.scratch.data(), w.threads);
+    // W (w.read()) is not written during the sweep: after the first input it is unchanged.
+    if constexpr (std::is_same_v<Contracted, BlockAbstraction>)
+      fast.expectation(u, w.read(), LA, buffers.expectation.data(), buffers.scratch.data(), w.threads, visited);
+    else
+      fast.expectation(u, w.read(), LA, buffers.expectation.data(), buffers.scratch.data(), w.threads);
+    visited = true;
     const double* E = buffers.expectation.data();
 #pragma omp parallel for schedule(static) num_threads(w.threads) if (w.N >= w.min_parallel_cells)
     for (std::int64_t cell = 0; cell < w.N; ++cell) {
       if (!w.cell_any[static_cast<size_t>(cell)]) continue;
-      fold_candidates(w, cell, u, E + cell * LA, row_cost(w, fast.slack), delta, layers, evaluate,
-                      w.best.data() + w.at(cell, 0, 0));
+      const double* acc = E + cell * LA;
+      if (!evaluate && u > 0 && all_zero(acc, LA))
+        fold_zero_candidates(w, cell, u, row_cost(w, fast.slack), delta, layers, w.best.data() + w.at(cell, 0, 0));
+      else
+        fold_candidates(w, cell, u, acc, row_cost(w, fast.slack), delta, layers, evaluate, w.best.data() + w.at(cell, 0, 0));
     }
   }
   return swap_values_and_measure_change(w);
