@@ -436,8 +436,9 @@ BlockAbstraction build_block_abstraction(const LinearModel& model, const Grid& g
   return s;
 }
 
+// zero: the flags of target (ping or pong; nullptr for a kept partial result).
 std::int64_t BlockAbstraction::contract(int b, int drive, const double* source, int lanes, double* target,
-                                       int threads) const {
+                                       int threads, Work::ZeroJobs* zero) const {
   std::int64_t state_cells = 1;  // the cells of one state of block b (the blocks after it)
   for (int c = b + 1; c < num_blocks(); ++c) state_cells *= block_cells[static_cast<size_t>(c)];
   const TransitionMatrix& P = rows[static_cast<size_t>(b)].transitions[static_cast<size_t>(drive)];
@@ -447,6 +448,14 @@ std::int64_t BlockAbstraction::contract(int b, int drive, const double* source, 
   BlockStageShape shape{read_cells / (S * state_cells), state_cells * lanes, 0, S, 0, S};
   if (b == 0) shape = {1, state_cells * lanes, first_cell / state_cells, (first_cell + num_cells) / state_cells,
                        read_first / state_cells, read_cells / state_cells};
+  if (zero) {
+    if (zero->stage != b || zero->lanes != lanes) {  // another job numbering: nothing known
+      zero->stage = b;
+      zero->lanes = lanes;
+      zero->flags.assign(static_cast<size_t>(block_stage_jobs(shape)), 0);
+    }
+    shape.zero_jobs = zero->flags.data();
+  }
   return block_stage(P, shape, source, target, skip_zeros && num_cells * lanes >= parallel_threshold, skip_zeros,
                      threads);
 }
@@ -540,14 +549,16 @@ void BlockAbstraction::expectation(int input, const double* values, int K, doubl
   for (int b = next; b >= 0; --b) {
     const auto key = static_cast<size_t>(stage_key[static_cast<size_t>(b)][u]);
     double* target;
+    Work::ZeroJobs* zero = nullptr;
     if (b >= 1 && key_shared[static_cast<size_t>(b)][key]) {
       std::vector<double>& kept = w.partial[static_cast<size_t>(b)][key];
       if (kept.size() != w.values.size()) kept.assign(w.values.size(), 0.0);
       target = kept.data();
     } else {
       target = source == w.ping.data() ? w.pong.data() : w.ping.data();
+      zero = target == w.ping.data() ? &w.ping_zero : &w.pong_zero;
     }
-    handle_.multiply_adds += contract(b, drive_index[static_cast<size_t>(b)][u], source, L, target, threads);
+    handle_.multiply_adds += contract(b, drive_index[static_cast<size_t>(b)][u], source, L, target, threads, zero);
     if (b >= 1 && key_shared[static_cast<size_t>(b)][key]) w.valid[static_cast<size_t>(b)][key] = 1;
     source = target;
   }

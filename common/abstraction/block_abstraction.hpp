@@ -167,7 +167,14 @@ struct BlockAbstraction {
       pong.clear();
       partial.clear();
       valid.clear();
+      ping_zero = pong_zero = {};
     }
+    // Per ping/pong buffer, the zero_jobs flags (block_stage.hpp) of the stage that wrote it
+    // last: valid for that stage b and lane count (its job numbering) only.
+    struct ZeroJobs {
+      int stage = -1, lanes = -1;
+      std::vector<std::uint8_t> flags;
+    };
     std::mutex mutex;
     int K = 0;
     bool valid_values = false;
@@ -177,6 +184,7 @@ struct BlockAbstraction {
     std::vector<double> ping, pong;
     std::vector<std::vector<std::vector<double>>> partial;  // [b][key] (shared keys only)
     std::vector<std::vector<std::uint8_t>> valid;           // [b][key]
+    ZeroJobs ping_zero, pong_zero;
   };
   struct WorkHandle {  // a copy of the abstraction starts with empty work arrays (and the count so far)
     WorkHandle() = default;
@@ -192,7 +200,8 @@ struct BlockAbstraction {
   void allocate_work(int K) const;
   bool same_values(const double* values, int K, int threads) const;
   void prepare(const double* values, int K, int threads, bool unchanged) const;
-  std::int64_t contract(int b, int drive, const double* source, int lanes, double* target, int threads) const;
+  std::int64_t contract(int b, int drive, const double* source, int lanes, double* target, int threads,
+                        Work::ZeroJobs* zero) const;
   mutable WorkHandle handle_;
 };
 

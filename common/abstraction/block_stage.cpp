@@ -254,7 +254,8 @@ inline bool paired_lanes(std::int64_t inner) { return inner >= 3 && inner <= kSh
 __attribute__((target_clones("arch=x86-64-v4", "arch=x86-64-v3", "default")))
 #endif
 std::int64_t stage_job(const TransitionMatrix& P, const BlockStageShape& shape, std::int64_t o, int pair,
-                       std::int64_t t0, std::int64_t length, const double* source, double* target, bool skip_zeros) {
+                       std::int64_t t0, std::int64_t length, const double* source, double* target, bool skip_zeros,
+                       std::uint8_t* zero_flag) {
   const std::int64_t inner = shape.inner, rows = shape.row_end - shape.row_first;
   const std::int64_t line = shape.source_states * inner;
   // In P's column numbering (the source's states start at shape.source_first).
@@ -267,11 +268,16 @@ std::int64_t stage_job(const TransitionMatrix& P, const BlockStageShape& shape, 
     live[l] = ranges[l].lo != ranges[l].hi;
     ranges[l].lo += first_state;
     ranges[l].hi += first_state;
+  }
+  const bool any_live = live[0] || (pair == 2 && live[1]);
+  const bool zero_already = zero_flag && *zero_flag;
+  if (zero_flag) *zero_flag = !any_live;
+  if (!any_live && zero_already) return 0;
+  for (int l = 0; l < pair; ++l)
     if (!live[l]) {
       double* dst = target + (o + l) * rows * inner + t0;
       for (std::int64_t s = 0; s < rows; ++s) std::memset(dst + s * inner, 0, static_cast<size_t>(length) * sizeof(double));
     }
-  }
   std::int64_t done = 0;
   if (live[0] && live[1]) {
     range = {std::min(ranges[0].lo, ranges[1].lo), std::max(ranges[0].hi, ranges[1].hi)};
@@ -295,21 +301,45 @@ BlockStageShape whole_block_stage(const TransitionMatrix& P, std::int64_t lines,
   return {lines, inner, 0, S, 0, S};
 }
 
+namespace {
+
+// A job: a tile of the inner axis on `per_job` lines (short vector lanes: a pair of lines,
+// the last one alone when lines is odd).
+struct StageJobs {
+  std::int64_t tile = 1, tiles = 1, line_jobs = 1;
+  int per_job = 1;
+};
+
+StageJobs stage_jobs(const BlockStageShape& shape) {
+  StageJobs j;
+  j.tile = shape.inner <= kShortInner ? shape.inner : kTile;
+  j.tiles = (shape.inner + j.tile - 1) / j.tile;
+  j.per_job = paired_lanes(shape.inner) ? 2 : 1;
+  j.line_jobs = (shape.lines + j.per_job - 1) / j.per_job;
+  return j;
+}
+
+}  // namespace
+
+std::int64_t block_stage_jobs(const BlockStageShape& shape) {
+  const StageJobs j = stage_jobs(shape);
+  return j.line_jobs * j.tiles;
+}
+
 std::int64_t block_stage(const TransitionMatrix& P, const BlockStageShape& shape, const double* source, double* target,
                          bool parallel, bool skip_zeros, int threads) {
   const std::int64_t inner = shape.inner;
-  const std::int64_t tile = inner <= kShortInner ? inner : kTile;
-  const std::int64_t tiles = (inner + tile - 1) / tile;
-  // Short vector lanes: a job is a pair of lines (the last one alone when lines is odd).
-  const int per_job = paired_lanes(inner) ? 2 : 1;
-  const std::int64_t line_jobs = (shape.lines + per_job - 1) / per_job;
+  const StageJobs jobs = stage_jobs(shape);
+  const std::int64_t tile = jobs.tile, tiles = jobs.tiles, line_jobs = jobs.line_jobs;
+  const int per_job = jobs.per_job;
   std::int64_t done = 0;
   // Dynamic: with zeros skipped the jobs' costs differ widely (a zero line costs a scan).
 #pragma omp parallel for schedule(dynamic, 4) reduction(+ : done) num_threads(thread_count(threads)) if (parallel)
   for (std::int64_t job = 0; job < line_jobs * tiles; ++job) {
     const std::int64_t o = (job / tiles) * per_job, t0 = (job % tiles) * tile;
     const int pair = static_cast<int>(std::min<std::int64_t>(per_job, shape.lines - o));
-    done += stage_job(P, shape, o, pair, t0, std::min(tile, inner - t0), source, target, skip_zeros);
+    done += stage_job(P, shape, o, pair, t0, std::min(tile, inner - t0), source, target, skip_zeros,
+                      shape.zero_jobs ? shape.zero_jobs + job : nullptr);
   }
   return done;
 }

@@ -46,7 +46,16 @@ struct BlockStageShape {
   std::int64_t lines = 1, inner = 1;
   std::int64_t row_first = 0, row_end = 0;         // the rows of P the target holds
   std::int64_t source_first = 0, source_states = 0;  // the states the source holds
+  // Optional, one flag per job (block_stage_jobs): in, 1 where the job's part of the target
+  // already holds +0 (it wrote only zeros there at the last stage of this shape into this
+  // target, and nothing else wrote it since: the caller's to know); out, 1 where the job
+  // wrote only zeros. Such a job then skips rewriting its zeros (the same bits; bas4d's
+  // zero lines were 9 % of its time in memset). nullptr: every job writes its part.
+  std::uint8_t* zero_jobs = nullptr;
 };
+
+// The jobs of a stage of this shape (the length of BlockStageShape::zero_jobs).
+std::int64_t block_stage_jobs(const BlockStageShape& shape);
 
 // The whole stage: every row, every state (S = P's rows).
 BlockStageShape whole_block_stage(const TransitionMatrix& P, std::int64_t lines, std::int64_t inner);

@@ -91,6 +91,34 @@ TEST(BlockStage, SkippingZerosChangesNoBitAndCountsLessWork) {
   }
 }
 
+// zero_jobs: one target buffer through a run of stages on sources with changing zero lines;
+// the jobs that skip rewriting their zeros leave the bits of a stage into a fresh buffer.
+TEST(BlockStage, KnownZeroJobsSkipTheirWriteAndChangeNoBit) {
+  std::mt19937_64 rng(34);
+  for (std::int64_t inner : {2, 7, 65}) {
+    const int S = 29;
+    const TransitionMatrix P = random_rows(rng, S);
+    const std::int64_t lines = 9;
+    BlockStageShape shape = whole_block_stage(P, lines, inner);
+    std::vector<std::uint8_t> flags(static_cast<size_t>(block_stage_jobs(shape)), 0);
+    shape.zero_jobs = flags.data();
+    std::vector<double> target(static_cast<size_t>(lines * S * inner), -5.0);
+    int skipped = 0;
+    for (int round = 0; round < 8; ++round) {
+      const std::vector<double> v = patterned_values(rng, lines, S, inner);
+      std::vector<double> fresh(v.size(), -1.0);
+      block_stage_dense(P, lines, inner, v.data(), fresh.data());
+      for (std::uint8_t f : flags) skipped += f;  // known zero before this round
+      omp_set_num_threads(1 + round % 2);
+      block_stage(P, shape, v.data(), target.data(), true, true);
+      ASSERT_EQ(std::memcmp(fresh.data(), target.data(), v.size() * sizeof(double)), 0)
+          << "inner " << inner << " round " << round;
+    }
+    omp_set_num_threads(omp_get_num_procs());
+    EXPECT_GT(skipped, 0) << "inner " << inner << ": some zero job was known";
+  }
+}
+
 // The stage by its definition, one entry at a time: each entry's chain over its row's terms in
 // ascending column order, every multiply-add either fused (fma) or rounded twice (the kernel's
 // build has FMA or not: its AVX2/AVX-512 clones fuse, the baseline one does not).
@@ -228,7 +256,8 @@ TEST(BlockKernel, SkippingZerosIsTheReferenceKernelBitForBit) {
     for (int round = 0; round < 3; ++round) {
       for (int u = 0; u < fast.num_inputs(); ++u) {
         omp_set_num_threads(1 + (u + round) % 2);
-        fast.expectation(u, v.data(), K, out.data(), scratch.data());
+        // unchanged: v is the same as at the previous call from the round's second input on.
+        fast.expectation(u, v.data(), K, out.data(), scratch.data(), 0, u > 0);
         reference.expectation(u, v.data(), K, ref.data(), scratch.data());
         ASSERT_EQ(std::memcmp(out.data(), ref.data(), out.size() * sizeof(double)), 0)
             << "trial " << trial << " round " << round << " u " << u;
