@@ -139,7 +139,11 @@ struct BlockAbstraction {
   std::int64_t bytes() const;  // the block rows and the index (not the work arrays)
   std::int64_t work_bytes(int K) const;  // the work arrays for K vectors (over the read cells)
   // threads: the OpenMP team (≤ 0: omp_get_max_threads(), common/core/thread_count.hpp).
-  void expectation(int input, const double* values, int K, double* out, double* scratch, int threads = 0) const;
+  // unchanged: the caller guarantees that `values` holds what it held at the previous call
+  // on this object (a sweep's inputs after the first read one unchanged array), so the
+  // content comparison of the kept partial results is skipped (110 MB read per call on bas4d).
+  void expectation(int input, const double* values, int K, double* out, double* scratch, int threads = 0,
+                   bool unchanged = false) const;
   // Multiply-adds of one sweep (every input once) with K vectors, the shared stages once,
   // no zero skipped, on the whole grid: the structure's figure (an upper bound of what a
   // one-process sweep does; the same on every rank of a distributed run).
@@ -163,7 +167,14 @@ struct BlockAbstraction {
       pong.clear();
       partial.clear();
       valid.clear();
+      ping_zero = pong_zero = {};
     }
+    // Per ping/pong buffer, the zero_jobs flags (block_stage.hpp) of the stage that wrote it
+    // last: valid for that stage b and lane count (its job numbering) only.
+    struct ZeroJobs {
+      int stage = -1, lanes = -1;
+      std::vector<std::uint8_t> flags;
+    };
     std::mutex mutex;
     int K = 0;
     bool valid_values = false;
@@ -173,6 +184,7 @@ struct BlockAbstraction {
     std::vector<double> ping, pong;
     std::vector<std::vector<std::vector<double>>> partial;  // [b][key] (shared keys only)
     std::vector<std::vector<std::uint8_t>> valid;           // [b][key]
+    ZeroJobs ping_zero, pong_zero;
   };
   struct WorkHandle {  // a copy of the abstraction starts with empty work arrays (and the count so far)
     WorkHandle() = default;
@@ -187,8 +199,9 @@ struct BlockAbstraction {
   };
   void allocate_work(int K) const;
   bool same_values(const double* values, int K, int threads) const;
-  void prepare(const double* values, int K, int threads) const;
-  std::int64_t contract(int b, int drive, const double* source, int lanes, double* target, int threads) const;
+  void prepare(const double* values, int K, int threads, bool unchanged) const;
+  std::int64_t contract(int b, int drive, const double* source, int lanes, double* target, int threads,
+                        Work::ZeroJobs* zero) const;
   mutable WorkHandle handle_;
 };
 
