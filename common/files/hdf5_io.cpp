@@ -1,5 +1,6 @@
 #include "common/files/hdf5_io.hpp"
 
+#include <fcntl.h>
 #include <unistd.h>
 
 #include <H5Cpp.h>
@@ -8,6 +9,7 @@
 #include <atomic>
 #include <cerrno>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 
@@ -140,22 +142,120 @@ std::vector<T> read_array(const H5::H5File& file, const std::string& path, const
 
 }  // namespace
 
-Hdf5Writer::Hdf5Writer(const std::string& path) : path_(path) {
+// The core driver's buffer, allocated through these callbacks so that its last address
+// and size are known and its release at H5Fclose hands it to Hdf5Writer::close instead.
+struct Hdf5Writer::MemoryImage {
+  void* data = nullptr;
+  std::size_t size = 0;
+  bool closed = false;  // HDF5 closed the file and released the buffer to us
+  ~MemoryImage() { std::free(data); }
+};
+
+namespace {
+
+using MemoryImage = Hdf5Writer::MemoryImage;
+
+void* image_malloc(std::size_t size, H5FD_file_image_op_t, void* udata) {
+  auto* image = static_cast<MemoryImage*>(udata);
+  void* p = std::malloc(size);
+  if (p && image->data == nullptr) {  // the file's buffer (the driver allocates one)
+    image->data = p;
+    image->size = size;
+  }
+  return p;
+}
+
+void* image_memcpy(void* dest, const void* src, std::size_t size, H5FD_file_image_op_t, void*) {
+  return std::memcpy(dest, src, size);
+}
+
+void* image_realloc(void* ptr, std::size_t size, H5FD_file_image_op_t, void* udata) {
+  auto* image = static_cast<MemoryImage*>(udata);
+  void* p = std::realloc(ptr, size);
+  if (p && (ptr == image->data || image->data == nullptr)) {
+    image->data = p;
+    image->size = size;
+  }
+  return p;
+}
+
+herr_t image_free(void* ptr, H5FD_file_image_op_t op, void* udata) {
+  auto* image = static_cast<MemoryImage*>(udata);
+  if (ptr != nullptr && ptr == image->data && op == H5FD_FILE_IMAGE_OP_FILE_CLOSE) {
+    image->closed = true;  // kept: Hdf5Writer::close writes it out and the MemoryImage frees it
+    return 0;
+  }
+  if (ptr == image->data) {
+    image->data = nullptr;
+    image->size = 0;
+  }
+  std::free(ptr);
+  return 0;
+}
+
+void* udata_copy(void* udata) { return udata; }  // shared: the writer owns the MemoryImage
+herr_t udata_free(void*) { return 0; }
+
+// All of `size` bytes to `descriptor`, retrying short writes and EINTR; false with errno set
+// (EFBIG at a file-size limit, ENOSPC on a full disk) otherwise.
+bool write_all(int descriptor, const char* data, std::size_t size) {
+  while (size > 0) {
+    const ssize_t n = ::write(descriptor, data, std::min<std::size_t>(size, std::size_t{1} << 30));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      if (n == 0) errno = EIO;
+      return false;
+    }
+    data += n;
+    size -= static_cast<std::size_t>(n);
+  }
+  return true;
+}
+
+[[noreturn]] void write_failed(const std::string& path, int code) {
+  errno = code;  // for AtomicFile::write, which names the final file and the reason
+  throw Error("cannot write '" + path + "': " + std::strerror(code));
+}
+
+}  // namespace
+
+Hdf5Writer::Hdf5Writer(const std::string& path) : path_(path), image_(std::make_unique<MemoryImage>()) {
   H5::Exception::dontPrint();
+  descriptor_ = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+  if (descriptor_ < 0) {
+    const int code = errno;
+    errno = code;
+    throw Error("cannot create '" + path + "': " + std::strerror(code));
+  }
   try {
     // The seal's user block, and the 1.10 format (checksummed metadata), pinned at 1.10 so
-    // that every reader built on HDF5 ≥ 1.10 (h5py, MATLAB) opens the file.
+    // that every reader built on HDF5 ≥ 1.10 (h5py, MATLAB) opens the file. The file lives
+    // in memory (core driver without backing store, growing by 1 MiB) until close().
     H5::FileCreatPropList create;
     create.setUserblock(static_cast<hsize_t>(hdf5_seal_bytes));
     H5::FileAccPropList access;
     access.setLibverBounds(H5F_LIBVER_V110, H5F_LIBVER_V110);
+    H5FD_file_image_callbacks_t callbacks{image_malloc, image_memcpy, image_realloc, image_free,
+                                          udata_copy,   udata_free,   image_.get()};
+    if (H5Pset_fapl_core(access.getId(), std::size_t{1} << 20, false) < 0 ||
+        H5Pset_file_image_callbacks(access.getId(), &callbacks) < 0)
+      throw Error("cannot create '" + path + "': HDF5 refused the in-memory file settings", ErrorKind::internal);
     file_ = std::make_unique<H5::H5File>(path, H5F_ACC_TRUNC, create, access);
   } catch (const H5::Exception& e) {
+    ::close(descriptor_);
+    descriptor_ = -1;
     throw Error("cannot create '" + path + "': " + e.getDetailMsg());
+  } catch (...) {
+    ::close(descriptor_);
+    descriptor_ = -1;
+    throw;
   }
 }
 
-Hdf5Writer::~Hdf5Writer() = default;
+Hdf5Writer::~Hdf5Writer() {
+  file_.reset();  // in memory: closing cannot fail on the disk
+  if (descriptor_ >= 0) ::close(descriptor_);
+}
 
 void Hdf5Writer::ensure_groups(const std::string& name) {
   for (size_t pos = name.find('/', 1); pos != std::string::npos; pos = name.find('/', pos + 1)) {
@@ -245,13 +345,32 @@ void Hdf5Writer::attribute(const std::string& name, const std::string& value) {
 
 void Hdf5Writer::close() {
   if (!file_) return;
+  // The file's length (the buffer grows in 1 MiB steps): the user block and the HDF5 part's
+  // image length (its end of addresses, counted from the block's end), after a flush.
+  ssize_t image_length = 0;
   try {
+    file_->flush(H5F_SCOPE_GLOBAL);
+    image_length = H5Fget_file_image(file_->getId(), nullptr, 0);
+    if (image_length <= 0) throw Error(path_ + ": HDF5 failed to tell the file's length", ErrorKind::internal);
     file_->close();
     file_.reset();
   } catch (const H5::Exception& e) {
     rethrow(path_, "close the file", e);
   }
-  seal_hdf5_file(path_);
+  const std::size_t size = static_cast<std::size_t>(hdf5_seal_bytes) + static_cast<std::size_t>(image_length);
+  if (!image_->closed || image_->data == nullptr || size > image_->size)
+    throw Error(path_ + ": HDF5 did not hand back the file's bytes at close", ErrorKind::internal);
+  char* bytes = static_cast<char*>(image_->data);
+  seal_hdf5_image(bytes, size, path_);
+  const bool written = write_all(descriptor_, bytes, size);
+  const int code = errno;
+  std::free(image_->data);
+  image_->data = nullptr;
+  const int closed = ::close(descriptor_);  // may report a delayed failure (NFS, quota)
+  const int close_code = errno;
+  descriptor_ = -1;
+  if (!written) write_failed(path_, code);
+  if (closed != 0) write_failed(path_, close_code);
 }
 
 Hdf5Reader::Hdf5Reader(const std::string& path) : path_(path) {
@@ -441,6 +560,8 @@ void AtomicFile::write(const std::function<void(const std::string& temporary)>& 
     const int code = errno;
     std::remove(temporary_.c_str());
     if (code == 0) throw Error("cannot write '" + final_ + "': " + e.what(), e.kind());
+    if (std::strstr(e.what(), std::strerror(code)) != nullptr)  // the writer's message is this reason at the temporary
+      throw Error("cannot write '" + final_ + "': " + std::strerror(code) + "; '" + final_ + "' was not changed");
     throw Error("cannot write '" + final_ + "': " + std::strerror(code) + " (" + e.what() + "); '" + final_ +
                 "' was not changed");
   }

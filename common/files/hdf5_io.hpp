@@ -7,6 +7,12 @@
 // AtomicFile writes to a temporary name in the same directory and renames on
 // commit(), so a crash or an exception never leaves a half-written file.
 //
+// Hdf5Writer builds the file in memory (HDF5's core driver, no backing store) and writes
+// its bytes out itself in close(): HDF5 1.10 crashes when one of its own writes fails
+// (SIGSEGV in H5F__close after a failed H5Dclose, e.g. at a file-size limit or a full
+// disk), so the library never writes to the disk; a failed write is mlsr's, reported with
+// the system's reason (errno). The file's bytes are held in memory once, until close().
+//
 // Damage (docs/policy-format.md, "Damaged files"): the writer uses HDF5's 1.10 file
 // format (checksums on every metadata block), fixed-length strings (no global heap),
 // Fletcher-32 on every chunked dataset (scalars and empty datasets are compact: their
@@ -39,6 +45,8 @@ class Hdf5Writer {
  public:
   explicit Hdf5Writer(const std::string& path);  // creates (truncates) the file
   ~Hdf5Writer();
+  Hdf5Writer(const Hdf5Writer&) = delete;
+  Hdf5Writer& operator=(const Hdf5Writer&) = delete;
   void matrix(const std::string& name, const Eigen::MatrixXd& m);
   void vector(const std::string& name, const Eigen::VectorXd& v);
   // An N-d array with the given shape (C order) from flat data.
@@ -50,11 +58,17 @@ class Hdf5Writer {
   void scalar(const std::string& name, std::int64_t value);
   // Attributes on the root group (fixed-length UTF-8 strings).
   void attribute(const std::string& name, const std::string& value);
-  void close();  // closes and seals the file
+  // Closes the file in memory, seals it and writes its bytes to the path. A failed write
+  // throws Error (bad_input) naming the file and strerror(errno), errno kept for AtomicFile.
+  void close();
+
+  struct MemoryImage;  // the core driver's buffer, handed to mlsr when HDF5 closes the file
 
  private:
   void ensure_groups(const std::string& name);
   std::string path_;
+  int descriptor_ = -1;
+  std::unique_ptr<MemoryImage> image_;
   std::unique_ptr<H5::H5File> file_;
 };
 

@@ -37,32 +37,49 @@ std::int64_t file_length(std::ifstream& f) {
   return static_cast<std::int64_t>(f.tellg());
 }
 
-// SHA-256 (OpenSSL) of the bytes from `offset` to the end, as 64 lowercase hex digits.
+// A SHA-256 digest (OpenSSL) fed in pieces; hex() gives its 64 lowercase hex digits.
+class Sha256 {
+ public:
+  explicit Sha256(const std::string& path) : path_(path), ctx_(EVP_MD_CTX_new(), &EVP_MD_CTX_free) {
+    if (!ctx_ || EVP_DigestInit_ex(ctx_.get(), EVP_sha256(), nullptr) != 1)
+      throw Error(path_ + ": OpenSSL failed to start a SHA-256 digest", ErrorKind::internal);
+  }
+  void add(const void* data, std::size_t size) {
+    if (size > 0 && EVP_DigestUpdate(ctx_.get(), data, size) != 1)
+      throw Error(path_ + ": OpenSSL failed to digest the file", ErrorKind::internal);
+  }
+  std::string hex() {
+    std::array<unsigned char, EVP_MAX_MD_SIZE> digest{};
+    unsigned int size = 0;
+    if (EVP_DigestFinal_ex(ctx_.get(), digest.data(), &size) != 1)
+      throw Error(path_ + ": OpenSSL failed to finish a SHA-256 digest", ErrorKind::internal);
+    static const char* digits = "0123456789abcdef";
+    std::string out;
+    for (unsigned int k = 0; k < size; ++k) {
+      out += digits[digest[k] >> 4];
+      out += digits[digest[k] & 15];
+    }
+    return out;
+  }
+
+ private:
+  std::string path_;
+  std::unique_ptr<EVP_MD_CTX, decltype(&EVP_MD_CTX_free)> ctx_;
+};
+
+// SHA-256 of the bytes from `offset` to the end, as 64 lowercase hex digits.
 std::string sha256_from(std::ifstream& f, std::int64_t offset, const std::string& path) {
-  std::unique_ptr<EVP_MD_CTX, decltype(&EVP_MD_CTX_free)> ctx(EVP_MD_CTX_new(), &EVP_MD_CTX_free);
-  if (!ctx || EVP_DigestInit_ex(ctx.get(), EVP_sha256(), nullptr) != 1)
-    throw Error(path + ": OpenSSL failed to start a SHA-256 digest", ErrorKind::internal);
+  Sha256 digest(path);
   f.clear();
   f.seekg(offset);
   std::vector<char> buffer(std::size_t{1} << 20);
   while (f) {
     f.read(buffer.data(), static_cast<std::streamsize>(buffer.size()));
     const std::streamsize got = f.gcount();
-    if (got > 0 && EVP_DigestUpdate(ctx.get(), buffer.data(), static_cast<std::size_t>(got)) != 1)
-      throw Error(path + ": OpenSSL failed to digest the file", ErrorKind::internal);
+    if (got > 0) digest.add(buffer.data(), static_cast<std::size_t>(got));
   }
   if (f.bad()) throw Error("cannot read '" + path + "'");
-  std::array<unsigned char, EVP_MAX_MD_SIZE> digest{};
-  unsigned int size = 0;
-  if (EVP_DigestFinal_ex(ctx.get(), digest.data(), &size) != 1)
-    throw Error(path + ": OpenSSL failed to finish a SHA-256 digest", ErrorKind::internal);
-  static const char* hex = "0123456789abcdef";
-  std::string out;
-  for (unsigned int k = 0; k < size; ++k) {
-    out += hex[digest[k] >> 4];
-    out += hex[digest[k] & 15];
-  }
-  return out;
+  return digest.hex();
 }
 
 std::string seal_text(const std::string& digest, std::int64_t length) {
@@ -100,6 +117,18 @@ void seal_hdf5_file(const std::string& path) {
   f.write(text.data(), static_cast<std::streamsize>(text.size()));
   f.flush();
   if (!f) throw Error("cannot write the seal of '" + path + "'", ErrorKind::internal);
+}
+
+void seal_hdf5_image(char* data, std::size_t size, const std::string& path) {
+  const std::size_t block = static_cast<std::size_t>(hdf5_seal_bytes);
+  if (size < block + signature_bytes || std::memcmp(data + block, hdf5_signature, signature_bytes) != 0)
+    throw Error("'" + path + "' has no HDF5 superblock after a " + std::to_string(hdf5_seal_bytes) +
+                    "-byte user block; cannot seal it",
+                ErrorKind::internal);
+  Sha256 digest(path);
+  digest.add(data + block, size - block);
+  const std::string text = seal_text(digest.hex(), static_cast<std::int64_t>(size));
+  std::memcpy(data, text.data(), text.size());
 }
 
 bool check_hdf5_seal(const std::string& path) {

@@ -14,6 +14,7 @@
 // it: issue #26).
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <string>
 
@@ -25,6 +26,10 @@ constexpr std::int64_t hdf5_seal_bytes = 512;
 // (Hdf5Writer does both). Throws Error when the file is shorter than the block plus
 // the HDF5 signature or has no HDF5 signature after the block.
 void seal_hdf5_file(const std::string& path);
+
+// The same seal on a file's bytes in memory (size bytes at data, the user block first):
+// writes the block's text into data[0, hdf5_seal_bytes). `path` names the file in errors.
+void seal_hdf5_image(char* data, std::size_t size, const std::string& path);
 
 // Checks the seal before any HDF5 parsing. Returns true for a sealed file whose length
 // and digest match, false for a file that starts with the HDF5 signature (no seal:

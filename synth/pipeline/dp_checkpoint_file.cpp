@@ -156,15 +156,15 @@ void write_dp_checkpoint(const std::string& dir, const CheckpointIdentity& id, c
   std::filesystem::create_directories(dir, ec);
   if (ec) throw Error("cannot create the checkpoint folder '" + dir + "': " + ec.message());
   AtomicFile atomic(checkpoint_file(dir));
-  {
-    Hdf5Writer f(atomic.path());
+  atomic.write([&](const std::string& temporary) {
+    Hdf5Writer f(temporary);
     f.attribute("format", checkpoint_format);
     f.attribute("mlsr_version", id.mlsr_version);
     f.attribute("problem", id.problem_text);
     f.attribute("dp_inputs", id.dp_inputs);
     write_state(f, state);
     f.close();
-  }
+  });
   atomic.commit();
 }
 

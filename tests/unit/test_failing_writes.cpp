@@ -2,11 +2,9 @@
 // ignores SIGXFSZ so the write returns EFBIG), a read-only folder or a missing one. Each
 // command exits 1 with a message naming the file and the system's reason and leaves no file
 // behind (no temporary, no partial output); a file already at the path stays as it was.
-// KNOWN FAILURE, disabled: an HDF5 file (policy, verification) that hits the limit in the
-// middle of HDF5's own writes crashes HDF5 1.10 (SIGSEGV in H5F__close, and again at exit in
-// H5close) and leaves the temporary file; the two DISABLED_ tests below show it (run them with
-// --gtest_also_run_disabled_tests). Not fixed yet (issue #36): writing through the core driver
-// and out by mlsr's own writes is the likely way.
+// HDF5 files (policy, verification, checkpoint) are built in memory and written out by mlsr
+// (common/files/hdf5_io.hpp): HDF5 1.10 crashed (SIGSEGV in H5F__close) when one of its own
+// writes hit the limit in the middle of the datasets.
 #include <gtest/gtest.h>
 
 #include <unistd.h>
@@ -65,15 +63,17 @@ struct ReadOnlyFolder {
 
 }  // namespace
 
-TEST(FailingWrites, DISABLED_SynthIntoAFileSizeLimitExitsOneAndLeavesNothing) {
+TEST(FailingWrites, SynthIntoAFileSizeLimitExitsOneAndLeavesNothing) {
   const std::string dir = make_temp_dir("failing_writes_limit");
   const std::string out = dir + "/policy.h5";
-  // The car park's policy file is ~150 KiB: 16 KiB is reached in the middle of the datasets.
-  const auto r = run_limited(16, "synth " + carpark() + " -o '" + out + "'");
-  EXPECT_EQ(r.exit_code, 1) << r.err;
-  EXPECT_NE(r.err.find("cannot write '" + out + "'"), std::string::npos) << r.err;
-  EXPECT_NE(r.err.find("File too large"), std::string::npos) << r.err;
-  EXPECT_EQ(entries(dir), 0u) << "a partial or temporary file was left in " << dir;
+  // The car park's policy file is ~64 KiB: 1 KiB ends in its superblock, 16 and 40 KiB in the
+  // middle of the datasets, 63 KiB in the last ones.
+  for (const int limit : {1, 16, 40, 63}) {
+    const auto r = run_limited(limit, "synth " + carpark() + " -o '" + out + "'");
+    EXPECT_EQ(r.exit_code, 1) << "ulimit -f " << limit << ": " << r.err;
+    EXPECT_NE(r.err.find("cannot write '" + out + "': File too large"), std::string::npos) << r.err;
+    EXPECT_EQ(entries(dir), 0u) << "a partial or temporary file was left in " << dir << " at ulimit -f " << limit;
+  }
   // Without the limit the same command writes the file.
   const auto ok = run_mlsr("synth " + carpark() + " -o '" + out + "'");
   ASSERT_EQ(ok.exit_code, 0) << ok.err;
@@ -81,7 +81,7 @@ TEST(FailingWrites, DISABLED_SynthIntoAFileSizeLimitExitsOneAndLeavesNothing) {
   fs::remove_all(dir);
 }
 
-TEST(FailingWrites, DISABLED_AFailedWriteLeavesTheEarlierFileAsItWas) {
+TEST(FailingWrites, AFailedWriteLeavesTheEarlierFileAsItWas) {
   const std::string dir = make_temp_dir("failing_writes_keep");
   const std::string out = dir + "/policy.h5";
   ASSERT_EQ(run_mlsr("synth " + carpark() + " -o '" + out + "'").exit_code, 0);
@@ -96,6 +96,20 @@ TEST(FailingWrites, DISABLED_AFailedWriteLeavesTheEarlierFileAsItWas) {
   EXPECT_EQ(v.exit_code, 1) << v.err;
   EXPECT_NE(v.err.find("cannot write '" + verify_out + "'"), std::string::npos) << v.err;
   EXPECT_EQ(entries(dir), 1u);
+  fs::remove_all(dir);
+}
+
+TEST(FailingWrites, ACheckpointIntoAFileSizeLimitExitsOneAndLeavesNothing) {
+  const std::string dir = make_temp_dir("failing_writes_checkpoint");
+  const std::string out = dir + "/policy.h5";
+  const std::string checkpoints = dir + "/state";
+  // A checkpoint at every boundary (~40 KiB each): the first one meets the 16 KiB limit.
+  const auto r = run_limited(16, "synth " + carpark() + " -o '" + out + "' --checkpoint '" + checkpoints +
+                                     "' --checkpoint-every 0");
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_NE(r.err.find("cannot write '" + checkpoints + "/dp_state.h5': File too large"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+  EXPECT_TRUE(!fs::exists(checkpoints) || entries(checkpoints) == 0u) << "a partial checkpoint was left";
   fs::remove_all(dir);
 }
 
