@@ -24,16 +24,13 @@ void add_checkpoint_options(CLI::App* sub, std::string& dir, double& every) {
                   "value-iteration sweep, at the end of value iteration and on SIGTERM/SIGINT (then exit 1); the same "
                   "command resumes from it. The stages before the DP, the policy steps, the interval check, policy "
                   "evaluation, the progress optimisation and a layer search restart from their start (bit for bit "
-                  "the same result); removed once the policy file is written. One process only (not under mpirun)");
+                  "the same result); removed once the policy file is written. Under mpirun each process writes its slab's part");
   sub->add_option("--checkpoint-every", every, "seconds between two checkpoints (default 300)")
       ->check(CLI::NonNegativeNumber);
 }
 
-CheckpointSignals::CheckpointSignals(const std::string& dir, bool distributed) : dir_(dir) {
+CheckpointSignals::CheckpointSignals(const std::string& dir) : dir_(dir) {
   if (dir_.empty()) return;
-  if (distributed)
-    throw Error("--checkpoint: checkpoints are written by a synthesis in one process only; under mpirun run "
-                "without --checkpoint");
   stop_signal.store(false);
   struct sigaction action;
   std::memset(&action, 0, sizeof action);

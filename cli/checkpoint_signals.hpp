@@ -17,8 +17,9 @@ void add_checkpoint_options(CLI::App* sub, std::string& dir, double& every);
 
 class CheckpointSignals {
  public:
-  // dir "": nothing. Throws Error when distributed (checkpoints are of one process).
-  CheckpointSignals(const std::string& dir, bool distributed);
+  // dir "": nothing. Under mpirun each rank installs its own (a signal to one rank is all
+  // ranks' stop: the DP decides together, synth/dp/dp_run.hpp).
+  explicit CheckpointSignals(const std::string& dir);
   ~CheckpointSignals();
   CheckpointSignals(const CheckpointSignals&) = delete;
   CheckpointSignals& operator=(const CheckpointSignals&) = delete;

@@ -194,7 +194,7 @@ int run_all(const RunOptions& options) {
   j["output"] = o->output;
   j["problems"] = nlohmann::json::array();
   {
-    const CheckpointSignals signals(o->checkpoint, false);
+    const CheckpointSignals signals(o->checkpoint);
     try {
       for (size_t k = 0; k < P; ++k) j["problems"].push_back(run_problem(run, k, options));
     } catch (const Error& e) {

@@ -100,7 +100,7 @@ void run_synth(const SynthOptions& opts) {
                 "run `mlsr tune` first or give [[layers]]");
   if (options.communicator && options.progress)
     std::fprintf(stderr, "mlsr: distributed over %d processes (slabs of the first grid axis)\n", options.communicator->size());
-  const CheckpointSignals signals(o->checkpoint, options.communicator != nullptr);
+  const CheckpointSignals signals(o->checkpoint);
   options.checkpoint_dir = o->checkpoint;
   options.checkpoint_every = o->checkpoint_every;
   Synthesis s = [&] {
@@ -119,8 +119,11 @@ void run_synth(const SynthOptions& opts) {
     else peaks[0] = mine;
     return peaks;
   };
+  const int ranks = s.slab && options.communicator ? options.communicator->size() : 1;
+  const int rank = ranks > 1 ? options.communicator->rank() : 0;
   if (!is_root()) {
-    process_peaks();
+    process_peaks();  // after rank 0 wrote the policy file: this rank's checkpoint is done with
+    if (!o->checkpoint.empty()) remove_checkpoint(o->checkpoint, rank, ranks);
     return;
   }
   if (s.slab)
@@ -135,7 +138,7 @@ void run_synth(const SynthOptions& opts) {
     std::vector<std::int32_t>().swap(s.dp.next_layer);
   }
   write_policy_file(o->output, table);
-  if (!o->checkpoint.empty()) remove_checkpoint(o->checkpoint);
+  if (!o->checkpoint.empty()) remove_checkpoint(o->checkpoint, rank, ranks);
 
   const SynthReport report{&s, &table, o->output, process_peaks(), s.threads,
                            options.communicator ? options.communicator->size() : 1};

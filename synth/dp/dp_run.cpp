@@ -90,7 +90,7 @@ void DpRun::allocate() {
   }
   comm = settings.communication;
   checkpoint = settings.checkpoint;
-  ensure(!checkpoint || (!fixed && !comm), "checkpoints are of an optimising DP in one process");
+  ensure(!checkpoint || !fixed, "checkpoints are of an optimising DP");
   if (comm) w.W_read.assign(static_cast<size_t>(comm->read_cells * w.L * w.A), 0.0);
   allocate_kernel_buffers(size);
   if (fixed) load_fixed_policy(w, *fixed);

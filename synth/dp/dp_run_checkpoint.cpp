@@ -122,9 +122,12 @@ void DpRun::resume_from(const DpCheckpointState& c, IterationState& s) {
 
 void DpRun::checkpoint_boundary(const IterationState& s, DpCheckpointPhase phase) {
   if (!defer_stop) return;
-  const bool stop = interruption_requested();
-  if (stop || (checkpoint->due && checkpoint->due())) write_checkpoint(s, phase);
-  if (stop) check_interruption();  // throws (the installed check still asks to stop)
+  // Distributed: every rank decides the same (a stop asked of one rank, or one rank's interval
+  // passed, is all ranks'), so all write their slab's state at this boundary and all stop.
+  double asked[2] = {interruption_requested() ? 1.0 : 0.0, checkpoint->due && checkpoint->due() ? 1.0 : 0.0};
+  if (comm) comm->max(asked, 2);
+  if (asked[0] > 0.0 || asked[1] > 0.0) write_checkpoint(s, phase);
+  if (asked[0] > 0.0) throw Error(interrupted_message);  // as check_interruption, on every rank
 }
 
 void DpRun::announce_sweep() {

@@ -123,9 +123,10 @@ struct RobustDpSettings {
   double stop_margin = 0.0;
   std::int64_t tail_horizon = 0;  // H of the tail rule (≥ max_iterations)
   const DpCommunication* communication = nullptr;  // distributed run (not owned)
-  // Checkpoints of an optimising run in one process (synth/dp/dp_checkpoint.hpp; not owned):
-  // the state at phase 1's sweep boundaries when due and at its end, a resume from one. While
-  // it writes, a stop (check_interruption) is taken at the next boundary, after a checkpoint.
+  // Checkpoints of an optimising run (synth/dp/dp_checkpoint.hpp; not owned): the state at
+  // phase 1's sweep boundaries when due and at its end, a resume from one (distributed: each
+  // rank's slab, decided together). While it writes, a stop (check_interruption) is taken at
+  // the next boundary, after a checkpoint.
   const DpCheckpoint* checkpoint = nullptr;
 };
 

@@ -157,6 +157,7 @@ void run_distributed_dp(Synthesis& s, const RobustDpSettings& settings, Communic
   if (comm.rank() != 0) local_settings.progress = false;
   const LayerStructure layers = slab_layers(s.layers, slab);
   RobustDpResult r = solve_robust_dp(s, layers, local_settings);
+  local_settings.checkpoint = nullptr;  // the checkpoints are the DP's (settings.checkpoint), not the bound's
   s.horizon = HorizonBound{};
   if (horizon > 0) s.horizon = horizon_bound(dp_model_of(s), layers, r, local_settings, horizon, horizon_margin);
 

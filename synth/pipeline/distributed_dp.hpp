@@ -10,7 +10,7 @@
 // same numbers in the same order, and every global decision sees the same reduced numbers.
 // Output: s.dp on rank 0 holds the whole grid's arrays (gathered slab by slab); on the other
 // ranks its arrays are empty (scalars as on rank 0); s.halo_bytes the bytes received by all
-// ranks per exchange.
+// ranks per exchange. settings.checkpoint (checkpoint_stage.hpp): each rank's hooks, for its slab.
 #pragma once
 
 #include <functional>

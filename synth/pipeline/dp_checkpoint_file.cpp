@@ -139,24 +139,33 @@ void check_identity(const Hdf5Reader& f, const CheckpointIdentity& id) {
 
 }  // namespace
 
-CheckpointIdentity checkpoint_identity(const Synthesis& s, const RobustDpSettings& dp) {
+CheckpointIdentity checkpoint_identity(const Synthesis& s, const RobustDpSettings& dp, const Communicator* comm) {
   std::ostringstream t;
+  const bool distributed = comm && s.slab;
+  if (distributed)
+    t << "processes=" << comm->size() << " process=" << comm->rank() << " slab=" << s.slab->first << "-" << s.slab->end
+      << " ";
   t << "cells=" << s.grid.num_cells << " inputs=" << s.inputs.rows() << " dfa_states=" << s.dfa.num_states
     << " layers=" << s.layers.num_layers << " method=" << abstraction_method_name(s.choice.method) << " delta=";
   for (Eigen::Index i = 0; i < s.delta.rows(); ++i)
     for (Eigen::Index j = 0; j < s.delta.cols(); ++j) t << (i + j > 0 ? "," : "") << number(s.delta(i, j));
   t << " " << settings_text(dp);
-  return CheckpointIdentity{version_string, s.problem.source_text, t.str()};
+  return CheckpointIdentity{version_string, s.problem.source_text, t.str(), distributed ? comm->rank() : 0,
+                            distributed ? comm->size() : 1};
 }
 
-std::string checkpoint_file(const std::string& dir) { return (std::filesystem::path(dir) / "dp_state.h5").string(); }
+std::string checkpoint_file(const std::string& dir, int rank, int ranks) {
+  const std::string name = ranks > 1 ? "dp_state.rank" + std::to_string(rank) + ".h5" : "dp_state.h5";
+  return (std::filesystem::path(dir) / name).string();
+}
 
-void write_dp_checkpoint(const std::string& dir, const CheckpointIdentity& id, const DpCheckpointState& state) {
+void write_dp_checkpoint(const std::string& dir, const CheckpointIdentity& id, const DpCheckpointState& state,
+                         const std::function<bool(bool)>& all_written) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) throw Error("cannot create the checkpoint folder '" + dir + "': " + ec.message());
-  AtomicFile atomic(checkpoint_file(dir));
-  atomic.write([&](const std::string& temporary) {
+  AtomicFile atomic(checkpoint_file(dir, id.rank, id.ranks));
+  auto fill = [&](const std::string& temporary) {
     Hdf5Writer f(temporary);
     f.attribute("format", checkpoint_format);
     f.attribute("mlsr_version", id.mlsr_version);
@@ -164,13 +173,33 @@ void write_dp_checkpoint(const std::string& dir, const CheckpointIdentity& id, c
     f.attribute("dp_inputs", id.dp_inputs);
     write_state(f, state);
     f.close();
-  });
+  };
+  if (!all_written) {
+    atomic.write(fill);
+    atomic.commit();
+    return;
+  }
+  try {
+    atomic.write(fill);
+  } catch (const Error&) {
+    all_written(false);  // the other ranks keep their previous files too
+    throw;
+  }
+  if (!all_written(true))
+    throw Error("the checkpoint in '" + dir + "' was not updated: another process could not write its part (its message "
+                "says why); each process kept its previous checkpoint");
   atomic.commit();
 }
 
 std::optional<DpCheckpointState> read_dp_checkpoint(const std::string& dir, const CheckpointIdentity& id) {
-  const std::string path = checkpoint_file(dir);
+  const std::string path = checkpoint_file(dir, id.rank, id.ranks);
   std::error_code ec;
+  const std::string other = id.ranks > 1 ? checkpoint_file(dir) : checkpoint_file(dir, 0, 2);
+  if (std::filesystem::exists(other, ec))
+    throw Error("cannot resume from the checkpoint '" + dir + "': it holds " + other + ", the checkpoint of a run " +
+                (id.ranks > 1 ? "in one process; this run has " + std::to_string(id.ranks) + " processes (mpirun)"
+                              : "under mpirun; this run is in one process") +
+                ": resume it with the number of processes that wrote it, or remove the folder to start afresh");
   if (!std::filesystem::exists(path, ec)) return std::nullopt;
   try {
     const Hdf5Reader f(path);
@@ -182,9 +211,9 @@ std::optional<DpCheckpointState> read_dp_checkpoint(const std::string& dir, cons
   }
 }
 
-void remove_checkpoint(const std::string& dir) {
+void remove_checkpoint(const std::string& dir, int rank, int ranks) {
   std::error_code ec;
-  std::filesystem::remove(checkpoint_file(dir), ec);
+  std::filesystem::remove(checkpoint_file(dir, rank, ranks), ec);
   if (std::filesystem::is_empty(dir, ec)) std::filesystem::remove(dir, ec);
 }
 

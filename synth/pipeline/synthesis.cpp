@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <optional>
 
 #include "common/core/error.hpp"
 #include "synth/pipeline/checkpoint_stage.hpp"
@@ -121,10 +122,11 @@ void solve_layers_dp(Synthesis& s, const RobustDpSettings& dp, const SynthesisOp
   const std::int64_t horizon = final_synthesis && gp.verify.horizon_bound ? gp.verify.horizon : 0;
   s.horizon = HorizonBound{};
   if (s.slab) {
-    if (!options.checkpoint_dir.empty())
-      throw Error("checkpoints (--checkpoint) are written by a synthesis in one process only; under mpirun run "
-                  "without --checkpoint");
-    run_distributed_dp(s, dp, *options.communicator, horizon, horizon_margin(gp));
+    // Under mpirun each rank checkpoints its slab (checkpoint_stage.hpp).
+    std::optional<CheckpointSession> session;
+    RobustDpSettings with = dp;
+    if (final_synthesis && !options.checkpoint_dir.empty()) with.checkpoint = session.emplace(s, dp, options).hooks();
+    run_distributed_dp(s, with, *options.communicator, horizon, horizon_margin(gp));
   } else if (final_synthesis && !options.checkpoint_dir.empty()) {
     s.dp = solve_checkpointed_dp(s, dp, options);
   } else {

@@ -213,17 +213,21 @@ def test_mlsr_run_checkpoints_each_problem_in_its_folder(setup, tmp_path):
     assert not ck.exists()
 
 
-def test_checkpoints_are_refused_under_mpirun(setup, tmp_path):
+def test_checkpoints_under_mpirun_are_removed_after_the_policy_file(setup, tmp_path):
+    """Each rank writes its part (tests/mpi/test_distributed_checkpoint.cpp kills and resumes);
+    an uninterrupted run leaves the policy file and no checkpoint folder."""
     import shutil
     mpirun = shutil.which("mpirun")
     if not mpirun:
         pytest.skip("no mpirun")
     problem = setup[1]["carpark1d"]
     out, ck = tmp_path / "mpi.h5", tmp_path / "ck"
+    env = dict(os.environ, OMPI_MCA_btl_vader_single_copy_mechanism="none", OMP_NUM_THREADS="1")
     p = subprocess.run([mpirun, "--allow-run-as-root", "--oversubscribe", "-np", "2", BINARY, "synth", str(problem),
-                        "-o", str(out), "--checkpoint", str(ck)], capture_output=True, text=True, timeout=300)
+                        "-o", str(out), "--checkpoint", str(ck), "--checkpoint-every", "0"],
+                       capture_output=True, text=True, timeout=300, env=env)
     if "distributed over 2 processes" not in p.stderr:
         pytest.skip("this mlsr is built without MPI")
-    assert p.returncode != 0
-    assert "checkpoints are written by a synthesis in one process only" in p.stderr
-    assert not out.exists() and not ck.exists()
+    assert p.returncode == 0, p.stderr
+    assert "checkpoint of sweep" in p.stderr
+    assert out.exists() and not ck.exists()
