@@ -51,7 +51,9 @@ struct DpCheckpointState {
 
 // The hooks of a checkpointing run (RobustDpSettings::checkpoint; not owned). Any may be empty.
 struct DpCheckpoint {
-  const DpCheckpointState* resume = nullptr;  // continue from this state instead of V ≡ 0
+  // Continue from this state instead of V ≡ 0. The solver takes its arrays (they are empty
+  // after the start), so that a resumed run holds them once, as the workspace.
+  DpCheckpointState* resume = nullptr;
   // Asked at each phase-1 sweep boundary where a state can be taken: write one now (the
   // interval has passed, or a stop was asked for).
   std::function<bool()> due;

@@ -115,7 +115,7 @@ class DpRun {
   // The state's arrays are the workspace's own, lent (swapped in and back) for the write:
   // no copy, no memory beyond the file's buffers.
   void write_checkpoint(const IterationState& s, DpCheckpointPhase phase);
-  void resume_from(const DpCheckpointState& c, IterationState& s);
+  void resume_from(DpCheckpointState& c, IterationState& s);
   // At a phase-1 sweep boundary with no candidate pending (or at its end, `phase`): a
   // checkpoint when due or when a stop was asked for, and then the stop (check_interruption throws).
   void checkpoint_boundary(const IterationState& s, DpCheckpointPhase phase = DpCheckpointPhase::value_iteration);

@@ -6,6 +6,7 @@
 // next policy step; what the solver reads afterwards is what the state holds.
 #include <algorithm>
 #include <string>
+#include <type_traits>
 
 #include "common/core/error.hpp"
 #include "common/core/interruption.hpp"
@@ -73,7 +74,7 @@ void check_size(const char* what, std::int64_t stored, std::int64_t here) {
 
 }  // namespace
 
-void DpRun::resume_from(const DpCheckpointState& c, IterationState& s) {
+void DpRun::resume_from(DpCheckpointState& c, IterationState& s) {
   check_size("number of cells", c.cells, w.N);
   check_size("number of layers", c.layers, w.L);
   check_size("number of active DFA states", c.active_states, w.A);
@@ -87,13 +88,18 @@ void DpRun::resume_from(const DpCheckpointState& c, IterationState& s) {
   check_size("policy step's start length", static_cast<std::int64_t>(c.saved_V.size()), c.ended_by_policy_step ? size : 0);
   check_size("extrapolation window", static_cast<std::int64_t>(c.run.size()), IterationState::run_window);
   check_size("rate window", static_cast<std::int64_t>(c.ratios.size()), recent);
-  w.V = c.V;
-  w.difference = c.difference;
-  w.previous_difference = c.previous_difference;
-  w.choice_input = c.choice_input;
-  w.choice_layer = c.choice_layer;
+  // Taken, not copied: the workspace's arrays (of the same lengths) go to c and are freed.
+  auto take = [](auto& slot, auto& stored) {
+    slot.swap(stored);
+    std::decay_t<decltype(stored)>().swap(stored);
+  };
+  take(w.V, c.V);
+  take(w.difference, c.difference);
+  take(w.previous_difference, c.previous_difference);
+  take(w.choice_input, c.choice_input);
+  take(w.choice_layer, c.choice_layer);
   if (c.ended_by_policy_step) {
-    w.saved_V = c.saved_V;
+    take(w.saved_V, c.saved_V);
     candidate.assign(w.V.size(), 0.0);  // the interval check's second start solves into it
   }
   s.certified = c.certified;

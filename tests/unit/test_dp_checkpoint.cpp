@@ -75,7 +75,8 @@ TEST(DpCheckpoint, EveryCheckpointResumesToTheSameResult) {
   EXPECT_TRUE(r.states.back().ended_by_policy_step);
   for (const DpCheckpointState& c : r.states) {
     DpCheckpoint hooks;
-    hooks.resume = &c;
+    DpCheckpointState taken = c;  // the solver takes the arrays
+    hooks.resume = &taken;
     RobustDpSettings with = r.settings;
     with.checkpoint = &hooks;
     expect_same_result(r.plain, solve_robust_dp(r.s, r.s.layers, with),
