@@ -85,7 +85,7 @@ CheckpointSession::CheckpointSession(const Synthesis& s, const RobustDpSettings&
   resume_ = read_dp_checkpoint(dir, id_);
   if (comm) check_ranks_agree(*comm, resume_, dir);
   const bool say = options.progress;
-  if (resume_ && say)
+  if (resume_ && (!comm || comm->rank() == 0))  // always said (once under mpirun), progress or not
     std::fprintf(stderr, "mlsr: resuming from sweep %lld (%s) of the checkpoint in %s\n",
                  static_cast<long long>(resume_->iterations),
                  resume_->phase == DpCheckpointPhase::value_iteration ? "value iteration"
