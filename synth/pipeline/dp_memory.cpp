@@ -180,7 +180,7 @@ DpMemoryInput dp_memory_bound(const DpMemorySetup& setup, int layers, const Synt
   in.axis0_rows = in.cells / row_cells;
   in.gauss_seidel = gp.gauss_seidel && in.method == AbstractionMethod::exact;
   in.extrapolate = options.extrapolate;
-  in.upper_bound = options.upper_bound;
+  in.upper_bound = options.upper_bound || options.interval_check;
   RobustDpSettings settings;
   settings.policy_steps = options.policy_steps;
   settings.tolerance = gp.synthesis_tolerance;

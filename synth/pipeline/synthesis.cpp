@@ -80,7 +80,8 @@ RobustDpSettings dp_settings(Synthesis& s, const SynthesisOptions& options) {
                          ") runs Jacobi sweeps");
   dp.extrapolate = options.extrapolate;
   dp.force_policy_evaluation = options.force_policy_evaluation;
-  dp.upper_bound = options.upper_bound;
+  dp.upper_bound = options.upper_bound || options.interval_check;
+  if (options.interval_check_rounds > 0) dp.upper_rounds = options.interval_check_rounds;
   dp.policy_steps = options.policy_steps;
   dp.row_cells = slab_row_cells(s.grid.cells);  // the reproducible sums of policy steps (whole axis-0 rows)
   // The memory of this DP (the layers may differ from those of prepare_synthesis). The

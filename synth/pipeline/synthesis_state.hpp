@@ -42,6 +42,10 @@ struct SynthesisOptions {
   // The interval check (a certified upper bound and the gap, docs/solver.md). The layer
   // search turns it off for its candidates and on for the winner's final synthesis.
   bool upper_bound = true;
+  // The interval check alone, for a layer search's candidate (its early stop, synth/search/
+  // early_stop.cpp): without the final synthesis's horizon bound and progress optimisation.
+  bool interval_check = false;
+  int interval_check_rounds = 0;  // > 0: the interval check's most sweeps (RobustDpSettings::upper_rounds)
   // A distributed run (docs/distributed.md; not owned): this rank builds and solves its slab
   // only; memory_limit_bytes is then per rank. After synthesize only rank 0 holds the whole
   // value and policy arrays (dp); the other ranks' dp arrays are empty.

@@ -6,6 +6,51 @@
 #include "common/files/json_values.hpp"
 
 namespace mlsr {
+namespace {
+
+// A number, or null when it is NaN (JSON has no NaN).
+nlohmann::json number_or_null(double v) { return std::isnan(v) ? nlohmann::json(nullptr) : nlohmann::json(v); }
+
+nlohmann::json variants_json(const VariantSearchResult& r) {
+  nlohmann::json vs = nlohmann::json::array();
+  for (const TriedVariant& v : r.variants) {
+    nlohmann::json j;
+    j["shape"] = v.shape;
+    j["feedback"] = v.feedback;
+    if (v.margin > 0.0) j["margin_fraction"] = v.margin;
+    j["method"] = v.method.empty() ? "as in the file" : v.method;
+    j["status"] = v.status;
+    if (!v.reason.empty()) j["reason"] = v.reason;
+    if (v.status == "winner" || v.status == "evaluated") j["objective"] = v.objective;
+    j["seconds"] = v.seconds;
+    j["budget_seconds"] = v.budget_seconds;
+    j["sweeps"] = v.sweeps;
+    j["configurations"] = v.configurations;
+    j["stopped_early"] = v.stopped_early;
+    vs.push_back(j);
+  }
+  return vs;
+}
+
+nlohmann::json candidates_json(const LayerSearchResult& r) {
+  nlohmann::json cs = nlohmann::json::array();
+  for (const EvaluatedConfiguration& c : r.configurations) {
+    nlohmann::json j;
+    j["stage"] = c.stage;
+    j["epsilon"] = c.epsilon;
+    j["evaluated"] = c.evaluated;
+    j["objective"] = c.objective;
+    j["upper_objective"] = number_or_null(c.upper_objective);
+    j["stopped_early"] = c.stopped_early;
+    j["seconds"] = c.seconds;
+    j["sweeps"] = c.sweeps;
+    if (!c.failure.empty()) j["failure"] = c.failure;
+    cs.push_back(j);
+  }
+  return cs;
+}
+
+}  // namespace
 
 nlohmann::json to_json(const TuneReport& t) {
   const LayerSearchResult& r = *t.search;
@@ -30,6 +75,15 @@ nlohmann::json to_json(const TuneReport& t) {
     j["bound_at_initial_state"] = w.bound_at_initial_state;
   }
   if (!t.report.empty()) j["report"] = t.report;
+  j["total_sweeps"] = r.total_sweeps;
+  if (t.variants) {
+    j["variants"] = variants_json(*t.variants);
+    j["winner_variant"] = t.variants->winner;
+    j["seconds"] = t.variants->seconds;
+    j["budget_seconds"] = t.variants->budget_seconds;
+    j["total_sweeps"] = t.variants->total_sweeps;
+    j["candidates"] = candidates_json(r);
+  }
   return j;
 }
 

@@ -1,7 +1,8 @@
 // The report of `mlsr tune` and of the tuned Problem's .report from mlsr.tune (docs/python.md):
 // the winner of the layer search (SPEC §13) — its objective, ε, δ, the relation (D, or a box's
 // w), the layer count, how many configurations ran and in how long, the mean bound and the
-// bound at the problem's initial state. One struct, one JSON.
+// bound at the problem's initial state; with the outer search (variant_search.hpp) every variant
+// and the winning variant's every candidate. One struct, one JSON.
 #pragma once
 
 #include <optional>
@@ -11,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "synth/search/layer_search.hpp"
+#include "synth/search/variant_search.hpp"
 
 namespace mlsr {
 
@@ -20,6 +22,9 @@ struct TuneReport {
   std::string output;                          // the tuned problem file written
   std::optional<Eigen::VectorXd> initial_state;  // the input problem's [synthesis] initial_state
   std::string report;                          // the search report's markdown file ("" when none)
+  // The outer search (`mlsr tune`): every variant tried, its cost, its bound or why it was
+  // dropped; with it also the winning variant's candidates (cost, bound, upper bound, why dropped).
+  const VariantSearchResult* variants = nullptr;
 };
 
 nlohmann::json to_json(const TuneReport& report);

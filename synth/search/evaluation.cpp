@@ -88,7 +88,7 @@ std::optional<double> Search::evaluate_new(const Candidate& c, const std::string
   e.stage = stage;
   e.epsilon = c.epsilon;
   e.cover = c.cover;
-  e.bound_at_initial_state = std::numeric_limits<double>::quiet_NaN();
+  e.bound_at_initial_state = e.upper_objective = std::numeric_limits<double>::quiet_NaN();
   LayerSimilarity similarity;
   if (default_relation()) {
     SimilarityInput in = system_;
@@ -121,6 +121,7 @@ std::optional<double> Search::evaluate_new(const Candidate& c, const std::string
   }
   so.max_iterations = e.max_iterations;
   try {
+    if (stopped_by_probe(c, similarity, e, so, stage)) return record_stopped(e, c, t);
     synthesize_layers(base_, specs(c), so, &similarity);
   } catch (const Error& error) {
     if (error.kind() != ErrorKind::bad_input) throw;
@@ -130,6 +131,9 @@ std::optional<double> Search::evaluate_new(const Candidate& c, const std::string
   e.evaluated = true;
   e.iterations = base_.dp.iterations;
   e.converged = base_.dp.converged;
+  e.sweeps += base_.dp.sweeps();
+  result_.total_sweeps += base_.dp.sweeps();
+  if (!e.ranking) last_full_sweeps_ = e.iterations;
   if (e.capped && !e.converged && e.failure.empty())
     e.failure = "DP capped at " + std::to_string(e.max_iterations) + " sweeps by the budget (a valid, lower bound)";
   dp_seconds_ += base_.seconds.dp;
@@ -161,6 +165,17 @@ std::optional<double> Search::evaluate_new(const Candidate& c, const std::string
   if (!e.ranking && stage != "final" && e.objective > 0.0 &&
       (!kept_ || e.objective > configurations()[static_cast<size_t>(kept_->configuration)].objective))
     kept_ = keep_outcome(base_, c, e.index);
+  return e.objective;
+}
+
+// A candidate dropped by its probe (early_stop.cpp): its row, with the probe's cost.
+std::optional<double> Search::record_stopped(EvaluatedConfiguration& e, const Candidate& c, Clock::time_point start) {
+  e.seconds = std::chrono::duration<double>(Clock::now() - start).count();
+  if (options_.synthesis.progress)
+    std::fprintf(stderr, "mlsr tune: [%d] %s ε = %s: %s (%.2f s)\n", e.index, e.stage.c_str(),
+                 epsilon_list(c.epsilon).c_str(), e.failure.c_str(), e.seconds);
+  ++dp_evaluations_;
+  result_.configurations.push_back(e);
   return e.objective;
 }
 

@@ -38,9 +38,20 @@ constexpr double auto_layer_gain = 1e-3;
 
 }  // namespace
 
-LayerSearchResult Search::run() {
+void Search::screen() {
   prepare();
   sweep();
+  screened_ = true;
+}
+
+Eigen::VectorXd Search::output_radii() const {
+  Eigen::VectorXd r(base_.model.C.rows());
+  for (Eigen::Index k = 0; k < r.size(); ++k) r(k) = label_radius(k);
+  return r;
+}
+
+LayerSearchResult Search::run() {
+  if (!screened_) screen();
   std::vector<double> feasible;
   for (const auto& p : result_.sweep)
     if (p.feasible) feasible.push_back(p.epsilon);
@@ -79,6 +90,14 @@ LayerSearchResult Search::run() {
       best_objective = *o;
       best = c;
     }
+  }
+  // Every single layer certified below an earlier variant's bound (options.stop_below): this
+  // variant is left there (variant_search.hpp), without its later stages and final.
+  if (!kept_ && std::any_of(configurations().begin(), configurations().end(),
+                            [](const EvaluatedConfiguration& e) { return e.stopped_early; })) {
+    result_.abandoned = true;
+    result_.seconds = elapsed();
+    return std::move(result_);
   }
   if (!best) no_feasible_configuration();
   // Stage 2: add layers greedily (each step keeps the previous set: the

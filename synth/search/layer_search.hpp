@@ -53,6 +53,14 @@ struct LayerSearchOptions {
   // > 0: the final re-synthesis stops after this many sweeps (tests: a truncated final, which
   // must not make the search return less than a full evaluation it already has).
   std::int64_t final_sweep_cap = 0;
+  // Early stop (early_stop.cpp): a full candidate evaluation first runs a probe DP of
+  // probe_sweeps sweeps (0: an eighth of the last full evaluation's, at least 8) with the
+  // interval check; when its certified upper bound of the objective is below the best full
+  // objective so far (before any: below stop_below, the best bound of an earlier outer search
+  // variant), the candidate is dropped with that upper bound, without its full DP.
+  bool early_stop = true;
+  std::int64_t probe_sweeps = 0;
+  double stop_below = 0.0;
 };
 
 // Throws Error (bad_input) when the problem has no layers_auto, when the

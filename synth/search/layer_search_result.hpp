@@ -40,6 +40,13 @@ struct EvaluatedConfiguration {
   double mean_bound = 0.0;                // mean over the cell centres inside X
   double seconds = 0.0;
   std::string failure;                    // empty, or why: "LMI infeasible …", "DP bound 0"
+  // Early stop (early_stop.cpp): the probe's certified upper bound of the objective (NaN when
+  // no probe ran or its interval check did not pass); stopped_early: dropped on it (objective
+  // and bounds are then the probe's lower ones). sweeps: every DP sweep run for this row
+  // (probe, its interval check, the full DP).
+  double upper_objective = 0.0;
+  bool stopped_early = false;
+  std::int64_t sweeps = 0;
 };
 
 struct LayerSearchResult {
@@ -60,6 +67,10 @@ struct LayerSearchResult {
   double seconds = 0.0, budget_seconds = 0.0;
   bool budget_exhausted = false;
   std::string objective_name;  // "initial_state" or "mean"
+  std::int64_t total_sweeps = 0;  // every DP sweep of the search (its cost, deterministic)
+  // Every single-layer candidate was stopped early below options.stop_below: the search ended
+  // there (no covers, no final; winner −1, synthesis empty).
+  bool abandoned = false;
 };
 
 }  // namespace mlsr

@@ -62,6 +62,7 @@ void Search::prepare() {
                    top, epsilon_reduction_, base_.reduction->relation.delta);
   } else {
     fix_relation(high);
+    high = std::min(high, state_space_high());
   }
   // ε_low: just above the deviation set's D-radius, or for a box the largest ratio g_k / (2 w_k)
   // (below it no relation is invariant).
@@ -185,6 +186,18 @@ void Search::fix_box() {
     base_.problem.similarity_box = set_.box;
     base_.grid_problem.similarity_box = set_.box;
   }
+}
+
+// The largest ε whose output set still fits in the image of X on some output axis — per output
+// axis half the extent of C X (0.5 Σ_l |C_kl| (upper_l − lower_l)) over the output radius per
+// unit ε, the smallest axis. Regions far larger than X (a safe set of ±10 around X = ±0.7)
+// would otherwise make ε_high, and the search's coarsest candidates, meaningless and slow.
+double Search::state_space_high() const {
+  const Eigen::VectorXd extent =
+      0.5 * problem_.model.C.cwiseAbs() * (problem_.state_space.upper - problem_.state_space.lower);
+  double smallest = std::numeric_limits<double>::infinity();
+  for (Eigen::Index k = 0; k < extent.size(); ++k) smallest = std::min(smallest, extent(k) / label_radius(k));
+  return smallest;
 }
 
 // The grid layer's output set C(ε S) on output `axis` per unit ε: 1 for an ellipsoid (a ball),

@@ -2,6 +2,7 @@
 //   search_relation.cpp  prepare: the abstraction once, the relation fixed once, the ε range;
 //   epsilon_curve.cpp    sweep: the ε–δ curve and label breakpoints; the δ caches;
 //   evaluation.cpp       evaluate: one candidate's δ, DP and objective; the sweep caps;
+//   early_stop.cpp       the probe DP whose certified upper bound drops a candidate that cannot win;
 //   refinement.cpp       refine: each ε moved while the objective improves;
 //   covers.cpp           choose_covers: the finer layers' covers;
 //   final_synthesis.cpp  finish: the winner's synthesis and the written problem;
@@ -55,6 +56,11 @@ struct Outcome {
 Outcome keep_outcome(const Synthesis& s, const Candidate& candidate, int configuration);
 void restore_outcome(Synthesis& s, Outcome&& o);
 
+// The search's objective (layers_auto.objective; the bound at synthesis.initial_state without
+// it) of table t with `values` in place of t.value (same layout; early_stop.cpp: with the
+// interval check's upper values, a certified upper bound of the objective).
+double objective_with_values(const PolicyTable& t, const std::vector<double>& values, const Problem& problem);
+
 class Search {
  public:
   Search(const Problem& problem, const LayerSearchOptions& options)
@@ -67,6 +73,12 @@ class Search {
   }
 
   LayerSearchResult run();  // layer_search.cpp
+  // The stages before any DP (prepare, sweep; run() starts with them unless done): the
+  // variant search's screen reads the ε–δ curve and the output radii from here.
+  void screen();
+  const LayerSearchResult& partial() const { return result_; }
+  // The grid layer's output radius per unit ε on each output axis (label_radius).
+  Eigen::VectorXd output_radii() const;
 
  private:
   const std::vector<EvaluatedConfiguration>& configurations() const { return result_.configurations; }
@@ -86,6 +98,7 @@ class Search {
   double label_radius(Eigen::Index axis) const;
   double reduction_radius(Eigen::Index axis) const;
   double composed_high(double high) const;
+  double state_space_high() const;
 
   // epsilon_curve.cpp
   void sweep();
@@ -103,6 +116,12 @@ class Search {
   std::int64_t problem_sweep_limit() const;
   std::int64_t affordable_sweeps(std::size_t layers, double seconds) const;
   std::int64_t candidate_cap(std::size_t layers) const;
+
+  // early_stop.cpp
+  double stop_threshold() const;
+  bool stopped_by_probe(const Candidate& c, const LayerSimilarity& similarity, EvaluatedConfiguration& e,
+                        SynthesisOptions so, const std::string& stage);
+  std::optional<double> record_stopped(EvaluatedConfiguration& e, const Candidate& c, Clock::time_point start);
 
   // refinement.cpp
   bool try_refined_layer(Candidate& best, double& best_objective, size_t k, double epsilon);
@@ -135,8 +154,10 @@ class Search {
   std::optional<Outcome> kept_;      // the best full evaluation's DP (ties keep the first)
   std::map<std::string, std::int64_t> sweeps_done_;  // phase-1 sweeps per candidate_key
   std::int64_t ranking_iterations_ = 0;
+  std::int64_t last_full_sweeps_ = 0;  // phase-1 sweeps of the latest full evaluation (the probe's size)
   int dp_evaluations_ = 0;
   bool ranking_disabled_ = false;
+  bool screened_ = false;
   std::map<std::string, std::optional<double>> seen_;
   std::vector<double> breakpoints_;  // all label breakpoints in the ε range, decreasing
   LayerSearchResult result_;

@@ -254,17 +254,19 @@ TEST(TuneCommand, WrittenProblemReproducesTheBoundThroughSynth) {
   const std::string dir = test::make_temp_dir("tune");
   const std::string in = dir + "/in.toml", out = dir + "/out.toml", report = dir + "/report";
   test::write_file(in, carpark_auto("[layers_auto]\ncount = 2\nbudget_seconds = 60\n"));
-  const auto tune = run_mlsr("tune '" + in + "' -o '" + out + "' --report '" + report + "' --json");
+  // --budget overrides layers_auto.budget_seconds (the outer search of shape × interface × layers).
+  const auto tune = run_mlsr("tune '" + in + "' -o '" + out + "' --budget 3 --threads 2 --report '" + report + "' --json");
   ASSERT_EQ(tune.exit_code, 0) << tune.err;
   const auto tj = nlohmann::json::parse(tune.out);
   const double tuned = tj["bound_at_initial_state"].get<double>();
   EXPECT_GE(tuned, 0.399);
+  EXPECT_EQ(tj["budget_seconds"].get<double>(), 3.0);
   const std::string text = read_file(out);
   EXPECT_EQ(text.find("\n[layers_auto]"), std::string::npos);
   EXPECT_NE(text.find("[[layers]]"), std::string::npos);
   const Problem written = load_problem(out);
   EXPECT_EQ(written.num_layers(), 2);
-  ASSERT_TRUE(written.D);
+  EXPECT_TRUE(written.D || written.similarity_shape == RelationShape::box);  // the ellipsoid's D, or a box
   const auto synth = run_mlsr("synth '" + out + "' -o '" + dir + "/p.h5' --json");
   ASSERT_EQ(synth.exit_code, 0) << synth.err;
   EXPECT_EQ(nlohmann::json::parse(synth.out)["bound_at_initial_state"].get<double>(), tuned);
@@ -276,17 +278,18 @@ TEST(TuneCommand, WrittenProblemReproducesTheBoundThroughSynth) {
   EXPECT_EQ(rj["configurations"][rj["winner"].get<size_t>()]["objective"].get<double>(), tuned);
   EXPECT_NE(read_file(report + "/tuning.md").find("**winner**"), std::string::npos);
   EXPECT_TRUE(std::filesystem::exists(report + "/tuning.dat"));
-  // `mlsr synth` on the [layers_auto] file runs the search first and gets the same bound.
+  // `mlsr synth` on the [layers_auto] file runs the layer search alone (the file's relation):
+  // not above what tune found over every variant.
   const auto direct = run_mlsr("synth '" + in + "' -o '" + dir + "/q.h5' --json");
   ASSERT_EQ(direct.exit_code, 0) << direct.err;
-  EXPECT_EQ(nlohmann::json::parse(direct.out)["bound_at_initial_state"].get<double>(), tuned);
+  EXPECT_LE(nlohmann::json::parse(direct.out)["bound_at_initial_state"].get<double>(), tuned);
   // `mlsr info` on the [layers_auto] file says the layers are automatic, with the count.
   const auto info = run_mlsr("info '" + in + "'");
   ASSERT_EQ(info.exit_code, 0) << info.err;
   EXPECT_NE(info.out.find("layers       automatic: count 2"), std::string::npos) << info.out;
   const auto info_json = nlohmann::json::parse(run_mlsr("info '" + in + "' --json").out);
   EXPECT_EQ(info_json["layers_auto"]["count"].get<int>(), 2);
-  // A problem with explicit layers is refused by tune, naming the table it needs.
+  // A problem with explicit layers needs --budget (there is no layers_auto.budget_seconds).
   const auto refused = run_mlsr("tune '" + source_path("experiments/carpark1d.toml") + "' -o '" + dir + "/r.toml'");
   EXPECT_EQ(refused.exit_code, 1);
   EXPECT_NE(refused.err.find("[layers_auto]"), std::string::npos) << refused.err;

@@ -164,14 +164,14 @@ TEST(LayerSearchRelations, TuneCommandWritesABoxProblemThatSynthReproduces) {
   const std::string dir = test::make_temp_dir("tune_box");
   const std::string in = dir + "/in.toml", out = dir + "/out.toml";
   test::write_file(in, unstable_auto("2", 20.0));
-  const auto tune = test::run_mlsr("tune '" + in + "' -o '" + out + "' --report '" + dir + "/report' --json");
+  const auto tune = test::run_mlsr("tune '" + in + "' -o '" + out + "' --budget 6 --threads 2 --report '" + dir + "/report' --json");
   ASSERT_EQ(tune.exit_code, 0) << tune.err;
   const auto tj = nlohmann::json::parse(tune.out);
   EXPECT_EQ(tj["shape"].get<std::string>(), "box");
   EXPECT_EQ(tj["box"].size(), 1u);
   const std::string text = read_file(out);
   EXPECT_NE(text.find("shape = \"box\""), std::string::npos) << text;
-  EXPECT_NE(text.find("feedback = \"optimised\""), std::string::npos) << text;
+  // (the interface is the winning variant's: the outer search also tries none and other margins)
   EXPECT_NE(text.find("box = "), std::string::npos) << text;
   const auto synth = test::run_mlsr("synth '" + out + "' -o '" + dir + "/p.h5' --json");
   ASSERT_EQ(synth.exit_code, 0) << synth.err;
