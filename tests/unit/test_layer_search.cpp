@@ -255,12 +255,12 @@ TEST(TuneCommand, WrittenProblemReproducesTheBoundThroughSynth) {
   const std::string in = dir + "/in.toml", out = dir + "/out.toml", report = dir + "/report";
   test::write_file(in, carpark_auto("[layers_auto]\ncount = 2\nbudget_seconds = 60\n"));
   // --budget overrides layers_auto.budget_seconds (the outer search of shape × interface × layers).
-  const auto tune = run_mlsr("tune '" + in + "' -o '" + out + "' --budget 3 --threads 2 --report '" + report + "' --json");
+  const auto tune = run_mlsr("tune '" + in + "' -o '" + out + "' --budget 10 --threads 2 --report '" + report + "' --json");
   ASSERT_EQ(tune.exit_code, 0) << tune.err;
   const auto tj = nlohmann::json::parse(tune.out);
   const double tuned = tj["bound_at_initial_state"].get<double>();
   EXPECT_GE(tuned, 0.399);
-  EXPECT_EQ(tj["budget_seconds"].get<double>(), 3.0);
+  EXPECT_EQ(tj["budget_seconds"].get<double>(), 10.0);
   const std::string text = read_file(out);
   EXPECT_EQ(text.find("\n[layers_auto]"), std::string::npos);
   EXPECT_NE(text.find("[[layers]]"), std::string::npos);

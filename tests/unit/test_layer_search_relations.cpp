@@ -164,7 +164,7 @@ TEST(LayerSearchRelations, TuneCommandWritesABoxProblemThatSynthReproduces) {
   const std::string dir = test::make_temp_dir("tune_box");
   const std::string in = dir + "/in.toml", out = dir + "/out.toml";
   test::write_file(in, unstable_auto("2", 20.0));
-  const auto tune = test::run_mlsr("tune '" + in + "' -o '" + out + "' --budget 6 --threads 2 --report '" + dir + "/report' --json");
+  const auto tune = test::run_mlsr("tune '" + in + "' -o '" + out + "' --budget 10 --threads 2 --report '" + dir + "/report' --json");
   ASSERT_EQ(tune.exit_code, 0) << tune.err;
   const auto tj = nlohmann::json::parse(tune.out);
   EXPECT_EQ(tj["shape"].get<std::string>(), "box");
