@@ -188,12 +188,15 @@ void Search::fix_box() {
   }
 }
 
-// The largest ε whose output set still fits in the image of X — per output axis the extent of
-// C X (Σ_l |C_kl| (upper_l − lower_l)) over the output radius per unit ε, the smallest axis (the
-// whole extent, not half: integrator_chain_3's best single layer, ε = 0.8, exceeds X's half side 0.7). Regions far larger than X (a safe set of ±10 around X = ±0.7)
+// The largest ε whose output set still fits in the image of X — per output axis half the extent
+// of C X (0.5 Σ_l |C_kl| (upper_l − lower_l)) over the output radius per unit ε, the smallest axis.
+// Measured on integrator_chain_3 --budget 300 (one candidate per variant fits): half the
+// extent 0.9433 (ε = 0.7), the whole extent 0.8699 (ε = 0.62 after starting at 1.4). The
+// hand-found ε = 0.8 (0.9942) lies above half; reaching it needs more candidates per variant. Regions far larger than X (a safe set of ±10 around X = ±0.7)
 // would otherwise make ε_high, and the search's coarsest candidates, meaningless and slow.
 double Search::state_space_high() const {
-  const Eigen::VectorXd extent = problem_.model.C.cwiseAbs() * (problem_.state_space.upper - problem_.state_space.lower);
+  const Eigen::VectorXd extent =
+      0.5 * problem_.model.C.cwiseAbs() * (problem_.state_space.upper - problem_.state_space.lower);
   double smallest = std::numeric_limits<double>::infinity();
   for (Eigen::Index k = 0; k < extent.size(); ++k) smallest = std::min(smallest, extent(k) / label_radius(k));
   return smallest;
