@@ -1,3 +1,5 @@
+// Slow (each search runs every variant to its end; 6-9 s each on the loaded machine, above the
+// unit suite's 3 s).
 // The outer search of `mlsr tune` (synth/search/variant_search.hpp, issue #35): on a small 2-D
 // problem it picks the best of the explicit combinations (shape × interface × mode, each run on
 // its own: an exhaustive oracle); screening and early stopping give the same winner as the
