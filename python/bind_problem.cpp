@@ -19,6 +19,7 @@
 #include "synth/report/synth_report.hpp"
 #include "synth/report/tune_report.hpp"
 #include "synth/search/tuned_problem_file.hpp"
+#include "synth/search/variant_search.hpp"
 #include "synth/search/layer_search.hpp"
 
 namespace mlsr::python {
@@ -83,24 +84,25 @@ py::object synthesize_problem(const Problem& p, std::optional<int> threads, bool
   return policy;
 }
 
-// The layer search; returns the tuned problem (explicit layers, its .report `mlsr tune --json`),
-// its policy and the evaluations. output: the tuned problem file written, as `mlsr tune -o` does.
+// The search of `mlsr tune` (shape × interface × mode × layers, synth/search/variant_search.hpp);
+// returns the tuned problem (explicit layers, its .report `mlsr tune --json`), its policy and the
+// winning variant's evaluations. output: the tuned problem file written, as `mlsr tune -o` does.
 py::tuple tune_problem(const Problem& p, std::optional<double> budget_seconds, std::optional<int> threads,
                        bool progress, std::optional<std::string> output) {
-  if (!p.layers_auto) throw Error(p.source_path + ": mlsr.tune needs a problem with [layers_auto]");
-  Problem q = p;
-  if (budget_seconds) {
-    if (!(*budget_seconds > 0))
-      throw Error("budget_seconds = " + std::to_string(*budget_seconds) + ": give a positive number of seconds");
-    q.layers_auto->budget_seconds = *budget_seconds;
-  }
+  if (!p.layers_auto && !budget_seconds)
+    throw Error(p.source_path + ": mlsr.tune on a problem without [layers_auto] needs budget_seconds (the search's "
+                "wall-clock budget)");
+  if (budget_seconds && !(*budget_seconds > 0))
+    throw Error("budget_seconds = " + std::to_string(*budget_seconds) + ": give a positive number of seconds");
   const int count = threads_of(threads);
-  LayerSearchResult r = long_call([&] {
-    LayerSearchOptions so;
-    so.synthesis.threads = count;
-    so.synthesis.progress = progress;
-    return search_layers(q, so);
+  const VariantSearchResult vr = long_call([&] {
+    VariantSearchOptions options;
+    options.budget_seconds = budget_seconds.value_or(0.0);
+    options.layers.synthesis.threads = count;
+    options.layers.synthesis.progress = progress;
+    return search_variants(p, options);
   });
+  const LayerSearchResult& r = vr.best;
   if (output) write_tuned_problem(*output, r);
   py::list evaluations;
   for (const auto& c : r.configurations) {
@@ -116,8 +118,10 @@ py::tuple tune_problem(const Problem& p, std::optional<double> budget_seconds, s
     e["failure"] = c.failure;
     evaluations.append(e);
   }
-  py::object tuned = py::cast(parse_problem(tuned_problem_text(q, r), p.source_path));
-  tuned.attr("report") = to_python(to_json(TuneReport{&r, output.value_or(""), p.initial_state, ""}));
+  py::object tuned = py::cast(parse_problem(tuned_problem_text(vr.input, r), p.source_path));
+  TuneReport report{&r, output.value_or(""), p.initial_state, ""};
+  report.variants = &vr;
+  tuned.attr("report") = to_python(to_json(report));
   return py::make_tuple(tuned, std::make_shared<PolicyTable>(make_policy_table(r.synthesis)), evaluations);
 }
 
@@ -163,7 +167,7 @@ void register_problem(py::module_& m) {
         "at the end of value iteration and on Ctrl-C; the same call resumes from it; removed on success.");
   m.def("tune", &tune_problem, py::arg("problem"), py::arg("budget_seconds") = py::none(),
         py::arg("threads") = py::none(), py::arg("progress") = false, py::arg("output") = py::none(),
-        "The layer search of [layers_auto] (SPEC §13, as `mlsr tune`): returns (tuned Problem with explicit "
+        "The search of `mlsr tune` (shape × interface × mode × the layer search of SPEC §13): returns (tuned Problem with explicit "
         "layers and .report the dict of `mlsr tune --json`, its Policy, the list of evaluated configurations); "
         "output: write the tuned problem file there too.");
 }

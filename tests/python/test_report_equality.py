@@ -17,7 +17,8 @@ import mlsr
 from conftest import experiment, run_cli
 
 # Measurements of the run, not results: they differ between any two runs.
-TIMINGS = {"seconds", "seconds_by_stage", "peak_memory_bytes", "peak_memory_bytes_by_process"}
+# budget_seconds: a tune variant's share is of the budget left when it starts (wall-clock).
+TIMINGS = {"seconds", "seconds_by_stage", "peak_memory_bytes", "peak_memory_bytes_by_process", "budget_seconds"}
 
 
 def without_timings(value):
