@@ -30,6 +30,8 @@ export LSAN_OPTIONS=suppressions=$root/scripts/lsan.supp:print_suppressions=0
 # shorter tests of the same suites cover — the horizon bound's hovering policy (the unit tests HorizonBound.*),
 # package_delivery_200 (its _scaled twin), arch25_package_delivery (syscore_package_delivery),
 # the car park's statistical power checks (CarparkSoundness.*). With them the whole pass took
-# 37 min (14.5 build + 22.3 tests), too much for CI's 45.
-skip='HoveringPolicyIsJudgedByItsBoundWithinTheHorizon|SeparableSoundness.*/package_delivery_200 |arch25_package_delivery|CarparkSoundnessPower'
+# 37 min (14.5 build + 22.3 tests), too much for CI's 45. Also left: the tune command's run of the
+# whole outer search under a wall-clock budget (10.5 s in Release; under the sanitizers the same
+# budget covers a third of the variants), whose stages LayerSearch.* and LayerSearchRelations.* cover.
+skip='HoveringPolicyIsJudgedByItsBoundWithinTheHorizon|SeparableSoundness.*/package_delivery_200 |arch25_package_delivery|CarparkSoundnessPower|LayerSearchRelations.TuneCommandWritesABoxProblemThatSynthReproduces'
 ctest -L 'unit|soundness' -E "$skip" --output-on-failure --timeout 900 -j"$(nproc)" "$@"
