@@ -25,7 +25,12 @@ int fail(const std::string& message, int code) {
     // aborts at once, the others wait a moment first and are normally ended by that abort;
     // an error of one rank alone is printed by that rank after the wait.
     if (comm->rank() != 0) std::this_thread::sleep_for(std::chrono::milliseconds(1000));
-    std::cerr << "mlsr (process " << comm->rank() << " of " << comm->size() << "): " << message << std::endl;
+    // One write: mpirun forwards each write of a rank as it comes, and its abort banner must not
+    // land inside the line (std::cerr writes each << on its own).
+    const std::string line =
+        "mlsr (process " + std::to_string(comm->rank()) + " of " + std::to_string(comm->size()) + "): " + message + "\n";
+    std::fwrite(line.data(), 1, line.size(), stderr);
+    std::fflush(stderr);
     mlsr::cli::abort_all(1);
   }
   std::cerr << "mlsr: " << message << "\n";
