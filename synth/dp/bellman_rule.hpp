@@ -41,6 +41,16 @@ inline bool candidate_wins(double candidate, double best, bool incumbent) {
   return candidate > best || (incumbent && candidate == best);
 }
 
+// The candidate (u, j) with value c becomes the slot's choice when it wins over the running best
+// (candidate_wins: the tie-break of the fold, exact and zero-expectation paths alike).
+inline void take_if_wins(Workspace& w, size_t slot, double c, bool incumbent, int u, int j, double& best) {
+  if (!candidate_wins(c, best, incumbent)) return;
+  best = c;
+  w.V_next[slot] = c;
+  w.choice_input[slot] = u;
+  w.choice_layer[slot] = j;
+}
+
 // Folds the candidates of input u at one cell into V_next and the choices.
 // acc: L × A expectations (nullptr: all 0); best: L × A running maxima of
 // this sweep (phase 1 only). Phase 2 (`evaluate`) only evaluates the stored choice.
@@ -66,13 +76,7 @@ inline void fold_candidates(Workspace& w, std::int64_t cell, int u, const double
       auto consider = [&](int j) {
         const double c = candidate(j);
         const bool incumbent = w.previous_input[slot] == u && w.previous_layer[slot] == j;
-        double& b = best[i * w.A + a];
-        if (candidate_wins(c, b, incumbent)) {
-          b = c;
-          w.V_next[slot] = c;
-          w.choice_input[slot] = u;
-          w.choice_layer[slot] = j;
-        }
+        take_if_wins(w, slot, c, incumbent, u, j, best[i * w.A + a]);
       };
       const SwitchTargets switching = switch_targets(layers, i, cell);
       for (int j = switching.first; j < switching.end; ++j) consider(j);
@@ -97,14 +101,7 @@ inline void fold_zero_candidates(Workspace& w, std::int64_t cell, int u, double 
       const int j = w.previous_layer[slot];
       const SwitchTargets switching = switch_targets(layers, i, cell);
       if (j < switching.first || j >= switching.end) continue;
-      const double c = candidate_value(0.0, delta(i, j) + slack);
-      double& b = best[i * w.A + a];
-      if (candidate_wins(c, b, true)) {
-        b = c;
-        w.V_next[slot] = c;
-        w.choice_input[slot] = u;
-        w.choice_layer[slot] = j;
-      }
+      take_if_wins(w, slot, candidate_value(0.0, delta(i, j) + slack), true, u, j, best[i * w.A + a]);
     }
   }
 }

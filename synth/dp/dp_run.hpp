@@ -179,7 +179,8 @@ class DpRun {
   // bounds f · max ũ (undecided_tail.cpp).
   std::vector<double> tail_copy;
   std::int64_t tail_copy_at = 0;
-  double tail_bounds[33] = {};
+  static constexpr int tail_stall_window = 32;  // the stalled rule's look-back in sweeps
+  double tail_bounds[tail_stall_window + 1] = {};
   FastBuffers buffers;
   RobustDpResult result;
   const DpCommunication* comm = nullptr;

@@ -35,8 +35,8 @@ double power_up(double beta, std::int64_t t) {
   return std::min(1.0, std::pow(ratio_up(beta), static_cast<double>(t)) * (1.0 + 0x1p-40));
 }
 
-// The stalled rule: after 64 sweeps, a bound that gained less than 1 % over the last 32 sweeps.
-constexpr int stall_window = 32;
+// The stalled rule (DpRun::tail_stall_window = 32): after 64 sweeps, a bound that gained less
+// than 1 % over the last 32 sweeps.
 
 }  // namespace
 
@@ -85,10 +85,10 @@ bool DpRun::reached_tail_margin() {
     tail_copy_at = n;
   }
   const double bound = factor * largest;
-  tail_bounds[static_cast<size_t>(n % (stall_window + 1))] = bound;
+  tail_bounds[static_cast<size_t>(n % (tail_stall_window + 1))] = bound;
   if (!(settings.tail_margin > 0.0)) return false;
   if (bound <= settings.tail_margin) return true;
-  return n >= 2 * stall_window && bound > 0.99 * tail_bounds[static_cast<size_t>((n - stall_window) % (stall_window + 1))];
+  return n >= 2 * tail_stall_window && bound > 0.99 * tail_bounds[static_cast<size_t>((n - tail_stall_window) % (tail_stall_window + 1))];
 }
 
 }  // namespace dp
