@@ -182,6 +182,40 @@ TEST(HorizonBound, ASettledDecayCertifiesTheTailWithoutTheDirectSweeps) {
   EXPECT_GE(certified_early, 2) << "the settled decay never ended the tail early with a useful bound";
 }
 
+// A decay of one rate: x⁺ = û + w (A = 0, one input), so every cell has the same next-state
+// distribution and u_k = c·r^(k−1) at every slot; the lag-1 certificate is then tight, and the
+// deficit the tail stores must still cover the dense u_H (a certificate that claimed a single step
+// more than it may would fall below it by a factor r).
+TEST(HorizonBound, AOneRateDecayIsCertifiedTightlyAndNeverBelowTheDenseTail) {
+  const std::string text =
+      "[model]\nA = [[0.0]]\nB = [[1.0]]\nC = [[1.0]]\nBw = [[3.0]]\n"
+      "[state_space]\nlower = [0.0]\nupper = [10.0]\ncells = [50]\n"
+      "[inputs]\nlower = [4.9]\nupper = [5.1]\npoints = [1]\n"
+      "[abstraction]\ntolerance = 1e-12\nmethod = \"exact\"\n"
+      "[spec]\nformula = \"F p1\"\n[spec.regions.p1]\nlower = [9.0]\nupper = [10.0]\n"
+      "[[layers]]\nepsilon = 0.01\n[synthesis]\ntolerance = 1e-12\n";
+  const ManualSynthesis s = manual_synthesis(text, no_delta(), 0.0);
+  const RobustDpSettings dp = settings_of(s);
+  const std::int64_t H = 150;
+  const HorizonBound h = horizon_bound(dp_model_of(s), s.layers, s.dp, dp, H, 1e-12);
+  const std::vector<double> undecided =
+      dense_value(s, s.dp.input, s.dp.next_layer, DenseEvaluation{false, &s.dp.value, H, true});
+  ASSERT_FALSE(h.exact);
+  ASSERT_FALSE(h.direct) << "a settled decay needs no direct sweeps";
+  EXPECT_LT(h.sweeps, H / 2);
+  double uncovered = -1.0, loosest = 0.0;
+  for (size_t k = 0; k < undecided.size(); ++k) {
+    if (s.dp.input[k] < 0 || !(undecided[k] > 1e-300)) continue;
+    const double deficit = s.dp.value[k] - h.value[k];
+    uncovered = std::max(uncovered, std::min(s.dp.value[k], undecided[k]) - deficit);
+    loosest = std::max(loosest, deficit / undecided[k]);
+  }
+  EXPECT_GE(uncovered, -1.0) << "no slot with an undecided probability to compare";
+  // 1e-15: the rounding of V − stored (values near 0.2) is ~3e-17; u_H here is ~2e-10.
+  EXPECT_LE(uncovered, 1e-15) << "the tail's deficit is below the dense u_H";
+  EXPECT_LT(loosest, 1.01) << "one rate: the certificate should be within 1 % of the dense u_H";
+}
+
 // A bounded formula (no cycle among the DFA's active states) decides every run within d steps,
 // so for H ≥ d the bound within H is the bound itself with no sweep (decision_depth), and it is
 // never above an independent dense evaluation of the stored policy within H steps; below d the
