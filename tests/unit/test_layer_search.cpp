@@ -265,7 +265,15 @@ TEST(TuneCommand, WrittenProblemReproducesTheBoundThroughSynth) {
   EXPECT_EQ(text.find("\n[layers_auto]"), std::string::npos);
   EXPECT_NE(text.find("[[layers]]"), std::string::npos);
   const Problem written = load_problem(out);
-  EXPECT_EQ(written.num_layers(), 2);
+  // count = 2 is the most the search adds; a budget spent before the second layer (a slow
+  // machine, the sanitizers) leaves one, and the JSON and stderr say so.
+  EXPECT_EQ(static_cast<size_t>(written.num_layers()), tj["epsilon"].size());
+  EXPECT_GE(written.num_layers(), 1);
+  EXPECT_LE(written.num_layers(), 2);
+  EXPECT_EQ(tj["layers_requested"].get<int>(), 2);
+  if (written.num_layers() < 2) {
+    EXPECT_NE(tune.err.find("1 of the 2 requested layers"), std::string::npos) << tune.err;
+  }
   EXPECT_TRUE(written.D || written.similarity_shape == RelationShape::box);  // the ellipsoid's D, or a box
   const auto synth = run_mlsr("synth '" + out + "' -o '" + dir + "/p.h5' --json");
   ASSERT_EQ(synth.exit_code, 0) << synth.err;
