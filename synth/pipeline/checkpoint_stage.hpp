@@ -12,7 +12,8 @@
 // Tests stop a run at a chosen point with the hidden environment variable
 // MLSR_TEST_STOP_AT=PHASE:N[:TERM] (PHASE value_iteration, policy_step, upper_check,
 // policy_evaluation: before that phase's N-th sweep of this process; progress: when the
-// progress optimisation starts, N ignored): the process raises SIGKILL (or SIGTERM) on itself.
+// progress optimisation starts; abstraction: when the abstraction is built, before the DP and
+// any checkpoint; N ignored for these two): the process raises SIGKILL (or SIGTERM) on itself.
 #pragma once
 
 #include <optional>
@@ -43,7 +44,8 @@ class CheckpointSession {
 
 RobustDpResult solve_checkpointed_dp(const Synthesis& s, const RobustDpSettings& dp, const SynthesisOptions& options);
 
-// The test stop of MLSR_TEST_STOP_AT at a named point outside the DP's sweeps ("progress").
+// The test stop of MLSR_TEST_STOP_AT at a named point outside the DP's sweeps ("progress",
+// "abstraction").
 void test_stop_point(const std::string& point);
 
 }  // namespace mlsr

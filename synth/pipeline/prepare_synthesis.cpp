@@ -7,6 +7,7 @@
 
 #include "common/core/error.hpp"
 #include "common/core/thread_count.hpp"
+#include "synth/pipeline/checkpoint_stage.hpp"
 #include "synth/pipeline/dp_memory.hpp"
 #include "synth/pipeline/pipeline_stage.hpp"
 
@@ -178,6 +179,7 @@ Synthesis prepare_synthesis(const Problem& problem, const SynthesisOptions& opti
   // abstraction's own sizes, and in synthesize_layers for the layers and settings used).
   check_dp_memory(s, dp_memory_input(s, gp.num_layers(), options, false), limit);
   build_chosen_abstraction(s, limit);
+  if (!options.checkpoint_dir.empty()) test_stop_point("abstraction");  // a kill before any checkpoint exists
   check_dp_memory(s, dp_memory_input(s, gp.num_layers(), options, true), limit);
   reduce_abstraction_figures(s, comm);
   s.seconds.abstraction = since(t);
