@@ -2,8 +2,10 @@
 // (DIR/dp_state.rank<R>.h5). A run of `mpirun -np 2 mlsr synth --checkpoint DIR` killed at a
 // point of the DP (MLSR_TEST_STOP_AT, every rank at the same sweep) and run again resumes and
 // writes the uninterrupted run's policy file bit for bit, which is also the one-process run's
-// (scripts/policy_diff.py: everything but the timings). SIGTERM: every rank writes its part,
-// exit 1, no policy file. A resume with another number of processes, in one process, or from
+// (scripts/policy_diff.py: everything but the timings): the 1-D car park inside a policy step,
+// late in value iteration and in the interval check; the 4-D car park of
+// tests/unit/test_kill_4d.cpp in the abstraction, early in value iteration, in a policy step
+// and in the interval check. SIGTERM: every rank writes its part, exit 1, no policy file. A resume with another number of processes, in one process, or from
 // parts of different sweeps is refused with exit 1 naming why, and leaves DIR as it was.
 //
 // Skipped (GTEST_SKIP, with the reason) only in a build without MPI.
@@ -11,9 +13,11 @@
 
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
+#include "support/car_park_4d_problem.hpp"
 #include "support/test_support.hpp"
 
 namespace {
@@ -55,6 +59,29 @@ bool same_policy(const std::string& a, const std::string& b, std::string* why) {
   return r.exit_code == 0;
 }
 
+// `mpirun -np 2 mlsr synth problem --checkpoint DIR` killed at `stop` (SIGKILL on every rank),
+// then the same command: each of `references` (uninterrupted runs' files) bit for bit, and the
+// folder removed. `resumes`: the kill came after a checkpoint (a DP point), so the rerun says it
+// resumes; else (the abstraction) the killed run left no part and the rerun starts afresh.
+void expect_killed_run_resumes(const std::string& problem, const std::string& dir, const std::string& stop,
+                               const std::vector<std::string>& references, bool resumes = true) {
+  const std::string tag = stop.substr(0, stop.find(':'));
+  const std::string checkpoints = dir + "/ck_" + tag, out = dir + "/resumed_" + tag + ".h5";
+  const std::string args = "synth '" + problem + "' -o '" + out + "' --checkpoint '" + checkpoints + "' --checkpoint-every 0";
+  const auto killed = mlsr_run(2, args, stop);
+  EXPECT_NE(killed.exit_code, 0) << stop << " was not reached: " << killed.err;
+  EXPECT_FALSE(fs::exists(out));
+  EXPECT_EQ(fs::exists(checkpoints + "/dp_state.rank0.h5") && fs::exists(checkpoints + "/dp_state.rank1.h5"), resumes)
+      << stop << ": each rank keeps its part";
+  const auto resumed = mlsr_run(2, args);
+  ASSERT_EQ(resumed.exit_code, 0) << stop << ": " << resumed.err;
+  EXPECT_EQ(resumed.err.find("resuming from sweep") != std::string::npos, resumes) << resumed.err;
+  std::string why;
+  for (const std::string& reference : references)
+    EXPECT_TRUE(same_policy(reference, out, &why)) << stop << " against " << reference << ": " << why;
+  EXPECT_FALSE(fs::exists(checkpoints)) << "the folder is removed after the policy file is written";
+}
+
 // The 1-D car park (200 cells: value iteration with five policy steps, an eight-sweep interval
 // check) without the progress optimisation, which a distributed run does not apply.
 std::string car_park(const std::string& dir) {
@@ -90,22 +117,8 @@ class DistributedCheckpoint : public ::testing::Test {
   static std::string args(const std::string& out, const std::string& checkpoints, const std::string& every) {
     return "synth '" + problem_ + "' -o '" + out + "' --checkpoint '" + checkpoints + "' --checkpoint-every " + every;
   }
-  // Killed at `stop` (SIGKILL on every rank), then the same command: the uninterrupted files.
   void expect_resumes_bit_for_bit(const std::string& stop) {
-    const std::string tag = stop.substr(0, stop.find(':'));
-    const std::string checkpoints = dir_ + "/ck_" + tag, out = dir_ + "/resumed_" + tag + ".h5";
-    const auto killed = mlsr_run(2, args(out, checkpoints, "0"), stop);
-    EXPECT_NE(killed.exit_code, 0) << stop << " was not reached: " << killed.err;
-    EXPECT_FALSE(fs::exists(out));
-    EXPECT_TRUE(fs::exists(checkpoints + "/dp_state.rank0.h5") && fs::exists(checkpoints + "/dp_state.rank1.h5"))
-        << stop << ": each rank keeps its part";
-    const auto resumed = mlsr_run(2, args(out, checkpoints, "0"));
-    ASSERT_EQ(resumed.exit_code, 0) << stop << ": " << resumed.err;
-    EXPECT_NE(resumed.err.find("resuming from sweep"), std::string::npos) << resumed.err;
-    std::string why;
-    EXPECT_TRUE(same_policy(dir_ + "/two.h5", out, &why)) << stop << ": " << why;
-    EXPECT_TRUE(same_policy(dir_ + "/one.h5", out, &why)) << stop << ": " << why;
-    EXPECT_FALSE(fs::exists(checkpoints)) << "the folder is removed after the policy file is written";
+    expect_killed_run_resumes(problem_, dir_, stop, {dir_ + "/two.h5", dir_ + "/one.h5"});
   }
   static std::string dir_, problem_, setup_errors_;
   static bool ready_;
@@ -164,3 +177,42 @@ TEST_F(DistributedCheckpoint, SigtermCheckpointsEveryRankAndOtherProcessCountsAr
   std::string why;
   EXPECT_TRUE(same_policy(dir_ + "/one.h5", out, &why)) << why;
 }
+
+// The 4-D car park (support/car_park_4d_problem.hpp, without the progress optimisation, which a
+// distributed run does not apply) killed under `mpirun -np 2` at the DP's points and in the
+// abstraction: the rerun's file is the one-process run's (the DP is rank-independent; the
+// uninterrupted -np 2 run's equality with it is DistributedCheckpoint's and Distributed's).
+class DistributedKill4d : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    if (!have_mpi) return;
+    dir_ = make_temp_dir("mpi_kill4d");
+    problem_ = dir_ + "/carpark4d.toml";
+    write_file(problem_, mlsr::test::car_park_4d_problem("0"));
+    const auto a = mlsr_run(0, "synth '" + problem_ + "' -o '" + dir_ + "/one.h5' --json");
+    // Every stop point lies inside a phase the run has (policy steps, the interval check).
+    ready_ = a.exit_code == 0 && a.out.find("\"policy_steps_accepted\": 5") != std::string::npos &&
+             a.out.find("\"upper_iterations\": 10") != std::string::npos;
+    setup_errors_ = a.out + a.err;
+  }
+  static void TearDownTestSuite() {
+    if (!dir_.empty()) fs::remove_all(dir_);
+  }
+  void SetUp() override {
+    SKIP_WITHOUT_MPI();
+    ASSERT_TRUE(ready_) << setup_errors_;
+  }
+  void expect_resumes_bit_for_bit(const std::string& stop, bool resumes = true) {
+    expect_killed_run_resumes(problem_, dir_, stop, {dir_ + "/one.h5"}, resumes);
+  }
+  static std::string dir_, problem_, setup_errors_;
+  static bool ready_;
+};
+
+std::string DistributedKill4d::dir_, DistributedKill4d::problem_, DistributedKill4d::setup_errors_;
+bool DistributedKill4d::ready_ = false;
+
+TEST_F(DistributedKill4d, KilledInTheAbstractionRerunsBitForBit) { expect_resumes_bit_for_bit("abstraction", false); }
+TEST_F(DistributedKill4d, KilledEarlyInValueIterationResumesBitForBit) { expect_resumes_bit_for_bit("value_iteration:3"); }
+TEST_F(DistributedKill4d, KilledInAPolicyStepResumesBitForBit) { expect_resumes_bit_for_bit("policy_step:20"); }
+TEST_F(DistributedKill4d, KilledInTheIntervalCheckResumesBitForBit) { expect_resumes_bit_for_bit("upper_check:5"); }

@@ -2,15 +2,15 @@
 // early in value iteration, inside a policy step, in the interval check and at the start of the
 // progress optimisation. Each point is a real kill (SIGKILL, raised by the process on itself
 // through the hidden MLSR_TEST_STOP_AT, synth/pipeline/checkpoint_stage.hpp); the same command
-// run again (killed with 2 threads, rerun with 1) writes the uninterrupted run's policy file bit for bit
-// (scripts/policy_diff.py: everything but the timings) and removes the checkpoint folder.
+// run again (killed with 2 threads, rerun with 1) writes the uninterrupted run's policy file
+// bit for bit (scripts/policy_diff.py: everything but the timings) and removes the checkpoint
+// folder. The same under mpirun: tests/mpi/test_distributed_checkpoint.cpp.
 //
-// The problem is the car park on the first axis of a 4-D state (three fast, lightly driven
-// axes of two cells each, weighted 10⁻⁵ in D): 1 600 cells, the separable abstraction, an
-// unbounded reach-avoid formula, so that value iteration takes policy steps, the interval check
-// runs several sweeps and the progress optimisation runs (checked on the uninterrupted run's
-// --json, so that a change of the solver that skips a phase fails here instead of testing
-// nothing). One run takes ~0.1 s in Release with one thread, each test ~0.6 s (most of it
+// The problem (support/car_park_4d_problem.hpp) is the car park on the first axis of a 4-D
+// state: 1 600 cells, the separable abstraction, an unbounded reach-avoid formula, so that value
+// iteration takes policy steps, the interval check runs several sweeps and the progress
+// optimisation runs (checked on the uninterrupted run's --json, so that a change of the solver
+// that skips a phase fails here instead of testing nothing). One run takes ~0.1 s in Release with one thread, each test ~0.6 s (most of it
 // policy_diff.py's start).
 #include <filesystem>
 #include <string>
@@ -18,6 +18,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "support/car_park_4d_problem.hpp"
 #include "support/test_support.hpp"
 
 namespace {
@@ -28,48 +29,6 @@ using mlsr::test::run_command;
 using mlsr::test::run_mlsr;
 using mlsr::test::source_path;
 using mlsr::test::write_file;
-
-constexpr const char* car_park_4d = R"(name = "carpark4d"
-
-[model]
-A  = [[0.9, 0.0, 0.0, 0.0], [0.0, 0.2, 0.0, 0.0], [0.0, 0.0, 0.2, 0.0], [0.0, 0.0, 0.0, 0.2]]
-B  = [[0.5], [0.0], [0.0], [0.0]]
-C  = [[1.0, 0.0, 0.0, 0.0]]
-Bw = [[1.0, 0.0, 0.0, 0.0], [0.0, 0.05, 0.0, 0.0], [0.0, 0.0, 0.05, 0.0], [0.0, 0.0, 0.0, 0.05]]
-
-[state_space]
-lower = [-10.0, -1.0, -1.0, -1.0]
-upper = [10.0, 1.0, 1.0, 1.0]
-cells = [200, 2, 2, 2]
-
-[inputs]
-lower  = [-1.0]
-upper  = [1.0]
-points = [7]
-
-[spec]
-formula = "!p2 U p1"
-[spec.regions.p1]
-lower = [5.0]
-upper = [6.0]
-[spec.regions.p2]
-lower = [6.0]
-upper = [10.0]
-
-[[layers]]
-epsilon = 0.5
-
-[[layers]]
-epsilon = 0.1984
-cover = { lower = [0.0, -1.0, -1.0, -1.0], upper = [10.0, 1.0, 1.0, 1.0] }
-
-[similarity]
-D = [[1.0, 0.0, 0.0, 0.0], [0.0, 1e-5, 0.0, 0.0], [0.0, 0.0, 1e-5, 0.0], [0.0, 0.0, 0.0, 1e-5]]
-
-[synthesis]
-initial_state = [-8.0, 0.0, 0.0, 0.0]
-progress_slack = 1e-4
-)";
 
 // The stop points: before the N-th sweep of a DP phase, or at a named stage.
 constexpr const char* early_sweeps = "value_iteration:3";
@@ -87,7 +46,7 @@ class Kill4d : public ::testing::Test {
   static void SetUpTestSuite() {
     dir_ = make_temp_dir("kill4d");
     problem_ = dir_ + "/carpark4d.toml";
-    write_file(problem_, car_park_4d);
+    write_file(problem_, mlsr::test::car_park_4d_problem("1e-4"));
     base_ = dir_ + "/base.h5";
     const auto r = run_mlsr("synth '" + problem_ + "' -o '" + base_ + "' --threads 1 --json");
     setup_errors_ = r.err;
