@@ -96,9 +96,6 @@ void run_synth(const SynthOptions& opts) {
   options.progress = is_root();
   options.threads = o->threads;
   if (o->memory_limit_gib > 0) options.memory_limit_bytes = static_cast<std::int64_t>(o->memory_limit_gib * (1 << 30));
-  if (options.communicator && problem.layers_auto)
-    throw mlsr::Error(problem.source_path + ": [layers_auto] runs in one process (the layer search is not distributed); "
-                "run `mlsr tune` first or give [[layers]]");
   if (options.communicator && options.progress)
     std::fprintf(stderr, "mlsr: distributed over %d processes (slabs of the first grid axis)\n", options.communicator->size());
   const CheckpointSignals signals(o->checkpoint);

@@ -1,7 +1,10 @@
 #include "cli/mpi_session.hpp"
 
+#include <chrono>
+#include <cstdint>
 #include <cstdlib>
 #include <string>
+#include <thread>
 
 #include "common/core/error.hpp"
 
@@ -83,6 +86,19 @@ class MpiCommunicator final : public Communicator {
 };
 
 std::unique_ptr<MpiCommunicator> session;
+
+// A broadcast from rank 0 that the others wait for by polling with a sleep: a blocking
+// MPI_Bcast spins, and oversubscribed ranks would take rank 0's cores while it computes.
+void broadcast_sleeping(void* data, int count, MPI_Datatype type) {
+  MPI_Request request;
+  MPI_Ibcast(data, count, type, 0, MPI_COMM_WORLD, &request);
+  int done = 0;
+  MPI_Test(&request, &done, MPI_STATUS_IGNORE);
+  while (!done) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    MPI_Test(&request, &done, MPI_STATUS_IGNORE);
+  }
+}
 #endif
 
 }  // namespace
@@ -122,6 +138,22 @@ Communicator* communicator() {
 }
 
 bool is_root() { return communicator() == nullptr || communicator()->rank() == 0; }
+
+std::string broadcast_from_root(const std::string& text) {
+#ifdef MLSR_HAVE_MPI
+  if (!session || session->size() == 1) return text;
+  std::int64_t size = static_cast<std::int64_t>(text.size());
+  broadcast_sleeping(&size, 1, MPI_INT64_T);
+  std::string received = session->rank() == 0 ? text : std::string(static_cast<size_t>(size), '\0');
+  // A problem's text is far below MPI's int count limit; checked all the same.
+  if (size > std::int64_t{1} << 30)
+    throw Error("internal error: a broadcast text of " + std::to_string(size) + " bytes", ErrorKind::internal);
+  broadcast_sleeping(received.data(), static_cast<int>(size), MPI_CHAR);
+  return received;
+#else
+  return text;
+#endif
+}
 
 void abort_all(int code) {
 #ifdef MLSR_HAVE_MPI

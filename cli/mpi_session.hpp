@@ -9,6 +9,7 @@
 #pragma once
 
 #include <memory>
+#include <string>
 
 #include "common/core/communicator.hpp"
 
@@ -24,5 +25,9 @@ Communicator* communicator();
 bool is_root();
 // Distributed run: prints nothing more and aborts every rank with `code`; else returns.
 void abort_all(int code);
+// Rank 0's `text` on every rank (collective; returns `text` itself outside a distributed run).
+// The other ranks wait without spinning (a poll every 10 ms), so a long computation of rank 0
+// before the call (a layer search) keeps the cores; an error there ends them (abort_all).
+std::string broadcast_from_root(const std::string& text);
 
 }  // namespace mlsr::cli

@@ -1,8 +1,9 @@
 // The checkpoint file (dp_checkpoint_file.hpp): root attributes mlsr_version, problem (the
-// text), dp_inputs and format; /state/* the DpCheckpointState's arrays and scalars by their
+// text without its leading comment lines), dp_inputs and format; /state/* the DpCheckpointState's arrays and scalars by their
 // names (docs/checkpoint.md).
 #include "synth/pipeline/dp_checkpoint_file.hpp"
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <sstream>
@@ -137,6 +138,22 @@ void check_identity(const Hdf5Reader& f, const CheckpointIdentity& id) {
     throw Error(path + " was written for other DP inputs (" + first_difference(stored, id.dp_inputs) + ")" + fix);
 }
 
+// The problem's text without its leading comment lines (and blank lines among them): a problem
+// written by the layer search (tuned_problem.hpp) starts with a comment naming the search's
+// seconds, which differ between a run and its rerun that chose the same layers. A comment carries
+// no meaning in TOML, and the first lines cannot lie inside a multi-line string, so the rest
+// identifies the problem as the whole text did.
+std::string without_leading_comments(const std::string& text) {
+  size_t at = 0;
+  while (at < text.size()) {
+    const size_t end = std::min(text.find('\n', at), text.size());
+    const size_t first = text.find_first_not_of(" \t\r", at);
+    if (first < end && text[first] != '#') break;
+    at = end + 1;
+  }
+  return at < text.size() ? text.substr(at) : std::string();
+}
+
 }  // namespace
 
 CheckpointIdentity checkpoint_identity(const Synthesis& s, const RobustDpSettings& dp, const Communicator* comm) {
@@ -150,7 +167,7 @@ CheckpointIdentity checkpoint_identity(const Synthesis& s, const RobustDpSetting
   for (Eigen::Index i = 0; i < s.delta.rows(); ++i)
     for (Eigen::Index j = 0; j < s.delta.cols(); ++j) t << (i + j > 0 ? "," : "") << number(s.delta(i, j));
   t << " " << settings_text(dp);
-  return CheckpointIdentity{version_string, s.problem.source_text, t.str(), distributed ? comm->rank() : 0,
+  return CheckpointIdentity{version_string, without_leading_comments(s.problem.source_text), t.str(), distributed ? comm->rank() : 0,
                             distributed ? comm->size() : 1};
 }
 

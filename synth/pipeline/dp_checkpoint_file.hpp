@@ -3,7 +3,8 @@
 // DIR/dp_state.rank<R>.h5), an HDF5 file written atomically (temporary name, then rename;
 // under mpirun the ranks rename only once all have written) and sealed like the policy files
 // (common/files/hdf5_seal.hpp), with what identifies the run it belongs to: the mlsr version,
-// the problem's text verbatim and the DP's inputs that decide its numbers (sizes, abstraction
+// the problem's text (verbatim but for its leading comment lines, which name a layer search's
+// seconds in a problem it wrote) and the DP's inputs that decide its numbers (sizes, abstraction
 // method, δ, the solver's settings after the memory check; under mpirun the number of ranks,
 // the rank and its slab). A checkpoint is only used for the identical run; anything else —
 // another version, problem, input or number of processes, an unsealed, damaged or truncated

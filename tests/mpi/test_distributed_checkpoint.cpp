@@ -9,8 +9,6 @@
 // parts of different sweeps is refused with exit 1 naming why, and leaves DIR as it was.
 //
 // Skipped (GTEST_SKIP, with the reason) only in a build without MPI.
-#include <unistd.h>
-
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -18,46 +16,22 @@
 #include <gtest/gtest.h>
 
 #include "support/car_park_4d_problem.hpp"
+#include "support/mpirun_mlsr.hpp"
 #include "support/test_support.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
 using mlsr::test::make_temp_dir;
+using mlsr::test::same_policy;
 using mlsr::test::read_file;
 using mlsr::test::source_path;
 using mlsr::test::write_file;
 
-#ifdef MLSR_MPIEXEC
-constexpr bool have_mpi = true;
-#else
-constexpr bool have_mpi = false;
-#define MLSR_MPIEXEC ""
-#endif
+constexpr bool have_mpi = mlsr::test::have_mpirun;
 
 #define SKIP_WITHOUT_MPI() \
   if (!have_mpi) GTEST_SKIP() << "built without MPI: the distributed checkpoints are not tested"
-
-// `mlsr ARGS` under `mpirun -np processes` (0: one process without mpirun), with
-// MLSR_TEST_STOP_AT=stop passed to every rank when stop is not empty (as in test_distributed.cpp:
-// oversubscribed, as root in CI, no cross-memory attach; `timeout` turns a deadlock into a failure).
-mlsr::test::CommandResult mlsr_run(int processes, const std::string& arguments, const std::string& stop = "") {
-  std::string command = "OMP_NUM_THREADS=1 MLSR_TEST_STOP_AT='" + stop + "' timeout 120 ";
-  if (processes > 0) {
-    command += std::string("env OMPI_MCA_btl_vader_single_copy_mechanism=none ") + MLSR_MPIEXEC + " -np " +
-               std::to_string(processes) + " --oversubscribe -x MLSR_TEST_STOP_AT -x OMP_NUM_THREADS";
-    if (geteuid() == 0) command += " --allow-run-as-root";
-    command += " ";
-  }
-  return mlsr::test::run_command(command + MLSR_BINARY + " " + arguments);
-}
-
-bool same_policy(const std::string& a, const std::string& b, std::string* why) {
-  const auto r = mlsr::test::run_command("/usr/bin/python3 '" + source_path("scripts/policy_diff.py") + "' '" + a + "' '" +
-                                         b + "'");
-  *why = r.out + r.err;
-  return r.exit_code == 0;
-}
 
 // `mpirun -np 2 mlsr synth problem --checkpoint DIR` killed at `stop` (SIGKILL on every rank),
 // then the same command: each of `references` (uninterrupted runs' files) bit for bit, and the
@@ -68,12 +42,12 @@ void expect_killed_run_resumes(const std::string& problem, const std::string& di
   const std::string tag = stop.substr(0, stop.find(':'));
   const std::string checkpoints = dir + "/ck_" + tag, out = dir + "/resumed_" + tag + ".h5";
   const std::string args = "synth '" + problem + "' -o '" + out + "' --checkpoint '" + checkpoints + "' --checkpoint-every 0";
-  const auto killed = mlsr_run(2, args, stop);
+  const auto killed = mlsr::test::mpirun_mlsr(2, args, stop);
   EXPECT_NE(killed.exit_code, 0) << stop << " was not reached: " << killed.err;
   EXPECT_FALSE(fs::exists(out));
   EXPECT_EQ(fs::exists(checkpoints + "/dp_state.rank0.h5") && fs::exists(checkpoints + "/dp_state.rank1.h5"), resumes)
       << stop << ": each rank keeps its part";
-  const auto resumed = mlsr_run(2, args);
+  const auto resumed = mlsr::test::mpirun_mlsr(2, args);
   ASSERT_EQ(resumed.exit_code, 0) << stop << ": " << resumed.err;
   EXPECT_EQ(resumed.err.find("resuming from sweep") != std::string::npos, resumes) << resumed.err;
   std::string why;
@@ -102,8 +76,8 @@ class DistributedCheckpoint : public ::testing::Test {
     if (!have_mpi) return;
     dir_ = make_temp_dir("mpi_checkpoint");
     problem_ = car_park(dir_);
-    const auto a = mlsr_run(0, "synth '" + problem_ + "' -o '" + dir_ + "/one.h5'");
-    const auto b = mlsr_run(2, "synth '" + problem_ + "' -o '" + dir_ + "/two.h5'");
+    const auto a = mlsr::test::mpirun_mlsr(0, "synth '" + problem_ + "' -o '" + dir_ + "/one.h5'");
+    const auto b = mlsr::test::mpirun_mlsr(2, "synth '" + problem_ + "' -o '" + dir_ + "/two.h5'");
     ready_ = a.exit_code == 0 && b.exit_code == 0;
     setup_errors_ = a.err + b.err;
   }
@@ -142,7 +116,7 @@ TEST_F(DistributedCheckpoint, KilledInTheIntervalCheckResumesBitForBit) { expect
 TEST_F(DistributedCheckpoint, SigtermCheckpointsEveryRankAndOtherProcessCountsAreRefused) {
   const std::string checkpoints = dir_ + "/ck_term", out = dir_ + "/resumed_term.h5";
   // A long interval: the parts are the ones the stop writes. Each rank raises SIGTERM on itself.
-  const auto stopped = mlsr_run(2, args(out, checkpoints, "3600"), "value_iteration:6:TERM");
+  const auto stopped = mlsr::test::mpirun_mlsr(2, args(out, checkpoints, "3600"), "value_iteration:6:TERM");
   EXPECT_EQ(stopped.exit_code, 1) << stopped.err;
   EXPECT_NE(stopped.err.find("stopped by a signal"), std::string::npos) << stopped.err;
   EXPECT_FALSE(fs::exists(out));
@@ -150,10 +124,10 @@ TEST_F(DistributedCheckpoint, SigtermCheckpointsEveryRankAndOtherProcessCountsAr
   ASSERT_TRUE(fs::exists(part0) && fs::exists(part1)) << stopped.err;
   const std::string before0 = read_file(part0), before1 = read_file(part1);
 
-  const auto three = mlsr_run(3, args(out, checkpoints, "3600"));
+  const auto three = mlsr::test::mpirun_mlsr(3, args(out, checkpoints, "3600"));
   EXPECT_EQ(three.exit_code, 1) << three.err;
   EXPECT_NE(three.err.find("processes=2, this run processes=3"), std::string::npos) << three.err;
-  const auto one = mlsr_run(0, args(out, checkpoints, "3600"));
+  const auto one = mlsr::test::mpirun_mlsr(0, args(out, checkpoints, "3600"));
   EXPECT_EQ(one.exit_code, 1) << one.err;
   EXPECT_NE(one.err.find("the checkpoint of a run under mpirun"), std::string::npos) << one.err;
   EXPECT_FALSE(fs::exists(out));
@@ -162,16 +136,16 @@ TEST_F(DistributedCheckpoint, SigtermCheckpointsEveryRankAndOtherProcessCountsAr
 
   // Rank 1's part of another sweep (a copy of a run stopped at sweep 3): refused as well.
   const std::string other = dir_ + "/ck_term3";
-  ASSERT_EQ(mlsr_run(2, args(out, other, "3600"), "value_iteration:3:TERM").exit_code, 1);
+  ASSERT_EQ(mlsr::test::mpirun_mlsr(2, args(out, other, "3600"), "value_iteration:3:TERM").exit_code, 1);
   const std::string saved1 = dir_ + "/rank1_of_sweep6.h5";
   fs::copy_file(part1, saved1);
   fs::copy_file(other + "/dp_state.rank1.h5", part1, fs::copy_options::overwrite_existing);
-  const auto mixed = mlsr_run(2, args(out, checkpoints, "3600"));
+  const auto mixed = mlsr::test::mpirun_mlsr(2, args(out, checkpoints, "3600"));
   EXPECT_EQ(mixed.exit_code, 1) << mixed.err;
   EXPECT_NE(mixed.err.find("its processes' parts disagree"), std::string::npos) << mixed.err;
   fs::copy_file(saved1, part1, fs::copy_options::overwrite_existing);
 
-  const auto resumed = mlsr_run(2, args(out, checkpoints, "3600"));
+  const auto resumed = mlsr::test::mpirun_mlsr(2, args(out, checkpoints, "3600"));
   ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
   EXPECT_NE(resumed.err.find("resuming from sweep"), std::string::npos) << resumed.err;
   std::string why;
@@ -189,7 +163,7 @@ class DistributedKill4d : public ::testing::Test {
     dir_ = make_temp_dir("mpi_kill4d");
     problem_ = dir_ + "/carpark4d.toml";
     write_file(problem_, mlsr::test::car_park_4d_problem("0"));
-    const auto a = mlsr_run(0, "synth '" + problem_ + "' -o '" + dir_ + "/one.h5' --json");
+    const auto a = mlsr::test::mpirun_mlsr(0, "synth '" + problem_ + "' -o '" + dir_ + "/one.h5' --json");
     // Every stop point lies inside a phase the run has (policy steps, the interval check).
     ready_ = a.exit_code == 0 && a.out.find("\"policy_steps_accepted\": 5") != std::string::npos &&
              a.out.find("\"upper_iterations\": 10") != std::string::npos;

@@ -1,7 +1,8 @@
 // synth/dp/dp_checkpoint.hpp and synth/pipeline/dp_checkpoint_file.hpp: a DP resumed from any
 // of its checkpoints (every phase-1 boundary, and the end of phase 1) ends with the
 // uninterrupted run's result bit for bit; a state survives its file; the file refuses another
-// run's identity. (The command line's kill-and-rerun tests: tests/python/test_checkpoint.py.)
+// run's identity. (The command line's kill-and-rerun tests: tests/python/test_checkpoint.py,
+// tests/unit/test_kill_4d.cpp.)
 #include <gtest/gtest.h>
 
 #include <cstring>
@@ -128,6 +129,29 @@ TEST(DpCheckpoint, TheFileHoldsTheStateAndRefusesAnotherIdentity) {
   }
   remove_checkpoint(dir);
   EXPECT_FALSE(read_dp_checkpoint(dir, id).has_value());
+}
+
+// The identity's problem text leaves out the leading comment lines only: the header of a problem
+// the layer search wrote names the search's seconds, which differ in the rerun of a run killed in
+// its final synthesis (tests/mpi/test_distributed_layers_auto.cpp). A comment further down, or
+// any other change, is another problem still.
+TEST(DpCheckpoint, TheProblemIdentityLeavesOutOnlyTheLeadingComments) {
+  const Recorded& r = recorded();
+  Synthesis s = r.s;
+  const std::string text = s.problem.source_text;
+  ASSERT_NE(text.find("\nname = "), std::string::npos);
+  auto identity_of = [&s](const std::string& t) {
+    s.problem.source_text = t;
+    return checkpoint_identity(s, recorded().settings).problem_text;
+  };
+  const std::string plain = text.substr(text.find("\nname = ") + 1);  // the experiment without its header
+  EXPECT_EQ(identity_of(plain), plain);
+  EXPECT_EQ(identity_of(text), plain);
+  EXPECT_EQ(identity_of("# searched in 0.97 s\n\n  # another\n" + plain), plain);
+  EXPECT_EQ(identity_of("# searched in 1.02 s\n" + plain), plain);
+  const std::string later = plain + "# a comment after the first key\n";
+  EXPECT_EQ(identity_of(later), later);
+  EXPECT_EQ(identity_of("# only comments\n"), "");
 }
 
 }  // namespace
