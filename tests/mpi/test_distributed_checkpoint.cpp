@@ -4,8 +4,8 @@
 // writes the uninterrupted run's policy file bit for bit, which is also the one-process run's
 // (scripts/policy_diff.py: everything but the timings): the 1-D car park inside a policy step,
 // late in value iteration and in the interval check; the 4-D car park of
-// tests/unit/test_kill_4d.cpp in the abstraction, early in value iteration, in a policy step
-// and in the interval check. SIGTERM: every rank writes its part, exit 1, no policy file. A resume with another number of processes, in one process, or from
+// tests/unit/test_kill_4d.cpp and its 2-D strip in the abstraction, early in value iteration,
+// in a policy step and in the interval check. SIGTERM: every rank writes its part, exit 1, no policy file. A resume with another number of processes, in one process, or from
 // parts of different sweeps is refused with exit 1 naming why, and leaves DIR as it was.
 //
 // Skipped (GTEST_SKIP, with the reason) only in a build without MPI.
@@ -15,7 +15,7 @@
 
 #include <gtest/gtest.h>
 
-#include "support/car_park_4d_problem.hpp"
+#include "support/car_park_strip_problem.hpp"
 #include "support/mpirun_mlsr.hpp"
 #include "support/test_support.hpp"
 
@@ -152,21 +152,22 @@ TEST_F(DistributedCheckpoint, SigtermCheckpointsEveryRankAndOtherProcessCountsAr
   EXPECT_TRUE(same_policy(dir_ + "/one.h5", out, &why)) << why;
 }
 
-// The 4-D car park (support/car_park_4d_problem.hpp, without the progress optimisation, which a
-// distributed run does not apply) killed under `mpirun -np 2` at the DP's points and in the
-// abstraction: the rerun's file is the one-process run's (the DP is rank-independent; the
-// uninterrupted -np 2 run's equality with it is DistributedCheckpoint's and Distributed's).
-class DistributedKill4d : public ::testing::Test {
+// The car park strips (support/car_park_strip_problem.hpp, without the progress optimisation,
+// which a distributed run does not apply), 4-D and 2-D, killed under `mpirun -np 2` in the
+// abstraction and at the DP's points: the rerun's file is the one-process run's (the DP is
+// rank-independent; the uninterrupted -np 2 run's equality with it is DistributedCheckpoint's
+// and Distributed's). The stop points lie inside phases the run has (checked on its --json).
+template <int dims>
+class DistributedKillStrip : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     if (!have_mpi) return;
-    dir_ = make_temp_dir("mpi_kill4d");
-    problem_ = dir_ + "/carpark4d.toml";
-    write_file(problem_, mlsr::test::car_park_4d_problem("0"));
+    dir_ = make_temp_dir("mpi_kill" + std::to_string(dims) + "d");
+    problem_ = dir_ + "/carpark" + std::to_string(dims) + "d.toml";
+    write_file(problem_, mlsr::test::car_park_strip_problem(dims, "0"));
     const auto a = mlsr::test::mpirun_mlsr(0, "synth '" + problem_ + "' -o '" + dir_ + "/one.h5' --json");
-    // Every stop point lies inside a phase the run has (policy steps, the interval check).
-    ready_ = a.exit_code == 0 && a.out.find("\"policy_steps_accepted\": 5") != std::string::npos &&
-             a.out.find("\"upper_iterations\": 10") != std::string::npos;
+    ready_ = a.exit_code == 0 && a.out.find("\"policy_steps_accepted\": 5,") != std::string::npos &&
+             a.out.find(dims == 4 ? "\"upper_iterations\": 10," : "\"upper_iterations\": 8,") != std::string::npos;
     setup_errors_ = a.out + a.err;
   }
   static void TearDownTestSuite() {
@@ -179,14 +180,18 @@ class DistributedKill4d : public ::testing::Test {
   void expect_resumes_bit_for_bit(const std::string& stop, bool resumes = true) {
     expect_killed_run_resumes(problem_, dir_, stop, {dir_ + "/one.h5"}, resumes);
   }
-  static std::string dir_, problem_, setup_errors_;
-  static bool ready_;
+  inline static std::string dir_, problem_, setup_errors_;
+  inline static bool ready_ = false;
 };
 
-std::string DistributedKill4d::dir_, DistributedKill4d::problem_, DistributedKill4d::setup_errors_;
-bool DistributedKill4d::ready_ = false;
+using DistributedKill4d = DistributedKillStrip<4>;
+using DistributedKill2d = DistributedKillStrip<2>;
 
 TEST_F(DistributedKill4d, KilledInTheAbstractionRerunsBitForBit) { expect_resumes_bit_for_bit("abstraction", false); }
 TEST_F(DistributedKill4d, KilledEarlyInValueIterationResumesBitForBit) { expect_resumes_bit_for_bit("value_iteration:3"); }
 TEST_F(DistributedKill4d, KilledInAPolicyStepResumesBitForBit) { expect_resumes_bit_for_bit("policy_step:20"); }
 TEST_F(DistributedKill4d, KilledInTheIntervalCheckResumesBitForBit) { expect_resumes_bit_for_bit("upper_check:5"); }
+TEST_F(DistributedKill2d, KilledInTheAbstractionRerunsBitForBit) { expect_resumes_bit_for_bit("abstraction", false); }
+TEST_F(DistributedKill2d, KilledEarlyInValueIterationResumesBitForBit) { expect_resumes_bit_for_bit("value_iteration:3"); }
+TEST_F(DistributedKill2d, KilledInAPolicyStepResumesBitForBit) { expect_resumes_bit_for_bit("policy_step:20"); }
+TEST_F(DistributedKill2d, KilledInTheIntervalCheckResumesBitForBit) { expect_resumes_bit_for_bit("upper_check:5"); }

@@ -6,7 +6,7 @@
 // bit for bit (scripts/policy_diff.py: everything but the timings) and removes the checkpoint
 // folder. The same under mpirun: tests/mpi/test_distributed_checkpoint.cpp.
 //
-// The problem (support/car_park_4d_problem.hpp) is the car park on the first axis of a 4-D
+// The problem (support/car_park_strip_problem.hpp) is the car park on the first axis of a 4-D
 // state: 1 600 cells, the separable abstraction, an unbounded reach-avoid formula, so that value
 // iteration takes policy steps, the interval check runs several sweeps and the progress
 // optimisation runs (checked on the uninterrupted run's --json, so that a change of the solver
@@ -18,7 +18,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "support/car_park_4d_problem.hpp"
+#include "support/car_park_strip_problem.hpp"
 #include "support/test_support.hpp"
 
 namespace {
@@ -46,7 +46,7 @@ class Kill4d : public ::testing::Test {
   static void SetUpTestSuite() {
     dir_ = make_temp_dir("kill4d");
     problem_ = dir_ + "/carpark4d.toml";
-    write_file(problem_, mlsr::test::car_park_4d_problem("1e-4"));
+    write_file(problem_, mlsr::test::car_park_strip_problem(4, "1e-4"));
     base_ = dir_ + "/base.h5";
     const auto r = run_mlsr("synth '" + problem_ + "' -o '" + base_ + "' --threads 1 --json");
     setup_errors_ = r.err;
