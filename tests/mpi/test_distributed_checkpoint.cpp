@@ -4,7 +4,7 @@
 // writes the uninterrupted run's policy file bit for bit, which is also the one-process run's
 // (scripts/policy_diff.py: everything but the timings): the 1-D car park inside a policy step,
 // late in value iteration and in the interval check; the 4-D car park of
-// tests/unit/test_kill_4d.cpp and its 2-D strip in the abstraction, early in value iteration,
+// tests/slow/test_kill_4d.cpp and its 2-D strip in the abstraction, early in value iteration,
 // in a policy step and in the interval check. SIGTERM: every rank writes its part, exit 1, no policy file. A resume with another number of processes, in one process, or from
 // parts of different sweeps is refused with exit 1 naming why, and leaves DIR as it was.
 //

@@ -1,4 +1,4 @@
-// The kill tests' problems (issue #36: tests/unit/test_kill_4d.cpp, one process;
+// The kill tests' problems (issue #36: tests/slow/test_kill_4d.cpp, one process;
 // tests/mpi/test_distributed_checkpoint.cpp, under mpirun): the car park (SPEC §9) on the first
 // axis of a `dims`-D state, the other axes fast (A = 0.2), lightly driven (noise 0.05) and of two
 // cells each, weighted 10⁻⁵ in D so that the layers' δ are about the 1-D car park's:

@@ -2,7 +2,7 @@
 // of its checkpoints (every phase-1 boundary, and the end of phase 1) ends with the
 // uninterrupted run's result bit for bit; a state survives its file; the file refuses another
 // run's identity. (The command line's kill-and-rerun tests: tests/python/test_checkpoint.py,
-// tests/unit/test_kill_4d.cpp.)
+// tests/slow/test_kill_4d.cpp.)
 #include <gtest/gtest.h>
 
 #include <cstring>

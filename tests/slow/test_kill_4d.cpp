@@ -10,8 +10,9 @@
 // state: 1 600 cells, the separable abstraction, an unbounded reach-avoid formula, so that value
 // iteration takes policy steps, the interval check runs several sweeps and the progress
 // optimisation runs (checked on the uninterrupted run's --json, so that a change of the solver
-// that skips a phase fails here instead of testing nothing). One run takes ~0.1 s in Release with one thread, each test ~0.6 s (most of it
-// policy_diff.py's start).
+// that skips a phase fails here instead of testing nothing). One run takes ~0.1 s in Release
+// with one thread, each test ~0.6 s (most of it policy_diff.py's start). Label `slow` (not in
+// the sanitizer pass): under ASan + UBSan one run takes ~4 s and each test 18–26 s.
 #include <filesystem>
 #include <string>
 
