@@ -32,10 +32,10 @@ Synthesis synthesize_problem(const Problem& problem, const SynthesisOptions& opt
   // Under mpirun: rank 0 searches alone, in one process (the search's DPs are not distributed;
   // its memory check is that of the whole problem in one process), while the other ranks wait
   // in the broadcast; an error there ends every rank (main's abort). Then every rank
-  // synthesises the written problem, distributed: the policy file is that of
-  // `mpirun mlsr synth` of the file `mlsr tune` writes, and so the one-process `mlsr synth`'s of
-  // this problem when the search chose the same layers (progress_slack = 0: a distributed run
-  // does not apply the progress optimisation).
+  // synthesises the written problem, distributed: the policy file is the one-process
+  // `mlsr synth` of that problem's text (recorded as /@problem), and so the one-process run's of
+  // this [layers_auto] problem but for that text's header when the search chose the same layers
+  // (with progress_slack = 0: a distributed run does not apply the progress optimisation).
   std::string tuned_text;
   if (comm->rank() == 0) {
     SynthesisOptions alone = options;
