@@ -44,7 +44,8 @@ void print_variants(const VariantSearchResult& r) {
                 v.margin > 0 ? (" (margin " + std::to_string(v.margin) + ")").c_str() : "",
                 v.method.empty() ? "as in the file" : v.method.c_str(), v.status.c_str());
     if (v.status == "winner" || v.status == "evaluated") std::printf(", objective %.6f", v.objective);
-    std::printf(" (%.2f s, %lld sweeps, %zu configurations, %d stopped early)%s%s\n", v.seconds,
+    if (v.order >= 0) std::printf(", run %d", v.order + 1);
+    std::printf(" (score %.3g, %.2f s, %lld sweeps, %zu configurations, %d stopped early)%s%s\n", v.score, v.seconds,
                 static_cast<long long>(v.sweeps), v.configurations, v.stopped_early, v.reason.empty() ? "" : ": ",
                 v.reason.c_str());
   }

@@ -131,7 +131,9 @@ void solve_layers_dp(Synthesis& s, const RobustDpSettings& dp, const SynthesisOp
   } else if (final_synthesis && !options.checkpoint_dir.empty()) {
     s.dp = solve_checkpointed_dp(s, dp, options);
   } else {
-    s.dp = solve_robust_dp(s, s.layers, dp);
+    RobustDpSettings with = dp;
+    if (options.dp_hooks) with.checkpoint = options.dp_hooks;
+    s.dp = solve_robust_dp(s, s.layers, with);
   }
   s.progress = ProgressSummary{};
   if (gp.progress_slack > 0.0 && final_synthesis && s.dp.num_cells > 0) {

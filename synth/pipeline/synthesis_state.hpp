@@ -55,6 +55,9 @@ struct SynthesisOptions {
   // docs/checkpoint.md): the folder ("" none) and the seconds between two of them.
   std::string checkpoint_dir;
   double checkpoint_every = 300.0;
+  // In-memory DP hooks of one process without checkpoint_dir (not owned; the layer search's
+  // probe keeps a phase-1 state and its candidate's full DP resumes from it: synth/search/early_stop.cpp).
+  const DpCheckpoint* dp_hooks = nullptr;
   // The most OpenMP threads of this synthesis (≤ 0: omp_get_max_threads() of the calling thread),
   // passed to every parallel region (common/core/thread_count.hpp); OpenMP's own count is never set.
   int threads = 0;

@@ -20,6 +20,8 @@ nlohmann::json variants_json(const VariantSearchResult& r) {
     if (v.margin > 0.0) j["margin_fraction"] = v.margin;
     j["method"] = v.method.empty() ? "as in the file" : v.method;
     j["status"] = v.status;
+    j["score"] = v.score;
+    j["order"] = v.order;
     if (!v.reason.empty()) j["reason"] = v.reason;
     if (v.status == "winner" || v.status == "evaluated") j["objective"] = v.objective;
     j["seconds"] = v.seconds;

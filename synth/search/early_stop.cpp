@@ -16,12 +16,16 @@
 // leaves every decision, and the winner, as an exhaustive evaluation would have them.
 // Before any full evaluation, the threshold is options.stop_below: the best bound of an
 // earlier variant of the outer search (variant_search.hpp).
+// A probe that is not stopped is not wasted: its candidate's full DP resumes from the probe's
+// phase-1 state (ProbeCapture below), with the same bits as a DP from V ≡ 0.
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <sstream>
+#include <string>
 
 #include "common/files/policy_table.hpp"
+#include "synth/dp/dp_checkpoint.hpp"
 #include "synth/search/search_state.hpp"
 #include "synth/search/search_text.hpp"
 
@@ -35,6 +39,37 @@ constexpr double stop_margin = 1e-9;
 constexpr std::int64_t min_probe_sweeps = 8;
 constexpr std::int64_t probe_share = 8;
 constexpr int probe_upper_rounds = 8;
+
+// The probe's hooks: they keep the phase-1 state at a sweep boundary j ≤ probe − resume_slack
+// taken before any policy step. Every decision of phase 1 up to j is the same whatever
+// max_iterations ≥ j + resume_slack (an extrapolation needs a sweep left, a policy step two and
+// its GMRES budget depends on the sweeps left: none was taken), so the state is bitwise the one
+// the candidate's full DP reaches at j, and the full DP resumed from it (dp_checkpoint.hpp)
+// ends with the same bits as one from V ≡ 0, without repeating the probe's j sweeps.
+constexpr std::int64_t resume_slack = 3;
+// Boundaries (at most this many before probe − resume_slack) where a state is copied.
+constexpr std::int64_t resume_window = 4;
+
+struct ProbeCapture {
+  explicit ProbeCapture(std::int64_t probe_sweeps) : probe(probe_sweeps) {
+    hooks.at_sweep = [this](DpSweepPhase phase, std::int64_t count) {
+      if (phase == DpSweepPhase::policy_step) policy_seen = true;
+      if (phase == DpSweepPhase::value_iteration) sweeps = count;
+    };
+    hooks.due = [this] {
+      return !policy_seen && sweeps + resume_slack <= this->probe && sweeps + resume_slack + resume_window >= this->probe;
+    };
+    hooks.write = [this](const DpCheckpointState& c) {
+      if (c.phase != DpCheckpointPhase::value_iteration || c.iterations + resume_slack > this->probe) return;
+      state = c;
+      kept = true;
+    };
+  }
+  std::int64_t probe = 0, sweeps = 0;
+  bool policy_seen = false, kept = false;
+  DpCheckpointState state;
+  DpCheckpoint hooks;
+};
 
 }  // namespace
 
@@ -66,6 +101,7 @@ double objective_with_values(const PolicyTable& t, const std::vector<double>& va
 bool Search::stopped_by_probe(const Candidate& c, const LayerSimilarity& similarity, EvaluatedConfiguration& e,
                               SynthesisOptions so, const std::string& stage) {
   e.upper_objective = std::numeric_limits<double>::quiet_NaN();
+  probe_state_.reset();
   // Refinements move one ε of the best a little: their bounds are close to the best's and a
   // probe would rarely stop them; single layers and added layers are probed.
   if (!options_.early_stop || e.ranking || (stage != "single" && stage != "add")) return false;
@@ -77,7 +113,14 @@ bool Search::stopped_by_probe(const Candidate& c, const LayerSimilarity& similar
   so.max_iterations = probe;
   so.interval_check = true;
   so.interval_check_rounds = probe_upper_rounds;
+  ProbeCapture capture(probe);
+  so.dp_hooks = &capture.hooks;
   synthesize_layers(base_, specs(c), so, &similarity);
+  // The full DP resumes from the kept state unless the probe's policy steps were off for memory
+  // (the full DP would then take decisions the probe did not).
+  const bool steps_off = std::any_of(base_.warnings.begin(), base_.warnings.end(),
+                                     [](const std::string& w) { return w.rfind("policy steps are off", 0) == 0; });
+  if (capture.kept && !steps_off) probe_state_ = std::move(capture.state);
   e.sweeps += base_.dp.sweeps();
   result_.total_sweeps += base_.dp.sweeps();
   dp_seconds_ += base_.seconds.dp;

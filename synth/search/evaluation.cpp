@@ -120,9 +120,18 @@ std::optional<double> Search::evaluate_new(const Candidate& c, const std::string
     e.capped = true;
   }
   so.max_iterations = e.max_iterations;
+  std::int64_t resumed = 0;  // the sweeps the full DP did not repeat (the probe's, resumed from)
   try {
     if (stopped_by_probe(c, similarity, e, so, stage)) return record_stopped(e, c, t);
+    // A probe that did not stop the candidate lends its phase-1 state: the DP resumes there.
+    DpCheckpoint resume;
+    if (probe_state_) {
+      resumed = probe_state_->iterations;
+      resume.resume = &*probe_state_;
+      so.dp_hooks = &resume;
+    }
     synthesize_layers(base_, specs(c), so, &similarity);
+    probe_state_.reset();
   } catch (const Error& error) {
     if (error.kind() != ErrorKind::bad_input) throw;
     return refuse(e, t, error.what());
@@ -131,13 +140,14 @@ std::optional<double> Search::evaluate_new(const Candidate& c, const std::string
   e.evaluated = true;
   e.iterations = base_.dp.iterations;
   e.converged = base_.dp.converged;
-  e.sweeps += base_.dp.sweeps();
-  result_.total_sweeps += base_.dp.sweeps();
+  e.sweeps += base_.dp.sweeps() - resumed;
+  result_.total_sweeps += base_.dp.sweeps() - resumed;
+  e.resumed_sweeps = resumed;
   if (!e.ranking) last_full_sweeps_ = e.iterations;
   if (e.capped && !e.converged && e.failure.empty())
     e.failure = "DP capped at " + std::to_string(e.max_iterations) + " sweeps by the budget (a valid, lower bound)";
   dp_seconds_ += base_.seconds.dp;
-  dp_sweep_layers_ += static_cast<double>(std::max<std::int64_t>(1, base_.dp.sweeps())) * static_cast<double>(c.epsilon.size());
+  dp_sweep_layers_ += static_cast<double>(std::max<std::int64_t>(1, base_.dp.sweeps() - resumed)) * static_cast<double>(c.epsilon.size());
   e.objective = objective_of(table, e.bound_at_initial_state, e.mean_bound);
   if (!(e.objective > 0.0)) e.failure = "DP bound 0";
   sweeps_done_[candidate_key(c, e.ranking)] = e.iterations;

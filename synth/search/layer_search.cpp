@@ -28,6 +28,7 @@
 #include "common/core/error.hpp"
 #include "synth/search/candidates.hpp"
 #include "synth/search/search_state.hpp"
+#include "synth/search/search_text.hpp"
 
 namespace mlsr {
 namespace layer_search {
@@ -93,9 +94,20 @@ LayerSearchResult Search::run() {
   }
   // Every single layer certified below an earlier variant's bound (options.stop_below): this
   // variant is left there (variant_search.hpp), without its later stages and final.
-  if (!kept_ && std::any_of(configurations().begin(), configurations().end(),
-                            [](const EvaluatedConfiguration& e) { return e.stopped_early; })) {
+  for (const EvaluatedConfiguration& e : configurations())
+    if (e.stage == "single" && e.evaluated && !e.ranking && !e.stopped_early)
+      result_.best_single = std::max(result_.best_single, e.objective);
+  const bool stopped = !kept_ && std::any_of(configurations().begin(), configurations().end(),
+                                             [](const EvaluatedConfiguration& e) { return e.stopped_early; });
+  // Below an earlier variant's best single layer, like for like (full DPs): left there too.
+  const bool lost = options_.abandon_below_single > 0.0 && best && ranking_iterations_ == 0 &&
+                    best_objective < options_.abandon_below_single - 1e-9;
+  if (stopped || lost) {
     result_.abandoned = true;
+    result_.abandoned_reason =
+        stopped ? "every single layer's certified upper bound is below the best bound " + format(options_.stop_below)
+                : "its best single layer " + format(best_objective) + " is below an earlier variant's best single layer " +
+                      format(options_.abandon_below_single) + " (a heuristic: its added layers are not tried)";
     result_.seconds = elapsed();
     return std::move(result_);
   }

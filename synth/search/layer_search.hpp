@@ -61,6 +61,11 @@ struct LayerSearchOptions {
   bool early_stop = true;
   std::int64_t probe_sweeps = 0;
   double stop_below = 0.0;
+  // > 0: when the best single layer (a full DP, not a ranking one) is below this — the best
+  // single layer of an earlier outer search variant —, the search is abandoned after its single
+  // layers (a heuristic of the outer search: a variant whose single layers lose to another's
+  // rarely wins with more layers; it costs no soundness, only maybe a better variant).
+  double abandon_below_single = 0.0;
 };
 
 // Throws Error (bad_input) when the problem has no layers_auto, when the

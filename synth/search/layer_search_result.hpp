@@ -43,10 +43,11 @@ struct EvaluatedConfiguration {
   // Early stop (early_stop.cpp): the probe's certified upper bound of the objective (NaN when
   // no probe ran or its interval check did not pass); stopped_early: dropped on it (objective
   // and bounds are then the probe's lower ones). sweeps: every DP sweep run for this row
-  // (probe, its interval check, the full DP).
+  // (probe, its interval check, the full DP); resumed_sweeps: the probe's phase-1 sweeps the
+  // full DP resumed from instead of repeating them (not in sweeps twice).
   double upper_objective = 0.0;
   bool stopped_early = false;
-  std::int64_t sweeps = 0;
+  std::int64_t sweeps = 0, resumed_sweeps = 0;
 };
 
 struct LayerSearchResult {
@@ -68,9 +69,12 @@ struct LayerSearchResult {
   bool budget_exhausted = false;
   std::string objective_name;  // "initial_state" or "mean"
   std::int64_t total_sweeps = 0;  // every DP sweep of the search (its cost, deterministic)
-  // Every single-layer candidate was stopped early below options.stop_below: the search ended
-  // there (no covers, no final; winner −1, synthesis empty).
+  // Every single-layer candidate was stopped early below options.stop_below, or the best
+  // single layer (a full DP) was below options.abandon_below_single: the search ended there
+  // (no covers, no final; winner −1, synthesis empty); abandoned_reason says which.
   bool abandoned = false;
+  std::string abandoned_reason;
+  double best_single = 0.0;  // the best full (not ranking, not stopped) single layer's objective
 };
 
 }  // namespace mlsr

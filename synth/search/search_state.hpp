@@ -27,6 +27,7 @@
 #include "common/files/policy_table.hpp"
 #include "common/spec/problem.hpp"
 #include "common/spec/relation.hpp"
+#include "synth/dp/dp_checkpoint.hpp"
 #include "synth/pipeline/synthesis.hpp"
 #include "synth/relation/similarity_query.hpp"
 #include "synth/search/candidates.hpp"
@@ -154,6 +155,7 @@ class Search {
   std::optional<Outcome> kept_;      // the best full evaluation's DP (ties keep the first)
   std::map<std::string, std::int64_t> sweeps_done_;  // phase-1 sweeps per candidate_key
   std::int64_t ranking_iterations_ = 0;
+  std::optional<DpCheckpointState> probe_state_;  // the last probe's phase-1 state (early_stop.cpp), for its full DP
   std::int64_t last_full_sweeps_ = 0;  // phase-1 sweeps of the latest full evaluation (the probe's size)
   int dp_evaluations_ = 0;
   bool ranking_disabled_ = false;

@@ -5,6 +5,8 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <numeric>
+#include <optional>
 #include <limits>
 #include <sstream>
 
@@ -12,6 +14,8 @@
 
 #include "common/abstraction/block_abstraction.hpp"
 #include "common/core/error.hpp"
+#include "common/logic/decision_depth.hpp"
+#include "synth/pipeline/synthesis.hpp"
 #include "synth/search/search_state.hpp"
 #include "synth/search/search_text.hpp"
 
@@ -24,6 +28,8 @@ using Clock = std::chrono::steady_clock;
 constexpr double margin_fractions[] = {0.1, 0.9};
 // A variant's margin value meaning "the file's own interface, as written".
 constexpr double file_margin = -1.0;
+// The share of the budget left that the next variant (in score order) may use.
+constexpr double first_share = 0.5;
 
 const char* shape_name(RelationShape s) { return s == RelationShape::box ? "box" : "ellipsoid"; }
 const char* feedback_name(FeedbackMode f) {
@@ -59,9 +65,14 @@ std::vector<TriedVariant> problem_variants(const Problem& problem) {
   const Box u = actuator_box(problem);
   const bool inputs_range = u.lower.size() > 0 && ((u.upper - u.lower).array() > 0.0).all() && problem.model.B.size() > 0 &&
                             problem.model.B.cwiseAbs().maxCoeff() > 0.0;
+  // The file's method (auto: the tightest mode that fits, e.g. separable for a diagonal A), and
+  // the snapped mode (deviation set ±g instead of ±g/2: cheaper sweeps, larger δ) where the model
+  // splits into ≥ 2 blocks and the file does not name it already.
   std::vector<std::string> methods = {""};
   const Eigen::MatrixXd covariance = problem.model.Bw * problem.model.noise_cov * problem.model.Bw.transpose();
-  if (problem.model.A.rows() >= 2 && find_blocks(problem.model.A, covariance).size() >= 2) methods = {"block", "snapped"};
+  if (problem.model.A.rows() >= 2 && find_blocks(problem.model.A, covariance).size() >= 2 &&
+      problem.abstraction_method != AbstractionMethod::snapped)
+    methods = {"", "snapped"};
   for (const std::string& method : methods)
     for (const char* shape : {"ellipsoid", "box"}) {
       std::vector<std::pair<std::string, double>> interfaces = {{"none", 0.0}};
@@ -125,6 +136,41 @@ struct Screened {
   bool feasible = false;
   Eigen::VectorXd radii;
 };
+
+// T of the score (as relation_choice.hpp): the DFA's decision depth, else verify.horizon.
+int score_steps(const Problem& p) {
+  const std::optional<int> depth = decision_depth(problem_dfa(p));
+  return depth ? *depth : static_cast<int>(std::min<std::int64_t>(p.verify.horizon, 1 << 30));
+}
+
+// The fraction of the regions' widths (clipped to X's output range) left after shrinking each by
+// `radii` per output axis on both sides, multiplied over regions and axes (relation_choice's κ).
+double label_kept(const Problem& p, const Eigen::VectorXd& radii) {
+  const Eigen::VectorXd mid = 0.5 * (p.state_space.lower + p.state_space.upper);
+  const Eigen::VectorXd half = 0.5 * (p.state_space.upper - p.state_space.lower);
+  const Eigen::VectorXd y_mid = p.model.C * mid, y_half = p.model.C.cwiseAbs() * half;
+  double kept = 1.0;
+  for (const Region& region : p.regions)
+    for (Eigen::Index k = 0; k < y_mid.size() && k < radii.size(); ++k) {
+      const double y_lo = y_mid(k) - y_half(k), y_hi = y_mid(k) + y_half(k);
+      const double width = std::min(region.box.upper(k), y_hi) - std::max(region.box.lower(k), y_lo);
+      if (!(width > 0.0)) continue;
+      const double left = std::min(region.box.upper(k) - radii(k), y_hi) - std::max(region.box.lower(k) + radii(k), y_lo);
+      kept *= std::max(0.0, left) / width;
+    }
+  return kept;
+}
+
+// The variant's cheap score (relation_choice.hpp's, on its ε–δ curve): the best over feasible
+// curve points of (1 − δ)^T · κ(ε). It only orders the variants (which runs first, with the
+// larger share); no bound rests on it.
+double variant_score(const Problem& p, const TriedVariant& v, const Screened& s, int steps) {
+  double best = 0.0;
+  for (const SweepPoint& q : v.curve)
+    if (q.feasible)
+      best = std::max(best, std::pow(std::max(0.0, 1.0 - q.delta), steps) * label_kept(p, q.epsilon * s.radii));
+  return best;
+}
 
 Screened screen_variant(const Problem& problem, TriedVariant& v, const LayerSearchOptions& options) {
   Screened s;
@@ -200,6 +246,7 @@ bool run_variant(const Problem& problem, TriedVariant& v, double budget, const V
   LayerSearchOptions o = options.layers;
   o.early_stop = options.early_stop;
   o.stop_below = options.early_stop && out.winner >= 0 ? out.variants[static_cast<size_t>(out.winner)].objective : 0.0;
+  o.abandon_below_single = options.early_stop ? out.best_single : 0.0;
   bool better = false;
   try {
     Problem p = variant_problem(problem, v, budget);
@@ -207,9 +254,10 @@ bool run_variant(const Problem& problem, TriedVariant& v, double budget, const V
     v.configurations = r.configurations.size();
     v.sweeps = r.total_sweeps;
     for (const auto& c : r.configurations) v.stopped_early += c.stopped_early ? 1 : 0;
+    out.best_single = std::max(out.best_single, r.best_single);
     if (r.abandoned) {
       v.status = "abandoned";
-      v.reason = "every single layer's certified upper bound is below the best bound " + layer_search::format(o.stop_below);
+      v.reason = r.abandoned_reason;
     } else {
       v.status = "evaluated";
       v.objective = r.configurations[static_cast<size_t>(r.winner)].objective;
@@ -243,14 +291,28 @@ VariantSearchResult search_variants(const Problem& problem, const VariantSearchO
   out.budget_seconds = budget;
   out.variants = problem_variants(problem);
   std::vector<Screened> screened;
-  for (TriedVariant& v : out.variants) screened.push_back(screen_variant(problem, v, options.layers));
+  const int steps = score_steps(problem);
+  for (TriedVariant& v : out.variants) {
+    screened.push_back(screen_variant(problem, v, options.layers));
+    v.score = variant_score(problem, v, screened.back(), steps);
+    if (options.layers.synthesis.progress)
+      std::fprintf(stderr, "mlsr tune: screened variant %zu (%s): score %.4g, %s, %.1f s\n", screened.size() - 1,
+                   describe(v).c_str(), v.score, v.status.c_str(), v.seconds);
+  }
   if (options.screen) screen_out_dominated(out.variants, screened);
+  // The most promising first (score, ties: the listed order, the file's own first): each gets
+  // half of the budget left (the last all of it), enough for full DPs where one fits, and what
+  // a variant leaves unused (early stop, a converged search) goes to the later ones.
   std::vector<size_t> to_run;
   for (size_t i = 0; i < out.variants.size(); ++i)
     if (out.variants[i].status == "not run") to_run.push_back(i);
+  std::stable_sort(to_run.begin(), to_run.end(),
+                   [&](size_t a, size_t b) { return out.variants[a].score > out.variants[b].score; });
   for (size_t k = 0; k < to_run.size(); ++k) {
     TriedVariant& v = out.variants[to_run[k]];
-    const double share = (budget - seconds_since(start)) / static_cast<double>(to_run.size() - k);
+    v.order = static_cast<int>(k);
+    const double left = budget - seconds_since(start);
+    const double share = k + 1 == to_run.size() ? left : std::max(left / static_cast<double>(to_run.size() - k), first_share * left);
     if (!(share > 0.0)) {
       v.reason = "the budget was spent before it";
       continue;

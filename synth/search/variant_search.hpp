@@ -14,10 +14,10 @@
 // curve has no feasible point is dropped ("infeasible"), and one whose every curve point
 // (output radius of the labels per axis, self-pair δ) is matched or beaten by another
 // variant with the same interface and mode (the same Û and abstraction kernel: for one layer
-// its DP can only do better) is "screened out". The rest run, in order, each with an equal
-// share of the budget left; every candidate DP may stop early once its certified upper bound
-// is below the best bound found (early_stop.cpp), and a variant whose every single layer was
-// stopped so is abandoned.
+// its DP can only do better) is "screened out". The rest run; every candidate DP may stop
+// early once its certified upper bound is below the best bound found (early_stop.cpp), and a variant whose every single layer was
+// stopped so is abandoned. The variants run in the order of a cheap score of their curve
+// (relation_choice.hpp's (1 − δ)^T κ), each with half of the budget left (the last: all).
 // Guarantee: the winner is a real layer search's winner (its bound a valid lower bound,
 // layer_search.hpp); every variant tried is reported with its cost, its bound or why not.
 #pragma once
@@ -49,6 +49,8 @@ struct TriedVariant {
   std::size_t configurations = 0;
   int stopped_early = 0;                // its candidates dropped by their upper bound
   std::vector<SweepPoint> curve;        // its screen: the ε–δ curve
+  int order = -1;                       // its place in the run order (0: first), −1 when not run
+  double score = 0.0;                   // the screen's score (max over the curve of (1 − δ)^T κ(ε)): the order run
 };
 
 struct VariantSearchResult {
@@ -58,6 +60,7 @@ struct VariantSearchResult {
   int winner = -1;
   double seconds = 0.0, budget_seconds = 0.0;
   std::int64_t total_sweeps = 0;
+  double best_single = 0.0;  // the best full single layer of the variants run so far
 };
 
 // The variants of a problem (status "not run"), in the order they are tried: the file's own first.

@@ -82,6 +82,8 @@ TEST(TuneCommand, ScreeningAndEarlyStopKeepTheWinnerOnTheCarPark) {
   EXPECT_EQ(fast.best.synthesis.dp.value, exhaustive.best.synthesis.dp.value);
   std::printf("car park: %lld DP sweeps with screening and early stop, %lld exhaustive\n",
               static_cast<long long>(fast.total_sweeps), static_cast<long long>(exhaustive.total_sweeps));
+  // Issue #35's target: at most half the exhaustive evaluation's work (measured: 10026 of 32939 sweeps).
+  EXPECT_LE(2 * fast.total_sweeps, exhaustive.total_sweeps);
 }
 
 }  // namespace

@@ -60,7 +60,7 @@ TEST(VariantSearch, PicksTheBestOfTheExplicitCombinations) {
   double best = -1.0;
   int feasible = 0;
   const std::vector<TriedVariant> variants = problem_variants(p);
-  EXPECT_EQ(variants.size(), 13u);  // the file's own + {block, snapped} × {ellipsoid, box} × {none, 0.1, 0.9}
+  EXPECT_EQ(variants.size(), 12u);  // {the file's method (auto), snapped} × {ellipsoid, box} × {none, 0.1, 0.9}
   for (const TriedVariant& v : variants) {
     try {
       LayerSearchOptions lo = o.layers;
@@ -79,8 +79,8 @@ TEST(VariantSearch, PicksTheBestOfTheExplicitCombinations) {
 }
 
 // Screening and early stopping against the exhaustive evaluation of the same variants.
-// The sweeps of both are printed (measured: the probes, re-run from zero when not stopped, cost
-// more than they save on this small problem; see docs/tuning.md).
+// The sweeps of both are printed; the cost-aware search uses at most half of them (the probes
+// resumed by their full DPs, the losing variants left after their single layers).
 void expect_same_winner(const Problem& p) {
   const VariantSearchResult exhaustive = search_variants(p, options(false, false, 1e4));
   const VariantSearchResult fast = search_variants(p, options(true, true, 1e4));
@@ -92,6 +92,8 @@ void expect_same_winner(const Problem& p) {
   EXPECT_GT(stopped, 0);
   std::printf("%lld DP sweeps with screening and early stop, %lld exhaustive\n",
               static_cast<long long>(fast.total_sweeps), static_cast<long long>(exhaustive.total_sweeps));
+  // Issue #35's target: at most half the exhaustive evaluation's work (measured: 1434 of 3677 sweeps).
+  EXPECT_LE(2 * fast.total_sweeps, exhaustive.total_sweeps);
   // Every stopped candidate's upper bound is below the winner's bound.
   for (const auto& c : fast.best.configurations)
     if (c.stopped_early) {
