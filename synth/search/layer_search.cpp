@@ -45,6 +45,13 @@ void Search::screen() {
   screened_ = true;
 }
 
+void Search::restart(const LayerSearchOptions& options, double budget) {
+  options_ = options;
+  start_ = Clock::now();
+  budget_ = stage_budget_ = budget;
+  result_.budget_seconds = budget;
+}
+
 Eigen::VectorXd Search::output_radii() const {
   Eigen::VectorXd r(base_.model.C.rows());
   for (Eigen::Index k = 0; k < r.size(); ++k) r(k) = label_radius(k);

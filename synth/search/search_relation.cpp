@@ -62,7 +62,7 @@ void Search::prepare() {
                    top, epsilon_reduction_, base_.reduction->relation.delta);
   } else {
     fix_relation(high);
-    high = std::min(high, state_space_high());
+    high = std::min(high, std::max(state_space_high(), excursion_high()));
   }
   // ε_low: just above the deviation set's D-radius, or for a box the largest ratio g_k / (2 w_k)
   // (below it no relation is invariant).
@@ -200,6 +200,22 @@ double Search::state_space_high() const {
   double smallest = std::numeric_limits<double>::infinity();
   for (Eigen::Index k = 0; k < extent.size(); ++k) smallest = std::min(smallest, extent(k) / label_radius(k));
   return smallest;
+}
+
+// The optimised ellipsoid's fixed K and D (fix_optimised_gain): the largest ε whose excursion
+// max_{e ∈ ε S} |(K e)_a| = ε √(k_a D⁻¹ k_aᵀ) stays within margin_a on every input axis (0 for
+// other relations). The invariant ellipsoid ρ* S lies below it (it keeps the margin), and there
+// δ ≈ 0: on integrator_chain_3 (X = ±0.7, ρ* ≈ 0.76) the image of X alone (state_space_high)
+// cut the range at 0.7, where δ > 0 (0.9433 at x0 against 0.9942 at ε = 0.8).
+double Search::excursion_high() const {
+  if (box_shape() || problem_.interface.feedback != FeedbackMode::optimised || system_.K.size() == 0 ||
+      set_.D.size() == 0 || system_.margin.size() != system_.K.rows())
+    return 0.0;
+  const Eigen::MatrixXd spread = system_.K * set_.D.inverse() * system_.K.transpose();
+  double high = std::numeric_limits<double>::infinity();
+  for (Eigen::Index a = 0; a < spread.rows(); ++a)
+    if (spread(a, a) > 0.0) high = std::min(high, system_.margin(a) / std::sqrt(spread(a, a)));
+  return std::isfinite(high) ? high * (1.0 - 1e-9) : 0.0;
 }
 
 // The grid layer's output set C(ε S) on output `axis` per unit ε: 1 for an ellipsoid (a ball),

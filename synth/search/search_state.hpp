@@ -77,6 +77,9 @@ class Search {
   // The stages before any DP (prepare, sweep; run() starts with them unless done): the
   // variant search's screen reads the ε–δ curve and the output radii from here.
   void screen();
+  // After screen(): the run's options and budget, its clock restarted (the outer search keeps
+  // a screened search for its run: the abstraction is prepared once per variant).
+  void restart(const LayerSearchOptions& options, double budget);
   const LayerSearchResult& partial() const { return result_; }
   // The grid layer's output radius per unit ε on each output axis (label_radius).
   Eigen::VectorXd output_radii() const;
@@ -100,6 +103,7 @@ class Search {
   double reduction_radius(Eigen::Index axis) const;
   double composed_high(double high) const;
   double state_space_high() const;
+  double excursion_high() const;
 
   // epsilon_curve.cpp
   void sweep();

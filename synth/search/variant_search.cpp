@@ -8,6 +8,7 @@
 #include <numeric>
 #include <optional>
 #include <limits>
+#include <memory>
 #include <sstream>
 
 #include <toml++/toml.h>
@@ -132,9 +133,13 @@ Problem variant_problem(const Problem& problem, const TriedVariant& v, double bu
 namespace {
 
 // A variant's screen: its problem prepared and its ε–δ curve (no DP), the output radii per unit ε.
+// Its prepared layer search is kept for the run (the abstraction and the curve are not computed
+// twice); `problem` outlives `search`, which refers to it.
 struct Screened {
   bool feasible = false;
   Eigen::VectorXd radii;
+  std::unique_ptr<Problem> problem;
+  std::unique_ptr<layer_search::Search> search;
 };
 
 // T of the score (as relation_choice.hpp): the DFA's decision depth, else verify.horizon.
@@ -176,10 +181,11 @@ Screened screen_variant(const Problem& problem, TriedVariant& v, const LayerSear
   Screened s;
   const auto t = Clock::now();
   try {
-    const Problem p = variant_problem(problem, v, std::numeric_limits<double>::max());
+    s.problem = std::make_unique<Problem>(variant_problem(problem, v, std::numeric_limits<double>::max()));
     LayerSearchOptions o = options;
     o.synthesis.progress = false;
-    layer_search::Search search(p, o);
+    s.search = std::make_unique<layer_search::Search>(*s.problem, o);
+    layer_search::Search& search = *s.search;
     search.screen();
     v.curve = search.partial().sweep;
     s.radii = search.output_radii();
@@ -194,7 +200,10 @@ Screened screen_variant(const Problem& problem, TriedVariant& v, const LayerSear
     if (e.kind() != ErrorKind::bad_input) throw;
     v.reason = e.what();
   }
-  if (!s.feasible) v.status = "infeasible";
+  if (!s.feasible) {
+    v.status = "infeasible";
+    s.search.reset();
+  }
   v.seconds += seconds_since(t);
   return s;
 }
@@ -238,9 +247,10 @@ std::string describe(const TriedVariant& v) {
   return m.str();
 }
 
-// One variant's layer search with `budget` seconds; true when it beats `best`.
-bool run_variant(const Problem& problem, TriedVariant& v, double budget, const VariantSearchOptions& options,
-                 VariantSearchResult& out) {
+// One variant's layer search with `budget` seconds, on its screen's prepared search (then freed);
+// true when it beats `best`.
+bool run_variant(const Problem& problem, TriedVariant& v, Screened& screened, double budget,
+                 const VariantSearchOptions& options, VariantSearchResult& out) {
   const auto t = Clock::now();
   v.budget_seconds = budget;
   LayerSearchOptions o = options.layers;
@@ -250,7 +260,14 @@ bool run_variant(const Problem& problem, TriedVariant& v, double budget, const V
   bool better = false;
   try {
     Problem p = variant_problem(problem, v, budget);
-    LayerSearchResult r = search_layers(p, o);
+    LayerSearchResult r;
+    if (screened.search) {
+      screened.search->restart(o, budget);
+      r = screened.search->run();
+    } else {
+      r = search_layers(p, o);
+    }
+    screened.search.reset();
     v.configurations = r.configurations.size();
     v.sweeps = r.total_sweeps;
     for (const auto& c : r.configurations) v.stopped_early += c.stopped_early ? 1 : 0;
@@ -300,6 +317,8 @@ VariantSearchResult search_variants(const Problem& problem, const VariantSearchO
                    describe(v).c_str(), v.score, v.status.c_str(), v.seconds);
   }
   if (options.screen) screen_out_dominated(out.variants, screened);
+  for (size_t i = 0; i < screened.size(); ++i)
+    if (out.variants[i].status != "not run") screened[i].search.reset();
   // The most promising first (score, ties: the listed order, the file's own first): each gets
   // half of the budget left (the last all of it), enough for full DPs where one fits, and what
   // a variant leaves unused (early stop, a converged search) goes to the later ones.
@@ -319,7 +338,7 @@ VariantSearchResult search_variants(const Problem& problem, const VariantSearchO
     }
     if (options.layers.synthesis.progress)
       std::fprintf(stderr, "mlsr tune: variant %zu (%s): %.1f s\n", to_run[k], describe(v).c_str(), share);
-    if (run_variant(problem, v, share, options, out)) out.winner = static_cast<int>(to_run[k]);
+    if (run_variant(problem, v, screened[to_run[k]], share, options, out)) out.winner = static_cast<int>(to_run[k]);
   }
   out.seconds = seconds_since(start);
   if (out.winner < 0) {
