@@ -166,7 +166,8 @@ std::optional<double> Search::evaluate_new(const Candidate& c, const std::string
                  stage.c_str(), epsilon_list(c.epsilon).c_str(), e.objective,
                  static_cast<long long>(e.iterations), e.ranking ? ", ranking" : "", e.seconds,
                  e.failure.empty() ? "" : ": ", e.failure.c_str());
-  if (dp_evaluations_++ == 0 && elapsed() > budget_)
+  const bool first_evaluation = dp_evaluations_++ == 0;
+  if (first_evaluation && options_.refuse_small_budget && elapsed() > budget_)
     throw Error(problem_.source_path + ": key 'layers_auto.budget_seconds': " + format(budget_) +
                 " s is too small to evaluate one configuration: preparing and evaluating the first took " +
                 format(elapsed()) + " s; expected a budget of at least a few times that");

@@ -27,6 +27,7 @@
 
 #include "common/core/error.hpp"
 #include "synth/search/candidates.hpp"
+#include "synth/search/curve_score.hpp"
 #include "synth/search/search_state.hpp"
 #include "synth/search/search_text.hpp"
 
@@ -36,6 +37,25 @@ namespace {
 
 // "auto" adds a further layer only when it raises the objective by at least this.
 constexpr double auto_layer_gain = 1e-3;
+
+// The best-scored point of the curve first (curve_score.hpp: (1 − δ)^T κ), the others in their
+// spread order, so that a budget that affords few single layers has the most promising one (on
+// bas4d's box: the smallest ε with δ = 0, which the spread order reached only after the ends).
+void best_scored_first(const Problem& problem, const std::vector<SweepPoint>& curve, const Eigen::VectorXd& radii,
+                       std::vector<double>& order) {
+  const int steps = score_steps(problem);
+  double top_score = -1.0;
+  auto top = order.end();
+  for (const SweepPoint& p : curve)
+    if (p.feasible) {
+      const double score = curve_point_score(problem, p.epsilon, p.delta, radii, steps);
+      if (score > top_score) {
+        top_score = score;
+        top = std::find(order.begin(), order.end(), p.epsilon);
+      }
+    }
+  if (top != order.end()) std::rotate(order.begin(), top, top + 1);
+}
 
 }  // namespace
 
@@ -71,6 +91,7 @@ LayerSearchResult Search::run() {
   // With more layers to add, the single layers get a third of the budget;
   // candidates are taken in spread order so that a cut-off still spans the range.
   feasible = spread(feasible);
+  best_scored_first(problem_, result_.sweep, output_radii(), feasible);
   stage_budget_ = max_layers_ == 1 ? budget_ : budget_ / 3.0;
   std::optional<Candidate> best;
   double best_objective = -1.0;

@@ -66,6 +66,10 @@ struct LayerSearchOptions {
   // layers (a heuristic of the outer search: a variant whose single layers lose to another's
   // rarely wins with more layers; it costs no soundness, only maybe a better variant).
   double abandon_below_single = 0.0;
+  // false: a first evaluation that ends past the budget is kept (the search then stops there and
+  // returns it) instead of refusing the budget; the outer search's variants, whose shares are
+  // parts of one budget (on bas4d a 24 s share ended a 40 s DP of 0.675 at x0 that way).
+  bool refuse_small_budget = true;
 };
 
 // Throws Error (bad_input) when the problem has no layers_auto, when the

@@ -15,8 +15,9 @@
 
 #include "common/abstraction/block_abstraction.hpp"
 #include "common/core/error.hpp"
-#include "common/logic/decision_depth.hpp"
+#include "common/files/policy_table.hpp"
 #include "synth/pipeline/synthesis.hpp"
+#include "synth/search/curve_score.hpp"
 #include "synth/search/search_state.hpp"
 #include "synth/search/search_text.hpp"
 
@@ -142,30 +143,6 @@ struct Screened {
   std::unique_ptr<layer_search::Search> search;
 };
 
-// T of the score (as relation_choice.hpp): the DFA's decision depth, else verify.horizon.
-int score_steps(const Problem& p) {
-  const std::optional<int> depth = decision_depth(problem_dfa(p));
-  return depth ? *depth : static_cast<int>(std::min<std::int64_t>(p.verify.horizon, 1 << 30));
-}
-
-// The fraction of the regions' widths (clipped to X's output range) left after shrinking each by
-// `radii` per output axis on both sides, multiplied over regions and axes (relation_choice's κ).
-double label_kept(const Problem& p, const Eigen::VectorXd& radii) {
-  const Eigen::VectorXd mid = 0.5 * (p.state_space.lower + p.state_space.upper);
-  const Eigen::VectorXd half = 0.5 * (p.state_space.upper - p.state_space.lower);
-  const Eigen::VectorXd y_mid = p.model.C * mid, y_half = p.model.C.cwiseAbs() * half;
-  double kept = 1.0;
-  for (const Region& region : p.regions)
-    for (Eigen::Index k = 0; k < y_mid.size() && k < radii.size(); ++k) {
-      const double y_lo = y_mid(k) - y_half(k), y_hi = y_mid(k) + y_half(k);
-      const double width = std::min(region.box.upper(k), y_hi) - std::max(region.box.lower(k), y_lo);
-      if (!(width > 0.0)) continue;
-      const double left = std::min(region.box.upper(k) - radii(k), y_hi) - std::max(region.box.lower(k) + radii(k), y_lo);
-      kept *= std::max(0.0, left) / width;
-    }
-  return kept;
-}
-
 // The variant's cheap score (relation_choice.hpp's, on its ε–δ curve): the best over feasible
 // curve points of (1 − δ)^T · κ(ε). It only orders the variants (which runs first, with the
 // larger share); no bound rests on it.
@@ -173,7 +150,7 @@ double variant_score(const Problem& p, const TriedVariant& v, const Screened& s,
   double best = 0.0;
   for (const SweepPoint& q : v.curve)
     if (q.feasible)
-      best = std::max(best, std::pow(std::max(0.0, 1.0 - q.delta), steps) * label_kept(p, q.epsilon * s.radii));
+      best = std::max(best, layer_search::curve_point_score(p, q.epsilon, q.delta, s.radii, steps));
   return best;
 }
 
@@ -257,6 +234,7 @@ bool run_variant(const Problem& problem, TriedVariant& v, Screened& screened, do
   o.early_stop = options.early_stop;
   o.stop_below = options.early_stop && out.winner >= 0 ? out.variants[static_cast<size_t>(out.winner)].objective : 0.0;
   o.abandon_below_single = options.early_stop ? out.best_single : 0.0;
+  o.refuse_small_budget = false;
   bool better = false;
   try {
     Problem p = variant_problem(problem, v, budget);
@@ -294,6 +272,64 @@ bool run_variant(const Problem& problem, TriedVariant& v, Screened& screened, do
   return better;
 }
 
+// The winner's objective from its synthesis (the same function before and after a top-up).
+double synthesis_objective(const Synthesis& s, const Problem& input) {
+  const PolicyTable t = make_policy_table(s);
+  return layer_search::objective_with_values(t, t.value, input);
+}
+
+// The winner's final DP stopped at its sweep cap while time is left (the later variants ended
+// early): the written problem is synthesised again with the sweeps the time left affords — the
+// same deterministic DP, run longer: every iterate is a certified lower bound — and taken when
+// its objective is higher; the written file then states that cap (`mlsr synth` reproduces it).
+void top_up_winner(VariantSearchResult& out, double left, const VariantSearchOptions& options) {
+  LayerSearchResult& r = out.best;
+  EvaluatedConfiguration& f = r.configurations[static_cast<size_t>(r.winner)];
+  const RobustDpResult& dp = r.synthesis.dp;
+  const std::int64_t limit = options.layers.synthesis.max_iterations > 0 ? options.layers.synthesis.max_iterations
+                                                                          : out.input.max_iterations;
+  if (dp.converged || dp.sweeps() <= 0 || !(r.synthesis.seconds.dp > 0.0) || r.problem.max_iterations >= limit) return;
+  const double per_sweep = r.synthesis.seconds.dp / static_cast<double>(dp.sweeps());
+  const auto affordable = static_cast<std::int64_t>(0.8 * left / per_sweep);
+  const std::int64_t cap = std::min(limit, affordable);
+  if (cap < r.problem.max_iterations + r.problem.max_iterations / 4) return;
+  LayerSearchResult longer_result = r;  // the problem text with the new cap
+  longer_result.problem.max_iterations = cap;
+  longer_result.problem.source_text = tuned_problem_text(out.input, longer_result);
+  const Problem written = parse_problem(longer_result.problem.source_text, out.input.source_path);
+  SynthesisOptions so = options.layers.synthesis;
+  so.upper_bound = true;
+  if (so.progress)
+    std::fprintf(stderr, "mlsr tune: the winner's final stopped at its cap of %lld sweeps; %.1f s left: again with up to %lld\n",
+                 static_cast<long long>(r.problem.max_iterations), left, static_cast<long long>(cap));
+  so.progress = false;
+  Synthesis longer = synthesize(written, so);
+  out.total_sweeps += longer.dp.sweeps();
+  const double before = synthesis_objective(r.synthesis, out.input), after = synthesis_objective(longer, out.input);
+  if (!(after > before)) return;
+  const PolicyTable t = make_policy_table(longer);
+  if (out.input.initial_state) f.bound_at_initial_state = initial_decision(t, *out.input.initial_state).lower_bound;
+  double sum = 0.0;
+  std::int64_t inside = 0;
+  for (size_t c = 0; c < t.initial_lower_bound.size(); ++c)
+    if (t.inside[c]) {
+      sum += t.initial_lower_bound[c];
+      ++inside;
+    }
+  if (inside > 0) f.mean_bound = sum / static_cast<double>(inside);
+  f.objective = after;
+  f.iterations = longer.dp.iterations;
+  f.converged = longer.dp.converged;
+  f.sweeps += longer.dp.sweeps();
+  f.max_iterations = cap;
+  f.failure = "DP continued with the time left: " + std::to_string(longer.dp.iterations) + " sweeps" +
+              (longer.dp.converged ? ", converged" : " (capped, a valid, lower bound)");
+  r.total_sweeps += longer.dp.sweeps();
+  r.problem = written;
+  r.synthesis = std::move(longer);
+  out.variants[static_cast<size_t>(out.winner)].objective = f.objective;
+}
+
 }  // namespace
 
 VariantSearchResult search_variants(const Problem& problem, const VariantSearchOptions& options) {
@@ -308,7 +344,7 @@ VariantSearchResult search_variants(const Problem& problem, const VariantSearchO
   out.budget_seconds = budget;
   out.variants = problem_variants(problem);
   std::vector<Screened> screened;
-  const int steps = score_steps(problem);
+  const int steps = layer_search::score_steps(problem);
   for (TriedVariant& v : out.variants) {
     screened.push_back(screen_variant(problem, v, options.layers));
     v.score = variant_score(problem, v, screened.back(), steps);
@@ -348,6 +384,8 @@ VariantSearchResult search_variants(const Problem& problem, const VariantSearchO
     throw Error(m.str());
   }
   out.variants[static_cast<size_t>(out.winner)].status = "winner";
+  top_up_winner(out, budget - seconds_since(start), options);
+  out.seconds = seconds_since(start);
   return out;
 }
 
