@@ -83,6 +83,8 @@ class Search {
   const LayerSearchResult& partial() const { return result_; }
   // The grid layer's output radius per unit ε on each output axis (label_radius).
   Eigen::VectorXd output_radii() const;
+  // The abstraction's method after prepare (never auto).
+  AbstractionMethod method() const { return base_.choice.method; }
 
  private:
   const std::vector<EvaluatedConfiguration>& configurations() const { return result_.configurations; }

@@ -2,6 +2,7 @@
 // screen (no DP), and the layer search of each one left, within one budget.
 #include "synth/search/variant_search.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -138,6 +139,7 @@ namespace {
 // twice); `problem` outlives `search`, which refers to it.
 struct Screened {
   bool feasible = false;
+  std::optional<AbstractionMethod> method;  // resolved by its prepare
   Eigen::VectorXd radii;
   std::unique_ptr<Problem> problem;
   std::unique_ptr<layer_search::Search> search;
@@ -164,6 +166,7 @@ Screened screen_variant(const Problem& problem, TriedVariant& v, const LayerSear
     s.search = std::make_unique<layer_search::Search>(*s.problem, o);
     layer_search::Search& search = *s.search;
     search.screen();
+    s.method = search.method();
     v.curve = search.partial().sweep;
     s.radii = search.output_radii();
     for (const SweepPoint& q : v.curve) s.feasible = s.feasible || q.feasible;
@@ -272,6 +275,20 @@ bool run_variant(const Problem& problem, TriedVariant& v, Screened& screened, do
   return better;
 }
 
+// auto chooses the method for the search's largest layer count: where that falls back to
+// snapped (bas4d: the block DP of 2 layers is over auto's time budget), the file's-method
+// variants would repeat the snapped ones, so they name the block mode instead (its deviation
+// set ±g/2 is what the tight mode offers; bas4d_box_block.toml: 0.9656 against snapped 0.8819).
+void resolve_automatic_method(const Problem& problem, std::vector<TriedVariant>& vs, const LayerSearchOptions& options) {
+  const bool has_snapped = std::any_of(vs.begin(), vs.end(), [](const TriedVariant& v) { return v.method == "snapped"; });
+  if (problem.abstraction_method != AbstractionMethod::automatic || !has_snapped) return;
+  TriedVariant own = vs.front();
+  const Screened s = screen_variant(problem, own, options);
+  if (!s.method || *s.method != AbstractionMethod::snapped) return;
+  for (TriedVariant& v : vs)
+    if (v.method.empty()) v.method = "block";
+}
+
 // The winner's objective from its synthesis (the same function before and after a top-up).
 double synthesis_objective(const Synthesis& s, const Problem& input) {
   const PolicyTable t = make_policy_table(s);
@@ -345,6 +362,7 @@ VariantSearchResult search_variants(const Problem& problem, const VariantSearchO
   out.variants = problem_variants(problem);
   std::vector<Screened> screened;
   const int steps = layer_search::score_steps(problem);
+  resolve_automatic_method(problem, out.variants, options.layers);
   for (TriedVariant& v : out.variants) {
     screened.push_back(screen_variant(problem, v, options.layers));
     v.score = variant_score(problem, v, screened.back(), steps);
