@@ -6,8 +6,9 @@
 // derived: count 2, the objective at synthesis.initial_state, or the mean without one).
 // Variants: shape ∈ {ellipsoid, box}; interface ∈ {none, optimised with a margin of 10 % or
 // 90 % of each input axis's half range} (a "given" K of the file is kept as a further one; an
-// interface needs inputs with a range); abstraction.method ∈ {block, snapped} when the model
-// splits into ≥ 2 blocks (their deviation sets differ: ±g/2 against ±g), else the file's.
+// interface needs inputs with a range); abstraction.method ∈ {the file's, snapped} when the
+// model splits into ≥ 2 blocks (their deviation sets differ: ±g/2 against ±g; the file's auto is
+// named block where auto, sized for the search, would fall back to snapped), else the file's.
 // Each variant is the problem's own TOML with those keys set, so its tuned problem
 // (tuned_problem.hpp) names them and `mlsr synth` reproduces the winner bit for bit.
 // Cost: every variant is screened first (prepare and the ε–δ curve, no DP): a variant whose
