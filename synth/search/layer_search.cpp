@@ -27,7 +27,9 @@
 
 #include "common/core/error.hpp"
 #include "synth/search/candidates.hpp"
+#include "synth/search/curve_score.hpp"
 #include "synth/search/search_state.hpp"
+#include "synth/search/search_text.hpp"
 
 namespace mlsr {
 namespace layer_search {
@@ -36,12 +38,38 @@ namespace {
 // "auto" adds a further layer only when it raises the objective by at least this.
 constexpr double auto_layer_gain = 1e-3;
 
+// The best-scored point of the curve first (curve_score.hpp: (1 − δ)^T κ), the others in their
+// spread order, so that a budget that affords few single layers has the most promising one (on
+// bas4d's box: the smallest ε with δ = 0, which the spread order reached only after the ends).
+void best_scored_first(const Problem& problem, const std::vector<SweepPoint>& curve, const Eigen::VectorXd& radii,
+                       std::vector<double>& order) {
+  const int steps = score_steps(problem);
+  double top_score = -1.0;
+  auto top = order.end();
+  for (const SweepPoint& p : curve)
+    if (p.feasible) {
+      const double score = curve_point_score(problem, p.epsilon, p.delta, radii, steps);
+      if (score > top_score) {
+        top_score = score;
+        top = std::find(order.begin(), order.end(), p.epsilon);
+      }
+    }
+  if (top != order.end()) std::rotate(order.begin(), top, top + 1);
+}
+
 }  // namespace
 
 void Search::screen() {
   prepare();
   sweep();
   screened_ = true;
+}
+
+void Search::restart(const LayerSearchOptions& options, double budget) {
+  options_ = options;
+  start_ = Clock::now();
+  budget_ = stage_budget_ = budget;
+  result_.budget_seconds = budget;
 }
 
 Eigen::VectorXd Search::output_radii() const {
@@ -63,6 +91,7 @@ LayerSearchResult Search::run() {
   // With more layers to add, the single layers get a third of the budget;
   // candidates are taken in spread order so that a cut-off still spans the range.
   feasible = spread(feasible);
+  best_scored_first(problem_, result_.sweep, output_radii(), feasible);
   stage_budget_ = max_layers_ == 1 ? budget_ : budget_ / 3.0;
   std::optional<Candidate> best;
   double best_objective = -1.0;
@@ -93,9 +122,20 @@ LayerSearchResult Search::run() {
   }
   // Every single layer certified below an earlier variant's bound (options.stop_below): this
   // variant is left there (variant_search.hpp), without its later stages and final.
-  if (!kept_ && std::any_of(configurations().begin(), configurations().end(),
-                            [](const EvaluatedConfiguration& e) { return e.stopped_early; })) {
+  for (const EvaluatedConfiguration& e : configurations())
+    if (e.stage == "single" && e.evaluated && !e.ranking && !e.stopped_early)
+      result_.best_single = std::max(result_.best_single, e.objective);
+  const bool stopped = !kept_ && std::any_of(configurations().begin(), configurations().end(),
+                                             [](const EvaluatedConfiguration& e) { return e.stopped_early; });
+  // Below an earlier variant's best single layer, like for like (full DPs): left there too.
+  const bool lost = options_.abandon_below_single > 0.0 && best && ranking_iterations_ == 0 &&
+                    best_objective < options_.abandon_below_single - 1e-9;
+  if (stopped || lost) {
     result_.abandoned = true;
+    result_.abandoned_reason =
+        stopped ? "every single layer's certified upper bound is below the best bound " + format(options_.stop_below)
+                : "its best single layer " + format(best_objective) + " is below an earlier variant's best single layer " +
+                      format(options_.abandon_below_single) + " (a heuristic: its added layers are not tried)";
     result_.seconds = elapsed();
     return std::move(result_);
   }

@@ -27,6 +27,7 @@
 #include "common/files/policy_table.hpp"
 #include "common/spec/problem.hpp"
 #include "common/spec/relation.hpp"
+#include "synth/dp/dp_checkpoint.hpp"
 #include "synth/pipeline/synthesis.hpp"
 #include "synth/relation/similarity_query.hpp"
 #include "synth/search/candidates.hpp"
@@ -76,9 +77,14 @@ class Search {
   // The stages before any DP (prepare, sweep; run() starts with them unless done): the
   // variant search's screen reads the ε–δ curve and the output radii from here.
   void screen();
+  // After screen(): the run's options and budget, its clock restarted (the outer search keeps
+  // a screened search for its run: the abstraction is prepared once per variant).
+  void restart(const LayerSearchOptions& options, double budget);
   const LayerSearchResult& partial() const { return result_; }
   // The grid layer's output radius per unit ε on each output axis (label_radius).
   Eigen::VectorXd output_radii() const;
+  // The abstraction's method after prepare (never auto).
+  AbstractionMethod method() const { return base_.choice.method; }
 
  private:
   const std::vector<EvaluatedConfiguration>& configurations() const { return result_.configurations; }
@@ -99,6 +105,7 @@ class Search {
   double reduction_radius(Eigen::Index axis) const;
   double composed_high(double high) const;
   double state_space_high() const;
+  double excursion_high() const;
 
   // epsilon_curve.cpp
   void sweep();
@@ -154,6 +161,7 @@ class Search {
   std::optional<Outcome> kept_;      // the best full evaluation's DP (ties keep the first)
   std::map<std::string, std::int64_t> sweeps_done_;  // phase-1 sweeps per candidate_key
   std::int64_t ranking_iterations_ = 0;
+  std::optional<DpCheckpointState> probe_state_;  // the last probe's phase-1 state (early_stop.cpp), for its full DP
   std::int64_t last_full_sweeps_ = 0;  // phase-1 sweeps of the latest full evaluation (the probe's size)
   int dp_evaluations_ = 0;
   bool ranking_disabled_ = false;
