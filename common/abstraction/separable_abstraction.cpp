@@ -458,12 +458,12 @@ void SeparableAbstraction::expectation(int input, const double* values, int K, d
       if (!inside[static_cast<size_t>(cell)]) std::fill(out + cell * K, out + (cell + 1) * K, 0.0);
 }
 
-double SeparableAbstraction::sweep_multiply_adds(int K) const {
+double SeparableAbstraction::input_multiply_adds(int u, int K, bool later_stages) const {
   const int n = state_dim;
   std::int64_t grid_cells = 1;
   for (int c : cells) grid_cells *= c;
   const std::int64_t row_cells = grid_cells / cells[0];
-  auto stage = [&](int u, int d) {
+  auto stage = [&](int d) {
     // Stage d > 0 runs over the read rows, stage 0 writes the slab's rows.
     const std::int64_t first_k = d > 0 ? 0 : first_row, end_k = d > 0 ? cells[static_cast<size_t>(d)] : first_row + slab_rows;
     const std::int64_t lines = d > 0 ? read_rows * row_cells / cells[static_cast<size_t>(d)] : row_cells;
@@ -472,14 +472,18 @@ double SeparableAbstraction::sweep_multiply_adds(int K) const {
       terms += count[static_cast<size_t>(row_base[static_cast<size_t>(u * n + d)] + k)];
     return terms * static_cast<double>(lines) * K;
   };
+  double total = stage(0);
+  for (int d = 1; d < n && later_stages; ++d) total += stage(d);
+  return total;
+}
+
+double SeparableAbstraction::sweep_multiply_adds(int K) const {
   double total = 0.0;
   std::vector<std::uint8_t> counted(static_cast<size_t>(num_stage_groups), 0);
   for (int u = 0; u < num_inputs(); ++u) {
-    total += stage(u, 0);
     const auto g = static_cast<size_t>(stage_group[static_cast<size_t>(u)]);
-    if (share_stages && counted[g]) continue;
+    total += input_multiply_adds(u, K, !share_stages || !counted[g]);
     counted[g] = 1;
-    for (int d = 1; d < n; ++d) total += stage(u, d);
   }
   return total;
 }

@@ -133,6 +133,10 @@ struct SeparableAbstraction {
   void expectation(int input, const double* values, int K, double* out, double* scratch, int threads = 0) const;
   // Multiply-adds of one sweep (every input once) with K value vectors, stages shared or not.
   double sweep_multiply_adds(int K) const;
+  // The multiply-adds of expectation(input) with K vectors: stage 0, and with
+  // `later_stages` the stages 1 … n−1 too (a call that computes its stage group's result;
+  // without share_stages every call does).
+  double input_multiply_adds(int input, int K, bool later_stages) const;
 
  private:
   // One 1-D contraction on axis d with the factor rows of `input`.

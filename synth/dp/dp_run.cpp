@@ -61,7 +61,7 @@ RobustDpResult DpRun::run() {
 
 double DpRun::kernel_multiply_adds() const {
   const auto* block = std::get_if<const BlockAbstraction*>(&kernel);
-  return block ? (*block)->multiply_adds_done() : -1.0;
+  return block ? (*block)->multiply_adds_done() : w.multiply_adds;
 }
 
 DpRun::PhaseClock::PhaseClock(const DpRun& the_run)

@@ -95,7 +95,7 @@ class DpRun {
     Clock::time_point since;
     double work;
   };
-  double kernel_multiply_adds() const;  // the block kernel's count so far; −1 for the other kernels
+  double kernel_multiply_adds() const;  // the kernel's count so far (Workspace::multiply_adds; block: its own)
 
   // dp_run.cpp: the set-up, the sweep, save/restore, progress reports and the result.
   // Sizes the workspace (every slot absent, V ≡ 0), the buffers of the kernel, of policy

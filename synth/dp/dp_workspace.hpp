@@ -75,6 +75,10 @@ struct Workspace : SlotLayout {
   double margin = 0.0;
   std::vector<std::int64_t> selector;
   std::vector<std::uint8_t> frozen;
+  // The multiply-adds the exact, separable and snapped kernels have done in this run (each
+  // sweep adds what its kernel does, counted from the structure it walks: the same for any
+  // thread count). The block mode counts in its abstraction (multiply_adds_done).
+  double multiply_adds = 0.0;
 
   const double* read() const { return W_read.empty() ? W.data() : W_read.data(); }
 };

@@ -22,6 +22,10 @@ SweepChange sweep_by_contraction(Workspace& w, const Contracted& fast, FastBuffe
   const int LA = w.L * w.A;
   if (!evaluate) std::fill(w.best.begin(), w.best.end(), -1.0);
   bool visited = false;  // an input's expectation was taken in this sweep
+  // Separable: the stage groups whose shared stages this sweep has computed (the first input
+  // of a group computes them, the others reuse them: W is unchanged within a sweep).
+  std::vector<std::uint8_t> group_done;
+  if constexpr (std::is_same_v<Contracted, SeparableAbstraction>) group_done.assign(static_cast<size_t>(fast.num_stage_groups), 0);
   for (int u = 0; u < w.M; ++u) {
     if (evaluate && !w.input_used[static_cast<size_t>(u)]) continue;
     // W (w.read()) is not written during the sweep: after the first input it is unchanged.
@@ -29,6 +33,11 @@ SweepChange sweep_by_contraction(Workspace& w, const Contracted& fast, FastBuffe
       fast.expectation(u, w.read(), LA, buffers.expectation.data(), buffers.scratch.data(), w.threads, visited);
     else
       fast.expectation(u, w.read(), LA, buffers.expectation.data(), buffers.scratch.data(), w.threads);
+    if constexpr (std::is_same_v<Contracted, SeparableAbstraction>) {
+      const auto group = static_cast<size_t>(fast.stage_group[static_cast<size_t>(u)]);
+      w.multiply_adds += fast.input_multiply_adds(u, LA, !fast.share_stages || !group_done[group]);
+      group_done[group] = 1;
+    }
     visited = true;
     const double* E = buffers.expectation.data();
 #pragma omp parallel for schedule(static) num_threads(w.threads) if (w.N >= w.min_parallel_cells)

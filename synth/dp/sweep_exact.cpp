@@ -82,6 +82,7 @@ SweepChange sweep_exact_gauss_seidel(Workspace& w, const Abstraction& abs, const
   SweepChange result;
   std::swap(w.difference, w.previous_difference);
   std::vector<double> acc(static_cast<size_t>(LA)), best(static_cast<size_t>(LA));
+  std::int64_t terms = 0;  // row entries gathered (each one multiply-add per value vector)
   for (std::int64_t cell = 0; cell < w.N; ++cell) {
     const std::int64_t base = w.at(cell, 0, 0);
     if (!w.cell_any[static_cast<size_t>(cell)]) continue;
@@ -91,6 +92,7 @@ SweepChange sweep_exact_gauss_seidel(Workspace& w, const Abstraction& abs, const
       const TransitionMatrix& P = abs.transitions[static_cast<size_t>(u)];
       const std::int32_t begin = P.outerIndexPtr()[cell], end = P.outerIndexPtr()[cell + 1];
       gather(LA, P.innerIndexPtr() + begin, P.valuePtr() + begin, end - begin, w.W.data(), acc.data());
+      terms += end - begin;
       fold_candidates(w, cell, u, acc.data(), row_cost(w, rounding_slack(end - begin, abs.state_dim)), delta, layers,
                       evaluate, best.data());
     }
@@ -105,6 +107,7 @@ SweepChange sweep_exact_gauss_seidel(Workspace& w, const Abstraction& abs, const
     }
     successor_minimum_at(w, dfa, successors, cell);
   }
+  w.multiply_adds += static_cast<double>(terms) * LA;
   return result;  // serial, one process: nothing to reduce
 }
 
@@ -116,7 +119,8 @@ SweepChange sweep_exact_by_input(Workspace& w, const Abstraction& abs, const Eig
                                  const LayerStructure& layers, bool evaluate) {
   const int LA = w.L * w.A;
   if (!evaluate) std::fill(w.best.begin(), w.best.end(), -1.0);
-#pragma omp parallel num_threads(w.threads) if (w.N >= w.min_parallel_cells)
+  std::int64_t terms = 0;  // row entries gathered (each one multiply-add per value vector)
+#pragma omp parallel num_threads(w.threads) if (w.N >= w.min_parallel_cells) reduction(+ : terms)
   {
     std::vector<double> acc(static_cast<size_t>(LA));
     for (int u = 0; u < w.M; ++u) {
@@ -130,11 +134,13 @@ SweepChange sweep_exact_by_input(Workspace& w, const Abstraction& abs, const Eig
         if (evaluate && !slot_uses_input(w, base, u)) continue;
         const std::int32_t begin = outer[cell], end = outer[cell + 1];
         gather(LA, P.innerIndexPtr() + begin, P.valuePtr() + begin, end - begin, w.read(), acc.data());
+        terms += end - begin;
         fold_candidates(w, cell, u, acc.data(), row_cost(w, rounding_slack(end - begin, abs.state_dim)), delta,
                         layers, evaluate, w.best.data() + base);
       }
     }
   }
+  w.multiply_adds += static_cast<double>(terms) * LA;
   return swap_values_and_measure_change(w);
 }
 

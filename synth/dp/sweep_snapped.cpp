@@ -1,6 +1,7 @@
 // Declared in synth/dp/dp_workspace.hpp: the snapped kernel (common/abstraction/snapped_abstraction.hpp).
 #include <omp.h>
 
+#include <algorithm>
 #include <vector>
 
 #include "synth/dp/bellman_rule.hpp"
@@ -8,6 +9,31 @@
 
 namespace mlsr {
 namespace dp {
+namespace {
+
+// The multiply-adds of one convolve() with K vectors, from the loops it runs: stage d, for
+// each of its outer lines and extended targets e, one weight per source x in
+// [t − h, t + h] ∩ [0, length) times the inner lanes (K × the extended sizes after d).
+double convolve_multiply_adds(const SnappedAbstraction& fast, int K) {
+  double total = 0.0;
+  std::int64_t inner = K;
+  for (int d = fast.state_dim - 1; d >= 0; --d) {
+    std::int64_t outer = 1;
+    for (int e = 0; e < d; ++e) outer *= fast.cells[static_cast<size_t>(e)];
+    const int length = fast.cells[static_cast<size_t>(d)], extended = fast.extended_cells[static_cast<size_t>(d)];
+    const int h = fast.halo[static_cast<size_t>(d)], start = fast.extended_first[static_cast<size_t>(d)];
+    std::int64_t weights = 0;
+    for (int e = 0; e < extended; ++e) {
+      const int t = start + e;
+      weights += std::max(0, std::min(length - 1, t + h) - std::max(0, t - h) + 1);
+    }
+    total += static_cast<double>(weights) * static_cast<double>(outer) * static_cast<double>(inner);
+    inner *= extended;
+  }
+  return total;
+}
+
+}  // namespace
 
 // The sweep on the snapped abstraction: one convolution of W per sweep, then each input's
 // expectation at a cell is a row of the result (a lookup by the cell's target). Inputs are
@@ -18,6 +44,7 @@ SweepChange sweep_snapped(Workspace& w, const SnappedAbstraction& fast, FastBuff
   // One convolution, then cell by cell (one parallel loop): each input's
   // expectations are a row of G.
   fast.convolve(w.read(), LA, buffers.expectation.data(), buffers.scratch.data(), w.threads);
+  w.multiply_adds += convolve_multiply_adds(fast, LA);
   const double* G = buffers.expectation.data();
   std::vector<double> cost(static_cast<size_t>(w.L * w.L));  // δ_ij + s + floor
   for (int i = 0; i < w.L; ++i)
