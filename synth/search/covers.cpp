@@ -6,12 +6,6 @@
 #include "synth/search/search_state.hpp"
 
 namespace mlsr::layer_search {
-namespace {
-
-// A cover is kept when the objective drops by less than this.
-constexpr double cover_tolerance = 1e-4;
-
-}  // namespace
 
 // For each finer layer k ≥ 2 of the best configuration: the cells where its
 // value exceeds every coarser layer's (for some active DFA state) — where

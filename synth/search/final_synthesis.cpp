@@ -62,9 +62,12 @@ void Search::finish(Candidate best) {
     if (!final_objective) no_feasible_configuration();
     // The winner was ranked by cheap DPs; its final (possibly capped by the budget) can end
     // below a full evaluation of another configuration done earlier. The search returns the
-    // best bound it has: that evaluation, taken as it is (its DP is kept), like the reuse above.
+    // best bound it has: that evaluation, taken as it is (its DP is kept), like the reuse above —
+    // only when it gains more than the cover tolerance: an evaluation is not a final (no interval
+    // check, no progress optimisation, no bound within the horizon), and the cover stage already
+    // traded that much objective for a smaller DP (carpark1d_auto: 5e-9 above the covered final).
     if (kept_ && !kept_is_best &&
-        configurations()[static_cast<size_t>(kept_->configuration)].objective > *final_objective) {
+        configurations()[static_cast<size_t>(kept_->configuration)].objective > *final_objective + cover_tolerance) {
       best = take_kept();
       const EvaluatedConfiguration& e = configurations().back();
       if (options_.synthesis.progress)

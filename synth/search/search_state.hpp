@@ -35,6 +35,10 @@
 
 namespace mlsr::layer_search {
 
+// A cover is kept when the objective drops by less than this (covers.cpp); the final does not
+// give the cover back for a gain below it either (final_synthesis.cpp).
+inline constexpr double cover_tolerance = 1e-4;
+
 using Clock = std::chrono::steady_clock;
 
 // What synthesize_layers changes in a Synthesis: a full evaluation kept so that the

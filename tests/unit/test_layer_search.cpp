@@ -307,3 +307,26 @@ TEST(TuneCommand, WrittenProblemReproducesTheBoundThroughSynth) {
 
 }  // namespace
 }  // namespace mlsr
+
+namespace mlsr {
+namespace {
+
+// The final of `mlsr synth` on a [layers_auto] file is a synthesis, not a kept evaluation taken
+// as it is for a gain the cover stage would not have kept (carpark1d_auto: the uncovered pair was
+// 5e-9 above the covered final, and the file then had no interval check and a bound within the
+// horizon of 0).
+TEST(LayerSearch, TheFinalIsNotReplacedByAnEvaluationForLessThanTheCoverTolerance) {
+  const std::string dir = test::make_temp_dir("final-kept");
+  const auto r = run_mlsr("synth '" + source_path("experiments/carpark1d_auto.toml") + "' -o '" + dir +
+                          "/p.h5' --threads 2 --json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(r.err.find("is taken as it is"), std::string::npos) << r.err;
+  EXPECT_FALSE(j["gap"].is_null());
+  EXPECT_GT(j["horizon_bound_at_initial_state"].get<double>(), 0.4);
+  EXPECT_GE(j["bound_at_initial_state"].get<double>(), 0.4828);
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace mlsr

@@ -21,6 +21,7 @@
 #include "support/coupled3d_problem.hpp"
 #include "support/test_support.hpp"
 #include "synth/search/layer_search.hpp"
+#include "synth/search/search_state.hpp"
 #include "synth/pipeline/synthesis.hpp"
 
 namespace mlsr {
@@ -47,13 +48,14 @@ double at_x0(const Synthesis& s, const Problem& p) {
 }
 
 // The tuned problem, read back and synthesised, is the search's winner exactly: relation,
-// δ, gains and values; and the winner is not below any configuration evaluated in full.
+// δ, gains and values; and the winner is not below any configuration evaluated in full by more
+// than the cover tolerance (a cover, kept for a smaller DP, may cost up to that much).
 void expect_reproduced(const Problem& input, const LayerSearchResult& r) {
   const auto& w = r.configurations[static_cast<size_t>(r.winner)];
   EXPECT_EQ(w.stage, "final");
   for (const auto& c : r.configurations)
     if (c.evaluated && !c.ranking && !c.capped) {
-      EXPECT_LE(c.objective, w.objective + 1e-12) << c.index << " " << c.stage;
+      EXPECT_LE(c.objective, w.objective + layer_search::cover_tolerance + 1e-12) << c.index << " " << c.stage;
     }
   const Problem written = parse_problem(r.problem.source_text, "tuned.toml");
   EXPECT_FALSE(written.layers_auto);
