@@ -90,11 +90,11 @@ void add_tune_command(CLI::App& app, int& exit_code) {
     const auto& w = r.configurations[static_cast<size_t>(r.winner)];
     TuneReport report{&r, o->output, problem.initial_state, files.markdown};
     report.variants = &vr;
-    nlohmann::json j = to_json(report);
+    report.layers_requested = requested_layer_count(problem);
+    const nlohmann::json j = to_json(report);
     // A fixed count is the most the search adds: when the budget ends first, the file holds
     // fewer layers (each stage keeps the previous set, SPEC §13). Say so, not silently.
-    const size_t requested = problem.layers_auto ? static_cast<size_t>(problem.layers_auto->count) : 2;
-    j["layers_requested"] = requested == 0 ? nlohmann::json("auto") : nlohmann::json(requested);
+    const auto requested = static_cast<size_t>(report.layers_requested);
     if (requested > 0 && w.epsilon.size() < requested)
       std::fprintf(stderr, "mlsr tune: note: %zu of the %zu requested layers within the budget of %.4g s; a larger "
                    "--budget lets the search add the others\n", w.epsilon.size(), requested, vr.budget_seconds);

@@ -121,6 +121,7 @@ py::tuple tune_problem(const Problem& p, std::optional<double> budget_seconds, s
   py::object tuned = py::cast(parse_problem(tuned_problem_text(vr.input, r), p.source_path));
   TuneReport report{&r, output.value_or(""), p.initial_state, ""};
   report.variants = &vr;
+  report.layers_requested = requested_layer_count(p);
   tuned.attr("report") = to_python(to_json(report));
   return py::make_tuple(tuned, std::make_shared<PolicyTable>(make_policy_table(r.synthesis)), evaluations);
 }

@@ -62,6 +62,7 @@ nlohmann::json to_json(const TuneReport& t) {
   j["objective"] = r.objective_name;
   j["objective_value"] = w.objective;
   j["epsilon"] = w.epsilon;
+  j["layers_requested"] = t.layers_requested == 0 ? nlohmann::json("auto") : nlohmann::json(t.layers_requested);
   j["delta"] = to_json(w.delta);
   j["D"] = to_json(r.D);  // empty for a box relation
   j["shape"] = r.problem.similarity_shape == RelationShape::box ? "box" : "ellipsoid";
@@ -88,5 +89,7 @@ nlohmann::json to_json(const TuneReport& t) {
   }
   return j;
 }
+
+int requested_layer_count(const Problem& input) { return input.layers_auto ? input.layers_auto->count : 2; }
 
 }  // namespace mlsr

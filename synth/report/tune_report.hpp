@@ -25,7 +25,13 @@ struct TuneReport {
   // The outer search (`mlsr tune`): every variant tried, its cost, its bound or why it was
   // dropped; with it also the winning variant's candidates (cost, bound, upper bound, why dropped).
   const VariantSearchResult* variants = nullptr;
+  // The layer count asked for: layers_auto.count (0: "auto"), 2 when the file has no [layers_auto].
+  // A fixed count is the most the search adds; the budget may leave fewer (`epsilon`'s size).
+  int layers_requested = 2;
 };
+
+// The layer count a `mlsr tune` of this input asks for (see TuneReport::layers_requested).
+int requested_layer_count(const Problem& input);
 
 nlohmann::json to_json(const TuneReport& report);
 
