@@ -17,6 +17,9 @@ int score_steps(const Problem& p) {
 }
 
 double label_kept(const Problem& p, const Eigen::VectorXd& radii) {
+  // With [reduction], [state_space] is the grid of x_r while C maps the full state: no output
+  // box of X to shrink here, so the score is (1 − δ)^T alone (it only orders candidates).
+  if (p.model.C.cols() != p.state_space.lower.size()) return 1.0;
   const Eigen::VectorXd mid = 0.5 * (p.state_space.lower + p.state_space.upper);
   const Eigen::VectorXd half = 0.5 * (p.state_space.upper - p.state_space.lower);
   const Eigen::VectorXd y_mid = p.model.C * mid, y_half = p.model.C.cwiseAbs() * half;

@@ -14,7 +14,8 @@ namespace mlsr::layer_search {
 
 // T of the score.
 int score_steps(const Problem& problem);
-// κ for the output radii `radii` (one per output axis).
+// κ for the output radii `radii` (one per output axis); 1 when C does not act on [state_space]
+// (a [reduction]: the grid is x_r's), so that the score is (1 − δ)^T alone.
 double label_kept(const Problem& problem, const Eigen::VectorXd& radii);
 // (1 − δ)^T κ(ε · radii_per_unit_epsilon).
 double curve_point_score(const Problem& problem, double epsilon, double delta, const Eigen::VectorXd& radii_per_unit_epsilon,
