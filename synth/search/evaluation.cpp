@@ -190,9 +190,7 @@ std::optional<double> Search::record_stopped(EvaluatedConfiguration& e, const Ca
   return e.objective;
 }
 
-double Search::objective_of(const PolicyTable& t, double& at_x0, double& mean) const {
-  at_x0 = std::numeric_limits<double>::quiet_NaN();
-  if (problem_.initial_state) at_x0 = initial_decision(t, *problem_.initial_state).lower_bound;
+double mean_inside_bound(const PolicyTable& t) {
   double sum = 0.0;
   std::int64_t count = 0;
   for (size_t c = 0; c < t.initial_lower_bound.size(); ++c)
@@ -200,7 +198,13 @@ double Search::objective_of(const PolicyTable& t, double& at_x0, double& mean) c
       sum += t.initial_lower_bound[c];
       ++count;
     }
-  mean = count ? sum / static_cast<double>(count) : 0.0;
+  return count ? sum / static_cast<double>(count) : 0.0;
+}
+
+double Search::objective_of(const PolicyTable& t, double& at_x0, double& mean) const {
+  at_x0 = std::numeric_limits<double>::quiet_NaN();
+  if (problem_.initial_state) at_x0 = initial_decision(t, *problem_.initial_state).lower_bound;
+  mean = mean_inside_bound(t);
   return problem_.layers_auto->objective == LayerObjective::mean ? mean : at_x0;
 }
 

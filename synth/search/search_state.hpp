@@ -65,6 +65,8 @@ void restore_outcome(Synthesis& s, Outcome&& o);
 // it) of table t with `values` in place of t.value (same layout; early_stop.cpp: with the
 // interval check's upper values, a certified upper bound of the objective).
 double objective_with_values(const PolicyTable& t, const std::vector<double>& values, const Problem& problem);
+// The mean of the table's initial lower bounds over the cell centres inside X (0 when none).
+double mean_inside_bound(const PolicyTable& t);
 
 class Search {
  public:

@@ -322,18 +322,12 @@ void top_up_winner(VariantSearchResult& out, double left, const VariantSearchOpt
   so.progress = false;
   Synthesis longer = synthesize(written, so);
   out.total_sweeps += longer.dp.sweeps();
-  const double before = synthesis_objective(r.synthesis, out.input), after = synthesis_objective(longer, out.input);
-  if (!(after > before)) return;
   const PolicyTable t = make_policy_table(longer);
+  const double before = synthesis_objective(r.synthesis, out.input), after = layer_search::objective_with_values(t, t.value, out.input);
+  if (!(after > before)) return;
   if (out.input.initial_state) f.bound_at_initial_state = initial_decision(t, *out.input.initial_state).lower_bound;
-  double sum = 0.0;
-  std::int64_t inside = 0;
-  for (size_t c = 0; c < t.initial_lower_bound.size(); ++c)
-    if (t.inside[c]) {
-      sum += t.initial_lower_bound[c];
-      ++inside;
-    }
-  if (inside > 0) f.mean_bound = sum / static_cast<double>(inside);
+  if (std::any_of(t.inside.begin(), t.inside.end(), [](auto in) { return static_cast<bool>(in); }))
+    f.mean_bound = layer_search::mean_inside_bound(t);
   f.objective = after;
   f.iterations = longer.dp.iterations;
   f.converged = longer.dp.converged;
